@@ -1,0 +1,51 @@
+"""EMMA: the robot, its kinematics, clearance and IK tables. Knows nothing of the web."""
+
+from emma.clearance import Clearance
+from emma.errors import (
+    CancelledError,
+    ClearanceError,
+    ConfigurationError,
+    CouplingError,
+    EmmaError,
+    JointLimitError,
+    ModelMismatchError,
+    NonFiniteError,
+    ShapeError,
+    TableError,
+)
+from emma.model import (
+    INDEPENDENT_JOINT_NAMES,
+    JOINT_NAMES,
+    LINK_NAMES,
+    ArmConfig,
+    BoxObstacle,
+    CylinderObstacle,
+    JointSpec,
+    Model,
+    TankConfig,
+    default_model,
+)
+
+__all__ = [
+    "INDEPENDENT_JOINT_NAMES",
+    "JOINT_NAMES",
+    "LINK_NAMES",
+    "ArmConfig",
+    "BoxObstacle",
+    "CancelledError",
+    "Clearance",
+    "ClearanceError",
+    "ConfigurationError",
+    "CouplingError",
+    "CylinderObstacle",
+    "EmmaError",
+    "JointLimitError",
+    "JointSpec",
+    "Model",
+    "ModelMismatchError",
+    "NonFiniteError",
+    "ShapeError",
+    "TableError",
+    "TankConfig",
+    "default_model",
+]

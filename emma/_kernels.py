@@ -1,0 +1,259 @@
+"""Compiled loops over the kinematic chain and the capsule distances (numba).
+
+The chain is a list of elementary operations (rotate about local x, y or z by a joint or a
+constant angle; translate along local z and record a chain point), built from the arm's
+configuration by `emma.kinematics.chain_ops`. Every kernel takes the batch flat, `(N, 20)`,
+and writes into arrays the caller allocated. `emma.kinematics` and `emma.clearance` hold
+the pure-numpy versions of the same loops; tests check both agree.
+
+Set EMMA_NUMBA=0 to run without numba (the numpy versions are used).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+ROT_X, ROT_Y, ROT_Z, TRANS_Z = 0, 1, 2, 3
+
+
+def _numba_njit() -> Callable[..., Any] | None:
+    if os.environ.get("EMMA_NUMBA", "1") == "0":
+        return None
+    try:
+        from numba import njit
+    except ImportError:  # pragma: no cover - numba is a dependency; this is the fallback
+        return None
+    return njit
+
+
+_NJIT = _numba_njit()
+AVAILABLE = _NJIT is not None
+"""True when the compiled kernels run; False means the numpy versions are used."""
+
+
+def jit(function: Callable[..., Any]) -> Callable[..., Any]:
+    """Compile with numba, cached on disk; the plain function when numba is off."""
+    if _NJIT is None:
+        return function
+    return _NJIT(cache=True, nogil=True)(function)
+
+
+@jit
+def _rotate(R: np.ndarray, kind: int, c: float, s: float) -> None:
+    """R <- R · Rot_kind(angle) with c, s its cosine and sine (right-multiplication)."""
+    if kind == ROT_X:
+        for r in range(3):
+            y = R[r, 1]
+            z = R[r, 2]
+            R[r, 1] = c * y + s * z
+            R[r, 2] = -s * y + c * z
+    elif kind == ROT_Y:
+        for r in range(3):
+            x = R[r, 0]
+            z = R[r, 2]
+            R[r, 0] = c * x - s * z
+            R[r, 2] = s * x + c * z
+    else:
+        for r in range(3):
+            x = R[r, 0]
+            y = R[r, 1]
+            R[r, 0] = c * x + s * y
+            R[r, 1] = -s * x + c * y
+
+
+# Columns of the operation table `ops` (K, 5) that every chain kernel walks.
+OP_KIND, OP_JOINT, OP_COS, OP_SIN, OP_LENGTH = 0, 1, 2, 3, 4
+
+
+@jit
+def _cos_sin(q: np.ndarray, n: int, ops: np.ndarray, k: int) -> tuple[float, float]:
+    j = int(ops[k, OP_JOINT])
+    if j < 0:
+        return ops[k, OP_COS], ops[k, OP_SIN]
+    a = q[n, j]
+    return math.cos(a), math.sin(a)
+
+
+@jit
+def all_finite(values: np.ndarray) -> bool:
+    """True when no element of a flat float array is NaN or infinite."""
+    for v in values:  # noqa: SIM110 (numba compiles the loop, not a generator)
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@jit
+def tcp_kernel(q, ops, z_top, out):
+    """TCP only: q (N, 20) -> out (N, 3)."""
+    R = np.empty((3, 3))
+    for n in range(q.shape[0]):
+        R[:, :] = 0.0
+        R[0, 0] = 1.0
+        R[1, 1] = 1.0
+        R[2, 2] = 1.0
+        px = 0.0
+        py = 0.0
+        pz = z_top
+        for k in range(ops.shape[0]):
+            kind = int(ops[k, OP_KIND])
+            if kind == TRANS_Z:
+                px += ops[k, OP_LENGTH] * R[0, 2]
+                py += ops[k, OP_LENGTH] * R[1, 2]
+                pz += ops[k, OP_LENGTH] * R[2, 2]
+            else:
+                c, s = _cos_sin(q, n, ops, k)
+                _rotate(R, kind, c, s)
+        out[n, 0] = px
+        out[n, 1] = py
+        out[n, 2] = pz
+
+
+@jit
+def frames_kernel(q, ops, z_top, points, rotations):
+    """Chain points and link rotations: q (N, 20) -> points (N, 13, 3), rotations (N, 12, 3, 3).
+
+    `rotations` may have zero rows (shape (0, 12, 3, 3)) when only points are wanted.
+    """
+    R = np.empty((3, 3))
+    want_rotations = rotations.shape[0] > 0
+    for n in range(q.shape[0]):
+        R[:, :] = 0.0
+        R[0, 0] = 1.0
+        R[1, 1] = 1.0
+        R[2, 2] = 1.0
+        px = 0.0
+        py = 0.0
+        pz = z_top
+        points[n, 0, 0] = px
+        points[n, 0, 1] = py
+        points[n, 0, 2] = pz
+        link = 0
+        for k in range(ops.shape[0]):
+            kind = int(ops[k, OP_KIND])
+            if kind == TRANS_Z:
+                if want_rotations:
+                    rotations[n, link, :, :] = R
+                px += ops[k, OP_LENGTH] * R[0, 2]
+                py += ops[k, OP_LENGTH] * R[1, 2]
+                pz += ops[k, OP_LENGTH] * R[2, 2]
+                link += 1
+                points[n, link, 0] = px
+                points[n, link, 1] = py
+                points[n, link, 2] = pz
+            else:
+                c, s = _cos_sin(q, n, ops, k)
+                _rotate(R, kind, c, s)
+
+
+@jit
+def jacobian_kernel(q, ops, z_top, tcp, jac):
+    """TCP and d TCP / d q for all 20 joints: tcp (N, 3), jac (N, 3, 20)."""
+    R = np.empty((3, 3))
+    n_joints = q.shape[1]
+    axes = np.zeros((n_joints, 3))
+    origins = np.zeros((n_joints, 3))
+    for n in range(q.shape[0]):
+        R[:, :] = 0.0
+        R[0, 0] = 1.0
+        R[1, 1] = 1.0
+        R[2, 2] = 1.0
+        px = 0.0
+        py = 0.0
+        pz = z_top
+        axes[:, :] = 0.0
+        for k in range(ops.shape[0]):
+            kind = int(ops[k, OP_KIND])
+            if kind == TRANS_Z:
+                px += ops[k, OP_LENGTH] * R[0, 2]
+                py += ops[k, OP_LENGTH] * R[1, 2]
+                pz += ops[k, OP_LENGTH] * R[2, 2]
+            else:
+                j = int(ops[k, OP_JOINT])
+                if j >= 0:
+                    # Rotating about local axis `kind` leaves that column of R unchanged.
+                    axes[j, 0] = R[0, kind]
+                    axes[j, 1] = R[1, kind]
+                    axes[j, 2] = R[2, kind]
+                    origins[j, 0] = px
+                    origins[j, 1] = py
+                    origins[j, 2] = pz
+                c, s = _cos_sin(q, n, ops, k)
+                _rotate(R, kind, c, s)
+        tcp[n, 0] = px
+        tcp[n, 1] = py
+        tcp[n, 2] = pz
+        for j in range(n_joints):
+            dx = px - origins[j, 0]
+            dy = py - origins[j, 1]
+            dz = pz - origins[j, 2]
+            ax = axes[j, 0]
+            ay = axes[j, 1]
+            az = axes[j, 2]
+            jac[n, 0, j] = ay * dz - az * dy
+            jac[n, 1, j] = az * dx - ax * dz
+            jac[n, 2, j] = ax * dy - ay * dx
+
+
+@jit
+def _segment_distance(p0x, p0y, p0z, p1x, p1y, p1z, q0x, q0y, q0z, q1x, q1y, q1z):
+    """Exact distance between segments [p0, p1] and [q0, q1] (Ericson, RTCD 5.1.9)."""
+    dx = p1x - p0x
+    dy = p1y - p0y
+    dz = p1z - p0z
+    ex = q1x - q0x
+    ey = q1y - q0y
+    ez = q1z - q0z
+    rx = p0x - q0x
+    ry = p0y - q0y
+    rz = p0z - q0z
+    a = dx * dx + dy * dy + dz * dz
+    e = ex * ex + ey * ey + ez * ez
+    f = ex * rx + ey * ry + ez * rz
+    eps = 1e-18
+    if a <= eps and e <= eps:
+        s = 0.0
+        t = 0.0
+    elif a <= eps:
+        s = 0.0
+        t = min(max(f / e, 0.0), 1.0)
+    else:
+        c = dx * rx + dy * ry + dz * rz
+        if e <= eps:
+            t = 0.0
+            s = min(max(-c / a, 0.0), 1.0)
+        else:
+            b = dx * ex + dy * ey + dz * ez
+            denom = a * e - b * b
+            s = min(max((b * f - c * e) / denom, 0.0), 1.0) if denom > eps * a * e else 0.0
+            t = (b * s + f) / e
+            if t < 0.0:
+                t = 0.0
+                s = min(max(-c / a, 0.0), 1.0)
+            elif t > 1.0:
+                t = 1.0
+                s = min(max((b - c) / a, 0.0), 1.0)
+    wx = rx + s * dx - t * ex
+    wy = ry + s * dy - t * ey
+    wz = rz + s * dz - t * ez
+    return math.sqrt(wx * wx + wy * wy + wz * wz)
+
+
+@jit
+def self_distances_kernel(points, pairs, out):
+    """Axis distances of link pairs: points (N, 13, 3), pairs (P, 2) -> out (N, P)."""
+    for n in range(points.shape[0]):
+        for k in range(pairs.shape[0]):
+            i = pairs[k, 0]
+            j = pairs[k, 1]
+            out[n, k] = _segment_distance(
+                points[n, i, 0], points[n, i, 1], points[n, i, 2],
+                points[n, i + 1, 0], points[n, i + 1, 1], points[n, i + 1, 2],
+                points[n, j, 0], points[n, j, 1], points[n, j, 2],
+                points[n, j + 1, 0], points[n, j + 1, 1], points[n, j + 1, 2],
+            )  # fmt: skip

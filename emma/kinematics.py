@@ -1,0 +1,265 @@
+"""Forward kinematics and the TCP Jacobian, vectorised with the batch shape leading.
+
+The chain (SPEC section 3), each link translating along its own local +z:
+
+    Trans(0, 0, z_top) · Rz(mast) · Rx(180°) · Tz(mast) · [Ry(h_k) · Tz(stage)] × 3
+    · [Ry(p4_i) · Rx(y4_i) · Tz(2.5)] × 3 · [Ry(p5_i) · Rx(y5_i) · Tz(1.5)] × 3
+    · Rz(wrist_roll) · Ry(wrist_pitch) · Tz(wrist) · Tz(gripper)
+
+Chain points: 0 actuation package, 1 mast end, 2-4 stage ends, 5-7 stage-4 segment ends,
+8-10 stage-5 segment ends, 11 wrist end, 12 TCP. Link k runs from point k to point k + 1.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from emma import _kernels
+from emma._kernels import OP_COS, OP_JOINT, OP_KIND, OP_LENGTH, OP_SIN, ROT_X, ROT_Y, ROT_Z, TRANS_Z
+from emma.model import (
+    INDEPENDENT_OF_JOINT,
+    N_JOINTS,
+    N_LINKS,
+    N_POINTS,
+    N_POSITIONING,
+    ArmConfig,
+)
+from emma.validate import as_angles
+
+
+class ChainOps(NamedTuple):
+    """The chain as elementary operations, the form the kernels walk.
+
+    table: (K, 5) rows of (kind, joint, cos, sin, length): kind is ROT_X, ROT_Y, ROT_Z or
+    TRANS_Z; joint the joint index of a rotation, -1 for a constant one (then cos and sin
+    are its own); length in feet for TRANS_Z.
+    """
+
+    table: np.ndarray
+    z_top: float
+
+    @property
+    def kind(self) -> np.ndarray:
+        return self.table[:, OP_KIND].astype(np.int64)
+
+    @property
+    def joint(self) -> np.ndarray:
+        return self.table[:, OP_JOINT].astype(np.int64)
+
+
+_OPS_CACHE: dict[int, tuple[ArmConfig, ChainOps]] = {}
+
+
+def chain_ops(arm: ArmConfig) -> ChainOps:
+    """The operation list of the arm's chain, cached per configuration object.
+
+    Cached by identity, not by value: hashing a whole ArmConfig costs more than a scalar FK.
+    """
+    entry = _OPS_CACHE.get(id(arm))
+    if entry is not None and entry[0] is arm:
+        return entry[1]
+    ops = _build_chain_ops(arm)
+    if len(_OPS_CACHE) > 64:
+        _OPS_CACHE.clear()
+    _OPS_CACHE[id(arm)] = (arm, ops)
+    return ops
+
+
+def _build_chain_ops(arm: ArmConfig) -> ChainOps:
+    ops: list[tuple[int, int, float]] = [(ROT_Z, 0, 0.0), (ROT_X, -1, math.pi)]
+    ops.append((TRANS_Z, -1, arm.mast_length_ft))
+    for k, stage_length in enumerate(arm.stage_lengths_ft):
+        ops += [(ROT_Y, 1 + k, 0.0), (TRANS_Z, -1, stage_length)]
+    for i in range(3):
+        ops += [(ROT_Y, 4 + 2 * i, 0.0), (ROT_X, 5 + 2 * i, 0.0)]
+        ops.append((TRANS_Z, -1, arm.stage4_segment_length_ft))
+    for i in range(3):
+        ops += [(ROT_Y, 10 + 2 * i, 0.0), (ROT_X, 11 + 2 * i, 0.0)]
+        ops.append((TRANS_Z, -1, arm.stage5_segment_length_ft))
+    ops += [(ROT_Z, 16, 0.0), (ROT_Y, 17, 0.0), (TRANS_Z, -1, arm.wrist_length_ft)]
+    ops.append((TRANS_Z, -1, arm.gripper_length_ft))
+    table = np.zeros((len(ops), 5))
+    for k, (kind, joint, value) in enumerate(ops):
+        table[k, OP_KIND] = kind
+        table[k, OP_JOINT] = joint
+        if kind == TRANS_Z:
+            table[k, OP_LENGTH] = value
+        else:
+            # The constant half turn is exact: cos = -1, sin = 0 (not 1.2e-16).
+            table[k, OP_COS] = round(math.cos(value), 15)
+            table[k, OP_SIN] = round(math.sin(value), 15)
+    table.flags.writeable = False
+    assert int((table[:, OP_KIND] == TRANS_Z).sum()) == N_LINKS
+    return ChainOps(table, arm.z_top_ft)
+
+
+# ------------------------------------------------------------------ numpy versions
+
+
+def _rotate_numpy(R: np.ndarray, kind: int, c: np.ndarray, s: np.ndarray) -> None:
+    """R (N, 3, 3) <- R · Rot_kind, per row; c and s of shape (N,) or scalars."""
+    a, b = {ROT_X: (1, 2), ROT_Y: (2, 0), ROT_Z: (0, 1)}[kind]
+    # Right-multiplying by a rotation about axis k mixes the two other columns:
+    # col_a' = c col_a + s col_b, col_b' = -s col_a + c col_b (cyclic order a, b).
+    col_a = R[:, :, a].copy()
+    col_b = R[:, :, b]
+    c = np.asarray(c)[..., None]
+    s = np.asarray(s)[..., None]
+    R[:, :, a] = c * col_a + s * col_b
+    R[:, :, b] = -s * col_a + c * col_b
+
+
+def _walk_numpy(
+    ops: ChainOps, q: np.ndarray, want_rotations: bool, want_jacobian: bool
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """Numpy walk of the chain over a flat batch q (N, 20)."""
+    n = q.shape[0]
+    R = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+    p = np.zeros((n, 3))
+    p[:, 2] = ops.z_top
+    points = np.empty((n, N_POINTS, 3))
+    points[:, 0] = p
+    rotations = np.empty((n, N_LINKS, 3, 3)) if want_rotations else None
+    axes = np.zeros((n, N_JOINTS, 3))
+    origins = np.zeros((n, N_JOINTS, 3))
+    link = 0
+    cos_q = np.cos(q)
+    sin_q = np.sin(q)
+    for k in range(len(ops.table)):
+        kind = int(ops.table[k, OP_KIND])
+        if kind == TRANS_Z:
+            if rotations is not None:
+                rotations[:, link] = R
+            p = p + ops.table[k, OP_LENGTH] * R[:, :, 2]
+            link += 1
+            points[:, link] = p
+            continue
+        j = int(ops.table[k, OP_JOINT])
+        if j < 0:
+            _rotate_numpy(R, kind, ops.table[k, OP_COS], ops.table[k, OP_SIN])
+            continue
+        if want_jacobian:
+            axes[:, j] = R[:, :, kind]
+            origins[:, j] = p
+        _rotate_numpy(R, kind, cos_q[:, j], sin_q[:, j])
+    jac = None
+    if want_jacobian:
+        jac = np.cross(axes, points[:, -1:, :] - origins).transpose(0, 2, 1)
+    return points, rotations, jac
+
+
+# ------------------------------------------------------------------ public functions
+
+
+def _flat(q: np.ndarray) -> tuple[np.ndarray, tuple[int, ...]]:
+    q = as_angles(q, (N_JOINTS,), "q")
+    batch = q.shape[:-1]
+    return np.ascontiguousarray(q.reshape(-1, N_JOINTS)), batch
+
+
+def tcp(arm: ArmConfig, q: np.ndarray) -> np.ndarray:
+    """TCP position `(..., 3)` in feet for `q` `(..., 20)` in radians."""
+    flat, batch = _flat(q)
+    ops = chain_ops(arm)
+    if _kernels.AVAILABLE:
+        out = np.empty((flat.shape[0], 3))
+        _kernels.tcp_kernel(flat, ops.table, ops.z_top, out)
+    else:
+        out = _walk_numpy(ops, flat, False, False)[0][:, -1]
+    return out.reshape(*batch, 3)
+
+
+def _frames(arm: ArmConfig, q: np.ndarray, want_rotations: bool) -> tuple[np.ndarray, np.ndarray]:
+    flat, batch = _flat(q)
+    ops = chain_ops(arm)
+    n = flat.shape[0]
+    if _kernels.AVAILABLE:
+        points = np.empty((n, N_POINTS, 3))
+        rotations = np.empty((n if want_rotations else 0, N_LINKS, 3, 3))
+        _kernels.frames_kernel(
+            flat,
+            ops.table,
+            ops.z_top,
+            points,
+            rotations,
+        )
+    else:
+        points, maybe_rotations, _ = _walk_numpy(ops, flat, want_rotations, False)
+        rotations = maybe_rotations if maybe_rotations is not None else np.empty((0, N_LINKS, 3, 3))
+    points = points.reshape(*batch, N_POINTS, 3)
+    if want_rotations:
+        rotations = rotations.reshape(*batch, N_LINKS, 3, 3)
+    return points, rotations
+
+
+def chain_points(arm: ArmConfig, q: np.ndarray) -> np.ndarray:
+    """The 13 chain points `(..., 13, 3)` in feet for `q` `(..., 20)` in radians."""
+    return _frames(arm, q, want_rotations=False)[0]
+
+
+def link_frames(arm: ArmConfig, q: np.ndarray) -> np.ndarray:
+    """`T_world_link` for the 12 links `(..., 12, 4, 4)`: origin at the link's start point,
+    local z along the link (the frame after the joint rotations that precede it)."""
+    points, rotations = _frames(arm, q, want_rotations=True)
+    T = np.zeros((*points.shape[:-2], N_LINKS, 4, 4))
+    T[..., :3, :3] = rotations
+    T[..., :3, 3] = points[..., :-1, :]
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def tcp_frame(arm: ArmConfig, q: np.ndarray) -> np.ndarray:
+    """`T_world_tcp` `(..., 4, 4)`: the gripper link's orientation, placed at the TCP."""
+    points, rotations = _frames(arm, q, want_rotations=True)
+    T = np.zeros((*points.shape[:-2], 4, 4))
+    T[..., :3, :3] = rotations[..., -1, :, :]
+    T[..., :3, 3] = points[..., -1, :]
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def tcp_and_full_jacobian(arm: ArmConfig, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """TCP `(..., 3)` and d TCP / d q for each of the 20 joints `(..., 3, 20)` (ft/rad)."""
+    flat, batch = _flat(q)
+    ops = chain_ops(arm)
+    n = flat.shape[0]
+    if _kernels.AVAILABLE:
+        position = np.empty((n, 3))
+        jac = np.empty((n, 3, N_JOINTS))
+        _kernels.jacobian_kernel(
+            flat,
+            ops.table,
+            ops.z_top,
+            position,
+            jac,
+        )
+    else:
+        points, _, maybe_jac = _walk_numpy(ops, flat, False, True)
+        assert maybe_jac is not None
+        position, jac = points[:, -1], maybe_jac
+    return position.reshape(*batch, 3), jac.reshape(*batch, 3, N_JOINTS)
+
+
+# (20, 10): sums the columns of coupled joints into their independent positioning joint.
+_POSITIONING_SUM = np.zeros((N_JOINTS, N_POSITIONING))
+for _j, _i in enumerate(INDEPENDENT_OF_JOINT):
+    if _i < N_POSITIONING:
+        _POSITIONING_SUM[_j, _i] = 1.0
+_POSITIONING_SUM.flags.writeable = False
+
+
+def tcp_and_jacobian(arm: ArmConfig, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """TCP `(..., 3)` and d TCP / d (10 positioning joints) `(..., 3, 10)` (ft/rad).
+
+    A coupled input moves all its joints, so its column is the sum of theirs.
+    """
+    position, jac = tcp_and_full_jacobian(arm, q)
+    return position, jac @ _POSITIONING_SUM
+
+
+def jacobian(arm: ArmConfig, q: np.ndarray) -> np.ndarray:
+    """d TCP / d (10 positioning joints) `(..., 3, 10)` in ft/rad."""
+    return tcp_and_jacobian(arm, q)[1]
