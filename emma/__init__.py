@@ -25,6 +25,7 @@ from emma.model import (
     TankConfig,
     default_model,
 )
+from emma.table import Table, load_table
 
 __all__ = [
     "INDEPENDENT_JOINT_NAMES",
@@ -45,7 +46,9 @@ __all__ = [
     "ModelMismatchError",
     "NonFiniteError",
     "ShapeError",
+    "Table",
     "TableError",
     "TankConfig",
     "default_model",
+    "load_table",
 ]
