@@ -1,0 +1,98 @@
+"""Errors of the station (tables, jobs, control), each with the HTTP status the API maps it to.
+
+Robot errors (`emma.EmmaError`) come from the core; these describe the station's own rules.
+The messages say what was wrong and what is allowed: the API sends them as the `detail` of
+an RFC 9457 problem.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+
+class StationError(Exception):
+    """Base of the station's named errors. `status` is the HTTP status, `slug` the type."""
+
+    status: ClassVar[int] = 400
+    slug: ClassVar[str] = "station-error"
+    title: ClassVar[str] = "Station error"
+
+
+class InvalidTableNameError(StationError, ValueError):
+    """A table name with a path, a dot or a character outside [A-Za-z0-9_-]."""
+
+    status = 422
+    slug = "invalid-table-name"
+    title = "Invalid table name"
+
+
+class UnknownTableError(StationError, LookupError):
+    """No table of that name in the committed tables or the data folder."""
+
+    status = 404
+    slug = "unknown-table"
+    title = "Unknown table"
+
+
+class TableNameTakenError(StationError):
+    """A table (or a job that will write one) of that name exists already."""
+
+    status = 409
+    slug = "table-name-taken"
+    title = "Table name taken"
+
+
+class NotStoppedError(StationError):
+    """An action (activating a table) that needs the arm stopped and at rest."""
+
+    status = 409
+    slug = "arm-not-stopped"
+    title = "Arm not stopped"
+
+
+class OperatorHoldsControlError(StationError):
+    """A REST motion command while a browser operator holds control."""
+
+    status = 409
+    slug = "operator-holds-control"
+    title = "A browser operator holds control"
+
+
+class UnknownJobError(StationError, LookupError):
+    """No training job with that id."""
+
+    status = 404
+    slug = "unknown-job"
+    title = "Unknown training job"
+
+
+class JobQueueFullError(StationError):
+    """Every running slot is busy and the queue of waiting jobs is full."""
+
+    status = 409
+    slug = "job-queue-full"
+    title = "Job queue full"
+
+
+class JobFinishedError(StationError):
+    """Cancelling a job that has already finished."""
+
+    status = 409
+    slug = "job-finished"
+    title = "Job already finished"
+
+
+class GridTooLargeError(StationError, ValueError):
+    """A training grid with more nodes than the station allows."""
+
+    status = 422
+    slug = "grid-too-large"
+    title = "Grid too large"
+
+
+class InvalidJobError(StationError, ValueError):
+    """A training request the trainer cannot run (bad grid, profile or settings)."""
+
+    status = 422
+    slug = "invalid-training-job"
+    title = "Invalid training job"

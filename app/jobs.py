@@ -1,0 +1,472 @@
+"""Training jobs: records in SQLite, training in worker processes, progress and cancel.
+
+Policy (documented in docs/ARCHITECTURE.md, "Station"):
+
+- At most `settings.max_running_jobs` jobs train at once (default 1), each in its own
+  spawned process; further jobs wait in a FIFO queue of at most `settings.max_queued_jobs`;
+  beyond that, `submit` raises `JobQueueFullError` (HTTP 409).
+- A grid of more than `settings.max_grid_nodes` nodes raises `GridTooLargeError` (422).
+- Cancel: a queued job is cancelled at once; a running one is asked through the trainer's
+  `cancel()` poll (between passes) and terminated if it has not stopped within
+  `settings.cancel_grace_s`. Cancelling a finished job raises `JobFinishedError` (409),
+  except that cancelling a cancelled job is a no-op.
+- At start, records still `running` or `queued` (the previous server died) become
+  `interrupted`. Workers also stop themselves when their parent process disappears.
+- A finished job's table is written atomically by `emma.table.save_table` into
+  `<data>/tables/<name>.npz` and is then listed by the table registry.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import multiprocessing
+import os
+import queue
+import sqlite3
+import threading
+import time
+import uuid
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+from app.errors import (
+    GridTooLargeError,
+    InvalidJobError,
+    JobFinishedError,
+    JobQueueFullError,
+    TableNameTakenError,
+    UnknownJobError,
+)
+from app.tables import TableRegistry, check_table_name
+from app.worker import grid_from_spec, planned_node_count, run_training_job
+
+if TYPE_CHECKING:
+    from app.settings import Settings
+    from emma.model import Model
+
+JobStatus = Literal["queued", "running", "succeeded", "failed", "cancelled", "interrupted"]
+JOB_STATUSES: tuple[JobStatus, ...] = (
+    "queued",
+    "running",
+    "succeeded",
+    "failed",
+    "cancelled",
+    "interrupted",
+)
+ACTIVE_STATUSES: frozenset[str] = frozenset({"queued", "running"})
+FINISHED_STATUSES: frozenset[str] = frozenset(JOB_STATUSES) - ACTIVE_STATUSES
+
+
+@dataclass(frozen=True)
+class JobRecord:
+    """One training job as stored. Times are POSIX seconds; `spec` is the request as data."""
+
+    id: str
+    name: str
+    status: JobStatus
+    spec: dict[str, Any]
+    created_at: float
+    started_at: float | None = None
+    finished_at: float | None = None
+    progress: dict[str, Any] | None = None
+    table: str | None = None
+    error: str | None = None
+    cancel_requested: bool = False
+
+    @property
+    def finished(self) -> bool:
+        return self.status in FINISHED_STATUSES
+
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS jobs (
+    seq INTEGER PRIMARY KEY AUTOINCREMENT,
+    id TEXT NOT NULL UNIQUE,
+    name TEXT NOT NULL,
+    status TEXT NOT NULL,
+    spec TEXT NOT NULL,
+    created_at REAL NOT NULL,
+    started_at REAL,
+    finished_at REAL,
+    progress TEXT,
+    table_name TEXT,
+    error TEXT,
+    cancel_requested INTEGER NOT NULL DEFAULT 0
+)
+"""
+_COLUMNS = (
+    "id, name, status, spec, created_at, started_at, finished_at, progress, table_name, "
+    "error, cancel_requested"
+)
+
+
+class JobStore:
+    """Job records in one SQLite file (WAL journal), safe to use from several threads."""
+
+    def __init__(self, path: Path) -> None:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.path = path
+        self._lock = threading.Lock()
+        self._db = sqlite3.connect(path, check_same_thread=False, isolation_level=None)
+        self._db.execute("PRAGMA journal_mode=WAL")
+        self._db.execute("PRAGMA synchronous=NORMAL")
+        self._db.execute("PRAGMA busy_timeout=5000")
+        self._db.execute(_SCHEMA)
+
+    def close(self) -> None:
+        with self._lock:
+            self._db.close()
+
+    def insert(self, record: JobRecord) -> None:
+        with self._lock:
+            self._db.execute(
+                f"INSERT INTO jobs ({_COLUMNS}) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                _row(record),
+            )
+
+    def update(self, record: JobRecord) -> None:
+        with self._lock:
+            self._db.execute(
+                "UPDATE jobs SET name=?, status=?, spec=?, created_at=?, started_at=?, "
+                "finished_at=?, progress=?, table_name=?, error=?, cancel_requested=? "
+                "WHERE id=?",
+                (*_row(record)[1:], record.id),
+            )
+
+    def get(self, job_id: str) -> JobRecord | None:
+        with self._lock:
+            row = self._db.execute(f"SELECT {_COLUMNS} FROM jobs WHERE id=?", (job_id,)).fetchone()
+        return None if row is None else _record(row)
+
+    def records(self, *, status: str | None = None, limit: int = 100) -> list[JobRecord]:
+        """Newest first."""
+        query = f"SELECT {_COLUMNS} FROM jobs"
+        args: tuple[Any, ...] = ()
+        if status is not None:
+            query += " WHERE status=?"
+            args = (status,)
+        query += " ORDER BY seq DESC LIMIT ?"
+        with self._lock:
+            rows = self._db.execute(query, (*args, limit)).fetchall()
+        return [_record(row) for row in rows]
+
+    def mark_interrupted(self, message: str) -> list[str]:
+        """Every queued or running record becomes interrupted; returns their ids."""
+        now = time.time()
+        with self._lock:
+            rows = self._db.execute(
+                "SELECT id FROM jobs WHERE status IN ('queued', 'running')"
+            ).fetchall()
+            self._db.execute(
+                "UPDATE jobs SET status='interrupted', finished_at=?, error=? "
+                "WHERE status IN ('queued', 'running')",
+                (now, message),
+            )
+        return [row[0] for row in rows]
+
+
+def _row(record: JobRecord) -> tuple[Any, ...]:
+    return (
+        record.id,
+        record.name,
+        record.status,
+        json.dumps(record.spec),
+        record.created_at,
+        record.started_at,
+        record.finished_at,
+        None if record.progress is None else json.dumps(record.progress),
+        record.table,
+        record.error,
+        int(record.cancel_requested),
+    )
+
+
+def _record(row: tuple[Any, ...]) -> JobRecord:
+    return JobRecord(
+        id=row[0],
+        name=row[1],
+        status=row[2],
+        spec=json.loads(row[3]),
+        created_at=row[4],
+        started_at=row[5],
+        finished_at=row[6],
+        progress=None if row[7] is None else json.loads(row[7]),
+        table=row[8],
+        error=row[9],
+        cancel_requested=bool(row[10]),
+    )
+
+
+@dataclass
+class _Worker:
+    """A running job's process and the channels to it."""
+
+    process: Any
+    events: Any
+    cancel: Any
+    cancel_deadline: float | None = None
+    monitor: threading.Thread | None = field(default=None, repr=False)
+
+
+JobListener = Callable[[JobRecord], None]
+
+
+class JobRunner:
+    """Queues training jobs, runs them in worker processes and records every change.
+
+    model: the running model (sent to the workers); tables: where results are written.
+    """
+
+    def __init__(self, settings: Settings, *, model: Model, tables: TableRegistry) -> None:
+        self.settings = settings
+        self.model = model
+        self.tables = tables
+        self.store = JobStore(settings.jobs_db)
+        self._context = multiprocessing.get_context("spawn")
+        self._lock = threading.RLock()
+        self._workers: dict[str, _Worker] = {}
+        self._listeners: list[JobListener] = []
+        self._closed = False
+        self.interrupted_at_start = self.store.mark_interrupted(
+            "the server stopped while this job was queued or running"
+        )
+
+    # ------------------------------------------------------------------ queries
+
+    def get(self, job_id: str) -> JobRecord:
+        record = self.store.get(job_id)
+        if record is None:
+            raise UnknownJobError(f"no training job with id {job_id!r}")
+        return record
+
+    def records(self, *, status: str | None = None, limit: int = 100) -> list[JobRecord]:
+        return self.store.records(status=status, limit=limit)
+
+    def subscribe(self, listener: JobListener) -> Callable[[], None]:
+        """Call `listener(record)` on every change of any job (from runner threads)."""
+        with self._lock:
+            self._listeners.append(listener)
+
+        def unsubscribe() -> None:
+            with self._lock:
+                if listener in self._listeners:
+                    self._listeners.remove(listener)
+
+        return unsubscribe
+
+    # ------------------------------------------------------------------ commands
+
+    def validate(self, spec: dict[str, Any]) -> None:
+        """Check a job spec without queueing it; raises the named error that says why not."""
+        check_table_name(spec["name"])
+        try:
+            nodes = planned_node_count(spec["grid"])
+        except (KeyError, TypeError, ValueError, ZeroDivisionError) as error:
+            raise InvalidJobError(f"grid spec is incomplete or invalid: {error}") from None
+        if nodes > self.settings.max_grid_nodes:
+            raise GridTooLargeError(
+                f"the grid has {nodes} nodes; this station trains at most "
+                f"{self.settings.max_grid_nodes} (use a larger spacing_ft or smaller ranges)"
+            )
+        from emma.errors import EmmaError
+
+        try:
+            grid = grid_from_spec(self.model, spec["grid"])
+            _check_trainer_inputs(spec)
+        except (EmmaError, ValueError, TypeError, KeyError) as error:
+            raise InvalidJobError(str(error)) from None
+        if grid.n_inside == 0:
+            raise InvalidJobError("the grid has no node inside the tank; move its ranges")
+
+    def submit(self, spec: dict[str, Any]) -> JobRecord:
+        """Queue a job (and start it if a slot is free). Returns its record."""
+        self.validate(spec)
+        with self._lock:
+            if self._closed:
+                raise JobQueueFullError("the station is shutting down; no new jobs")
+            name = spec["name"]
+            self.tables.new_table_path(name)  # raises if the table exists
+            active = [r for r in self.store.records(limit=10_000) if r.status in ACTIVE_STATUSES]
+            if any(r.name == name for r in active):
+                raise TableNameTakenError(
+                    f"a queued or running job will write table {name!r}; choose another name"
+                )
+            queued = sum(r.status == "queued" for r in active)
+            running = len(self._workers)
+            if running >= self.settings.max_running_jobs and (
+                queued >= self.settings.max_queued_jobs
+            ):
+                raise JobQueueFullError(
+                    f"{running} job(s) running and {queued} queued, the most this station "
+                    f"allows ({self.settings.max_running_jobs} running, "
+                    f"{self.settings.max_queued_jobs} queued); try again later"
+                )
+            record = JobRecord(
+                id=uuid.uuid4().hex, name=name, status="queued", spec=spec, created_at=time.time()
+            )
+            self.store.insert(record)
+        self._notify(record)
+        self._dispatch()
+        return self.get(record.id)
+
+    def cancel(self, job_id: str) -> JobRecord:
+        """Cancel a queued or running job; see the module docstring for the rules."""
+        with self._lock:
+            record = self.get(job_id)
+            if record.status == "cancelled":
+                return record
+            if record.finished:
+                raise JobFinishedError(
+                    f"job {job_id} has already finished ({record.status}); only queued or "
+                    "running jobs can be cancelled"
+                )
+            worker = self._workers.get(job_id)
+            if worker is None:
+                record = replace(
+                    record,
+                    status="cancelled",
+                    cancel_requested=True,
+                    finished_at=time.time(),
+                    error="cancelled before it started",
+                )
+                self.store.update(record)
+            else:
+                worker.cancel.set()
+                worker.cancel_deadline = time.monotonic() + self.settings.cancel_grace_s
+                record = replace(record, cancel_requested=True)
+                self.store.update(record)
+        self._notify(record)
+        return record
+
+    def close(self, *, timeout_s: float | None = None) -> None:
+        """Cancel every queued and running job (recorded as cancelled) and wait for them."""
+        with self._lock:
+            self._closed = True
+            pending = [r for r in self.store.records(limit=10_000) if r.status in ACTIVE_STATUSES]
+        for record in pending:
+            with contextlib.suppress(JobFinishedError, UnknownJobError):
+                self.cancel(record.id)
+        deadline = time.monotonic() + (
+            self.settings.cancel_grace_s + 2.0 if timeout_s is None else timeout_s
+        )
+        for worker in list(self._workers.values()):
+            if worker.monitor is not None:
+                worker.monitor.join(max(0.0, deadline - time.monotonic()))
+        for worker in list(self._workers.values()):
+            if worker.process.is_alive():
+                worker.process.terminate()
+            if worker.monitor is not None:
+                worker.monitor.join(2.0)
+        self.store.close()
+
+    @property
+    def running_count(self) -> int:
+        with self._lock:
+            return len(self._workers)
+
+    # ------------------------------------------------------------------ internals
+
+    def _notify(self, record: JobRecord) -> None:
+        with self._lock:
+            listeners = list(self._listeners)
+        for listener in listeners:
+            # A listener's bug must not stop the runner.
+            with contextlib.suppress(Exception):
+                listener(record)
+
+    def _dispatch(self) -> None:
+        """Start queued jobs, oldest first, while slots are free."""
+        started: list[JobRecord] = []
+        with self._lock:
+            if self._closed:
+                return
+            queued = [r for r in reversed(self.store.records(status="queued", limit=10_000))]
+            for record in queued:
+                if len(self._workers) >= self.settings.max_running_jobs:
+                    break
+                started.append(self._start(record))
+        for record in started:
+            self._notify(record)
+
+    def _start(self, record: JobRecord) -> JobRecord:
+        path = self.tables.trained_dir / f"{record.name}.npz"
+        events = self._context.Queue()
+        cancel = self._context.Event()
+        process = self._context.Process(
+            target=run_training_job,
+            args=(self.model, record.spec, str(path), events, cancel, os.getpid()),
+            name=f"emma-train-{record.name}",
+            daemon=True,
+        )
+        process.start()
+        worker = _Worker(process=process, events=events, cancel=cancel)
+        self._workers[record.id] = worker
+        record = replace(record, status="running", started_at=time.time())
+        self.store.update(record)
+        worker.monitor = threading.Thread(
+            target=self._monitor, args=(record.id, worker), name=f"emma-job-{record.id[:8]}"
+        )
+        worker.monitor.daemon = True
+        worker.monitor.start()
+        return record
+
+    def _monitor(self, job_id: str, worker: _Worker) -> None:
+        """Follow one worker until it ends; record progress and the outcome."""
+        outcome: tuple[str, dict[str, Any]] | None = None
+        while outcome is None:
+            try:
+                kind, payload = worker.events.get(timeout=0.1)
+            except queue.Empty:
+                if worker.cancel_deadline is not None and time.monotonic() > worker.cancel_deadline:
+                    worker.process.terminate()
+                    outcome = ("cancelled", {"message": "terminated after the cancel grace"})
+                elif not worker.process.is_alive():
+                    # One more look: the last message may still be in the pipe.
+                    try:
+                        kind, payload = worker.events.get(timeout=0.5)
+                    except queue.Empty:
+                        code = worker.process.exitcode
+                        outcome = (
+                            ("cancelled", {"message": "cancelled"})
+                            if worker.cancel.is_set()
+                            else ("failed", {"message": f"the worker exited with code {code}"})
+                        )
+                        break
+                else:
+                    continue
+            if outcome is not None:
+                break
+            if kind == "progress":
+                record = replace(self.get(job_id), progress=payload)
+                self.store.update(record)
+                self._notify(record)
+            else:
+                outcome = (kind, payload)
+        worker.process.join(5.0)
+        kind, payload = outcome
+        record = self.get(job_id)
+        now = time.time()
+        if kind == "succeeded":
+            record = replace(record, status="succeeded", finished_at=now, table=record.name)
+        elif kind == "cancelled":
+            record = replace(
+                record, status="cancelled", finished_at=now, error=payload.get("message")
+            )
+        else:
+            record = replace(record, status="failed", finished_at=now, error=payload.get("message"))
+        with self._lock:
+            self._workers.pop(job_id, None)
+            self.store.update(record)
+        self._notify(record)
+        self._dispatch()
+
+
+def _check_trainer_inputs(spec: dict[str, Any]) -> None:
+    """Raise if the trainer would refuse the spec's settings or profile."""
+    from emma.trainer import TrainerSettings
+
+    TrainerSettings.from_dict(spec.get("settings") or {})

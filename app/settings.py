@@ -1,0 +1,93 @@
+"""The station's settings: one typed, frozen object built when the app starts.
+
+Every field can be set by an environment variable `EMMA_<FIELD>` (for example `EMMA_API_KEY`,
+`EMMA_HOST`, `EMMA_PORT`, `EMMA_UI_PORT`, `EMMA_TABLE`, `EMMA_DATA`,
+`EMMA_MAX_RUNNING_JOBS`, `EMMA_MAX_GRID_NODES`); keyword arguments win over the environment,
+so tests and `emma serve` flags override both. Nothing is built at import time: call
+`load_settings()` (or `Settings(...)`) where the app starts.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+from pathlib import Path
+from typing import Any
+
+from pydantic import Field, SecretStr, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+# The committed tables live next to the packages, so a fresh clone finds them from any folder.
+COMMITTED_TABLES_DIR = Path(__file__).resolve().parent.parent / "tables"
+
+
+def is_loopback(host: str) -> bool:
+    """True when `host` only accepts connections from this machine."""
+    if host.lower() == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        # A host name other than localhost may resolve to anything: treat it as exposed.
+        return False
+
+
+class Settings(BaseSettings):
+    """Settings of one station process (API, UI, job runner). Frozen once built."""
+
+    model_config = SettingsConfigDict(env_prefix="EMMA_", frozen=True, extra="forbid")
+
+    api_key: SecretStr | None = Field(
+        default=None, description="Key that write routes require in `X-API-Key`; none = open."
+    )
+    host: str = Field(default="127.0.0.1", description="Address the API and the UI bind.")
+    port: int = Field(default=8000, ge=0, le=65535, description="API port (0 = any free).")
+    ui_port: int = Field(default=8080, ge=0, le=65535, description="viser UI port.")
+    ui: bool = Field(default=True, description="Start the viser 3-D UI with `emma serve`.")
+    table: str = Field(default="default", description="Table activated at start.")
+    data: Path = Field(
+        default=Path("data"), description="Folder for the job database and trained tables."
+    )
+    tables_dir: Path = Field(
+        default=COMMITTED_TABLES_DIR, description="Folder of the committed (read-only) tables."
+    )
+    rate_hz: float = Field(default=50.0, gt=0.0, le=1000.0, description="Controller rate.")
+    max_running_jobs: int = Field(
+        default=1, ge=1, le=64, description="Training jobs that run at once; others queue."
+    )
+    max_queued_jobs: int = Field(
+        default=8, ge=0, le=1000, description="Jobs that may wait; beyond that, 409."
+    )
+    max_grid_nodes: int = Field(
+        default=5000, ge=1, le=1_000_000, description="Largest grid a training job may have."
+    )
+    cancel_grace_s: float = Field(
+        default=10.0,
+        gt=0.0,
+        description="How long a cancelled worker may take to stop before it is terminated.",
+    )
+
+    @model_validator(mode="after")
+    def _refuse_open_exposed_bind(self) -> Settings:
+        if not is_loopback(self.host) and self.api_key is None:
+            raise ValueError(
+                f"host {self.host!r} is not a loopback address: binding it needs an API key "
+                "(--api-key or EMMA_API_KEY), or bind 127.0.0.1"
+            )
+        if self.api_key is not None and not self.api_key.get_secret_value():
+            raise ValueError("api_key must not be empty; leave it unset for no key")
+        return self
+
+    @property
+    def data_tables_dir(self) -> Path:
+        """Where finished training jobs write their tables."""
+        return self.data / "tables"
+
+    @property
+    def jobs_db(self) -> Path:
+        """The SQLite file of the job records."""
+        return self.data / "jobs.sqlite3"
+
+
+def load_settings(**overrides: Any) -> Settings:
+    """Settings from the environment, with `overrides` (None values ignored) on top."""
+    return Settings(**{key: value for key, value in overrides.items() if value is not None})

@@ -1,0 +1,259 @@
+"""The table registry: the committed tables and the trained ones in the data folder.
+
+A table is known by its name, the file stem. Names are plain words (`[A-Za-z0-9_-]`,
+at most 64 characters): a name with a path, a dot or anything else is refused before any
+file is touched. Committed tables (`tables/`) are read-only; trained tables go to
+`<data>/tables/`. A trained table may not take a committed table's name.
+"""
+
+from __future__ import annotations
+
+import io
+import re
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+
+from app.errors import InvalidTableNameError, TableNameTakenError, UnknownTableError
+
+if TYPE_CHECKING:
+    from emma.model import Model
+    from emma.table import Table
+
+TABLE_NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$"
+_NAME = re.compile(TABLE_NAME_PATTERN)
+TABLE_SUFFIX = ".npz"
+
+TableSource = Literal["committed", "trained"]
+
+
+def check_table_name(name: str) -> str:
+    """`name` if it is a plain table name; else `InvalidTableNameError` saying what is allowed."""
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
+        raise InvalidTableNameError(
+            f"table name {name!r} is not allowed: use 1 to 64 letters, digits, '_' or '-', "
+            "starting with a letter or digit (no paths, dots or spaces)"
+        )
+    return name
+
+
+@dataclass(frozen=True)
+class TableEntry:
+    """A table file the registry knows: its name, where it is, and where it came from."""
+
+    name: str
+    path: Path
+    source: TableSource
+
+
+@dataclass(frozen=True)
+class TableSummary:
+    """Figures of one table for lists and the API (feet, degrees)."""
+
+    name: str
+    source: TableSource
+    grid: dict[str, Any]
+    n_nodes: int
+    n_reached: int
+    n_unreachable: int
+    max_error_ft: float | None
+    mean_error_ft: float | None
+    max_penalty: float | None
+    mean_penalty: float | None
+    meta: dict[str, Any]
+
+
+class TableRegistry:
+    """Lists, loads (cached) and plots the tables of the committed and the data folders.
+
+    committed_dir: read-only folder of committed tables (`tables/`).
+    trained_dir: folder where training jobs write (`<data>/tables/`), created on demand.
+    """
+
+    def __init__(self, model: Model, *, committed_dir: Path, trained_dir: Path) -> None:
+        self.model = model
+        self.committed_dir = Path(committed_dir)
+        self.trained_dir = Path(trained_dir)
+        self._lock = threading.Lock()
+        # (path, mtime_ns, size) -> loaded table / rendered plot
+        self._tables: dict[Path, tuple[tuple[int, int], Table]] = {}
+        self._plots: dict[Path, tuple[tuple[int, int], bytes]] = {}
+
+    # ------------------------------------------------------------------ listing
+
+    def entries(self) -> list[TableEntry]:
+        """Every table, committed first, each group sorted by name."""
+        found: dict[str, TableEntry] = {}
+        for folder, source in ((self.committed_dir, "committed"), (self.trained_dir, "trained")):
+            if not folder.is_dir():
+                continue
+            for path in sorted(folder.glob(f"*{TABLE_SUFFIX}")):
+                name = path.name[: -len(TABLE_SUFFIX)]
+                if _NAME.fullmatch(name) and name not in found:
+                    found[name] = TableEntry(name, path, source)  # type: ignore[arg-type]
+        return list(found.values())
+
+    def entry(self, name: str) -> TableEntry:
+        """The table called `name`; `InvalidTableNameError` or `UnknownTableError`."""
+        check_table_name(name)
+        for entry in self.entries():
+            if entry.name == name:
+                return entry
+        known = ", ".join(e.name for e in self.entries()) or "none"
+        raise UnknownTableError(f"no table named {name!r}; known tables: {known}")
+
+    def exists(self, name: str) -> bool:
+        check_table_name(name)
+        return any(entry.name == name for entry in self.entries())
+
+    def new_table_path(self, name: str) -> Path:
+        """Where a training job writes table `name`; `TableNameTakenError` if it exists."""
+        check_table_name(name)
+        if self.exists(name):
+            raise TableNameTakenError(f"a table named {name!r} exists already; choose another name")
+        return self.trained_dir / f"{name}{TABLE_SUFFIX}"
+
+    # ------------------------------------------------------------------ loading
+
+    def load(self, name: str) -> Table:
+        """The table called `name`, loaded and checked against the running model (cached).
+
+        Raises `emma.TableError` (or `ModelMismatchError`) for a file that cannot be used.
+        """
+        from emma.table import load_table
+
+        entry = self.entry(name)
+        stamp = _stamp(entry.path)
+        with self._lock:
+            cached = self._tables.get(entry.path)
+            if cached is not None and cached[0] == stamp:
+                return cached[1]
+        table = load_table(entry.path, self.model)
+        with self._lock:
+            self._tables[entry.path] = (stamp, table)
+        return table
+
+    def summary(self, name: str) -> TableSummary:
+        """Counts and figures of table `name`."""
+        entry = self.entry(name)
+        table = self.load(name)
+        return summarise(entry, table)
+
+    def plot_png(self, name: str) -> bytes:
+        """A PNG of the table's TCP error, neighbour penalty and reachability maps (cached)."""
+        entry = self.entry(name)
+        table = self.load(name)
+        stamp = _stamp(entry.path)
+        with self._lock:
+            cached = self._plots.get(entry.path)
+            if cached is not None and cached[0] == stamp:
+                return cached[1]
+        png = render_table_png(table, title=name)
+        with self._lock:
+            self._plots[entry.path] = (stamp, png)
+        return png
+
+
+def _stamp(path: Path) -> tuple[int, int]:
+    stat = path.stat()
+    return (stat.st_mtime_ns, stat.st_size)
+
+
+def _finite_stat(values: np.ndarray, mask: np.ndarray, how: str) -> float | None:
+    chosen = np.asarray(values, dtype=float)[mask]
+    chosen = chosen[np.isfinite(chosen)]
+    if chosen.size == 0:
+        return None
+    return float(chosen.max() if how == "max" else chosen.mean())
+
+
+def summarise(entry: TableEntry, table: Table) -> TableSummary:
+    """The figures of a loaded table for the API."""
+    inside = np.asarray(table.grid.inside, dtype=bool)
+    reached = np.asarray(table.reached, dtype=bool) & inside
+    return TableSummary(
+        name=entry.name,
+        source=entry.source,
+        grid=table.grid.describe(),
+        n_nodes=int(inside.sum()),
+        n_reached=int(reached.sum()),
+        n_unreachable=int((inside & ~reached).sum()),
+        max_error_ft=_finite_stat(table.error_ft, reached, "max"),
+        mean_error_ft=_finite_stat(table.error_ft, reached, "mean"),
+        max_penalty=_finite_stat(table.penalty, reached, "max"),
+        mean_penalty=_finite_stat(table.penalty, reached, "mean"),
+        meta=_plain(dict(table.meta)),
+    )
+
+
+def _plain(value: Any) -> Any:
+    """Metadata as JSON-ready data (mappings, sequences, numbers, strings)."""
+    if isinstance(value, dict) or hasattr(value, "items"):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
+def render_table_png(table: Table, *, title: str) -> bytes:
+    """Three maps side by side: TCP error (in), neighbour penalty, reached (PNG bytes).
+
+    A plane table is drawn over (x, z); a volume table shows its middle y slice.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    grid = table.grid
+    inside = np.asarray(grid.inside, dtype=bool)
+    reached = np.asarray(table.reached, dtype=bool) & inside
+    error_in = np.where(reached, np.asarray(table.error_ft, dtype=float) * 12.0, np.nan)
+    penalty = np.where(reached, np.asarray(table.penalty, dtype=float), np.nan)
+    reach = np.where(inside, reached.astype(float), np.nan)
+    axes = grid.axes
+    if grid.ndim == 3:
+        middle = grid.shape[1] // 2
+        error_in, penalty, reach = (a[:, middle, :] for a in (error_in, penalty, reach))
+        horizontal, vertical = axes[0], axes[2]
+    else:
+        horizontal, vertical = axes[0], axes[1]
+    extent = _extent(horizontal, vertical)
+
+    figure = Figure(figsize=(12, 4.2), dpi=80, layout="constrained")
+    panels = figure.subplots(1, 3)
+    maps = (
+        (error_in, "TCP error (in)", "viridis"),
+        (penalty, "neighbour penalty (rad)", "magma"),
+        (reach, "reached (1) / unreachable (0)", "RdYlGn"),
+    )
+    for panel, (values, label, cmap) in zip(panels, maps, strict=True):
+        image = panel.imshow(
+            values.T, origin="lower", extent=extent, cmap=cmap, aspect="equal",
+            interpolation="nearest",
+        )  # fmt: skip
+        panel.set_title(label)
+        panel.set_xlabel("r (ft)")
+        panel.set_ylabel("z (ft)")
+        figure.colorbar(image, ax=panel, shrink=0.8)
+    figure.suptitle(f"table {title}")
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png")
+    return buffer.getvalue()
+
+
+def _extent(horizontal: np.ndarray, vertical: np.ndarray) -> tuple[float, float, float, float]:
+    def edges(axis: np.ndarray) -> tuple[float, float]:
+        half = float(np.diff(axis).mean()) / 2 if axis.size > 1 else 0.5
+        return float(axis[0]) - half, float(axis[-1]) + half
+
+    return (*edges(horizontal), *edges(vertical))
