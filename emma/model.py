@@ -105,6 +105,23 @@ LINK_NAMES: tuple[str, ...] = (
 )
 """Link k runs from chain point k to chain point k + 1."""
 
+CHAIN_POINT_NAMES: tuple[str, ...] = (
+    "actuation_package",
+    "mast_end",
+    "stage1_end",
+    "stage2_end",
+    "stage3_end",
+    "stage4_seg1_end",
+    "stage4_seg2_end",
+    "stage4_seg3_end",
+    "stage5_seg1_end",
+    "stage5_seg2_end",
+    "stage5_seg3_end",
+    "wrist_end",
+    "tcp",
+)
+"""The 13 chain points, in the order of `chain_points` (and of `fk_vectors.json`)."""
+
 # Independent joint -> the first of the 20 joints it drives (used to read limits and reduce).
 FIRST_JOINT_OF_INDEPENDENT: tuple[int, ...] = tuple(
     INDEPENDENT_OF_JOINT.index(i) for i in range(N_INDEPENDENT)
