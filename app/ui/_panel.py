@@ -1,0 +1,272 @@
+"""One browser's control panel: mode, e-stop, speed, joint sliders, read-outs, tables, jobs.
+
+Each browser gets its own panel (`client.gui`), so a watcher's controls can be disabled
+while the operator's are live. The panel only turns clicks into `Commands` calls and
+draws `StationView`s; who may command is decided by `Commands` (the station's rules).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, Protocol
+
+import numpy as np
+import viser
+
+from app.ui._view import MODES, Mode, StationView, format_length, format_point
+from emma.model import INDEPENDENT_JOINT_NAMES, Model
+
+ESTOP_LABEL = "E-STOP"
+RESET_LABEL = "Reset e-stop"
+TAKE_LABEL = "Take control"
+RELEASE_LABEL = "Release control"
+MODE_LABEL = "Mode"
+SPEED_LABEL = "Speed scale"
+NODE_COLOR_LABEL = "Colour nodes by"
+SHOW_NODES_LABEL = "Show grid nodes"
+TABLE_PICK_LABEL = "Table"
+ACTIVATE_LABEL = "Activate table"
+TRAIN_LABEL = "Start training"
+
+
+class Commands(Protocol):
+    """What a panel asks of the station, on behalf of one browser (`client_id`).
+
+    Each returns None when done, or a sentence that says why not (shown to the user).
+    """
+
+    def take_control(self, client_id: int) -> str | None: ...
+    def release_control(self, client_id: int) -> str | None: ...
+    def set_mode(self, client_id: int, mode: Mode) -> str | None: ...
+    def estop(self, client_id: int) -> str | None: ...
+    def reset(self, client_id: int) -> str | None: ...
+    def set_speed_scale(self, client_id: int, scale: float) -> str | None: ...
+    def set_joint_target(self, client_id: int, joint: int, angle_deg: float) -> str | None: ...
+    def activate_table(self, client_id: int, name: str) -> str | None: ...
+    def start_training(self, client_id: int, spec: dict[str, Any]) -> str | None: ...
+    def set_node_view(self, *, visible: bool, coloring: str) -> None: ...
+
+
+def joint_label(index: int) -> str:
+    """The slider label of independent joint `index`: its name and unit."""
+    return f"{INDEPENDENT_JOINT_NAMES[index]} (deg)"
+
+
+class OperatorPanel:
+    """The GUI of one browser. `refresh(view)` redraws it; only changes are sent."""
+
+    def __init__(self, client: viser.ClientHandle, model: Model, commands: Commands) -> None:
+        self._client = client
+        self._commands = commands
+        self._is_holder = False
+        self._last_mode: Mode | None = None
+        gui = client.gui
+
+        self.status = gui.add_html("", order=0)
+        with gui.add_folder("Control", order=1):
+            self.control_text = gui.add_markdown("")
+            self.take = gui.add_button(TAKE_LABEL, icon=viser.Icon.HAND_STOP)
+            self.release = gui.add_button(RELEASE_LABEL, visible=False)
+            self.estop = gui.add_button(
+                ESTOP_LABEL, color="red", icon=viser.Icon.ALERT_OCTAGON, hint="Latched stop"
+            )
+            self.reset = gui.add_button(RESET_LABEL, disabled=True)
+            self.mode = gui.add_dropdown(MODE_LABEL, MODES, initial_value="stopped")
+            self.speed = gui.add_slider(
+                SPEED_LABEL, min=0.05, max=1.0, step=0.05, initial_value=1.0
+            )
+        with gui.add_folder("Read-outs", order=2):
+            self.readout = gui.add_markdown("")
+        with gui.add_folder("Joints", order=3):
+            self.joints: list[viser.GuiSliderHandle[float]] = []
+            lower = np.degrees(model.independent_lower)
+            upper = np.degrees(model.independent_upper)
+            for i in range(len(INDEPENDENT_JOINT_NAMES)):
+                slider = gui.add_slider(
+                    joint_label(i),
+                    min=float(round(lower[i], 3)),
+                    max=float(round(upper[i], 3)),
+                    step=0.1,
+                    initial_value=float(np.clip(0.0, lower[i], upper[i])),
+                    disabled=True,
+                    hint=f"{lower[i]:.1f} .. {upper[i]:.1f} deg",
+                )
+                slider.on_update(self._joint_callback(i))
+                self.joints.append(slider)
+        with gui.add_folder("Workspace", order=4, expand_by_default=False):
+            self.table_text = gui.add_markdown("")
+            self.table_pick = gui.add_dropdown(TABLE_PICK_LABEL, ("",), disabled=True)
+            self.activate = gui.add_button(ACTIVATE_LABEL, disabled=True)
+            self.show_nodes = gui.add_checkbox(SHOW_NODES_LABEL, initial_value=True)
+            self.node_color = gui.add_dropdown(
+                NODE_COLOR_LABEL, ("error", "penalty"), initial_value="error"
+            )
+        self._training = gui.add_folder("Training", order=5, expand_by_default=False)
+        with self._training:
+            self.train_name = gui.add_text("New table name", initial_value="trained-1")
+            self.train_kind = gui.add_dropdown("Grid", ("plane", "dome"), initial_value="plane")
+            self.train_spacing = gui.add_number(
+                "Spacing (ft)", initial_value=4.0, min=0.5, step=0.5
+            )
+            self.train_seed = gui.add_number("Seed", initial_value=0, min=0, step=1)
+            self.train = gui.add_button(TRAIN_LABEL, disabled=True)
+            self.jobs_text = gui.add_markdown("")
+            self._job_bars: dict[str, Any] = {}
+
+        self.take.on_click(self._clicked(lambda c: commands.take_control(c)))
+        self.release.on_click(self._clicked(lambda c: commands.release_control(c)))
+        self.estop.on_click(self._clicked(lambda c: commands.estop(c)))
+        self.reset.on_click(self._clicked(lambda c: commands.reset(c)))
+        self.activate.on_click(
+            self._clicked(lambda c: commands.activate_table(c, self.table_pick.value))
+        )
+        self.train.on_click(self._clicked(lambda c: commands.start_training(c, self._job_spec())))
+        self.mode.on_update(self._changed(lambda c, h: commands.set_mode(c, h.value)))
+        self.speed.on_update(self._changed(lambda c, h: commands.set_speed_scale(c, h.value)))
+        self.show_nodes.on_update(self._changed(lambda c, h: self._node_view()))
+        self.node_color.on_update(self._changed(lambda c, h: self._node_view()))
+
+    # ------------------------------------------------------------------ callbacks
+
+    def say(self, message: str | None) -> None:
+        """Tell this browser why something was not done (a notification)."""
+        if message:
+            self._client.add_notification("Not done", message, color="red", auto_close_seconds=6.0)
+
+    def _clicked(self, action: Callable[[int], str | None]) -> Callable[[viser.GuiEvent], None]:
+        def callback(event: viser.GuiEvent) -> None:
+            if event.client is not None:
+                self.say(action(event.client.client_id))
+
+        return callback
+
+    def _changed(
+        self, action: Callable[[int, Any], str | None]
+    ) -> Callable[[viser.GuiEvent], None]:
+        # Events without a client are the panel's own refreshes: not commands.
+        def callback(event: viser.GuiEvent) -> None:
+            if event.client is not None:
+                self.say(action(event.client.client_id, event.target))
+
+        return callback
+
+    def _joint_callback(self, joint: int) -> Callable[[viser.GuiEvent], None]:
+        return self._changed(lambda c, h: self._commands.set_joint_target(c, joint, float(h.value)))
+
+    def _node_view(self) -> None:
+        self._commands.set_node_view(
+            visible=bool(self.show_nodes.value), coloring=str(self.node_color.value)
+        )
+        return None
+
+    def _job_spec(self) -> dict[str, Any]:
+        spacing = float(self.train_spacing.value)
+        grid: dict[str, Any] = {"kind": self.train_kind.value, "spacing_ft": spacing}
+        if self.train_kind.value == "plane":
+            grid.update({"x_range_ft": [4.0, 32.0], "z_range_ft": [2.0, 26.0]})
+        return {
+            "name": self.train_name.value.strip(),
+            "grid": grid,
+            "seed": int(self.train_seed.value),
+        }
+
+    # ------------------------------------------------------------------ drawing
+
+    def refresh(self, view: StationView, *, is_holder: bool) -> None:
+        """Draw `view`; `is_holder`: this browser holds control (its controls are live)."""
+        self._is_holder = is_holder
+        self.status.content = _status_html(view, is_holder=is_holder)
+        if is_holder:
+            control = "**You hold control.** Other browsers watch."
+        elif view.holder is None:
+            control = "Nobody holds control: take it to command the arm."
+        else:
+            control = (
+                f"**Watching.** Browser `{view.holder}` holds control; it must release it "
+                "(or disconnect) before you can take it. The e-stop works from here."
+            )
+        self.control_text.content = control
+        self.take.visible = not is_holder
+        self.take.disabled = view.holder is not None and not is_holder
+        self.release.visible = is_holder
+        live = is_holder
+        self.mode.disabled = not live
+        self.speed.disabled = not live
+        self.reset.disabled = not (live and view.estopped)
+        _assign(self.mode, view.mode)
+        _assign(self.speed, float(round(view.speed_scale, 2)))
+        teleop = view.mode == "teleop"
+        for i, slider in enumerate(self.joints):
+            slider.disabled = not (live and teleop)
+            value = float(np.clip(round(float(view.q11_deg[i]), 1), slider.min, slider.max))
+            # The operator's own slider is theirs while they drag it in teleop.
+            if not (live and teleop and self._last_mode == "teleop"):
+                _assign(slider, value)
+        self._last_mode = view.mode
+        self.readout.content = _readout_markdown(view)
+
+        stopped = view.mode == "stopped"
+        self.table_text.content = f"Active table: **{view.table_name}**" + (
+            "" if stopped else "  \nSet the mode to *stopped* to change it."
+        )
+        names = view.table_names or (view.table_name,)
+        if tuple(self.table_pick.options) != names:
+            self.table_pick.options = names
+        self.table_pick.disabled = not (live and stopped)
+        self.activate.disabled = not (live and stopped)
+        self.train.disabled = not live
+        self._draw_jobs(view)
+
+    def _draw_jobs(self, view: StationView) -> None:
+        ids = {job.id for job in view.jobs}
+        for job_id in list(self._job_bars):
+            if job_id not in ids:
+                self._job_bars.pop(job_id).remove()
+        lines = []
+        for job in view.jobs:
+            lines.append(f"- `{job.name}`: {job.text}")
+            bar = self._job_bars.get(job.id)
+            if bar is None:
+                with self._training:
+                    bar = self._client.gui.add_progress_bar(0.0, animated=True)
+                self._job_bars[job.id] = bar
+            _assign(bar, round(100.0 * job.fraction, 1))
+        self.jobs_text.content = "\n".join(lines) if lines else "No job running."
+
+
+def _assign(handle: Any, value: Any) -> None:
+    # viser skips values that did not change, so refreshing sends only what moved.
+    handle.value = value
+
+
+def _status_html(view: StationView, *, is_holder: bool) -> str:
+    if view.estopped:
+        color, text = "#c62828", "E-STOP LATCHED: press Reset, then choose a mode"
+    elif view.fault:
+        color, text = "#c62828", f"FAULT: {view.fault}"
+    elif view.stopped_by:
+        color, text = "#c62828", "STOPPED: " + "; ".join(view.stopped_by)
+    elif view.limits:
+        color, text = "#b26a00", f"{view.mode.upper()}, limited: " + "; ".join(view.limits)
+    else:
+        color, text = "#2e7d32", view.mode.upper()
+    who = "you hold control" if is_holder else "watching"
+    return (
+        f'<div style="background:{color};color:white;padding:8px 10px;border-radius:6px;'
+        f'font-weight:600;font-size:15px" data-emma-status="{view.mode}">{text}'
+        f'<div style="font-weight:400;font-size:12px">{who}</div></div>'
+    )
+
+
+def _readout_markdown(view: StationView) -> str:
+    rows = [
+        f"TCP: {format_point(view.tcp_ft)}",
+        f"Target: {format_point(view.target_ft)}",
+        f"TCP to target: {format_length(view.tcp_to_target_ft)}",
+        f"IK error at target: {format_length(view.ik_error_ft)}",
+        "Limits: " + ("; ".join(view.limits) if view.limits else "none active"),
+        "Stops: " + ("; ".join(view.stopped_by) if view.stopped_by else "none"),
+    ]
+    if view.fault:
+        rows.append(f"Fault: {view.fault}")
+    return "  \n".join(rows)

@@ -1,0 +1,503 @@
+"""The viser server of the station: scene, one panel per browser, the operator rule, and
+the loop that carries controller state to the browsers.
+
+Threads: the controller's tick only drops its state in a mailbox (`_on_state`, a few
+microseconds); the UI thread (`_run`) turns the latest state into one atomic scene update
+at most `max_rate_hz` times a second and refreshes the panels at `panel_rate_hz`.
+viser runs the browsers' callbacks in its thread pool; they call the station's objects.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import viser
+
+from app.ui import _view
+from app.ui._panel import OperatorPanel
+from app.ui._scene import StationScene
+from app.ui._view import Mode, StationView
+
+if TYPE_CHECKING:
+    from app.station import ActiveTable, Station
+
+TARGET_NAME = "/target"
+OPERATOR_PREFIX = "browser-"
+HEARTBEAT_S = 0.2
+"""How often the UI tells the controller that the operator's browser is still connected."""
+
+
+def operator_id(client_id: int) -> str:
+    """The operator id the controller sees for viser client `client_id`."""
+    return f"{OPERATOR_PREFIX}{client_id}"
+
+
+@dataclass
+class _Session:
+    """One connected browser: its panel and its own target gizmo."""
+
+    client: viser.ClientHandle
+    panel: OperatorPanel
+    gizmo: viser.TransformControlsHandle
+    dragging: bool = False
+    gizmo_live: bool | None = None
+
+
+@dataclass
+class UiStats:
+    """Cost of the UI, for the benchmark: seconds per scene update and per state hand-off."""
+
+    update_s: list[float] = field(default_factory=list)
+    handoff_s: list[float] = field(default_factory=list)
+    updates: int = 0
+
+    def clear(self) -> None:
+        self.update_s.clear()
+        self.handoff_s.clear()
+        self.updates = 0
+
+
+class StationUi:
+    """The running UI. Build it with `start_ui`; `port` is the port viser bound."""
+
+    def __init__(
+        self,
+        station: Station,
+        *,
+        host: str,
+        port: int,
+        max_rate_hz: float,
+        panel_rate_hz: float,
+        measure: bool,
+    ) -> None:
+        self._station = station
+        self._controller = station.controller
+        self._model = station.model
+        self._min_period_s = 1.0 / max_rate_hz
+        self._panel_period_s = 1.0 / panel_rate_hz
+        self.stats = UiStats() if measure else None
+        self._lock = threading.RLock()
+        self._sessions: dict[int, _Session] = {}
+        self._latest: Any = None
+        self._wake = threading.Event()
+        self._stopping = threading.Event()
+        self._dirty_table = True
+        self._dirty_jobs = True
+        self._jobs: tuple[_view.JobView, ...] = ()
+        self._ghost_key: tuple[float, ...] | None = None
+        self._ghost: tuple[np.ndarray | None, bool, str | None] = (None, False, None)
+
+        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self.server.gui.configure_theme(
+            show_share_button=False, control_width="medium", brand_color=(40, 90, 160)
+        )
+        self.scene = StationScene(self.server, self._model)
+        self.server.on_client_connect(self._on_connect)
+        self.server.on_client_disconnect(self._on_disconnect)
+        self._unsubscribe: list[Callable[[], None]] = [
+            self._controller.subscribe(self._on_state),
+            station.subscribe_table(self._on_table),
+            station.jobs.subscribe(self._on_job),
+        ]
+        self._latest = self._controller.state
+        self._thread = threading.Thread(target=self._run, name="emma-ui", daemon=True)
+        self._thread.start()
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    def stop(self) -> None:
+        """Stop the UI thread and the viser server; releases a browser's control."""
+        if self._stopping.is_set():
+            return
+        self._stopping.set()
+        self._wake.set()
+        for unsubscribe in self._unsubscribe:
+            unsubscribe()
+        self._thread.join(timeout=5.0)
+        with self._lock:
+            for client_id in list(self._sessions):
+                self._release(client_id)
+        self.server.stop()
+
+    # ------------------------------------------------------------------ inputs
+
+    def _on_state(self, state: Any) -> None:
+        # Runs in the controller's tick: hand off and return.
+        start = time.perf_counter()
+        self._latest = state
+        self._wake.set()
+        if self.stats is not None:
+            self.stats.handoff_s.append(time.perf_counter() - start)
+
+    def _on_table(self, active: ActiveTable) -> None:
+        self._dirty_table = True
+        self._ghost_key = None
+        self._wake.set()
+
+    def _on_job(self, record: Any) -> None:
+        self._dirty_jobs = True
+        self._wake.set()
+
+    def _on_connect(self, client: viser.ClientHandle) -> None:
+        client.camera.up_direction = (0.0, 0.0, 1.0)
+        client.camera.position = (55.0, -62.0, 40.0)
+        client.camera.look_at = (0.0, 0.0, 14.0)
+        panel = OperatorPanel(client, self._model, _Commands(self))
+        start = np.asarray(self._target_or_tcp(self._latest), dtype=float)
+        gizmo = client.scene.add_transform_controls(
+            TARGET_NAME,
+            scale=4.0,
+            disable_rotations=True,
+            depth_test=False,
+            line_width=3.0,
+            position=start,
+        )
+        session = _Session(client=client, panel=panel, gizmo=gizmo)
+        gizmo.on_update(lambda event: self._on_gizmo(session, event))
+        with self._lock:
+            self._sessions[client.client_id] = session
+        self._refresh_panel(session, self._build_view(self._latest))
+
+    def _on_disconnect(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            self._sessions.pop(client.client_id, None)
+            # The heartbeats stop with the session; the controller's watchdog brings the
+            # arm to a controlled stop and frees control.
+            if self._holder() == operator_id(client.client_id):
+                self._controller.operator_disconnected(operator_id(client.client_id))
+
+    def _on_gizmo(self, session: _Session, event: viser.TransformControlsEvent) -> None:
+        if event.client is None:
+            return
+        session.dragging = event.phase != "end"
+        if self._holder() != operator_id(event.client.client_id):
+            return
+        message = self._commands_call(
+            event.client.client_id, lambda: self._controller.set_target(event.target.position)
+        )
+        if message and event.phase == "end":
+            session.panel.say(message)
+
+    # ------------------------------------------------------------------ the loop
+
+    def _run(self) -> None:
+        last_update = 0.0
+        last_panel = 0.0
+        last_heartbeat = 0.0
+        while not self._stopping.is_set():
+            self._wake.wait(timeout=HEARTBEAT_S / 2)
+            if self._stopping.is_set():
+                break
+            wait = last_update + self._min_period_s - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
+            self._wake.clear()
+            now = time.monotonic()
+            if now - last_heartbeat >= HEARTBEAT_S:
+                last_heartbeat = now
+                self._heartbeat()
+            state = self._latest
+            try:
+                last_update = time.monotonic()
+                self._update_scene(state)
+                if time.monotonic() - last_panel >= self._panel_period_s:
+                    last_panel = time.monotonic()
+                    self._refresh_panels(state)
+            except Exception as error:  # the UI must outlive one bad update
+                print(f"emma ui: update failed: {type(error).__name__}: {error}")
+
+    def _heartbeat(self) -> None:
+        holder = self._holder()
+        with self._lock:
+            connected = {operator_id(c) for c in self._sessions}
+        if holder is not None and holder in connected:
+            self._controller.operator_heartbeat(holder)
+
+    def _update_scene(self, state: Any) -> None:
+        start = time.perf_counter()
+        if self._dirty_table:
+            self._dirty_table = False
+            self._draw_table()
+        view = _scene_inputs(state)
+        ghost_q, snapped = self._ghost_for(view.target_ft)
+        with self.server.atomic():
+            sent = self.scene.set_arm(view.q_rad, view.status)
+            self.scene.set_ghost(ghost_q, snapped=snapped)
+            self.scene.set_path(view.path_ft)
+            self._move_gizmos(view.target_ft)
+        if self.stats is not None and sent:
+            self.stats.update_s.append(time.perf_counter() - start)
+            self.stats.updates += 1
+
+    def _draw_table(self) -> None:
+        table = self._station.active_table.table
+        grid = table.grid
+        self.scene.set_table_nodes(
+            grid.nodes,
+            inside=grid.inside,
+            reached=table.reached,
+            error_ft=table.error_ft,
+            penalty=table.penalty,
+            plane=grid.kind == "plane",
+        )
+
+    def _ghost_for(self, target_ft: np.ndarray | None) -> tuple[np.ndarray | None, bool]:
+        """The arm at the target's IK solution; snapped to the nearest reachable point
+        when the target is outside the workspace. Solved once per distinct target."""
+        if target_ft is None:
+            self._ghost = (None, False, None)
+            return None, False
+        key = tuple(np.round(np.asarray(target_ft, dtype=float), 4))
+        if key != self._ghost_key:
+            self._ghost_key = key
+            ik = self._station.active_table.ik
+            result = ik.solve(np.asarray(target_ft, dtype=float))
+            if bool(result.ok):
+                self._ghost = (np.asarray(result.q), False, None)
+            else:
+                nearest = np.asarray(result.nearest_ft, dtype=float)
+                snapped = ik.solve(nearest)
+                self._ghost = (
+                    np.asarray(snapped.q),
+                    True,
+                    f"target outside the workspace ({result.reason}); the nearest "
+                    f"reachable point is {_view.format_point(nearest)}",
+                )
+        return self._ghost[0], self._ghost[1]
+
+    def _move_gizmos(self, target_ft: np.ndarray | None) -> None:
+        if target_ft is None:
+            return
+        holder = self._holder()
+        with self._lock:
+            sessions = list(self._sessions.values())
+        for session in sessions:
+            live = holder == operator_id(session.client.client_id)
+            if session.gizmo_live != live:
+                session.gizmo_live = live
+                # A watcher's gizmo shows the target but cannot be dragged.
+                session.gizmo.disable_axes = not live
+                session.gizmo.disable_sliders = not live
+                session.gizmo.opacity = 1.0 if live else 0.35
+            if not session.dragging and not np.allclose(session.gizmo.position, target_ft):
+                session.gizmo.position = np.asarray(target_ft, dtype=float)
+
+    def _refresh_panels(self, state: Any) -> None:
+        view = self._build_view(state)
+        with self._lock:
+            sessions = list(self._sessions.values())
+        for session in sessions:
+            self._refresh_panel(session, view)
+
+    def _refresh_panel(self, session: _Session, view: StationView) -> None:
+        client_id = session.client.client_id
+        session.panel.refresh(view, is_holder=view.holder == operator_id(client_id))
+
+    def _build_view(self, state: Any) -> StationView:
+        if self._dirty_jobs:
+            self._dirty_jobs = False
+            records = self._station.jobs.records(limit=20)
+            self._jobs = tuple(
+                _view.job_view(r.id, r.name, r.status, r.progress)
+                for r in records
+                if r.status in ("queued", "running")
+            )
+        names = tuple(entry.name for entry in self._station.tables.entries())
+        return view_from_state(
+            state,
+            holder=self._holder(),
+            table_name=self._station.active_table.name,
+            table_names=names,
+            jobs=self._jobs,
+            workspace_note=self._ghost[2],
+        )
+
+    # ------------------------------------------------------------------ operator rule
+
+    def _holder(self) -> str | None:
+        holder = self._controller.operator
+        return None if holder is None else str(holder)
+
+    def _release(self, client_id: int) -> None:
+        if self._holder() == operator_id(client_id):
+            self._controller.release_operator(operator_id(client_id))
+
+    def _commands_call(self, client_id: int, action: Callable[[], object]) -> str | None:
+        """Run `action` for browser `client_id` if it holds control; else say why not."""
+        holder = self._holder()
+        if holder != operator_id(client_id):
+            if holder is None:
+                return "Take control first: nobody holds it."
+            return f"Browser {holder} holds control; it must release it first."
+        try:
+            action()
+        except Exception as error:  # the station's errors say what was wrong
+            return str(error) or type(error).__name__
+        return None
+
+    def _target_or_tcp(self, state: Any) -> np.ndarray:
+        inputs = _scene_inputs(state)
+        return inputs.target_ft if inputs.target_ft is not None else inputs.tcp_ft
+
+
+class _Commands:
+    """The panel's `Commands`: each browser action through the station's objects."""
+
+    def __init__(self, ui: StationUi) -> None:
+        self._ui = ui
+        self._controller = ui._controller
+
+    def take_control(self, client_id: int) -> str | None:
+        holder = self._ui._holder()
+        me = operator_id(client_id)
+        if holder == me:
+            return None
+        if not self._controller.claim_operator(me):
+            return f"Browser {self._ui._holder()} holds control; it must release it first."
+        return None
+
+    def release_control(self, client_id: int) -> str | None:
+        self._ui._release(client_id)
+        return None
+
+    def set_mode(self, client_id: int, mode: Mode) -> str | None:
+        return self._ui._commands_call(client_id, lambda: self._controller.set_mode(mode))
+
+    def estop(self, client_id: int) -> str | None:
+        # The e-stop is accepted from anyone, always.
+        self._controller.estop()
+        return None
+
+    def reset(self, client_id: int) -> str | None:
+        return self._ui._commands_call(client_id, self._controller.reset)
+
+    def set_speed_scale(self, client_id: int, scale: float) -> str | None:
+        return self._ui._commands_call(
+            client_id, lambda: self._controller.set_speed_scale(float(scale))
+        )
+
+    def set_joint_target(self, client_id: int, joint: int, angle_deg: float) -> str | None:
+        def action() -> None:
+            q11 = np.radians(joint_targets_deg(self._controller.state))
+            q11[joint] = np.radians(angle_deg)
+            self._controller.set_joint_targets(q11)
+
+        return self._ui._commands_call(client_id, action)
+
+    def activate_table(self, client_id: int, name: str) -> str | None:
+        return self._ui._commands_call(client_id, lambda: self._ui._station.activate_table(name))
+
+    def start_training(self, client_id: int, spec: dict[str, Any]) -> str | None:
+        return self._ui._commands_call(client_id, lambda: self._ui._station.jobs.submit(spec))
+
+    def set_node_view(self, *, visible: bool, coloring: str) -> None:
+        self._ui.scene.set_nodes_visible(visible)
+        self._ui.scene.set_node_coloring("penalty" if coloring == "penalty" else "error")
+
+
+# ---------------------------------------------------------------------- state adapters
+
+
+@dataclass(frozen=True)
+class _SceneInputs:
+    q_rad: np.ndarray
+    tcp_ft: np.ndarray
+    target_ft: np.ndarray | None
+    path_ft: np.ndarray | None
+    status: Any
+
+
+def _scene_inputs(state: Any) -> _SceneInputs:
+    view = view_from_state(state, holder=None, table_name="")
+    return _SceneInputs(
+        q_rad=view.q_rad,
+        tcp_ft=view.tcp_ft,
+        target_ft=view.target_ft,
+        path_ft=path_points(state),
+        status=view.arm_status,
+    )
+
+
+def joint_targets_deg(state: Any) -> np.ndarray:
+    """The 11 independent joint targets in degrees (the teleop sliders' values)."""
+    return np.degrees(np.asarray(state.joint_targets, dtype=float))
+
+
+def path_points(state: Any) -> np.ndarray | None:
+    """The planned path's waypoints (M, 3) ft, or None."""
+    path = getattr(state, "path_ft", None)
+    return None if path is None else np.asarray(path, dtype=float)
+
+
+def view_from_state(
+    state: Any,
+    *,
+    holder: str | None,
+    table_name: str,
+    table_names: tuple[str, ...] = (),
+    jobs: tuple[_view.JobView, ...] = (),
+    workspace_note: str | None = None,
+) -> StationView:
+    """The controller state in the UI's words and units."""
+    mode: Mode = state.mode
+    q_rad = np.asarray(state.q_measured, dtype=float)
+    tcp = np.asarray(state.tcp_ft, dtype=float)
+    target = None if state.target_ft is None else np.asarray(state.target_ft, dtype=float)
+    if mode == "teleop":
+        q11_deg = joint_targets_deg(state)
+    else:
+        q11_deg = np.degrees(q_rad[[0, 1, 2, 3, 4, 5, 10, 11, 16, 17, 18]])
+    limits = tuple(str(s) for s in state.limits)
+    if workspace_note:
+        limits = (*limits, workspace_note)
+    return StationView(
+        mode=mode,
+        q_rad=q_rad,
+        q11_deg=q11_deg,
+        tcp_ft=tcp,
+        target_ft=target,
+        tcp_to_target_ft=None if target is None else float(np.linalg.norm(target - tcp)),
+        ik_error_ft=getattr(state, "ik_error_ft", None),
+        speed_scale=float(state.speed_scale),
+        estopped=bool(state.estopped),
+        stopped_by=tuple(str(s) for s in state.stop_reasons),
+        limits=limits,
+        fault=getattr(state, "fault", None),
+        holder=holder,
+        table_name=table_name,
+        table_names=table_names,
+        jobs=jobs,
+    )
+
+
+def start_ui(
+    station: Station,
+    *,
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    max_rate_hz: float = 50.0,
+    panel_rate_hz: float = 10.0,
+    measure: bool = False,
+) -> StationUi:
+    """Start the viser UI on `station` (its controller, tables and jobs); returns a handle.
+
+    host, port: where viser listens (a taken port makes viser take the next one: read
+    `handle.port`). max_rate_hz: most scene updates a second (default 50, the controller
+    rate). panel_rate_hz: how often the panels' read-outs refresh. measure: keep timings
+    in `handle.stats` (for `bench/ui.py`).
+    """
+    return StationUi(
+        station,
+        host=host,
+        port=port,
+        max_rate_hz=max_rate_hz,
+        panel_rate_hz=panel_rate_hz,
+        measure=measure,
+    )
