@@ -352,6 +352,20 @@ class Model:
     arm: ArmConfig = field(default_factory=ArmConfig)
     tank: TankConfig = field(default_factory=TankConfig)
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.arm, ArmConfig) or not isinstance(self.tank, TankConfig):
+            raise ConfigurationError("a Model is built from an ArmConfig and a TankConfig")
+        if not self.arm.z_top_ft > self.tank.dome_apex_ft:
+            raise ConfigurationError(
+                f"the arm's top (z_top_ft = {self.arm.z_top_ft} ft) must be above the dome apex "
+                f"({self.tank.dome_apex_ft} ft): the actuation package sits on the riser"
+            )
+        if not self.arm.link_radii_ft[0] < self.tank.riser_radius_ft:
+            raise ConfigurationError(
+                f"the mast (radius {self.arm.link_radii_ft[0]} ft) must fit in the riser "
+                f"(radius {self.tank.riser_radius_ft} ft)"
+            )
+
     # ---------------------------------------------------------------- identity
 
     def to_dict(self) -> dict[str, object]:
