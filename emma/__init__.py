@@ -1,6 +1,16 @@
 """EMMA: the robot, its kinematics, clearance and IK tables. Knows nothing of the web."""
 
 from emma.clearance import Clearance
+from emma.clock import FakeClock, RealClock
+from emma.controller import (
+    CommandError,
+    ControlHeldError,
+    Controller,
+    ControllerSettings,
+    ControllerState,
+    ModeError,
+    OutOfWorkspaceError,
+)
 from emma.errors import (
     CancelledError,
     ClearanceError,
@@ -36,15 +46,24 @@ __all__ = [
     "CancelledError",
     "Clearance",
     "ClearanceError",
+    "CommandError",
     "ConfigurationError",
+    "ControlHeldError",
+    "Controller",
+    "ControllerSettings",
+    "ControllerState",
     "CouplingError",
     "CylinderObstacle",
     "EmmaError",
+    "FakeClock",
     "JointLimitError",
     "JointSpec",
+    "ModeError",
     "Model",
     "ModelMismatchError",
     "NonFiniteError",
+    "OutOfWorkspaceError",
+    "RealClock",
     "ShapeError",
     "Table",
     "TableError",

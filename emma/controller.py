@@ -1,0 +1,812 @@
+"""The controller: modes, stops, the fixed-rate loop and the state it publishes.
+
+    c = Controller(model, ik, clock=FakeClock())     # tests; the station uses the real clock
+    c.set_mode("teleop")
+    c.set_joint_targets(q11)                         # rad, the 11 independent joints
+    c.run_ticks(50)                                  # one second at 50 Hz, instantly
+    c.state.q_measured                               # (20,) rad
+
+Every tick: the mode asks for a velocity of the 11 independent joints (teleop: slew
+towards the joint targets, or the jog velocity; robotic: the next point of the path; stopped:
+none), the limiter (`emma.limiter`) makes it safe, the plant (`emma.plant`) follows the
+commanded angles and reports where the joints are, and a frozen `ControllerState` goes to
+every subscriber. The commanded state is continuous across every mode switch and stop: a
+new mode starts from where the arm is, at its velocity, and slows it to what it asks.
+
+Stops: `estop` latches (decelerate at the acceleration limits, hold, `reset` clears it and
+does not restart motion); a following-error fault latches likewise; a jog stream with no
+update for `jog_timeout_s` is held; the browser that holds control (`claim_operator`) must
+send `operator_heartbeat` at least every `operator_timeout_s`, or the arm makes a controlled
+stop. While a browser holds control, motion commands must carry its id (`client_id`); others
+get `ControlHeldError` (the API's 409). The e-stop is accepted from anyone.
+
+All public methods are thread-safe: commands and the tick take one lock; a subscriber's
+callback runs on its own thread and only ever sees the latest state.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+
+from emma.clearance import link_tank_clearances, pair_clearances
+from emma.clock import Clock, RealClock
+from emma.errors import EmmaError, NonFiniteError, ShapeError
+from emma.follower import PathFollower
+from emma.limiter import Limiter, LimiterSettings, stopping_speed
+from emma.model import (
+    INDEPENDENT_JOINT_NAMES,
+    INDEPENDENT_OF_JOINT,
+    JOINT_NAMES,
+    N_INDEPENDENT,
+    N_JOINTS,
+    Model,
+)
+from emma.plant import Plant, SimulatedPlant
+
+if TYPE_CHECKING:
+    from emma.ik import TableIK
+
+log = logging.getLogger(__name__)
+
+Mode = Literal["robotic", "teleop", "stopped"]
+MODES: tuple[Mode, ...] = ("robotic", "teleop", "stopped")
+
+HOME_Q11_DEG: tuple[float, ...] = (0.0, 15.0, 25.0, 35.0, 25.0, 0.0, 20.0, 0.0, 0.0, 0.0, 10.0)
+"""Where a new controller's arm starts (deg, 11 independent joints): legal, TCP near
+(24.6, 0, 17.1) ft, 6.6 ft from the tank."""
+
+
+# ---------------------------------------------------------------------- errors
+
+
+class ControlHeldError(EmmaError):
+    """A motion command while a browser operator holds control and the command is not theirs
+    (the API answers 409)."""
+
+
+class ModeError(EmmaError):
+    """A command that the present mode or stop does not allow, for example a joint target
+    outside teleop or a mode change while the e-stop is latched (the API answers 409)."""
+
+
+class CommandError(EmmaError, ValueError):
+    """A command with a value outside what is allowed (the API answers 422)."""
+
+
+class OutOfWorkspaceError(CommandError):
+    """A robotic target outside the table's reached cells; nothing moves.
+
+    nearest_ft: (3,) the nearest reachable point; reason: the IK's reason code.
+    """
+
+    def __init__(self, message: str, *, nearest_ft: np.ndarray, reason: str) -> None:
+        super().__init__(message)
+        self.nearest_ft = np.asarray(nearest_ft, dtype=float).copy()
+        self.reason = reason
+
+
+# ---------------------------------------------------------------------- settings and state
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Speeds, time-outs and thresholds of the controller (SI-ish core units: ft, rad, s).
+
+    tcp_speed_ft_s: TCP speed limit in robotic mode (times the operator's speed scale).
+    tcp_acceleration_ft_s2: how fast the TCP speeds up and slows down along a path.
+    jog_timeout_s: a jog stream older than this is stale: decelerate and hold.
+    operator_timeout_s: the controlling browser silent this long: controlled stop.
+    following_error_rad: commanded minus measured beyond this on any joint: fault.
+    plant_lag_s: time constant of the default simulated plant.
+    """
+
+    tcp_speed_ft_s: float = 0.75
+    tcp_acceleration_ft_s2: float = 0.5
+    jog_timeout_s: float = 0.25
+    operator_timeout_s: float = 1.0
+    following_error_rad: float = math.radians(5.0)
+    plant_lag_s: float = 0.05
+    limiter: LimiterSettings = field(default_factory=LimiterSettings)
+
+    def __post_init__(self) -> None:
+        positive = (
+            self.tcp_speed_ft_s,
+            self.tcp_acceleration_ft_s2,
+            self.jog_timeout_s,
+            self.operator_timeout_s,
+            self.following_error_rad,
+        )
+        if not all(math.isfinite(v) and v > 0 for v in positive):
+            raise CommandError("controller speeds, time-outs and thresholds must be > 0")
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerState:
+    """What the controller did on one tick. Arrays are read-only; angles in rad, ft, s.
+
+    q_commanded, q_measured, dq_commanded, dq_measured: (20,) angles and velocities.
+    q11_commanded: (11,) the independent joints commanded.
+    joint_targets: (11,) the teleop targets; outside teleop, the commanded joints (what
+      a slider shows).
+    tcp_ft, tcp_commanded_ft: (3,) measured and commanded TCP.
+    target_ft: (3,) the robotic target, or None; ik_error_ft its IK error.
+    jog: (11,) rad/s of a live jog stream, or None.
+    limits: words for every limit that shaped this tick's motion.
+    stop_reasons: words for why the arm is stopping or held (e-stop, fault, operator lost,
+      stale jog stream); empty while it moves freely.
+    tank_clearance_ft, self_clearance_ft: smallest clearances of the measured arm.
+    path_ft: (M, 3) the path being followed, or None; path_length_ft, path_progress_ft.
+    rejected: the last refused command and why, or None.
+    tick_duration_s: computing time of this tick (s, machine time, for monitoring).
+    """
+
+    tick: int
+    time_s: float
+    mode: Mode
+    q_commanded: np.ndarray
+    q_measured: np.ndarray
+    dq_commanded: np.ndarray
+    dq_measured: np.ndarray
+    q11_commanded: np.ndarray
+    joint_targets: np.ndarray
+    tcp_ft: np.ndarray
+    tcp_commanded_ft: np.ndarray
+    target_ft: np.ndarray | None
+    ik_error_ft: float | None
+    jog: np.ndarray | None
+    speed_scale: float
+    limits: tuple[str, ...]
+    stop_reasons: tuple[str, ...]
+    estopped: bool
+    fault: str | None
+    operator: str | None
+    tank_clearance_ft: float
+    self_clearance_ft: float
+    path_ft: np.ndarray | None
+    path_length_ft: float | None
+    path_progress_ft: float | None
+    following_error_rad: float
+    rejected: str | None
+    tick_duration_s: float
+
+    @property
+    def at_rest(self) -> bool:
+        """No commanded motion and the measured joints still (below 1e-4 rad/s)."""
+        return not self.dq_commanded.any() and float(np.max(np.abs(self.dq_measured))) < 1e-4
+
+
+def home_q(model: Model) -> np.ndarray:
+    """The home configuration `(20,)` rad (`HOME_Q11_DEG`), clamped into the model's limits."""
+    q11 = np.clip(np.radians(HOME_Q11_DEG), model.independent_lower, model.independent_upper)
+    return q11[list(INDEPENDENT_OF_JOINT)]
+
+
+# ---------------------------------------------------------------------- subscribers
+
+
+class _Mailbox:
+    """A subscriber's latest-value slot and the thread that hands it the states."""
+
+    def __init__(self, callback: Callable[[ControllerState], object]) -> None:
+        self._callback = callback
+        self._condition = threading.Condition()
+        self._pending: ControllerState | None = None
+        self._closed = False
+        self._thread = threading.Thread(target=self._run, name="emma-state", daemon=True)
+        self._thread.start()
+
+    def put(self, state: ControllerState) -> None:
+        with self._condition:
+            self._pending = state
+            self._condition.notify()
+
+    def close(self) -> None:
+        with self._condition:
+            self._closed = True
+            self._condition.notify()
+        if threading.current_thread() is not self._thread:
+            self._thread.join(timeout=1.0)
+
+    def _run(self) -> None:
+        while True:
+            with self._condition:
+                while self._pending is None and not self._closed:
+                    self._condition.wait()
+                if self._closed:
+                    return
+                state, self._pending = self._pending, None
+            if state is None:
+                continue
+            try:
+                self._callback(state)
+            except Exception:
+                log.exception("a controller state subscriber raised; it stays subscribed")
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    out = np.array(array, dtype=float)
+    out.flags.writeable = False
+    return out
+
+
+# ---------------------------------------------------------------------- the controller
+
+
+class Controller:
+    """Modes, stops, limiter and plant at a fixed rate.
+
+    model: the robot. ik: the table IK for robotic mode (None: robotic targets are refused).
+    clock: time source (default `RealClock`; tests pass `FakeClock`).
+    rate_hz: tick rate (default 50 Hz); dt = 1 / rate_hz is used for every tick.
+    plant: the drives (default `SimulatedPlant` with `settings.plant_lag_s`).
+    settings: speeds, time-outs, limiter settings. initial_q: (20,) rad start (default home).
+    """
+
+    def __init__(
+        self,
+        model: Model,
+        ik: TableIK | None = None,
+        *,
+        clock: Clock | None = None,
+        rate_hz: float = 50.0,
+        plant: Plant | None = None,
+        settings: ControllerSettings | None = None,
+        initial_q: np.ndarray | None = None,
+    ) -> None:
+        if not (math.isfinite(rate_hz) and rate_hz > 0):
+            raise CommandError(f"rate_hz must be a positive number; got {rate_hz}")
+        self.model = model
+        self.settings = settings if settings is not None else ControllerSettings()
+        self.rate_hz = float(rate_hz)
+        self.dt = 1.0 / self.rate_hz
+        self._clock: Clock = clock if clock is not None else RealClock()
+        self._ik = ik
+        self._limiter = Limiter(model, self.dt, self.settings.limiter)
+        q0 = home_q(model) if initial_q is None else np.asarray(initial_q, dtype=float)
+        q11 = self._reduce(q0)
+        q11 = np.clip(q11, model.independent_lower, model.independent_upper)
+        self._plant: Plant = (
+            plant if plant is not None else SimulatedPlant(q0, lag_s=self.settings.plant_lag_s)
+        )
+        self._plant.reset(self._expand(q11))
+
+        self._lock = threading.RLock()
+        self._q11 = q11
+        self._dq11 = np.zeros(N_INDEPENDENT)
+        self._q_measured = self._expand(q11)
+        self._mode: Mode = "stopped"
+        self._speed_scale = 1.0
+        self._joint_targets = q11.copy()
+        self._jog: np.ndarray | None = None
+        self._jog_time = 0.0
+        self._target_ft: np.ndarray | None = None
+        self._ik_error_ft: float | None = None
+        self._follower: PathFollower | None = None
+        self._estop: str | None = None
+        self._fault: str | None = None
+        self._stop_note: str | None = None
+        self._rejected: str | None = None
+        self._operator: str | None = None
+        self._operator_seen = 0.0
+        self._tick = 0
+        self._last_tick_time = self._clock.now() - self.dt
+
+        self._mailboxes: list[_Mailbox] = []
+        self._thread: threading.Thread | None = None
+        self._halt = threading.Event()
+        self._state = self._build_state(self._clock.now(), (), np.zeros(N_JOINTS), 0.0)
+
+    # ------------------------------------------------------------------ small helpers
+
+    def _expand(self, q11: np.ndarray) -> np.ndarray:
+        return np.asarray(q11)[list(INDEPENDENT_OF_JOINT)]
+
+    def _reduce(self, q: np.ndarray) -> np.ndarray:
+        """20 -> 11 by the mean of each coupled group (measured joints may disagree)."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (N_JOINTS,):
+            raise ShapeError(f"q must have shape (20,); got {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise NonFiniteError("q holds NaN or infinite values; only finite angles are allowed")
+        E = self.model.coupling_matrix
+        return (q @ E) / E.sum(axis=0)
+
+    def _require_control(self, client_id: str | None) -> None:
+        if self._operator is not None and client_id != self._operator:
+            raise ControlHeldError(
+                f"operator {self._operator} holds control; motion commands from "
+                f"{client_id or 'the REST API'} are refused until they release it "
+                "(the e-stop is always accepted)"
+            )
+        if client_id is not None and client_id == self._operator:
+            self._operator_seen = self._clock.now()
+
+    def _require_unlatched(self, action: str) -> None:
+        if self._estop is not None or self._fault is not None:
+            why = "the e-stop is latched" if self._estop is not None else f"fault: {self._fault}"
+            raise ModeError(f"{action} is refused: {why}; reset first (POST /estop/reset)")
+
+    def _require_mode(self, mode: Mode, action: str) -> None:
+        self._require_unlatched(action)
+        if self._mode != mode:
+            raise ModeError(f"{action} needs mode {mode!r}; the mode is {self._mode!r}")
+
+    def _reject(self, message: str, error: type[EmmaError] = CommandError) -> EmmaError:
+        self._rejected = message
+        return error(message)
+
+    def _vector11(self, values: object, name: str, base: np.ndarray) -> np.ndarray:
+        """An (11,) array, or a mapping of independent joint names to values over `base`."""
+        if isinstance(values, Mapping):
+            out = base.copy()
+            for key, value in values.items():
+                if key not in INDEPENDENT_JOINT_NAMES:
+                    raise self._reject(
+                        f"{name}: unknown joint {key!r}; the joints are "
+                        f"{', '.join(INDEPENDENT_JOINT_NAMES)}"
+                    )
+                out[INDEPENDENT_JOINT_NAMES.index(key)] = float(value)
+        else:
+            try:
+                out = np.array(values, dtype=float).reshape(-1)
+            except (TypeError, ValueError) as error:
+                raise self._reject(f"{name} must be 11 numbers: {error}", ShapeError) from None
+            if out.shape != (N_INDEPENDENT,):
+                raise self._reject(
+                    f"{name} must hold 11 values (the independent joints); got {out.size}",
+                    ShapeError,
+                )
+        if not np.all(np.isfinite(out)):
+            raise self._reject(
+                f"{name} holds NaN or infinite values: rejected, nothing moved", NonFiniteError
+            )
+        return out
+
+    def _stop_point(self) -> np.ndarray:
+        """Where the present motion ends when braked from now on (11,), inside the limits."""
+        point = self._limiter.stop_point(self._q11, self._limiter.brake(self._dq11))
+        return np.clip(point, self._limiter.lower, self._limiter.upper)
+
+    # ------------------------------------------------------------------ life cycle
+
+    def start(self) -> None:
+        """Run the loop in its own thread at `rate_hz` (idempotent)."""
+        with self._lock:
+            if self._thread is not None and self._thread.is_alive():
+                return
+            self._halt.clear()
+            self._thread = threading.Thread(target=self._run, name="emma-controller", daemon=True)
+            self._thread.start()
+
+    def stop(self, timeout_s: float = 2.0) -> None:
+        """Stop the loop thread (the arm is held where it is commanded)."""
+        self._halt.set()
+        thread = self._thread
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(timeout=timeout_s)
+        self._thread = None
+        for mailbox in list(self._mailboxes):
+            mailbox.close()
+        self._mailboxes.clear()
+
+    @property
+    def running(self) -> bool:
+        """True while the loop thread runs."""
+        return self._thread is not None and self._thread.is_alive()
+
+    def _run(self) -> None:
+        failures = 0
+        while not self._halt.is_set():
+            self._clock.sleep_until(self._last_tick_time + self.dt)
+            if self._halt.is_set():
+                break
+            try:
+                self.step()
+                failures = 0
+            except Exception as error:  # the loop must keep holding the arm
+                failures += 1
+                log.exception("controller tick failed")
+                with self._lock:
+                    self._fault = self._fault or f"internal error: {error}"
+                    self._mode = "stopped"
+                    self._last_tick_time = self._clock.now()
+                if failures > 10:
+                    log.error("controller stopped after repeated failures")
+                    break
+            if self._clock.now() - self._last_tick_time > self.dt:
+                # Ticks that were missed are skipped, not caught up in a burst.
+                self._last_tick_time = self._clock.now() - self.dt
+
+    def run_ticks(self, n: int) -> ControllerState:
+        """Run `n` ticks here, paced by the clock (instant with a `FakeClock`)."""
+        for _ in range(int(n)):
+            self._clock.sleep_until(self._last_tick_time + self.dt)
+            self.step()
+        return self._state
+
+    def run_for(self, seconds: float) -> ControllerState:
+        """Run ticks for `seconds` of clock time (rounded to whole ticks)."""
+        return self.run_ticks(round(seconds * self.rate_hz))
+
+    # ------------------------------------------------------------------ state
+
+    @property
+    def state(self) -> ControllerState:
+        """The state published by the latest tick."""
+        return self._state
+
+    def subscribe(self, callback: Callable[[ControllerState], object]) -> Callable[[], None]:
+        """Call `callback(state)` with published states on its own thread; returns
+        `unsubscribe`. A slow callback skips states, it never holds up the loop."""
+        mailbox = _Mailbox(callback)
+        with self._lock:
+            self._mailboxes.append(mailbox)
+        mailbox.put(self._state)
+
+        def unsubscribe() -> None:
+            with self._lock:
+                if mailbox in self._mailboxes:
+                    self._mailboxes.remove(mailbox)
+            mailbox.close()
+
+        return unsubscribe
+
+    @property
+    def operator(self) -> str | None:
+        """The id of the browser that holds control, or None."""
+        return self._operator
+
+    @property
+    def ik(self) -> TableIK | None:
+        """The table IK robotic mode uses."""
+        return self._ik
+
+    # ------------------------------------------------------------------ operator rule
+
+    def claim_operator(self, client_id: str) -> bool:
+        """Take control for `client_id`; False while another client holds it."""
+        with self._lock:
+            if self._operator not in (None, client_id):
+                return False
+            self._operator = client_id
+            self._operator_seen = self._clock.now()
+            return True
+
+    def release_operator(self, client_id: str) -> None:
+        """Give control back (no stop: position targets persist). Ignored from non-holders."""
+        with self._lock:
+            if self._operator == client_id:
+                self._operator = None
+
+    def operator_heartbeat(self, client_id: str) -> None:
+        """The holder's browser is alive; from others it is ignored."""
+        with self._lock:
+            if self._operator == client_id:
+                self._operator_seen = self._clock.now()
+
+    def operator_disconnected(self, client_id: str) -> None:
+        """The holder's browser is gone: controlled stop and control released."""
+        with self._lock:
+            if self._operator == client_id:
+                self._operator_lost(f"operator lost: {client_id} disconnected")
+
+    def _operator_lost(self, reason: str) -> None:
+        self._operator = None
+        if self._mode != "stopped":
+            self._enter_mode("stopped")
+            self._stop_note = reason
+
+    # ------------------------------------------------------------------ commands
+
+    def set_mode(self, mode: str, *, client_id: str | None = None) -> None:
+        """Switch to "robotic", "teleop" or "stopped" without a jump.
+
+        The new mode starts from the commanded state: teleop targets the point where the
+        present motion would stop, robotic holds until a target is set, stopped brakes.
+        """
+        if mode not in MODES:
+            raise CommandError(f"mode must be one of {', '.join(MODES)}; got {mode!r}")
+        with self._lock:
+            self._require_control(client_id)
+            if mode != "stopped":
+                self._require_unlatched(f"mode {mode!r}")
+            if mode != self._mode:
+                self._enter_mode(mode)
+
+    def _enter_mode(self, mode: Mode) -> None:
+        self._mode = mode
+        self._stop_note = None
+        self._jog = None
+        self._follower = None
+        self._target_ft = None
+        self._ik_error_ft = None
+        self._joint_targets = self._stop_point()
+
+    def set_joint_targets(self, q11: object, *, client_id: str | None = None) -> None:
+        """Teleop targets for the 11 independent joints (rad): an (11,) array, or a mapping
+        of joint names to angles (the others keep their targets). Clamped into the limits;
+        they persist until changed. NaN or infinity: `NonFiniteError`, nothing changes."""
+        with self._lock:
+            self._require_control(client_id)
+            self._require_mode("teleop", "joint targets")
+            base = self._joint_targets if self._jog is None else self._q11
+            targets = self._vector11(q11, "joint targets", base)
+            self._joint_targets = np.clip(targets, self._limiter.lower, self._limiter.upper)
+            self._jog = None
+            self._rejected = None
+
+    def jog(self, dq11: object, *, client_id: str | None = None) -> None:
+        """Teleop jog: velocities of the 11 independent joints (rad/s; an (11,) array or a
+        mapping of names). Each call refreshes the stream; with no update for
+        `jog_timeout_s` the arm decelerates and holds."""
+        with self._lock:
+            self._require_control(client_id)
+            self._require_mode("teleop", "jog")
+            self._jog = self._vector11(dq11, "jog velocities", np.zeros(N_INDEPENDENT))
+            self._jog_time = self._clock.now()
+            self._rejected = None
+
+    def set_target(self, target_ft: object, *, client_id: str | None = None) -> None:
+        """Robotic target point (ft, world). Plans a path from the commanded state (no jump)
+        and follows it. Out of the workspace: `OutOfWorkspaceError` with the nearest
+        reachable point, and the arm goes on as before."""
+        try:
+            target = np.array(target_ft, dtype=float).reshape(-1)
+        except (TypeError, ValueError) as error:
+            raise CommandError(f"target must be 3 numbers (x, y, z ft): {error}") from None
+        with self._lock:
+            self._require_control(client_id)
+            self._require_mode("robotic", "a robotic target")
+            if target.shape != (3,):
+                raise self._reject(f"target must be 3 numbers (x, y, z ft); got {target.size}")
+            if not np.all(np.isfinite(target)):
+                raise self._reject(
+                    "target holds NaN or infinite values: rejected, nothing moved",
+                    NonFiniteError,
+                )
+            if self._ik is None:
+                raise self._reject("robotic targets need an IK table; none is active", ModeError)
+            answer = self._ik.solve(target[None])
+            if not bool(answer.ok[0]):
+                nearest = np.asarray(answer.nearest_ft[0], dtype=float)
+                reason = str(answer.reason[0])
+                message = (
+                    f"target ({target[0]:.3f}, {target[1]:.3f}, {target[2]:.3f}) ft is refused "
+                    f"({reason}); the nearest reachable point is "
+                    f"({nearest[0]:.3f}, {nearest[1]:.3f}, {nearest[2]:.3f}) ft; nothing moved"
+                )
+                self._rejected = message
+                raise OutOfWorkspaceError(message, nearest_ft=nearest, reason=reason)
+            try:
+                follower = PathFollower.plan(
+                    self._ik,
+                    self._limiter,
+                    q11=self._q11,
+                    dq11=self._dq11,
+                    target_ft=target,
+                    tcp_speed_ft_s=self.settings.tcp_speed_ft_s,
+                    tcp_acceleration_ft_s2=self.settings.tcp_acceleration_ft_s2,
+                    ik_error_ft=float(answer.error_ft[0]),
+                )
+            except EmmaError as error:
+                self._rejected = f"no path to the target: {error}"
+                raise
+            self._follower = follower
+            self._target_ft = target
+            self._ik_error_ft = float(answer.error_ft[0])
+            self._rejected = None
+
+    def set_speed_scale(self, scale: float, *, client_id: str | None = None) -> None:
+        """The operator's speed scale, 0 < scale <= 1: multiplies the TCP speed limit
+        (robotic) and the joint speeds (teleop, jog)."""
+        with self._lock:
+            self._require_control(client_id)
+            scale = float(scale)
+            if not (math.isfinite(scale) and 0.0 < scale <= 1.0):
+                raise self._reject(f"speed scale must be in (0, 1]; got {scale}")
+            self._speed_scale = scale
+
+    def estop(self, reason: str = "operator", *, client_id: str | None = None) -> None:
+        """Latched software e-stop, accepted from anyone: decelerate at the acceleration
+        limits, then hold until `reset`."""
+        with self._lock:
+            who = f" by {client_id}" if client_id else ""
+            self._estop = f"e-stop ({reason}){who}"
+            if self._mode != "stopped":
+                self._enter_mode("stopped")
+
+    def reset(self, *, client_id: str | None = None) -> None:
+        """Clear a latched e-stop or fault once the arm is at rest. Motion does not restart
+        (the mode stays "stopped"); targets are re-seeded at where the arm is. After a fault
+        the commanded angles are re-seeded at the measured ones."""
+        with self._lock:
+            self._require_control(client_id)
+            if self._dq11.any():
+                raise ModeError("the arm is still stopping; reset once it is at rest")
+            if self._fault is not None:
+                self._q11 = np.clip(
+                    self._reduce(self._q_measured), self._limiter.lower, self._limiter.upper
+                )
+            self._estop = None
+            self._fault = None
+            self._stop_note = None
+            self._joint_targets = self._q11.copy()
+            self._target_ft = None
+            self._follower = None
+
+    def set_ik(self, ik: TableIK | None) -> None:
+        """Use another IK table (only when stopped and at rest)."""
+        with self._lock:
+            if self._mode != "stopped" or self._dq11.any():
+                raise ModeError("the IK table can change only when the arm is stopped at rest")
+            self._ik = ik
+
+    # ------------------------------------------------------------------ one tick
+
+    def step(self) -> ControllerState:
+        """One tick at `clock.now()`: request, limiter, plant, fault checks, publish."""
+        started = time.perf_counter()
+        with self._lock:
+            now = self._clock.now()
+            self._last_tick_time = now
+            self._tick += 1
+            if (
+                self._operator is not None
+                and now - self._operator_seen > self.settings.operator_timeout_s
+            ):
+                silent = now - self._operator_seen
+                self._operator_lost(f"operator lost: {self._operator} silent for {silent:.2f} s")
+            request, notes = self._request(now)
+            limited = self._limiter.apply(self._q11, self._dq11, request)
+            self._q11, self._dq11 = limited.q11, limited.dq11
+            if self._follower is not None:
+                self._follower.advance(limited.q11)
+            q_commanded = self._expand(self._q11)
+            previous = self._q_measured
+            self._q_measured = np.asarray(self._plant.update(q_commanded, self.dt), dtype=float)
+            dq_measured = (self._q_measured - previous) / self.dt
+            error = np.abs(q_commanded - self._q_measured)
+            worst = int(np.argmax(error))
+            if error[worst] > self.settings.following_error_rad and self._fault is None:
+                self._fault = (
+                    f"following error: {JOINT_NAMES[worst]} is "
+                    f"{math.degrees(error[worst]):.2f} deg from its command (limit "
+                    f"{math.degrees(self.settings.following_error_rad):.2f} deg)"
+                )
+                if self._mode != "stopped":
+                    self._enter_mode("stopped")
+            state = self._build_state(
+                now,
+                (*notes, *limited.limits),
+                dq_measured,
+                float(error[worst]),
+                started=started,
+            )
+            self._state = state
+            for mailbox in self._mailboxes:
+                mailbox.put(state)
+        return state
+
+    def _request(self, now: float) -> tuple[np.ndarray, tuple[str, ...]]:
+        """The velocity (11,) rad/s the mode asks for, and notes for the state."""
+        zero = np.zeros(N_INDEPENDENT)
+        if self._mode == "stopped":
+            return zero, ()
+        if self._mode == "teleop":
+            if self._jog is not None:
+                if now - self._jog_time > self.settings.jog_timeout_s:
+                    return zero, ()
+                v = self._jog.copy()
+                ratio = float(np.max(np.abs(v) / self._speed_limits()))
+                return (v / ratio if ratio > 1.0 else v), ()
+            return self._slew(self._joint_targets), ()
+        if self._follower is None:
+            return zero, ()
+        return self._follower.request(
+            self._q11, self._dq11, self._speed_scale, self._limiter.margins(self._q11)
+        )
+
+    def _speed_limits(self) -> np.ndarray:
+        return self._limiter.velocity_limits * self._speed_scale
+
+    def _slew(self, target: np.ndarray) -> np.ndarray:
+        """Velocity (11,) along the straight joint-space line to `target`: the fastest that
+        the scaled velocity limits allow and that can still stop on the target."""
+        error = target - self._q11
+        distance = float(np.linalg.norm(error))
+        if distance == 0.0:
+            return np.zeros(N_INDEPENDENT)
+        u = np.abs(error) / distance
+        moving = u > 0
+        speed = float(np.min(self._speed_limits()[moving] / u[moving]))
+        accel = float(np.min(self._limiter.acceleration_limits[moving] / u[moving]))
+        speed = min(speed, float(stopping_speed(distance, accel, self.dt)))
+        return error / distance * speed
+
+    def _stop_reasons(self, now: float) -> tuple[str, ...]:
+        reasons = []
+        if self._estop is not None:
+            reasons.append(self._estop)
+        if self._fault is not None:
+            reasons.append(f"fault: {self._fault}")
+        if self._stop_note is not None:
+            reasons.append(self._stop_note)
+        if (
+            self._mode == "teleop"
+            and self._jog is not None
+            and now - self._jog_time > self.settings.jog_timeout_s
+        ):
+            reasons.append(
+                f"jog stream stale: no update for {self.settings.jog_timeout_s:g} s, holding"
+            )
+        return tuple(reasons)
+
+    def _build_state(
+        self,
+        now: float,
+        limits: tuple[str, ...],
+        dq_measured: np.ndarray,
+        following_error: float,
+        *,
+        started: float | None = None,
+    ) -> ControllerState:
+        q_commanded = self._expand(self._q11)
+        both = self.model.chain_points(np.stack([self._q_measured, q_commanded]))
+        tank = float(link_tank_clearances(self.model, both[0])[0].min())
+        self_ft = float(pair_clearances(self.model, both[0]).min())
+        follower = self._follower
+        targets = self._joint_targets if self._mode == "teleop" else self._q11
+        jog = self._jog if self._mode == "teleop" else None
+        return ControllerState(
+            tick=self._tick,
+            time_s=now,
+            mode=self._mode,
+            q_commanded=_read_only(q_commanded),
+            q_measured=_read_only(self._q_measured),
+            dq_commanded=_read_only(self._expand(self._dq11)),
+            dq_measured=_read_only(dq_measured),
+            q11_commanded=_read_only(self._q11),
+            joint_targets=_read_only(targets),
+            tcp_ft=_read_only(both[0, -1]),
+            tcp_commanded_ft=_read_only(both[1, -1]),
+            target_ft=None if self._target_ft is None else _read_only(self._target_ft),
+            ik_error_ft=self._ik_error_ft,
+            jog=None if jog is None else _read_only(jog),
+            speed_scale=self._speed_scale,
+            limits=limits,
+            stop_reasons=self._stop_reasons(now),
+            estopped=self._estop is not None,
+            fault=self._fault,
+            operator=self._operator,
+            tank_clearance_ft=tank,
+            self_clearance_ft=self_ft,
+            path_ft=None if follower is None else follower.preview_ft,
+            path_length_ft=None if follower is None else follower.length_ft,
+            path_progress_ft=None if follower is None else follower.progress_ft,
+            following_error_rad=following_error,
+            rejected=self._rejected,
+            tick_duration_s=0.0 if started is None else time.perf_counter() - started,
+        )
+
+
+__all__ = [
+    "HOME_Q11_DEG",
+    "MODES",
+    "CommandError",
+    "ControlHeldError",
+    "Controller",
+    "ControllerSettings",
+    "ControllerState",
+    "Mode",
+    "ModeError",
+    "OutOfWorkspaceError",
+    "home_q",
+]
