@@ -16,6 +16,24 @@ class StationError(Exception):
     status: ClassVar[int] = 400
     slug: ClassVar[str] = "station-error"
     title: ClassVar[str] = "Station error"
+    headers: ClassVar[dict[str, str]] = {}
+
+
+class ApiKeyMissingError(StationError):
+    """A write route called without `X-API-Key` while the station has a key."""
+
+    status = 401
+    slug = "api-key-required"
+    title = "API key required"
+    headers: ClassVar[dict[str, str]] = {"WWW-Authenticate": 'APIKey header="X-API-Key"'}
+
+
+class ApiKeyInvalidError(StationError):
+    """A write route called with the wrong `X-API-Key`."""
+
+    status = 403
+    slug = "api-key-invalid"
+    title = "API key invalid"
 
 
 class InvalidTableNameError(StationError, ValueError):

@@ -467,6 +467,8 @@ class JobRunner:
 
 def _check_trainer_inputs(spec: dict[str, Any]) -> None:
     """Raise if the trainer would refuse the spec's settings or profile."""
+    from emma.profiles import get_profile
     from emma.trainer import TrainerSettings
 
+    get_profile(spec.get("profile", "default"))
     TrainerSettings.from_dict(spec.get("settings") or {})

@@ -13,26 +13,28 @@ active, when it may change, who may command motion).
 
 from __future__ import annotations
 
+import math
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from app.errors import NotStoppedError, OperatorHoldsControlError
 from app.jobs import JobRunner
 from app.tables import TableRegistry
+from emma.controller import CommandError, Controller
+from emma.errors import JointLimitError
+from emma.ik import TableIK
+from emma.model import INDEPENDENT_JOINT_NAMES
 
 if TYPE_CHECKING:
     from app.settings import Settings
-    from emma.ik import TableIK
+    from emma.clock import Clock
     from emma.model import Model
     from emma.table import Table
-
-AT_REST_DEG_S = 0.01
-"""Largest joint speed (deg/s) that still counts as "at rest" for activating a table."""
 
 
 @dataclass(frozen=True)
@@ -56,10 +58,9 @@ class Station:
     """
 
     def __init__(
-        self, settings: Settings, *, model: Model | None = None, clock: Any | None = None
+        self, settings: Settings, *, model: Model | None = None, clock: Clock | None = None
     ) -> None:
         from emma import default_model
-        from emma.controller import Controller
 
         self.settings = settings
         self.model = model if model is not None else default_model()
@@ -69,13 +70,14 @@ class Station:
         self._lock = threading.RLock()
         self._listeners: list[TableListener] = []
         self._active = self._load_active(settings.table)
-        options: dict[str, Any] = {"rate_hz": settings.rate_hz}
-        if clock is not None:
-            options["clock"] = clock
-        self.controller = Controller(self.model, self._active.ik, **options)
+        self.controller = Controller(
+            self.model, self._active.ik, clock=clock, rate_hz=settings.rate_hz
+        )
         self.jobs = JobRunner(settings, model=self.model, tables=self.tables)
         self._started = False
         self._closed = False
+        self.ui_url: str | None = None
+        """The viser UI's address, set by whoever starts the UI (`emma serve`)."""
 
     # ------------------------------------------------------------------ life cycle
 
@@ -85,6 +87,11 @@ class Station:
             if not self._started:
                 self.controller.start()
                 self._started = True
+
+    @property
+    def controller_running(self) -> bool:
+        """The controller thread was started and the station not closed."""
+        return self._started and not self._closed
 
     def close(self, *, stop_timeout_s: float = 10.0) -> None:
         """Bring the arm to a stop, cancel every job (recorded as cancelled), join threads."""
@@ -147,21 +154,14 @@ class Station:
         return unsubscribe
 
     def _load_active(self, name: str) -> ActiveTable:
-        from emma.ik import TableIK
-
         table = self.tables.load(name)
         return ActiveTable(name=name, table=table, ik=TableIK(self.model, table))
 
     # ------------------------------------------------------------------ rules
 
     def is_at_rest(self) -> bool:
-        """Every measured and commanded joint speed below `AT_REST_DEG_S`."""
-        state = self.controller.state
-        speeds = [
-            np.asarray(getattr(state, name)) for name in _VELOCITY_FIELDS if hasattr(state, name)
-        ]
-        limit = np.radians(AT_REST_DEG_S)
-        return all(float(np.max(np.abs(v))) <= limit for v in speeds if v.size)
+        """No commanded motion and the measured joints still (`ControllerState.at_rest`)."""
+        return bool(self.controller.state.at_rest)
 
     def require_stopped(self, action: str) -> None:
         """Raise `NotStoppedError` unless mode is `stopped` and the arm at rest."""
@@ -179,7 +179,8 @@ class Station:
     def require_rest_control(self) -> None:
         """Raise `OperatorHoldsControlError` while a browser operator holds control.
 
-        REST motion commands call this first; the e-stop never does.
+        REST motion commands call this first (the controller checks again); the e-stop
+        never does.
         """
         holder = self.controller.operator
         if holder is not None:
@@ -197,5 +198,34 @@ class Station:
             time.sleep(0.02)
         return self.is_at_rest()
 
+    # ------------------------------------------------------------------ commands (API units)
 
-_VELOCITY_FIELDS = ("dq", "dq_measured", "dq_commanded")
+    def set_mode(self, mode: str) -> None:
+        """Switch the controller's mode (REST: no browser id, so refused while one holds)."""
+        self.controller.set_mode(mode)
+
+    def set_target_ft(self, target_ft: Sequence[float]) -> None:
+        """Robotic target (ft, world); `OutOfWorkspaceError` with the nearest point if not."""
+        self.controller.set_target(np.asarray(target_ft, dtype=float))
+
+    def set_joint_targets_deg(self, angles_deg: Mapping[str, float]) -> None:
+        """Teleop targets of some independent joints by name (deg); the others keep theirs.
+
+        Unlike the sliders (clamped by the controller), an angle outside its joint's limits
+        is refused with `JointLimitError`, saying the allowed range; nothing changes.
+        """
+        lower = np.degrees(self.model.independent_lower)
+        upper = np.degrees(self.model.independent_upper)
+        targets = {}
+        for name, value in angles_deg.items():
+            if name not in INDEPENDENT_JOINT_NAMES:
+                raise CommandError(
+                    f"unknown joint {name!r}; the joints are {', '.join(INDEPENDENT_JOINT_NAMES)}"
+                )
+            i = INDEPENDENT_JOINT_NAMES.index(name)
+            if not (math.isfinite(value) and lower[i] <= value <= upper[i]):
+                raise JointLimitError(
+                    f"{name} = {value} deg is outside its limits {lower[i]:g} .. {upper[i]:g} deg"
+                )
+            targets[name] = math.radians(value)
+        self.controller.set_joint_targets(targets)

@@ -51,18 +51,12 @@ class TableEntry:
 
 @dataclass(frozen=True)
 class TableSummary:
-    """Figures of one table for lists and the API (feet, degrees)."""
+    """Figures of one table for lists and the API (inches, degrees: see `Table.stats`)."""
 
     name: str
     source: TableSource
     grid: dict[str, Any]
-    n_nodes: int
-    n_reached: int
-    n_unreachable: int
-    max_error_ft: float | None
-    mean_error_ft: float | None
-    max_penalty: float | None
-    mean_penalty: float | None
+    stats: dict[str, Any]
     meta: dict[str, Any]
 
 
@@ -162,30 +156,14 @@ def _stamp(path: Path) -> tuple[int, int]:
     return (stat.st_mtime_ns, stat.st_size)
 
 
-def _finite_stat(values: np.ndarray, mask: np.ndarray, how: str) -> float | None:
-    chosen = np.asarray(values, dtype=float)[mask]
-    chosen = chosen[np.isfinite(chosen)]
-    if chosen.size == 0:
-        return None
-    return float(chosen.max() if how == "max" else chosen.mean())
-
-
 def summarise(entry: TableEntry, table: Table) -> TableSummary:
-    """The figures of a loaded table for the API."""
-    inside = np.asarray(table.grid.inside, dtype=bool)
-    reached = np.asarray(table.reached, dtype=bool) & inside
+    """The figures of a loaded table for the API (non-finite numbers become None)."""
     return TableSummary(
         name=entry.name,
         source=entry.source,
-        grid=table.grid.describe(),
-        n_nodes=int(inside.sum()),
-        n_reached=int(reached.sum()),
-        n_unreachable=int((inside & ~reached).sum()),
-        max_error_ft=_finite_stat(table.error_ft, reached, "max"),
-        mean_error_ft=_finite_stat(table.error_ft, reached, "mean"),
-        max_penalty=_finite_stat(table.penalty, reached, "max"),
-        mean_penalty=_finite_stat(table.penalty, reached, "mean"),
-        meta=_plain(dict(table.meta)),
+        grid=_plain(table.grid.describe()),
+        stats=_plain(table.stats()),
+        meta=_plain(table.meta),
     )
 
 

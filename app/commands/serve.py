@@ -1,15 +1,130 @@
-"""`emma serve`: not built yet (see the open issues)."""
+"""`emma serve`: the whole station in one process.
+
+The controller thread, the FastAPI server (uvicorn), the viser 3-D UI, the job runner and
+the active table. Ctrl-C (or SIGTERM) stops it cleanly: the arm is brought to a stop, running
+jobs are cancelled and recorded as such, threads are joined, exit code 0.
+"""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
+import sys
+from pathlib import Path
+from types import FrameType
 from typing import Any
+
+from pydantic import ValidationError
 
 
 def register(subparsers: Any) -> None:
-    parser = subparsers.add_parser("serve", help="(not built yet)")
+    parser = subparsers.add_parser(
+        "serve",
+        help="run the station: controller, REST API, 3-D UI and training jobs",
+        description=(
+            "Run the EMMA station. Every flag can also be set by an environment variable "
+            "(EMMA_HOST, EMMA_PORT, EMMA_UI_PORT, EMMA_TABLE, EMMA_DATA, EMMA_API_KEY, "
+            "EMMA_MAX_RUNNING_JOBS, EMMA_MAX_GRID_NODES, ...); flags win."
+        ),
+    )
+    parser.add_argument("--host", help="address to bind (default 127.0.0.1)")
+    parser.add_argument("--port", type=int, help="REST API port (default 8000)")
+    parser.add_argument("--ui-port", type=int, help="viser 3-D UI port (default 8080)")
+    parser.add_argument("--table", help="table to activate at start (default: default)")
+    parser.add_argument("--data", type=Path, help="folder for job records and trained tables")
+    parser.add_argument("--api-key", help="key that write routes require in X-API-Key")
+    parser.add_argument(
+        "--no-ui", dest="ui", action="store_false", default=None, help="do not start the 3-D UI"
+    )
+    parser.add_argument("--log-level", default="info", help="uvicorn log level (default info)")
     parser.set_defaults(handler=run)
 
 
+def _say(message: str) -> None:
+    print(f"emma serve: {message}", file=sys.stderr, flush=True)
+
+
+def _settings_problem(error: ValidationError) -> str:
+    # Never echo the inputs: they may hold the API key.
+    return "; ".join(
+        f"{'.'.join(str(p) for p in item['loc']) or 'settings'}: {item['msg']}"
+        for item in error.errors(include_input=False)
+    )
+
+
+class _TerminatedError(Exception):
+    """SIGTERM, turned into an exception so that the shutdown path runs."""
+
+
+def _on_sigterm(signum: int, frame: FrameType | None) -> None:
+    raise _TerminatedError
+
+
 def run(args: argparse.Namespace) -> int:
-    raise SystemExit("emma serve: not built yet")
+    import uvicorn
+
+    from app.api.main import create_app
+    from app.errors import StationError
+    from app.settings import load_settings
+    from app.station import Station
+    from emma.errors import EmmaError
+
+    try:
+        settings = load_settings(
+            host=args.host,
+            port=args.port,
+            ui_port=args.ui_port,
+            table=args.table,
+            data=args.data,
+            api_key=args.api_key,
+            ui=args.ui,
+        )
+    except ValidationError as error:
+        _say(f"refusing to start: {_settings_problem(error)}")
+        return 2
+    try:
+        station = Station(settings)
+    except (EmmaError, StationError) as error:
+        _say(f"cannot load table {settings.table!r}: {error}")
+        return 2
+
+    ui = None
+    # uvicorn restores this handler after its own shutdown and re-raises the signal into it.
+    previous_sigterm = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        station.start()
+        if settings.ui:
+            from app.ui import start_ui
+
+            ui = start_ui(station, host=settings.host, port=settings.ui_port)
+            station.ui_url = f"http://{_display_host(settings.host)}:{ui.port}"
+        config = uvicorn.Config(
+            create_app(station),
+            host=settings.host,
+            port=settings.port,
+            log_level=args.log_level,
+            timeout_graceful_shutdown=2,
+        )
+        server = uvicorn.Server(config)
+        _say(
+            f"API http://{_display_host(settings.host)}:{settings.port}/ (docs at /docs), "
+            f"UI {station.ui_url or 'off'}, table {station.active_table.name!r}, "
+            f"data {settings.data}"
+        )
+        with contextlib.suppress(KeyboardInterrupt, _TerminatedError):
+            server.run()
+    finally:
+        _say("stopping: bringing the arm to a stop and cancelling running jobs")
+        try:
+            if ui is not None:
+                ui.stop()
+        finally:
+            station.close()
+            signal.signal(signal.SIGTERM, previous_sigterm)
+        _say("stopped cleanly")
+    return 0
+
+
+def _display_host(host: str) -> str:
+    return "127.0.0.1" if host in ("0.0.0.0", "::", "") else host

@@ -1,0 +1,179 @@
+"""Station objects -> response schemas (feet, degrees). One function per schema."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from datetime import UTC, datetime
+from importlib import metadata
+from typing import Any
+
+import numpy as np
+
+from app.api.schemas.responses import (
+    ClearanceOut,
+    JobLinks,
+    JointOut,
+    PointOut,
+    StateOut,
+    TableDetailOut,
+    TableOut,
+    TrainingJobOut,
+)
+from app.jobs import JobRecord
+from app.station import Station
+from app.tables import TableEntry
+from emma.errors import EmmaError
+from emma.model import INDEPENDENT_JOINT_NAMES
+
+API_PREFIX = "/api/v1"
+
+
+def station_version() -> str:
+    """The installed package's version."""
+    try:
+        return metadata.version("emma-station")
+    except metadata.PackageNotFoundError:
+        return "0.0.0"
+
+
+def _time(seconds: float | None) -> datetime | None:
+    return None if seconds is None else datetime.fromtimestamp(seconds, tz=UTC)
+
+
+def job_url(job_id: str) -> str:
+    return f"{API_PREFIX}/training-jobs/{job_id}"
+
+
+def table_url(name: str) -> str:
+    return f"{API_PREFIX}/tables/{name}"
+
+
+def progress_fraction(progress: dict[str, Any] | None, status: str) -> float | None:
+    """0..1: the share of the grid's nodes reached so far (`TrainingProgress`); 1 once
+    succeeded. Training has no known number of passes, so this is what can be counted."""
+    if status == "succeeded":
+        return 1.0
+    if not progress:
+        return 0.0 if status in ("queued", "running") else None
+    reached, total = progress.get("nodes_reached"), progress.get("nodes_total")
+    if isinstance(reached, int | float) and isinstance(total, int | float) and total > 0:
+        return max(0.0, min(1.0, float(reached) / float(total)))
+    return None
+
+
+def job_out(record: JobRecord) -> TrainingJobOut:
+    url = job_url(record.id)
+    return TrainingJobOut(
+        id=record.id,
+        name=record.name,
+        status=record.status,
+        created_at=_time(record.created_at),  # type: ignore[arg-type]
+        started_at=_time(record.started_at),
+        finished_at=_time(record.finished_at),
+        progress=record.progress,
+        fraction=progress_fraction(record.progress, record.status),
+        table=record.table,
+        error=record.error,
+        cancel_requested=record.cancel_requested,
+        request=record.spec,
+        links=JobLinks(
+            self=url,
+            events=f"{url}/events",
+            cancel=f"{url}/cancel",
+            table=table_url(record.table) if record.table else None,
+        ),
+    )
+
+
+def table_out(station: Station, entry: TableEntry, *, detail: bool = False) -> TableOut:
+    """A table's figures; a file that cannot be loaded is listed with its `error`."""
+    active = station.active_table.name == entry.name
+    common: dict[str, Any] = {
+        "name": entry.name,
+        "source": entry.source,
+        "active": active,
+        "url": table_url(entry.name),
+        "plot_url": f"{table_url(entry.name)}/plot.png",
+    }
+    try:
+        summary = station.tables.summary(entry.name)
+    except EmmaError as error:
+        common.update(grid=None, stats=None, error=str(error))
+        if detail:
+            raise
+        return TableOut(**common)
+    common.update(grid=summary.grid, stats=summary.stats)
+    if detail:
+        return TableDetailOut(**common, meta=summary.meta)
+    return TableOut(**common)
+
+
+def point_out(point_ft: np.ndarray | None) -> PointOut | None:
+    if point_ft is None:
+        return None
+    x, y, z = (float(v) for v in point_ft)
+    return PointOut(x_ft=x, y_ft=y, z_ft=z)
+
+
+def _finite_or_none(value: float | None) -> float | None:
+    return None if value is None or not math.isfinite(value) else float(value)
+
+
+def state_out(station: Station) -> StateOut:
+    """The controller's latest state in degrees and feet."""
+    state = station.controller.state
+    tcp = point_out(state.tcp_ft)
+    assert tcp is not None
+    return StateOut(
+        tick=state.tick,
+        time_s=state.time_s,
+        mode=state.mode,
+        angles_deg=np.degrees(state.q_measured).tolist(),
+        commanded_deg=np.degrees(state.q_commanded).tolist(),
+        velocities_deg_s=np.degrees(state.dq_commanded).tolist(),
+        measured_velocities_deg_s=np.degrees(state.dq_measured).tolist(),
+        joint_targets_deg=dict(
+            zip(INDEPENDENT_JOINT_NAMES, np.degrees(state.joint_targets).tolist(), strict=True)
+        ),
+        tcp_ft=tcp,
+        tcp_commanded_ft=point_out(state.tcp_commanded_ft),
+        target_ft=point_out(state.target_ft),
+        ik_error_ft=_finite_or_none(state.ik_error_ft),
+        speed_scale=state.speed_scale,
+        active_limits=list(state.limits),
+        stop_reasons=list(state.stop_reasons),
+        estop=state.estopped,
+        fault=state.fault,
+        at_rest=state.at_rest,
+        clearance=ClearanceOut(
+            tank_ft=_finite_or_none(state.tank_clearance_ft),
+            self_ft=_finite_or_none(state.self_clearance_ft),
+        ),
+        path_length_ft=_finite_or_none(state.path_length_ft),
+        path_progress_ft=_finite_or_none(state.path_progress_ft),
+        following_error_deg=math.degrees(state.following_error_rad),
+        rejected=state.rejected,
+        operator=state.operator,
+        active_table=station.active_table.name,
+    )
+
+
+def joints_out(
+    names: Sequence[str],
+    lower: np.ndarray,
+    upper: np.ndarray,
+    velocity: np.ndarray,
+    acceleration: np.ndarray,
+) -> list[JointOut]:
+    """Joint limits (rad, rad/s, rad/s²) -> degrees."""
+    return [
+        JointOut(
+            name=name,
+            lower_deg=math.degrees(lo),
+            upper_deg=math.degrees(hi),
+            velocity_limit_deg_s=math.degrees(v),
+            acceleration_limit_deg_s2=math.degrees(a),
+        )
+        for name, lo, hi, v, a in zip(names, lower, upper, velocity, acceleration, strict=True)
+    ]

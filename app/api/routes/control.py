@@ -1,0 +1,68 @@
+"""The controller: state, mode, target, joint targets, speed, e-stop and reset.
+
+Motion commands (mode, target, joints, speed, reset) need the API key when one is set and
+get 409 while a browser operator holds control. The e-stop needs neither: anyone may stop
+the arm at any time.
+"""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from app.api.convert import state_out
+from app.api.deps import RestControl, StationDep, WriteAccess
+from app.api.problems import problem_responses
+from app.api.schemas.requests import JointsIn, ModeIn, SpeedIn, TargetIn
+from app.api.schemas.responses import StateOut
+
+router = APIRouter(tags=["controller"])
+motion = APIRouter(
+    dependencies=[WriteAccess, RestControl], responses=problem_responses(401, 403, 409, 422)
+)
+
+
+@router.get("/state", summary="The controller's latest state")
+def get_state(station: StationDep) -> StateOut:
+    return state_out(station)
+
+
+@motion.put("/mode", summary="Switch mode: robotic, teleop or stopped")
+def put_mode(station: StationDep, body: ModeIn) -> StateOut:
+    station.set_mode(body.mode)
+    return state_out(station)
+
+
+@motion.put("/target", summary="Set the TCP target (robotic mode moves there)")
+def put_target(station: StationDep, body: TargetIn) -> StateOut:
+    station.set_target_ft((body.x_ft, body.y_ft, body.z_ft))
+    return state_out(station)
+
+
+@motion.put("/joints", summary="Set joint targets by name, degrees (teleop)")
+def put_joints(station: StationDep, body: JointsIn) -> StateOut:
+    station.set_joint_targets_deg(body.angles_deg)
+    return state_out(station)
+
+
+@motion.put("/speed", summary="Set the speed scale (0..1 of the limits)")
+def put_speed(station: StationDep, body: SpeedIn) -> StateOut:
+    station.controller.set_speed_scale(body.speed_scale)
+    return state_out(station)
+
+
+@router.post(
+    "/estop",
+    summary="Software e-stop: decelerate and hold (latched). No key needed, never refused",
+)
+def post_estop(station: StationDep) -> StateOut:
+    station.controller.estop()
+    return state_out(station)
+
+
+@motion.post("/reset", summary="Clear the e-stop and faults (does not restart motion)")
+def post_reset(station: StationDep) -> StateOut:
+    station.controller.reset()
+    return state_out(station)
+
+
+router.include_router(motion)

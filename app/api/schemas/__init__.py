@@ -1,0 +1,1 @@
+"""Pydantic schemas of the API, split by direction: `requests` (in) and `responses` (out)."""

@@ -1,0 +1,154 @@
+"""What the API answers. Feet and degrees, the unit in every field name."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class Response(BaseModel):
+    model_config = ConfigDict(frozen=True)
+
+
+class HealthOut(Response):
+    status: Literal["ok"] = "ok"
+    version: str
+    controller_running: bool
+    active_table: str
+    jobs_running: int
+    ui_url: str | None = Field(description="The viser 3-D UI, when it runs.")
+
+
+class JointOut(Response):
+    name: str
+    lower_deg: float
+    upper_deg: float
+    velocity_limit_deg_s: float
+    acceleration_limit_deg_s2: float
+
+
+class TankOut(Response):
+    radius_ft: float
+    wall_height_ft: float
+    dome_apex_ft: float
+    riser_radius_ft: float
+    riser_top_ft: float
+    obstacles: list[dict[str, Any]]
+
+
+class RobotOut(Response):
+    model_hash: str
+    joint_names: list[str] = Field(description="The 20 joints, in the order used everywhere.")
+    independent_joint_names: list[str] = Field(description="The 11 commanded joints.")
+    joints: list[JointOut] = Field(description="Limits of the 20 joints.")
+    independent_joints: list[JointOut] = Field(description="Limits of the 11 joints.")
+    link_names: list[str]
+    link_lengths_ft: list[float]
+    link_radii_ft: list[float]
+    z_top_ft: float
+    tank_clearance_ft: float
+    self_clearance_ft: float
+    tank: TankOut
+    config: dict[str, Any] = Field(description="The whole model configuration (ft, rad).")
+
+
+class PointOut(Response):
+    x_ft: float
+    y_ft: float
+    z_ft: float
+
+
+class ClearanceOut(Response):
+    tank_ft: float | None
+    self_ft: float | None
+
+
+class StateOut(Response):
+    tick: int
+    time_s: float = Field(description="Controller clock (s).")
+    mode: Literal["robotic", "teleop", "stopped"]
+    angles_deg: list[float] = Field(description="The 20 measured angles (deg).")
+    commanded_deg: list[float] = Field(description="The 20 commanded angles (deg).")
+    velocities_deg_s: list[float] = Field(description="The 20 commanded velocities.")
+    measured_velocities_deg_s: list[float] = Field(description="The 20 measured velocities.")
+    joint_targets_deg: dict[str, float] = Field(
+        description="Targets of the 11 independent joints (teleop; else the commanded ones)."
+    )
+    tcp_ft: PointOut = Field(description="Measured TCP.")
+    tcp_commanded_ft: PointOut | None
+    target_ft: PointOut | None = Field(description="The robotic target, if any.")
+    ik_error_ft: float | None
+    speed_scale: float
+    active_limits: list[str] = Field(description="Limits that shaped the latest tick.")
+    stop_reasons: list[str] = Field(description="Why the arm is stopping or held.")
+    estop: bool = Field(description="The software e-stop is latched.")
+    fault: str | None
+    at_rest: bool
+    clearance: ClearanceOut
+    path_length_ft: float | None
+    path_progress_ft: float | None
+    following_error_deg: float
+    rejected: str | None = Field(description="The last refused command and why.")
+    operator: str | None = Field(description="The browser that holds control, if any.")
+    active_table: str
+
+
+class IKOut(Response):
+    angles_deg: list[list[float]] = Field(description="(N, 20) joint angles (deg).")
+    raw_angles_deg: list[list[float]] = Field(description="(N, 20) before refinement.")
+    error_ft: list[float | None] = Field(description="TCP distance to each point (ft).")
+    ok: list[bool]
+    reason: list[str] = Field(description='"" when ok, else why not.')
+    nearest_ft: list[list[float]] = Field(description="Nearest reachable point (N, 3).")
+    partial: list[bool] = Field(description="The cell had corners that are not reached.")
+
+
+class TableOut(Response):
+    name: str
+    source: Literal["committed", "trained"]
+    active: bool
+    grid: dict[str, Any] | None
+    stats: dict[str, Any] | None
+    error: str | None = Field(default=None, description="Why the file cannot be used.")
+    plot_url: str
+    url: str
+
+
+class TableDetailOut(TableOut):
+    meta: dict[str, Any] | None
+
+
+class ActiveTableOut(Response):
+    name: str
+    url: str
+
+
+class JobLinks(Response):
+    self: str
+    events: str
+    cancel: str
+    table: str | None
+
+
+class TrainingJobOut(Response):
+    id: str
+    name: str
+    status: Literal["queued", "running", "succeeded", "failed", "cancelled", "interrupted"]
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    progress: dict[str, Any] | None = Field(description="The trainer's latest progress.")
+    fraction: float | None = Field(
+        description="Share of the grid's nodes reached so far (0..1); 1 once succeeded."
+    )
+    table: str | None = Field(description="The table written, once succeeded.")
+    error: str | None
+    cancel_requested: bool
+    request: dict[str, Any] = Field(description="The job as requested.")
+    links: JobLinks
+
+
+class TrainingJobListOut(Response):
+    jobs: list[TrainingJobOut]
