@@ -23,6 +23,7 @@ from emma.errors import (
     ShapeError,
     TableError,
 )
+from emma.ik import IKResult, TableIK
 from emma.model import (
     INDEPENDENT_JOINT_NAMES,
     JOINT_NAMES,
@@ -56,6 +57,7 @@ __all__ = [
     "CylinderObstacle",
     "EmmaError",
     "FakeClock",
+    "IKResult",
     "JointLimitError",
     "JointSpec",
     "ModeError",
@@ -67,6 +69,7 @@ __all__ = [
     "ShapeError",
     "Table",
     "TableError",
+    "TableIK",
     "TankConfig",
     "default_model",
     "load_table",

@@ -1,0 +1,738 @@
+"""Inverse kinematics from a trained table: cell interpolation, then refinement (SPEC 7).
+
+A world target p (ft) maps to the table's grid coordinates: for a plane table
+(r, z) = (hypot(x, y), z) with the mast at phi = atan2(y, x); for a volume table the world
+point itself. The raw configuration interpolates the 10 positioning joints of the reached
+corners of the target's cell (bilinear / trilinear weights, renormalised over the reached
+corners of a partial cell). The reached region is the union, over cells, of the convex
+hull of their reached corners; a target outside it is "out of workspace" and is answered
+for the nearest reachable point instead, with `ok` False.
+
+Refinement (on by default) takes a fixed number of damped Gauss-Newton steps that project
+the raw configuration onto the target: each step finds the configuration nearest the raw
+one (joint metric weighted by the velocity limits, so slow joints move least) whose
+linearised TCP is the target, clipped into the joint limits. The result is a continuous,
+single-valued function of the target: a closed TCP path gives a closed joint path.
+For a plane table the mast stays at phi and the other 9 positioning joints are refined.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from emma import _ik_kernels, _kernels
+from emma._ik_kernels import (
+    CHECK_LIMITS,
+    CHECK_OK,
+    CHECK_SELF,
+    CHECK_TANK,
+    CHUNK,
+    EPS,
+    R_ILLEGAL,
+    R_OK,
+    R_OUT,
+    R_PARTIAL,
+    R_REFINE_ILLEGAL,
+    R_TOLERANCE,
+    STATUS_FULL,
+    STATUS_OUTSIDE,
+    STATUS_PARTIAL,
+)
+from emma.clearance import clearance_from_points, self_pairs
+from emma.errors import ConfigurationError, ModelMismatchError, ShapeError
+from emma.kinematics import chain_ops, tcp_and_jacobian
+from emma.model import INDEPENDENT_OF_JOINT, N_JOINTS, N_POSITIONING, Model
+from emma.table import Table
+from emma.validate import as_array, as_points
+
+OUT_OF_WORKSPACE = "out of workspace"
+"""Reason: the target lies outside the table's reached cells (q is for `nearest_ft`)."""
+NOT_LEGAL = "not legal"
+"""Reason: the configuration breaks a joint limit or a clearance (raw query)."""
+REFINEMENT_NOT_LEGAL = "refinement not legal"
+"""Reason: the raw configuration is legal but the refined one is not."""
+PARTIAL_CELL = "partial cell"
+"""Reason: a cell with unreached corners gave a configuration beyond the tolerance."""
+ABOVE_TOLERANCE = "error above tolerance"
+"""Reason: the TCP error is beyond the tolerance."""
+
+REASONS = ("", OUT_OF_WORKSPACE, NOT_LEGAL, REFINEMENT_NOT_LEGAL, PARTIAL_CELL, ABOVE_TOLERANCE)
+"""Every reason string `IKResult.reason` can hold ("" when ok), indexed by the R_* codes."""
+
+DEFAULT_TOLERANCE_FT = 1.0 / 12.0
+
+
+@dataclass(frozen=True, eq=False)
+class IKResult:
+    """IK answers for a batch of targets `(...)`.
+
+    q: `(..., 20)` rad, refined when asked, else raw; for an out-of-workspace target the
+    configuration for `nearest_ft`. error_ft: `(...)` TCP distance to the target (ft).
+    nearest_ft: `(..., 3)` nearest reachable point (the target itself when reachable).
+    raw_q: `(..., 20)` the interpolated configuration. refined: whether `q` is refined.
+    code: `(...)` int8 index into `REASONS`; status: `(...)` int8 where the target lies
+    (`emma._ik_kernels` STATUS_FULL, STATUS_PARTIAL, STATUS_OUTSIDE). `ok`, `reason` and
+    `partial` read them.
+    """
+
+    q: np.ndarray
+    error_ft: np.ndarray
+    nearest_ft: np.ndarray
+    raw_q: np.ndarray
+    refined: bool
+    code: np.ndarray
+    status: np.ndarray
+
+    @property
+    def ok(self) -> np.ndarray:
+        """`(...)` bool: in the workspace, legal and within the tolerance."""
+        return np.asarray(self.code == R_OK)
+
+    @property
+    def reason(self) -> np.ndarray:
+        """`(...)` str: "" when ok, else one of `REASONS`."""
+        return np.asarray(_REASON_ARRAY[self.code])
+
+    @property
+    def partial(self) -> np.ndarray:
+        """`(...)` bool: the target lies in a cell with unreached corners (reached part)."""
+        return np.asarray(self.status == STATUS_PARTIAL)
+
+
+# ------------------------------------------------------------------ cell geometry
+
+
+def _directions(d: int) -> np.ndarray:
+    """The directions {-1, 0, 1}^d without 0, `(3^d - 1, d)`."""
+    return np.array([v for v in itertools.product((-1.0, 0.0, 1.0), repeat=d) if any(v)])
+
+
+def _corner_unit(d: int) -> np.ndarray:
+    """Offsets of the 2^d corners of the unit cell, `(2^d, d)`: corner k, axis a -> bit a."""
+    return np.array([[(k >> a) & 1 for a in range(d)] for k in range(2**d)], dtype=np.float64)
+
+
+def _support(d: int) -> np.ndarray:
+    """Support function of the reached corners of every pattern, `(2^(2^d), 3^d - 1)`.
+
+    Entry [pattern, k] = max over reached corners c of directions[k] . c; -inf when none.
+    """
+    corners = _corner_unit(d)
+    dots = corners @ _directions(d).T  # (corners, D)
+    h = np.full((2 ** (2**d), dots.shape[1]), -np.inf)
+    for pattern in range(1, h.shape[0]):
+        chosen = [k for k in range(2**d) if (pattern >> k) & 1]
+        h[pattern] = dots[chosen].max(axis=0)
+    return h
+
+
+@dataclass(frozen=True, eq=False)
+class _Cells:
+    """The table laid out for interpolation (arrays read-only; see `emma._ik_kernels`)."""
+
+    axes: np.ndarray  # (d, L) node coordinates, padded with +inf
+    axis_len: np.ndarray  # (d,)
+    strides: np.ndarray  # (d, 2): cell stride, node stride
+    corner_offsets: np.ndarray  # (2^d,)
+    pattern: np.ndarray  # (cells,)
+    hull_h: np.ndarray  # (patterns, D)
+    directions: np.ndarray  # (D, d)
+    node_q10: np.ndarray  # (nodes, 10)
+    segments: np.ndarray  # (S, 2, d) boundary pieces for the nearest point (grid coords)
+    boxes: np.ndarray  # (B, 2, d) lower, upper corners of full cells (volume tables)
+
+
+def _c_strides(shape: tuple[int, ...]) -> np.ndarray:
+    return np.array([math.prod(shape[a + 1 :]) for a in range(len(shape))], dtype=np.int64)
+
+
+def _build_cells(table: Table) -> _Cells:
+    grid = table.grid
+    shape = grid.shape
+    d = grid.ndim
+    if min(shape) < 2:
+        raise ConfigurationError(
+            f"table IK needs at least 2 nodes along every grid axis; the grid has shape {shape}"
+        )
+    cell_shape = tuple(n - 1 for n in shape)
+    node_strides = _c_strides(shape)
+    cell_strides = _c_strides(cell_shape)
+    unit = _corner_unit(d).astype(np.int64)
+    corner_offsets = unit @ node_strides
+    reached = table.reached.reshape(-1)
+    base = np.stack(np.meshgrid(*(np.arange(n) for n in cell_shape), indexing="ij"), axis=-1)
+    base_node = (base.reshape(-1, d) @ node_strides)[:, None] + corner_offsets[None, :]
+    corner_reached = reached[base_node]  # (cells, 2^d)
+    pattern = (corner_reached.astype(np.int64) << np.arange(2**d)).sum(axis=1)
+    width = max(shape)
+    axes = np.full((d, width), np.inf)
+    for a, axis in enumerate(grid.axes):
+        axes[a, : axis.size] = axis
+    coordinates = grid.coordinates.reshape(-1, d)
+    segments, boxes = _boundary(d, coordinates, base_node, corner_reached)
+    cells = _Cells(
+        axes=axes,
+        axis_len=np.array(shape, dtype=np.int64),
+        strides=np.stack([cell_strides, node_strides], axis=1),
+        corner_offsets=corner_offsets,
+        pattern=pattern,
+        hull_h=_support(d),
+        directions=_directions(d),
+        node_q10=np.ascontiguousarray(table.q10.reshape(-1, N_POSITIONING)),
+        segments=segments,
+        boxes=boxes,
+    )
+    for value in vars(cells).values():
+        value.flags.writeable = False
+    return cells
+
+
+# Corners of the unit square in cyclic order (corner index k: bit 0 = axis 0, bit 1 = axis 1).
+_SQUARE_CYCLE = (0, 1, 3, 2)
+
+
+def _boundary(
+    d: int, coordinates: np.ndarray, corner_node: np.ndarray, corner_reached: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pieces whose union holds the boundary of the reached region (grid coordinates).
+
+    Plane grids: the edges of every cell's hull of reached corners that no other hull
+    shares, plus the hulls that are only a segment or a point: exact. Volume grids: the
+    boxes of full cells and the reached grid edges and nodes (the faces of partial hulls
+    are left out, so a nearest point may lie a little farther than the true one).
+    """
+    counts: dict[tuple[int, int], int] = {}
+    lone: set[tuple[int, int]] = set()
+    boxes: list[tuple[int, int]] = []
+    for cell in range(corner_node.shape[0]):
+        reached = corner_reached[cell]
+        nodes = corner_node[cell]
+        if d == 2:
+            ring = [int(nodes[k]) for k in _SQUARE_CYCLE if reached[k]]
+            if len(ring) >= 3:
+                for a, b in zip(ring, ring[1:] + ring[:1], strict=True):
+                    key = (min(a, b), max(a, b))
+                    counts[key] = counts.get(key, 0) + 1
+            elif len(ring) == 2:
+                lone.add((min(ring), max(ring)))
+            elif len(ring) == 1:
+                lone.add((ring[0], ring[0]))
+            continue
+        if reached.all():
+            boxes.append((int(nodes[0]), int(nodes[-1])))
+            continue
+        for k in range(2**d):
+            if not reached[k]:
+                continue
+            lone.add((int(nodes[k]), int(nodes[k])))
+            for a in range(d):
+                other = k | (1 << a)
+                if other != k and reached[other]:
+                    lone.add((int(nodes[k]), int(nodes[other])))
+    keep = [key for key, count in counts.items() if count == 1]
+    keep += [key for key in lone if key not in counts]
+    pairs = np.array(sorted(keep), dtype=np.int64).reshape(-1, 2)
+    segments = coordinates[pairs]
+    box_pairs = np.array(boxes, dtype=np.int64).reshape(-1, 2)
+    return np.ascontiguousarray(segments), np.ascontiguousarray(coordinates[box_pairs])
+
+
+def _nearest_in_grid(cells: _Cells, coords: np.ndarray) -> np.ndarray:
+    """Nearest point of the reached region to each point `(M, d)` (grid coordinates)."""
+    out = np.empty_like(coords)
+    count = max(len(cells.segments) + len(cells.boxes), 1)
+    chunk = max(1, 2_000_000 // count)
+    for start in range(0, len(coords), chunk):
+        p = coords[start : start + chunk, None, :]
+        candidates = []
+        if len(cells.segments):
+            a = cells.segments[None, :, 0]
+            ab = cells.segments[None, :, 1] - a
+            length2 = np.einsum("...i,...i", ab, ab)
+            t = np.einsum("...i,...i", p - a, ab) / np.where(length2 > 0, length2, 1.0)
+            candidates.append(a + np.clip(t, 0.0, 1.0)[..., None] * ab)
+        if len(cells.boxes):
+            candidates.append(np.clip(p, cells.boxes[None, :, 0], cells.boxes[None, :, 1]))
+        if not candidates:
+            raise ConfigurationError("the table has no reached node: nothing is reachable")
+        candidate = np.concatenate(candidates, axis=1)
+        distance2 = np.einsum("...i,...i", candidate - p, candidate - p)
+        best = np.argmin(distance2, axis=1)
+        out[start : start + chunk] = candidate[np.arange(len(best)), best]
+    return out
+
+
+# ------------------------------------------------------------------ numpy versions
+
+
+def _interpolate_numpy(
+    cells: _Cells, coords: np.ndarray, wrap_mast: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """Numpy version of `_ik_kernels.interpolate_kernel`: (q10 (N, 10), status (N,))."""
+    n, d = coords.shape
+    index = np.empty((n, d), dtype=np.int64)
+    u = np.empty((n, d))
+    inside = np.ones(n, dtype=bool)
+    for a in range(d):
+        length = int(cells.axis_len[a])
+        axis = cells.axes[a, :length]
+        c = np.clip(np.searchsorted(axis, coords[:, a], side="right") - 1, 0, length - 2)
+        t = (coords[:, a] - axis[c]) / (axis[c + 1] - axis[c])
+        inside &= (t >= -EPS) & (t <= 1.0 + EPS)
+        index[:, a] = c
+        u[:, a] = np.clip(t, 0.0, 1.0)
+    cell = index @ cells.strides[:, 0]
+    base = index @ cells.strides[:, 1]
+    pattern = np.where(inside, cells.pattern[cell], 0)
+    inside &= pattern != 0
+    inside &= np.all(u @ cells.directions.T <= cells.hull_h[pattern] + EPS, axis=1)
+    unit = _corner_unit(d)
+    weights = np.prod(np.where(unit[None] > 0, u[:, None, :], 1.0 - u[:, None, :]), axis=2)
+    corner_reached = (pattern[:, None] >> np.arange(2**d)) & 1
+    weights = weights * corner_reached
+    total = weights.sum(axis=1, keepdims=True)
+    weights = weights / np.where(total > 0, total, 1.0)
+    corner_q = cells.node_q10[base[:, None] + cells.corner_offsets[None, :]]  # (N, 2^d, 10)
+    if wrap_mast:
+        first = np.argmax(corner_reached, axis=1)
+        reference = corner_q[np.arange(n), first, 0][:, None]
+        corner_q = corner_q.copy()
+        corner_q[..., 0] = reference + _wrap(corner_q[..., 0] - reference)
+    q10 = np.einsum("nk,nkj->nj", weights, corner_q)
+    if wrap_mast:
+        q10[:, 0] = _wrap(q10[:, 0])
+    full = (1 << 2**d) - 1
+    status = np.where(pattern == full, STATUS_FULL, STATUS_PARTIAL)
+    status = np.where(inside, status, STATUS_OUTSIDE).astype(np.int8)
+    q10[~inside] = 0.0
+    return q10, status
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    """Angles in [-pi, pi) (rad)."""
+    return np.remainder(angle + np.pi, 2.0 * np.pi) - np.pi
+
+
+def _refine_numpy(
+    model: Model, targets: np.ndarray, q_ref: np.ndarray, refine: tuple[Any, ...]
+) -> np.ndarray:
+    """Numpy version of `_ik_kernels._refine_one` over a batch: refined q10 `(N, 10)`."""
+    free, inverse_weight2, lower, upper, _, iterations, damping = refine
+    q = q_ref.copy()
+    for _ in range(iterations):
+        tcp, J = tcp_and_jacobian(model.arm, model.expand(q))
+        J = J * free
+        rhs = targets - tcp + np.einsum("nri,ni->nr", J, q - q_ref)
+        A = np.einsum("nri,i,nci->nrc", J, inverse_weight2, J)
+        mu2 = damping * np.trace(A, axis1=1, axis2=2) / 3.0 + 1e-300
+        A += mu2[:, None, None] * np.eye(3)
+        y = np.linalg.solve(A, rhs[..., None])[..., 0]
+        step = inverse_weight2 * np.einsum("nri,nr->ni", J, y)
+        q = np.where(free, np.clip(q_ref + step, lower, upper), q_ref)
+    return q
+
+
+def _check_numpy(model: Model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Numpy version of `_ik_kernels._check_one` over a batch: (tcp (N, 3), code (N,))."""
+    points = model.chain_points(q)
+    c = clearance_from_points(model, points)
+    code = np.full(len(q), CHECK_OK, dtype=np.int8)
+    code[c.self_ft < model.arm.self_clearance_ft] = CHECK_SELF
+    code[c.tank_ft < model.arm.tank_clearance_ft] = CHECK_TANK
+    code[~model.within_limits(q)] = CHECK_LIMITS
+    return points[:, -1], code
+
+
+# ------------------------------------------------------------------ the solver
+
+_EXPAND = np.array([min(i, N_POSITIONING) for i in INDEPENDENT_OF_JOINT], dtype=np.int64)
+_INDEPENDENT_OF_JOINT = np.array(INDEPENDENT_OF_JOINT, dtype=np.int64)
+_REASON_ARRAY = np.array(REASONS)
+_NO_MAST = np.empty(0)
+_NO_OFFSET = np.empty((0, N_POSITIONING))
+_PARALLEL_FROM = 4 * CHUNK  # batches at least this large are spread over threads
+
+
+def expand_q10(q10: np.ndarray) -> np.ndarray:
+    """10 positioning joints `(..., 10)` -> 20 joint angles `(..., 20)`, gripper closed."""
+    padded = np.concatenate([q10, np.zeros((*q10.shape[:-1], 1))], axis=-1)
+    return padded[..., _EXPAND]
+
+
+def _pair_reach2(model: Model) -> np.ndarray:
+    """Per checked link pair, the squared centre distance beyond which the two capsules
+    are clear whatever their directions (ft²), then the self clearance (ft): `(P + 1,)`."""
+    pairs = self_pairs()
+    arm = model.arm
+    reach = (0.5 * np.array(arm.link_lengths_ft) + np.array(arm.link_radii_ft))[pairs].sum(axis=1)
+    reach += arm.self_clearance_ft
+    return np.append(reach**2, arm.self_clearance_ft)
+
+
+class _Raw(NamedTuple):
+    """What the solve kernel (or its numpy version) writes for a flat batch of N targets."""
+
+    q: np.ndarray  # (N, 20) rad
+    raw: np.ndarray  # (N, 20) rad
+    tcp: np.ndarray  # (N, 3) ft, of q
+    error: np.ndarray  # (N,) ft, of q to the target
+    status: np.ndarray  # (N,) STATUS_*
+    reason: np.ndarray  # (N,) R_*
+
+
+class TableIK:
+    """IK from a trained table for one model (immutable once built).
+
+    tolerance_ft: TCP error allowed for `ok` (default: the table's tolerance, else 1 inch).
+    iterations, damping: refinement steps and their relative damping.
+    use_kernels: force the numba kernels on or off (default: on when numba runs).
+    """
+
+    def __init__(
+        self,
+        model: Model,
+        table: Table,
+        *,
+        tolerance_ft: float | None = None,
+        iterations: int = 5,
+        damping: float = 1e-9,
+        use_kernels: bool | None = None,
+    ) -> None:
+        if table.model_hash and table.model_hash != model.hash:
+            raise ModelMismatchError(
+                "the table was trained for another robot/tank model than the one given; "
+                "retrain it or pass the model it was trained for"
+            )
+        if tolerance_ft is None:
+            tolerance_ft = float(table.meta.get("tolerance_ft", DEFAULT_TOLERANCE_FT))
+        if not (math.isfinite(tolerance_ft) and tolerance_ft > 0):
+            raise ConfigurationError(f"tolerance_ft must be positive; got {tolerance_ft}")
+        if iterations < 0:
+            raise ConfigurationError(f"iterations must be >= 0; got {iterations}")
+        if not table.reached.any():
+            raise ConfigurationError("the table has no reached node: nothing is reachable")
+        use = _kernels.AVAILABLE if use_kernels is None else bool(use_kernels)
+        if use and not _kernels.AVAILABLE:
+            raise ConfigurationError("use_kernels=True but numba is off (EMMA_NUMBA=0)")
+        self._model = model
+        self._table = table
+        self._tolerance_ft = float(tolerance_ft)
+        self._plane = table.grid.kind == "plane"
+        self._cells = _build_cells(table)
+        self._kernels = use
+        # Obstacles need the golden-section search of emma.clearance: the numpy check.
+        self._numpy_check = not use or bool(model.tank.obstacles)
+        free = np.ones(N_POSITIONING, dtype=bool)
+        free[0] = not self._plane  # a plane table's mast is the target's azimuth
+        self._refine_args = (
+            free,
+            np.ascontiguousarray(model.independent_velocity_limits[:N_POSITIONING] ** 2),
+            np.ascontiguousarray(model.independent_lower[:N_POSITIONING]),
+            np.ascontiguousarray(model.independent_upper[:N_POSITIONING]),
+            _INDEPENDENT_OF_JOINT,
+            int(iterations),
+            float(damping),
+        )
+        ops = chain_ops(model.arm)
+        arm, tank = model.arm, model.tank
+        self._check_args = (
+            ops.table,
+            float(ops.z_top),
+            np.ascontiguousarray(model.lower),
+            np.ascontiguousarray(model.upper),
+            np.array(arm.link_radii_ft),
+            np.array([tank.radius_ft, tank.dome_center_z_ft, tank.dome_radius_ft]),
+            float(arm.tank_clearance_ft),
+            _pair_reach2(model),
+            np.ascontiguousarray(self_pairs()),
+        )
+        c = self._cells
+        self._cell_args = (
+            c.axes,
+            c.axis_len,
+            c.strides,
+            c.corner_offsets,
+            c.pattern,
+            c.hull_h,
+            c.directions,
+            c.node_q10,
+        )
+
+    # ---------------------------------------------------------------- properties
+
+    @property
+    def model(self) -> Model:
+        """The model the table serves."""
+        return self._model
+
+    @property
+    def table(self) -> Table:
+        """The table interpolated."""
+        return self._table
+
+    @property
+    def tolerance_ft(self) -> float:
+        """The TCP error allowed for `ok` (ft)."""
+        return self._tolerance_ft
+
+    @property
+    def is_plane(self) -> bool:
+        """True for a plane table (the mast carries it round the tank)."""
+        return self._plane
+
+    @property
+    def uses_kernels(self) -> bool:
+        """True when the numba kernels run."""
+        return self._kernels
+
+    @property
+    def ndim(self) -> int:
+        """Number of grid coordinates: 2 (plane: r, z) or 3 (volume: x, y, z)."""
+        return int(self._cells.axes.shape[0])
+
+    # ---------------------------------------------------------------- the reached region
+
+    def grid_coordinates(self, points: np.ndarray) -> np.ndarray:
+        """World points `(..., 3)` -> the table's grid coordinates `(..., ndim)` (ft)."""
+        p = as_points(points)
+        if self._plane:
+            return np.stack([np.hypot(p[..., 0], p[..., 1]), p[..., 2]], axis=-1)
+        return p.copy()
+
+    def contains_grid(self, coords: np.ndarray) -> np.ndarray:
+        """Per grid coordinate `(..., ndim)` (ft): inside the reached cells (bool `(...)`)."""
+        coords = as_array(coords, (self.ndim,), "coords")
+        flat = np.ascontiguousarray(coords.reshape(-1, self.ndim))
+        return (self._interpolate(flat)[1] != STATUS_OUTSIDE).reshape(coords.shape[:-1])
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """Per world point `(..., 3)`: inside the reached cells (bool `(...)`)."""
+        return self.contains_grid(self.grid_coordinates(points))
+
+    def nearest_grid(self, coords: np.ndarray) -> np.ndarray:
+        """Nearest reachable grid coordinates `(..., ndim)` (the point itself when inside)."""
+        coords = as_array(coords, (self.ndim,), "coords")
+        flat = np.ascontiguousarray(coords.reshape(-1, self.ndim))
+        out = flat.copy()
+        outside = self._interpolate(flat)[1] == STATUS_OUTSIDE
+        if outside.any():
+            out[outside] = _nearest_in_grid(self._cells, flat[outside])
+        return out.reshape(coords.shape)
+
+    def nearest(self, points: np.ndarray) -> np.ndarray:
+        """Nearest reachable world point `(..., 3)` to each point (itself when inside)."""
+        p = as_points(points)
+        return self._world(p, self.nearest_grid(self.grid_coordinates(p)))
+
+    def _world(self, p: np.ndarray, coords: np.ndarray) -> np.ndarray:
+        """Grid coordinates back to world points, keeping the azimuth of `p` (plane)."""
+        if not self._plane:
+            return coords.copy()
+        phi = np.arctan2(p[..., 1], p[..., 0])
+        r = coords[..., 0]
+        return np.stack([r * np.cos(phi), r * np.sin(phi), coords[..., 1]], axis=-1)
+
+    def _interpolate(self, coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Raw q10 `(N, 10)` and status `(N,)` for grid coordinates `(N, ndim)`."""
+        if not self._kernels:
+            return _interpolate_numpy(self._cells, coords, not self._plane)
+        q10 = np.empty((len(coords), N_POSITIONING))
+        status = np.empty(len(coords), dtype=np.int8)
+        _ik_kernels.interpolate_kernel(coords, self._cell_args, not self._plane, q10, status)
+        return q10, status
+
+    # ---------------------------------------------------------------- solving
+
+    def solve(
+        self,
+        points: np.ndarray,
+        refine: bool = True,
+        *,
+        mast: np.ndarray | None = None,
+        offset_q10: np.ndarray | None = None,
+    ) -> IKResult:
+        """IK for world targets `points` `(..., 3)` (ft).
+
+        refine: take the refinement steps (default) or return the raw interpolation.
+        mast: `(...)` rad, the mast angle to use instead of atan2(y, x) (plane tables;
+        paths pass a continuous angle); offset_q10: `(..., 10)` rad added to the raw
+        configuration before refining (paths blend from a start configuration with it).
+        Raises `ShapeError` or `NonFiniteError` for bad input; an unreachable target is a
+        result (`ok` False, reason "out of workspace"), not an error.
+        """
+        if mast is None and offset_q10 is None:
+            single = self._solve_single(points, refine)
+            if single is not None:
+                return single
+        p = as_points(points)
+        batch = p.shape[:-1]
+        flat = p.reshape(-1, 3)
+        if not flat.flags.c_contiguous:
+            flat = np.ascontiguousarray(flat)
+        n = flat.shape[0]
+        mast_flat = _NO_MAST
+        if mast is not None:
+            values = as_array(np.asarray(mast, dtype=np.float64)[..., None], (1,), "mast")
+            if values.shape[:-1] != batch:
+                raise ShapeError(f"mast must have shape {batch}; got {values.shape[:-1]}")
+            mast_flat = np.ascontiguousarray(values.reshape(n))
+        offset = _NO_OFFSET
+        if offset_q10 is not None:
+            values = as_array(offset_q10, (N_POSITIONING,), "offset_q10")
+            if values.shape[:-1] != batch:
+                raise ShapeError(f"offset_q10 must have shape {(*batch, 10)}; got {values.shape}")
+            offset = np.ascontiguousarray(values.reshape(n, N_POSITIONING))
+        raw, n_outside = self._run(flat, mast_flat, offset, refine)
+        nearest = flat
+        if n_outside:
+            outside = raw.status == STATUS_OUTSIDE
+            near = self._world(
+                flat[outside], _nearest_in_grid(self._cells, self._coords(flat[outside]))
+            )
+            inner, _ = self._run(
+                near,
+                mast_flat[outside] if len(mast_flat) else _NO_MAST,
+                offset[outside] if len(offset) else _NO_OFFSET,
+                refine,
+            )
+            for name, values in zip(_Raw._fields, inner, strict=True):
+                getattr(raw, name)[outside] = values
+            raw.status[outside] = STATUS_OUTSIDE
+            raw.error[outside] = np.linalg.norm(inner.tcp - flat[outside], axis=-1)
+            raw.reason[outside] = R_OUT
+            nearest = flat.copy()
+            nearest[outside] = near
+        return IKResult(
+            q=raw.q.reshape(*batch, N_JOINTS),
+            error_ft=raw.error.reshape(batch),
+            nearest_ft=nearest.reshape(*batch, 3),
+            raw_q=raw.raw.reshape(*batch, N_JOINTS),
+            refined=bool(refine),
+            code=raw.reason.reshape(batch),
+            status=raw.status.reshape(batch),
+        )
+
+    def _solve_single(self, points: object, refine: bool) -> IKResult | None:
+        """The scalar fast path of `solve` (one float64 target inside the reached cells).
+
+        Returns None when it does not apply; `solve` then takes the general path.
+        """
+        if not (
+            self._kernels
+            and not self._numpy_check
+            and type(points) is np.ndarray
+            and points.shape == (3,)
+            and points.dtype == np.float64
+        ):
+            return None
+        x, y, z = points.tolist()
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+            as_points(points)  # raises NonFiniteError with the usual message
+        target = points.reshape(1, 3)
+        out = _Raw(
+            np.empty((1, N_JOINTS)),
+            np.empty((1, N_JOINTS)),
+            np.empty((1, 3)),
+            np.empty(1),
+            np.empty(1, dtype=np.int8),
+            np.empty(1, dtype=np.int8),
+        )
+        outside = _ik_kernels.solve_kernel(
+            target,
+            _NO_MAST,
+            _NO_OFFSET,
+            self._plane,
+            bool(refine),
+            self._tolerance_ft,
+            self._cell_args,
+            self._refine_args,
+            self._check_args,
+            *out,
+        )
+        if outside:
+            return None
+        return IKResult(
+            q=out.q.reshape(N_JOINTS),
+            error_ft=out.error.reshape(()),
+            nearest_ft=points.copy(),
+            raw_q=out.raw.reshape(N_JOINTS),
+            refined=bool(refine),
+            code=out.reason.reshape(()),
+            status=out.status.reshape(()),
+        )
+
+    def _coords(self, p: np.ndarray) -> np.ndarray:
+        """Grid coordinates `(N, ndim)` of a flat batch of world points `(N, 3)`."""
+        if self._plane:
+            return np.stack([np.hypot(p[:, 0], p[:, 1]), p[:, 2]], axis=-1)
+        return np.ascontiguousarray(p)
+
+    def _run(
+        self, p: np.ndarray, mast: np.ndarray, offset: np.ndarray, refine: bool
+    ) -> tuple[_Raw, int]:
+        """Interpolate, refine and check a flat batch `(N, 3)`; also the number outside."""
+        if not self._kernels or self._numpy_check:
+            out = self._run_numpy(p, mast, offset, refine)
+            return out, int((out.status == STATUS_OUTSIDE).sum())
+        n = len(p)
+        out = _Raw(
+            np.empty((n, N_JOINTS)),
+            np.empty((n, N_JOINTS)),
+            np.empty((n, 3)),
+            np.empty(n),
+            np.empty(n, dtype=np.int8),
+            np.empty(n, dtype=np.int8),
+        )
+        kernel = _ik_kernels.solve_kernel
+        if n >= _PARALLEL_FROM:
+            kernel = _ik_kernels.solve_kernel_parallel
+        outside = kernel(
+            p,
+            mast,
+            offset,
+            self._plane,
+            bool(refine),
+            self._tolerance_ft,
+            self._cell_args,
+            self._refine_args,
+            self._check_args,
+            *out,
+        )
+        return out, int(outside)
+
+    def _run_numpy(self, p: np.ndarray, mast: np.ndarray, offset: np.ndarray, refine: bool) -> _Raw:
+        """Numpy version of `_ik_kernels.solve_kernel`."""
+        raw10, status = self._interpolate(self._coords(p))
+        if self._plane:
+            raw10[:, 0] = mast if len(mast) else np.arctan2(p[:, 1], p[:, 0])
+        if len(offset):
+            raw10 = raw10 + offset
+        inside = status != STATUS_OUTSIDE
+        raw10[~inside] = 0.0
+        q10 = raw10
+        if refine:
+            q10 = np.zeros_like(raw10)
+            q10[inside] = _refine_numpy(self._model, p[inside], raw10[inside], self._refine_args)
+        q = expand_q10(q10)
+        raw_q = expand_q10(raw10)
+        tcp, code = _check_numpy(self._model, q)
+        error = np.linalg.norm(tcp - p, axis=-1)
+        raw_code = np.zeros_like(code)
+        illegal = code != CHECK_OK
+        if refine and illegal.any():
+            raw_code[illegal] = _check_numpy(self._model, raw_q[illegal])[1]
+        reason = np.full(len(p), R_OK, dtype=np.int8)
+        reason[error > self._tolerance_ft] = R_TOLERANCE
+        reason[(error > self._tolerance_ft) & (status == STATUS_PARTIAL)] = R_PARTIAL
+        reason[illegal] = np.where(
+            refine & (raw_code[illegal] == CHECK_OK), R_REFINE_ILLEGAL, R_ILLEGAL
+        )
+        reason[~inside] = R_OUT
+        tcp[~inside] = 0.0
+        error[~inside] = np.inf
+        return _Raw(q, raw_q, tcp, error, status, reason)

@@ -1,0 +1,263 @@
+"""Table IK: interpolation, refinement, the reached region and its answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from _ik_tables import scipy_table
+
+from emma import NonFiniteError, ShapeError, TableIK, default_model
+from emma import _kernels as core_kernels
+from emma.grid import Grid
+from emma.ik import OUT_OF_WORKSPACE, REASONS
+from emma.table import Reason, Table, model_meta, neighbour_penalty
+
+MODEL = default_model()
+INCH = 1.0 / 12.0
+
+
+@pytest.fixture(scope="module")
+def table() -> Table:
+    return scipy_table()
+
+
+@pytest.fixture(scope="module")
+def ik(table: Table) -> TableIK:
+    return TableIK(MODEL, table)
+
+
+def cylindrical(r: np.ndarray, z: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """World points `(..., 3)` from cylindrical coordinates (ft, rad)."""
+    return np.stack(np.broadcast_arrays(r * np.cos(phi), r * np.sin(phi), z), axis=-1)
+
+
+def random_targets(ik: TableIK, n: int, seed: int = 0) -> np.ndarray:
+    """`n` random world targets inside the table's reached cells."""
+    rng = np.random.default_rng(seed)
+    axes = ik.table.grid.axes
+    r = rng.uniform(axes[0][0], axes[0][-1], 4 * n)
+    z = rng.uniform(axes[1][0], axes[1][-1], 4 * n)
+    p = cylindrical(r, z, rng.uniform(-np.pi, np.pi, 4 * n))
+    return p[ik.contains(p)][:n]
+
+
+def largest_joint_step(q: np.ndarray) -> float:
+    """Largest change of any joint between consecutive configurations `(M, 20)` (rad)."""
+    return float(np.abs(np.diff(q, axis=0)).max())
+
+
+# ------------------------------------------------------------------ nodes and accuracy
+
+
+def test_raw_ik_returns_the_node_configuration_at_every_reached_node(
+    ik: TableIK, table: Table
+) -> None:
+    result = ik.solve(table.nodes[table.reached], refine=False)
+    np.testing.assert_array_equal(result.q, table.q[table.reached])
+    assert result.ok.all()
+
+
+def test_raw_ik_at_rotated_nodes_turns_only_the_mast(ik: TableIK, table: Table) -> None:
+    phi = np.linspace(-3.0, 3.0, int(table.reached.sum()))
+    nodes = table.nodes[table.reached]
+    result = ik.solve(cylindrical(nodes[:, 0], nodes[:, 2], phi), refine=False)
+    expected = table.q[table.reached].copy()
+    expected[:, 0] = phi
+    np.testing.assert_allclose(result.q, expected, atol=1e-12)
+
+
+def test_refined_error_is_far_below_a_thousandth_of_an_inch(ik: TableIK) -> None:
+    targets = random_targets(ik, 3000)
+    result = ik.solve(targets)
+    assert result.ok.all()
+    assert float(result.error_ft.max()) < 0.001 * INCH
+    np.testing.assert_allclose(MODEL.tcp(result.q), targets, atol=0.001 * INCH)
+
+
+def test_refinement_can_be_switched_off_and_keeps_the_raw_answer(ik: TableIK) -> None:
+    targets = random_targets(ik, 200, seed=1)
+    refined = ik.solve(targets)
+    raw = ik.solve(targets, refine=False)
+    np.testing.assert_array_equal(refined.raw_q, raw.q)
+    np.testing.assert_array_equal(raw.raw_q, raw.q)
+    assert not raw.refined and refined.refined
+    assert float(np.median(raw.error_ft)) > 100 * float(np.median(refined.error_ft))
+
+
+def test_answers_keep_the_coupling_the_limits_and_the_mast_azimuth(ik: TableIK) -> None:
+    targets = random_targets(ik, 500, seed=2)
+    result = ik.solve(targets)
+    MODEL.reduce(result.q)  # raises CouplingError if a coupling were broken
+    assert MODEL.within_limits(result.q).all()
+    assert MODEL.is_legal(result.q).all()
+    np.testing.assert_allclose(result.q[:, 0], np.arctan2(targets[:, 1], targets[:, 0]))
+
+
+def test_scalar_and_batch_queries_agree(ik: TableIK) -> None:
+    targets = random_targets(ik, 20, seed=3)
+    batch = ik.solve(targets)
+    for k, target in enumerate(targets):
+        single = ik.solve(target)
+        assert single.q.shape == (20,) and single.error_ft.shape == ()
+        np.testing.assert_array_equal(single.q, batch.q[k])
+        assert bool(single.ok) and str(single.reason) == ""
+    nested = ik.solve(targets.reshape(4, 5, 3))
+    assert nested.q.shape == (4, 5, 20) and nested.ok.shape == (4, 5)
+
+
+@pytest.mark.skipif(not core_kernels.AVAILABLE, reason="numba is off")
+def test_numba_kernels_and_numpy_agree(table: Table) -> None:
+    rng = np.random.default_rng(4)
+    r = rng.uniform(10.0, 40.0, 3000)
+    z = rng.uniform(-2.0, 30.0, 3000)
+    targets = cylindrical(r, z, rng.uniform(-np.pi, np.pi, 3000))
+    fast = TableIK(MODEL, table, use_kernels=True)
+    slow = TableIK(MODEL, table, use_kernels=False)
+    for refine in (False, True):
+        a, b = fast.solve(targets, refine), slow.solve(targets, refine)
+        np.testing.assert_array_equal(a.reason, b.reason)
+        np.testing.assert_array_equal(a.partial, b.partial)
+        np.testing.assert_allclose(a.q, b.q, atol=1e-12)
+        np.testing.assert_allclose(a.nearest_ft, b.nearest_ft, atol=1e-12)
+        np.testing.assert_allclose(a.error_ft, b.error_ft, atol=1e-12)
+
+
+# ------------------------------------------------------------------ continuity
+
+
+def test_joint_steps_shrink_with_the_step_along_straight_and_circular_paths(
+    ik: TableIK,
+) -> None:
+    # Both paths cross many cell edges; a jump would not shrink with the step.
+    t_coarse = np.linspace(0.0, 1.0, 201)
+    t_fine = np.linspace(0.0, 1.0, 2001)
+    paths = [
+        lambda t: cylindrical(26.0 + 7.0 * t, 9.0 + 14.0 * t, 0.3 + 0.0 * t),
+        lambda t: cylindrical(29.0 + 3.0 * np.cos(6 * t), 15.0 + 7.0 * np.sin(6 * t), 2 * t),
+    ]
+    for path in paths:
+        for refine in (False, True):
+            coarse = ik.solve(path(t_coarse), refine)
+            fine = ik.solve(path(t_fine), refine)
+            assert (fine.reason != OUT_OF_WORKSPACE).all()
+            assert fine.ok.all() or not refine
+            ratio = largest_joint_step(coarse.q) / largest_joint_step(fine.q)
+            assert ratio > 7.0, ratio
+
+
+def test_a_closed_tcp_loop_returns_exactly_the_starting_configuration(ik: TableIK) -> None:
+    t = np.linspace(0.0, 2 * np.pi, 4001)
+    t[-1] = t[0]
+    loop = cylindrical(28.0 + 3.0 * np.cos(t), 14.0 + 6.0 * np.sin(t), 0.5 * np.sin(t))
+    for _ in range(3):
+        result = ik.solve(loop)
+        assert result.ok.all()
+        np.testing.assert_array_equal(result.q[-1], result.q[0])
+
+
+# ------------------------------------------------------------------ the reached region
+
+
+def test_out_of_workspace_targets_get_the_nearest_reachable_point(
+    ik: TableIK, table: Table
+) -> None:
+    targets = np.array(
+        [
+            [19.0, 0.0, 2.5],  # the unreached low inner corner of the table
+            [0.0, -50.0, 14.0],  # beyond the grid, at another azimuth
+            [30.0, 0.0, 40.0],  # above the grid
+        ]
+    )
+    result = ik.solve(targets)
+    assert not result.ok.any()
+    assert list(result.reason) == [OUT_OF_WORKSPACE] * 3
+    assert ik.contains(result.nearest_ft).all()
+    # No reached node is nearer than the nearest reachable point.
+    nodes = table.nodes[table.reached]
+    for target, nearest in zip(targets, result.nearest_ft, strict=True):
+        r, z = np.hypot(target[0], target[1]), target[2]
+        node_distance = np.hypot(nodes[:, 0] - r, nodes[:, 2] - z).min()
+        assert np.linalg.norm(nearest - target) <= node_distance + 1e-9
+    np.testing.assert_allclose(MODEL.tcp(result.q), result.nearest_ft, atol=0.001 * INCH)
+    np.testing.assert_allclose(
+        result.error_ft, np.linalg.norm(result.nearest_ft - targets, axis=-1), atol=1e-6
+    )
+    assert set(np.unique(result.reason)) <= set(REASONS)
+
+
+def _three_corner_cell(table: Table) -> tuple[int, int, int]:
+    """A cell (i, j) with exactly three reached corners, and the missing corner's index."""
+    reached = table.reached
+    for i in range(reached.shape[0] - 1):
+        for j in range(reached.shape[1] - 1):
+            corners = [reached[i, j], reached[i + 1, j], reached[i, j + 1], reached[i + 1, j + 1]]
+            if sum(corners) == 3:
+                return i, j, corners.index(False)
+    raise AssertionError("the fixture table has no partial cell")
+
+
+def test_a_partial_cell_uses_its_reached_corners_and_says_so(ik: TableIK, table: Table) -> None:
+    i, j, missing = _three_corner_cell(table)
+    x, z = table.grid.axes
+    corner = np.array([(missing >> 0) & 1, (missing >> 1) & 1], dtype=float)
+    near_missing = corner * 0.9 + (1 - corner) * 0.1  # in the half of the missing corner
+    far_from_missing = corner * 0.1 + (1 - corner) * 0.9
+    to_world = lambda u: np.array(  # noqa: E731
+        [x[i] + u[0] * (x[i + 1] - x[i]), 0.0, z[j] + u[1] * (z[j + 1] - z[j])]
+    )
+    inside = ik.solve(to_world(far_from_missing))
+    assert bool(inside.partial) and bool(inside.ok)
+    outside = ik.solve(to_world(near_missing))
+    assert str(outside.reason) == OUT_OF_WORKSPACE and not bool(outside.ok)
+
+
+def test_bad_input_raises_named_errors(ik: TableIK) -> None:
+    with pytest.raises(NonFiniteError):
+        ik.solve(np.array([25.0, np.nan, 10.0]))
+    with pytest.raises(NonFiniteError):
+        ik.solve(np.array([[25.0, 0.0, 10.0], [np.inf, 0.0, 1.0]]))
+    with pytest.raises(ShapeError):
+        ik.solve(np.zeros((4, 2)))
+    with pytest.raises(ShapeError):
+        ik.solve("not points")
+    with pytest.raises(ShapeError):
+        ik.solve(np.zeros((2, 3)), offset_q10=np.zeros((3, 10)))
+
+
+# ------------------------------------------------------------------ volume tables
+
+
+@pytest.fixture(scope="module")
+def volume_table(ik: TableIK) -> Table:
+    """A small volume table whose nodes are solved by the plane table's IK."""
+    axes = (np.arange(24.0, 31.0, 2.0), np.arange(-2.0, 3.0, 2.0), np.arange(10.0, 17.0, 2.0))
+    grid = Grid("volume", axes, np.ones((4, 3, 4), dtype=bool), "volume test")
+    result = ik.solve(grid.nodes)
+    reached = result.ok.copy()
+    reached[0, 0, 0] = False  # one unreached corner makes a partial cell
+    q10 = np.where(reached[..., None], MODEL.reduce(result.q)[..., :10], 0.0)
+    return Table(
+        grid=grid,
+        q10=q10,
+        reached=reached,
+        error_ft=result.error_ft,
+        penalty=neighbour_penalty(grid, q10, reached),
+        reason=np.where(reached, Reason.REACHED, Reason.OUT_OF_REACH).astype(np.int8),
+        meta={**model_meta(MODEL), "tolerance_ft": INCH},
+    )
+
+
+def test_volume_tables_interpolate_trilinearly(volume_table: Table) -> None:
+    ik = TableIK(MODEL, volume_table)
+    reached = volume_table.reached
+    raw = ik.solve(volume_table.nodes[reached], refine=False)
+    np.testing.assert_allclose(raw.q, volume_table.q[reached], atol=1e-12)
+    centre = np.array([27.0, 1.0, 13.0])  # the centre of a full cell: the corner mean
+    cell = volume_table.q[1:3, 1:3, 1:3].reshape(8, 20)
+    np.testing.assert_allclose(ik.solve(centre, refine=False).q, cell.mean(axis=0), atol=1e-12)
+    refined = ik.solve(np.array([[27.3, 0.4, 12.2], [25.0, -1.0, 11.0]]))
+    assert refined.ok.all() and float(refined.error_ft.max()) < 0.001 * INCH
+    assert list(refined.partial) == [False, True]
+    far = ik.solve(np.array([24.0, -2.0, 10.0]))  # the unreached corner itself
+    assert str(far.reason) == OUT_OF_WORKSPACE
+    assert ik.contains(far.nearest_ft)
