@@ -1,0 +1,270 @@
+"""A second, independent method for the nodes the evolution strategy leaves unreached.
+
+Each such node is first screened: damped least squares from many random starts at once,
+clearances ignored — can the TCP get there at all within the joint limits? A node the
+screen cannot reach (confirmed by least squares on the TCP error alone) is *out of
+reach* if it is farther from the mast's end than the arm is long, else barred by the
+*joint limits*. The others are tried by bounded nonlinear least squares
+(`scipy.optimize.least_squares`, trust-region reflective, joint limits as bounds) from
+the screen's solutions and from random starts, on residuals holding the TCP error and
+the legality violations (tank clearance, self clearance, hard profile terms), so a zero
+residual is a legal configuration at the node. When every start fails, the constraint
+the best solution still breaks is the reason: *tank clearance*, *self clearance* or
+*profile constraint*.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from emma.es import damped_step
+from emma.evaluation import points_and_clearance
+from emma.kinematics import tcp_and_jacobian
+from emma.model import N_POSITIONING, Model
+from emma.profiles import Profile, evaluate, expand10, profile_terms
+from emma.table import Reason
+
+VIOLATION_WEIGHT = 10.0
+"""Residual per foot (or radian) of constraint violation, against 1 per foot of TCP error."""
+
+FD_STEP_RAD = 1e-7
+SCREEN_STARTS = 4
+CONFIRM_EVALUATIONS = 15
+"""Starts taken from the geometric screen for the full least-squares problem."""
+
+
+class ReachabilityResult(NamedTuple):
+    """Per node `(M,)`: q10 `(M, 10)` rad (best found), reached, distance_ft, reason
+    (int8 `Reason` codes), and the FK evaluations spent (int)."""
+
+    q10: np.ndarray
+    reached: np.ndarray
+    distance_ft: np.ndarray
+    reason: np.ndarray
+    fk_evaluations: int
+
+
+class _Problem:
+    """Residuals of one node for a chosen set of constraints, with a batched FD Jacobian."""
+
+    def __init__(
+        self,
+        model: Model,
+        profile: Profile,
+        target: np.ndarray,
+        base: np.ndarray,
+        free: np.ndarray,
+        *,
+        tank: bool,
+        self_clearance: bool,
+        hard_profile: bool,
+    ) -> None:
+        self.model, self.profile, self.target = model, profile, target
+        self.base, self.free = base, free
+        self.tank, self.self_clearance, self.hard_profile = tank, self_clearance, hard_profile
+        self.evaluations = 0
+
+    def q10(self, x: np.ndarray) -> np.ndarray:
+        q = np.broadcast_to(self.base, (*x.shape[:-1], N_POSITIONING)).copy()
+        q[..., self.free] = x
+        return q
+
+    def residuals(self, xs: np.ndarray) -> np.ndarray:
+        """Residual rows `(n, 6)` for free-joint vectors `xs` `(n, F)`."""
+        q = self.q10(xs)
+        self.evaluations += len(q)
+        result = points_and_clearance(self.model, expand10(q))
+        arm = self.model.arm
+        out = np.zeros((len(q), 6))
+        out[:, :3] = result.points[:, -1, :] - self.target
+        if self.tank:
+            out[:, 3] = VIOLATION_WEIGHT * np.maximum(arm.tank_clearance_ft - result.tank_ft, 0.0)
+        if self.self_clearance:
+            out[:, 4] = VIOLATION_WEIGHT * np.maximum(arm.self_clearance_ft - result.self_ft, 0.0)
+        if self.hard_profile:
+            hard = profile_terms(self.model, self.profile, q, result.points)[1]
+            out[:, 5] = VIOLATION_WEIGHT * hard
+        return out
+
+    def accepts(self, q10: np.ndarray, tolerance_ft: float) -> bool:
+        """True when `q10` `(10,)` puts the TCP within tolerance with no violation."""
+        r = self.residuals(q10[self.free][None, :])[0]
+        return bool(np.linalg.norm(r[:3]) <= tolerance_ft and not r[3:].any())
+
+    def fun(self, x: np.ndarray) -> np.ndarray:
+        return self.residuals(x[None, :])[0]
+
+    def jac(self, x: np.ndarray) -> np.ndarray:
+        # One batched evaluation of the forward differences instead of F + 1 scalar calls.
+        xs = np.vstack([x, x + FD_STEP_RAD * np.eye(x.size)])
+        r = self.residuals(xs)
+        return ((r[1:] - r[0]) / FD_STEP_RAD).T
+
+
+def _solve(
+    problem: _Problem,
+    starts: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    tolerance_ft: float,
+    max_evaluations: int,
+) -> tuple[np.ndarray, bool]:
+    """Least squares from each start until one is accepted; the best q10 and success."""
+    best_q, best_cost = problem.q10(starts[0]), np.inf
+    for start in starts:
+        solution = least_squares(
+            problem.fun,
+            np.clip(start, lower, upper),
+            jac=problem.jac,
+            bounds=(lower, upper),
+            method="trf",
+            max_nfev=max_evaluations,
+            xtol=1e-10,
+            ftol=1e-8,
+            gtol=1e-10,
+        )
+        q = problem.q10(solution.x)
+        if problem.accepts(q, tolerance_ft):
+            return q, True
+        if solution.cost < best_cost:
+            best_q, best_cost = q, solution.cost
+    return best_q, False
+
+
+GEOMETRIC_STARTS = 24
+GEOMETRIC_ITERATIONS = 40
+STEP_SCALES = (1.0, 0.5, 0.25)
+
+
+def geometric_screen(
+    model: Model,
+    targets: np.ndarray,
+    base_q10: np.ndarray,
+    free: np.ndarray,
+    rng: np.random.Generator,
+    *,
+    starts: int = GEOMETRIC_STARTS,
+    iterations: int = GEOMETRIC_ITERATIONS,
+    damping: float = 0.5,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """How close the TCP can get to each target `(M, 3)` within the joint limits, the
+    clearances ignored: damped least squares from `base_q10` `(M, 10)` and `starts - 1`
+    random starts per target, all in one batch.
+
+    Returns the configurations `(M, starts, 10)` (rad), their TCP distances `(M, starts)`
+    (ft) and the FK evaluations spent. A target none of them gets near is out of the
+    arm's reach or barred by its joint limits, whatever the clearances.
+    """
+    lower = model.independent_lower[:N_POSITIONING]
+    upper = model.independent_upper[:N_POSITIONING]
+    m = len(targets)
+    q = np.repeat(np.asarray(base_q10, dtype=np.float64)[:, None, :], starts, axis=1)
+    draw = rng.uniform(lower, upper, (m, starts - 1, N_POSITIONING))
+    q[:, 1:, free] = draw[..., free]
+    q = q.reshape(m * starts, N_POSITIONING)
+    goal = np.repeat(targets, starts, axis=0)
+    distance = np.linalg.norm(model.tcp(expand10(q)) - goal, axis=-1)
+    evaluations = len(q)
+    for _ in range(iterations):
+        tcp, J = tcp_and_jacobian(model.arm, expand10(q))
+        step = damped_step(J * free, goal - tcp, q, lower, upper, free, damping)
+        trials = np.stack([np.clip(q + f * step, lower, upper) for f in STEP_SCALES], axis=1)
+        reach = np.linalg.norm(model.tcp(expand10(trials)) - goal[:, None, :], axis=-1)
+        evaluations += len(q) * (1 + len(STEP_SCALES))
+        best = np.argmin(reach, axis=1)
+        better = reach[np.arange(len(q)), best] < distance
+        q[better] = trials[better, best[better]]
+        distance[better] = reach[better, best[better]]
+    return q.reshape(m, starts, N_POSITIONING), distance.reshape(m, starts), evaluations
+
+
+def second_opinion(
+    model: Model,
+    profile: Profile,
+    targets: np.ndarray,
+    base_q10: np.ndarray,
+    free: np.ndarray,
+    *,
+    tolerance_ft: float,
+    restarts: int,
+    seed: int,
+    max_evaluations: int = 30,
+) -> ReachabilityResult:
+    """Try to reach each target `(M, 3)` (ft) by least squares with legality.
+
+    base_q10: `(M, 10)` the configuration the trainer has for the node (its first start,
+    and the value of the fixed joints, e.g. the mast of a plane table). free: `(10,)` bool.
+    A batched geometric screen (`geometric_screen`) first finds, per target, starts that
+    put the TCP on it; bounded least squares with the legality residuals then runs from
+    those and from `restarts` random starts. A target the screen cannot reach is checked
+    once more by least squares on the TCP error alone before it is called out of reach.
+    """
+    rng = np.random.default_rng(seed)
+    lower = model.independent_lower[:N_POSITIONING][free]
+    upper = model.independent_upper[:N_POSITIONING][free]
+    arm = model.arm
+    mast_end = np.array([0.0, 0.0, arm.z_top_ft - arm.mast_length_ft])
+    arm_length = sum(arm.link_lengths_ft[1:])
+    m = len(targets)
+    q_out = np.array(base_q10, dtype=np.float64)
+    reached = np.zeros(m, dtype=bool)
+    reason = np.full(m, Reason.OUT_OF_REACH, dtype=np.int8)
+    screened, screen_distance, evaluations = geometric_screen(model, targets, q_out, free, rng)
+    distance = screen_distance.min(axis=1)
+
+    for i in range(m):
+        target, base = targets[i], q_out[i].copy()
+        order = np.argsort(screen_distance[i], kind="stable")
+        on_target = screened[i][order][screen_distance[i][order] <= tolerance_ft][:, free]
+
+        def attempt(
+            starts: np.ndarray,
+            constraints: tuple[bool, bool, bool],
+            budget: int,
+            target: np.ndarray = target,
+            base: np.ndarray = base,
+        ) -> tuple[np.ndarray, bool]:
+            nonlocal evaluations
+            tank, self_clearance, hard_profile = constraints
+            problem = _Problem(
+                model,
+                profile,
+                target,
+                base,
+                free,
+                tank=tank,
+                self_clearance=self_clearance,
+                hard_profile=hard_profile,
+            )
+            found = _solve(problem, starts, lower, upper, tolerance_ft, budget)
+            evaluations += problem.evaluations
+            return found
+
+        if on_target.size == 0:
+            # Confirm with least squares on the TCP error alone, from the screen's best.
+            nearest = screened[i][order[0]][free][None, :]
+            if not attempt(nearest, (False, False, False), CONFIRM_EVALUATIONS)[1]:
+                far = np.linalg.norm(target - mast_end) > arm_length
+                reason[i] = Reason.OUT_OF_REACH if far else Reason.JOINT_LIMITS
+                continue
+            on_target = nearest
+        random_starts = rng.uniform(lower, upper, (restarts, lower.size))
+        starts = np.vstack([base[free][None, :], on_target[:SCREEN_STARTS], random_starts])
+        q, ok = attempt(starts, (True, True, True), max_evaluations)
+        result = evaluate(model, profile, q[None, :], target[None, :])
+        distance[i] = float(result.distance_ft[0])
+        if ok:
+            q_out[i], reached[i], reason[i] = q, True, Reason.REACHED
+        elif result.tank_ft[0] < arm.tank_clearance_ft:
+            reason[i] = Reason.TANK_CLEARANCE
+        elif result.self_ft[0] < arm.self_clearance_ft:
+            reason[i] = Reason.SELF_CLEARANCE
+        elif not result.hard_ok[0]:
+            reason[i] = Reason.PROFILE
+        else:
+            # Legal but not close enough: the clearances hold it off the target.
+            reason[i] = Reason.TANK_CLEARANCE
+    return ReachabilityResult(q_out, reached, distance, reason, evaluations)

@@ -1,0 +1,629 @@
+"""Training IK tables: the paper's (1+1)-ES and co-evolution, then our improvements.
+
+`train(model, grid, profile=..., settings=..., seed=...)` returns a `Table`. A run is:
+
+1. seeding: ``walk`` (ours: solve one node near the middle from many random starts, then
+   walk the grid outward, each node starting from its solved neighbours and polished onto
+   its target), ``neighbour`` (the paper: random legal starts, and at every pass an
+   unreached node may take a reached neighbour's solution) or ``random``;
+2. solve passes of the (1+1)-ES (`emma.es`) on the nodes not yet converged, each followed
+   by a damped-least-squares polish when ``polish`` is on (ours);
+3. reachability (ours): nodes still unreached are tried by least squares from random
+   starts (`emma.reachability`); only if that fails too are they marked unreachable;
+4. co-evolution (`emma.coevolution`): ``alternating`` (the paper), ``penalty_strict``,
+   ``penalty_relaxed``, ``both``, ``smooth`` (ours) or ``none``;
+5. a final polish (ours) and the table, checked with the model's own FK and legality.
+
+All nodes advance together in each numpy call; the mast stays 0 on plane tables. The same
+model, grid, profile, settings and seed give the same arrays, bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, fields, replace
+from datetime import UTC, datetime
+from typing import Any, Literal
+
+import numpy as np
+
+from emma.coevolution import STRATEGIES, Neighbourhood, penalty_rule, smooth_pass
+from emma.errors import CancelledError, ConfigurationError
+from emma.es import (
+    Batch,
+    StrategyParameters,
+    adopt_best,
+    es_pass,
+    polish,
+    random_configurations,
+)
+from emma.grid import Grid
+from emma.model import N_POSITIONING, Model
+from emma.profiles import Profile, evaluate, expand10, get_profile
+from emma.reachability import second_opinion
+from emma.table import Reason, Table, model_meta, neighbour_penalty
+
+Seeding = Literal["walk", "neighbour", "random"]
+SEEDINGS: tuple[Seeding, ...] = ("walk", "neighbour", "random")
+Coevolution = Literal["none", "smooth", "alternating", "penalty_strict", "penalty_relaxed", "both"]
+COEVOLUTIONS: tuple[Coevolution, ...] = (
+    "none",
+    "smooth",
+    "alternating",
+    "penalty_strict",
+    "penalty_relaxed",
+    "both",
+)
+SCHEDULES = ("default", "paper", "independent")
+
+
+def _check_range(name: str, value: float, low: float, high: float, unit: str = "") -> None:
+    if not (isinstance(value, int | float) and math.isfinite(value) and low <= value <= high):
+        raise ConfigurationError(f"{name} must be in {low:g} .. {high:g}{unit}; got {value!r}")
+
+
+def _check_choice(name: str, value: object, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ConfigurationError(f"{name} must be one of {', '.join(allowed)}; got {value!r}")
+
+
+@dataclass(frozen=True)
+class TrainerSettings:
+    """Parameters of a training run (feet, degrees). `preset(name)` gives the schedules.
+
+    tolerance_ft: a node is reached within this TCP distance (default 1 inch).
+    sigma0_deg, decay: step size of a joint is sigma0 * decay ** (its kept mutations).
+    sweeps_per_pass: ES sweeps over the joints per pass; reset_after / give_up_after:
+    failed sweeps in a row before a node's step sizes are reset / it is given up until
+    the next pass. converged_ft: a node this close stops mutating in distance passes.
+    seeding: "walk", "neighbour" or "random". solve_passes: most distance passes;
+    stall_passes: stop after this many passes that reach no new node.
+    polish: damped-least-squares polish after each pass and at the end; polish_iterations,
+    damping (ft/rad) its parameters.
+    coevolution: the strategy; coevolution_passes: its passes (for "alternating", rounds
+    of one penalty and one distance pass); relaxed_distance_ft: how far a relaxed penalty
+    move may take a node from its target.
+    reachability: try unreached nodes by least squares; reachability_restarts: random
+    starts per node. random_tries: draws to find a legal random start.
+    """
+
+    tolerance_ft: float = 1.0 / 12.0
+    sigma0_deg: float = 10.0
+    decay: float = 0.9
+    sweeps_per_pass: int = 10
+    reset_after: int = 3
+    give_up_after: int = 6
+    converged_ft: float = 0.01
+    seeding: Seeding = "walk"
+    solve_passes: int = 30
+    stall_passes: int = 4
+    polish: bool = True
+    polish_iterations: int = 8
+    damping: float = 0.5
+    coevolution: Coevolution = "smooth"
+    coevolution_passes: int = 200
+    relaxed_distance_ft: float = 0.5 / 12.0
+    reachability: bool = True
+    reachability_restarts: int = 4
+    random_tries: int = 32
+
+    def __post_init__(self) -> None:
+        _check_range("tolerance_ft", self.tolerance_ft, 1e-4, 1.0, " ft")
+        _check_range("sigma0_deg", self.sigma0_deg, 0.01, 90.0, " deg")
+        _check_range("decay", self.decay, 0.5, 0.9999)
+        for name, high in (
+            ("sweeps_per_pass", 1000),
+            ("reset_after", 1000),
+            ("give_up_after", 1000),
+            ("solve_passes", 10000),
+            ("stall_passes", 10000),
+            ("polish_iterations", 100),
+            ("coevolution_passes", 10000),
+            ("reachability_restarts", 1000),
+            ("random_tries", 1000),
+        ):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ConfigurationError(f"{name} must be a whole number; got {value!r}")
+            _check_range(name, value, 0 if name == "coevolution_passes" else 1, high)
+        if self.give_up_after < self.reset_after:
+            raise ConfigurationError(
+                f"give_up_after ({self.give_up_after}) must be at least reset_after "
+                f"({self.reset_after})"
+            )
+        _check_range("converged_ft", self.converged_ft, 0.0, 1.0, " ft")
+        _check_range("damping", self.damping, 1e-3, 100.0, " ft/rad")
+        _check_range("relaxed_distance_ft", self.relaxed_distance_ft, 0.0, 10.0, " ft")
+        _check_choice("seeding", self.seeding, SEEDINGS)
+        _check_choice("coevolution", self.coevolution, COEVOLUTIONS)
+        for name in ("polish", "reachability"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigurationError(f"{name} must be true or false")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data for JSON."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> TrainerSettings:
+        """Settings from JSON data; unknown fields are refused, naming the allowed ones."""
+        allowed = {f.name for f in fields(cls)}
+        unknown = set(data) - allowed
+        if unknown:
+            raise ConfigurationError(
+                f"unknown trainer settings {sorted(unknown)}; allowed: {sorted(allowed)}"
+            )
+        return cls(**data)
+
+    @classmethod
+    def preset(cls, name: str) -> TrainerSettings:
+        """A named schedule: "default" (ours), "paper" (the paper's method, none of our
+        additions) or "independent" (ours without co-evolution: each node on its own)."""
+        if name == "default":
+            return cls()
+        if name == "paper":
+            return cls(
+                seeding="neighbour",
+                polish=False,
+                reachability=False,
+                converged_ft=0.25 / 12.0,
+                solve_passes=80,
+                stall_passes=10,
+                coevolution="alternating",
+                coevolution_passes=20,
+                relaxed_distance_ft=2.0 / 12.0,
+            )
+        if name == "independent":
+            return cls(seeding="random", coevolution="none")
+        raise ConfigurationError(f"unknown schedule {name!r}; known: {', '.join(SCHEDULES)}")
+
+    @property
+    def strategy(self) -> StrategyParameters:
+        """The (1+1)-ES parameters of the distance passes."""
+        return StrategyParameters(
+            sigma0_rad=math.radians(self.sigma0_deg),
+            decay=self.decay,
+            sweeps_per_pass=self.sweeps_per_pass,
+            reset_after=self.reset_after,
+            give_up_after=self.give_up_after,
+            converged_ft=self.converged_ft,
+        )
+
+
+@dataclass(frozen=True)
+class TrainingProgress:
+    """Where a training run is; reported at least once per pass (feet, radians, degrees).
+
+    pass_number counts every pass of every phase; phase names the phase ("seed", "solve",
+    "reachability", "coevolution:<strategy>", "polish", "done"); nodes_reached of
+    nodes_total (inside the tank); best_distance_ft and mean_distance_ft over those nodes
+    (unreached ones included); penalty_mean_rad over reached nodes; max_step_deg the
+    largest per-joint difference between neighbouring reached nodes (mast excluded).
+    """
+
+    pass_number: int
+    phase: str
+    nodes_reached: int
+    nodes_total: int
+    best_distance_ft: float
+    mean_distance_ft: float
+    penalty_mean_rad: float
+    max_step_deg: float
+    fk_evaluations: int
+    elapsed_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+ProgressCallback = Callable[[TrainingProgress], None]
+CancelCallback = Callable[[], bool]
+
+ANCHOR_STARTS = 16
+ANCHOR_CANDIDATES = 9
+ANCHOR_PASSES = 3
+MAX_WALKS = 4
+SMOOTH_WINDOW = 5  # passes over which smoothing must still lower the energy by 0.1 %
+POSTURE_GAIN = 0.2
+
+
+class _Run:
+    """The state of one training run (the only stateful part of training)."""
+
+    def __init__(
+        self,
+        model: Model,
+        grid: Grid,
+        profile: Profile,
+        settings: TrainerSettings,
+        seed: int,
+        progress: ProgressCallback | None,
+        cancel: CancelCallback | None,
+    ) -> None:
+        self.model, self.grid, self.profile, self.settings = model, grid, profile, settings
+        self.seed = seed
+        self.progress, self.cancel = progress, cancel
+        self.rng = np.random.default_rng(seed)
+        self.started = time.perf_counter()
+        self.pass_number = 0
+        self.tolerance = settings.tolerance_ft
+
+        self.nodes = np.flatnonzero(grid.inside.reshape(-1))
+        targets = grid.nodes.reshape(-1, 3)[self.nodes]
+        self.free = np.ones(N_POSITIONING, dtype=bool)
+        if grid.kind == "plane":
+            self.free[0] = False
+            self.mast = np.zeros(len(self.nodes))
+        else:
+            self.mast = np.arctan2(targets[:, 1], targets[:, 0])
+        position = np.full(grid.size, -1, dtype=np.int64)
+        position[self.nodes] = np.arange(len(self.nodes))
+        table = grid.neighbour_table[self.nodes]
+        neighbours = np.where(table >= 0, position[np.maximum(table, 0)], -1)
+        q0 = np.zeros((len(self.nodes), N_POSITIONING))
+        q0[:, 0] = self.mast
+        self.batch = Batch(model, profile, targets, self.free, q0)
+        self.hood = Neighbourhood(
+            neighbours, grid.colour.reshape(-1)[self.nodes], np.zeros(len(self.nodes), bool)
+        )
+        self.reason = np.full(len(self.nodes), Reason.OUT_OF_REACH, dtype=np.int8)
+        self.proven = np.zeros(len(self.nodes), dtype=bool)
+        self.extra_evaluations = 0
+        self.reverted = 0
+
+    # ------------------------------------------------------------------ reporting
+
+    def reached(self) -> np.ndarray:
+        return self.batch.reached(self.tolerance)
+
+    def fk_evaluations(self) -> int:
+        c = self.batch.counters
+        return c.fk_evaluations + c.jacobian_evaluations + self.extra_evaluations
+
+    def report(self, phase: str) -> None:
+        """Count a pass, tell the caller where we are, and honour a cancel request."""
+        self.pass_number += 1
+        if self.progress is not None:
+            reached = self.reached()
+            distance = self.batch.distance_ft
+            finite = distance[np.isfinite(distance)]
+            members = Neighbourhood(self.hood.neighbours, self.hood.colour, reached)
+            penalty = members.all_penalties(self.batch)[reached]
+            step = self._max_step(reached)
+            self.progress(
+                TrainingProgress(
+                    pass_number=self.pass_number,
+                    phase=phase,
+                    nodes_reached=int(reached.sum()),
+                    nodes_total=len(self.nodes),
+                    best_distance_ft=float(finite.min()) if finite.size else math.inf,
+                    mean_distance_ft=float(finite.mean()) if finite.size else math.inf,
+                    penalty_mean_rad=float(penalty.mean()) if penalty.size else 0.0,
+                    max_step_deg=step,
+                    fk_evaluations=self.fk_evaluations(),
+                    elapsed_s=time.perf_counter() - self.started,
+                )
+            )
+        if self.cancel is not None and self.cancel():
+            raise CancelledError(
+                f"training cancelled during {phase} after {self.pass_number} passes"
+            )
+
+    def _max_step(self, members: np.ndarray) -> float:
+        nb = self.hood.neighbours
+        valid = (nb >= 0) & members[:, None] & members[np.maximum(nb, 0)]
+        d = np.abs(self.batch.q[np.maximum(nb, 0)] - self.batch.q[:, None, :])[..., 1:].max(-1)
+        return float(np.degrees(np.where(valid, d, 0.0).max())) if valid.any() else 0.0
+
+    # ------------------------------------------------------------------ phases
+
+    def polish(self, index: np.ndarray, batch: Batch | None = None) -> None:
+        if self.settings.polish and index.size:
+            polish(
+                batch or self.batch,
+                index,
+                self.settings.polish_iterations,
+                self.settings.damping,
+                stop_margin_rad=self._margin_rad(),
+                posture_gain=POSTURE_GAIN,
+            )
+
+    def _margin_rad(self) -> float:
+        if self.profile.stop_margin == "off":
+            return 0.0
+        return math.radians(self.profile.stop_margin_deg)
+
+    def seed_from_neighbours(self, index: np.ndarray) -> np.ndarray:
+        """Offer nodes `index` their reached neighbours' solutions; returns the takers."""
+        reached = self.reached()
+        nb = self.hood.neighbours[index]
+        valid = (nb >= 0) & reached[np.maximum(nb, 0)]
+        before = self.batch.q[index].copy()
+        adopt_best(self.batch, index, self.batch.q[np.maximum(nb, 0)], valid)
+        return index[(self.batch.q[index] != before).any(axis=1)]
+
+    def solve_anchors(self, candidates: np.ndarray) -> int:
+        """Solve candidate nodes from many random starts at once (ES and polish); commit
+        each one reached. Returns how many were."""
+        copies = np.repeat(candidates, ANCHOR_STARTS)
+        trial = Batch(
+            self.model,
+            self.profile,
+            self.batch.targets[copies],
+            self.free,
+            np.zeros((copies.size, N_POSITIONING)),
+            counters=self.batch.counters,
+        )
+        everyone = np.arange(copies.size)
+        random_configurations(
+            trial, everyone, self.rng, self.settings.random_tries, self.mast[copies]
+        )
+        for _ in range(ANCHOR_PASSES):
+            es_pass(trial, np.ones(copies.size, bool), self.settings.strategy, self.rng)
+            self.polish(everyone, trial)
+        score = np.where(trial.reached(self.tolerance), trial.fitness, np.inf)
+        score = score.reshape(candidates.size, ANCHOR_STARTS)
+        best = np.argmin(score, axis=1)
+        solved = np.isfinite(score[np.arange(candidates.size), best])
+        rows = (np.arange(candidates.size) * ANCHOR_STARTS + best)[solved]
+        index = candidates[solved]
+        result = self.batch.evaluate(trial.q[rows], index)
+        self.batch.commit(index, trial.q[rows], result, np.ones(index.size, bool))
+        return int(solved.sum())
+
+    def spread(self, pending: np.ndarray, count: int) -> np.ndarray:
+        """Up to `count` of the `pending` nodes spread over the grid (farthest-point
+        sampling from the one nearest their middle)."""
+        if pending.size <= count:
+            return pending
+        points = self.batch.targets[pending]
+        chosen = [int(np.argmin(np.linalg.norm(points - np.median(points, axis=0), axis=1)))]
+        gap = np.linalg.norm(points - points[chosen[0]], axis=1)
+        while len(chosen) < count:
+            chosen.append(int(np.argmax(gap)))
+            gap = np.minimum(gap, np.linalg.norm(points - points[chosen[-1]], axis=1))
+        return pending[np.array(chosen)]
+
+    def grow(self) -> None:
+        """Grow the solved regions into their unreached neighbours, one layer at a time,
+        each node starting from its best reached neighbour (all regions at once)."""
+        fresh = self.reached()
+        while fresh.any():
+            before = self.reached()
+            nb = self.hood.neighbours
+            near_fresh = ((nb >= 0) & fresh[np.maximum(nb, 0)]).any(axis=1)
+            self.polish(self.seed_from_neighbours(np.flatnonzero(~before & near_fresh)))
+            fresh = self.reached() & ~before
+
+    def walk(self) -> None:
+        """Walk seeding: solve anchors spread over the grid, grow their regions together
+        through the grid; then new anchors among the nodes still unreached."""
+        self.batch.forget(np.arange(self.batch.size))
+        tried = np.zeros(self.batch.size, dtype=bool)
+        for _ in range(MAX_WALKS):
+            pending = np.flatnonzero(~self.reached() & ~tried)
+            if pending.size == 0:
+                break
+            candidates = self.spread(pending, ANCHOR_CANDIDATES)
+            tried[candidates] = True
+            if self.solve_anchors(candidates):
+                self.grow()
+            self.report("seed")
+        unseeded = np.flatnonzero(~np.isfinite(self.batch.fitness))
+        if unseeded.size:
+            random_configurations(
+                self.batch, unseeded, self.rng, self.settings.random_tries, self.mast
+            )
+
+    def _levels(self, sources: np.ndarray, allowed: np.ndarray) -> np.ndarray:
+        """Breadth-first distance of every node from `sources` over the neighbour graph,
+        stepping only on `allowed` nodes (-1 where not reached)."""
+        level = np.full(self.batch.size, -1, dtype=np.int64)
+        level[sources] = 0
+        frontier = sources
+        depth = 0
+        while frontier.size:
+            depth += 1
+            nb = self.hood.neighbours[frontier].reshape(-1)
+            nb = np.unique(nb[nb >= 0])
+            frontier = nb[(level[nb] < 0) & allowed[nb]]
+            level[frontier] = depth
+        return level
+
+    def solve(self) -> None:
+        """Distance passes of the (1+1)-ES until every node is reached or progress stalls."""
+        s = self.settings
+        if s.seeding == "walk":
+            self.walk()
+        else:
+            random_configurations(
+                self.batch, np.arange(self.batch.size), self.rng, s.random_tries, self.mast
+            )
+            self.report("seed")
+        best_reached, stalled = int(self.reached().sum()), 0
+        for _ in range(s.solve_passes):
+            converged = self.batch.hard_ok & (self.batch.distance_ft <= s.converged_ft)
+            if converged.all():
+                break
+            if s.seeding != "random":
+                taken = self.seed_from_neighbours(np.flatnonzero(~self.reached()))
+                self.polish(taken)
+            es_pass(self.batch, ~converged, s.strategy, self.rng)
+            self.polish(np.flatnonzero(~converged))
+            self.report("solve")
+            reached = int(self.reached().sum())
+            stalled = 0 if reached > best_reached else stalled + 1
+            best_reached = max(best_reached, reached)
+            if stalled >= s.stall_passes:
+                break
+
+    def prove(self) -> None:
+        """The second method on the nodes still unreached; set their reasons."""
+        pending = np.flatnonzero(~self.reached())
+        self._classify(pending)
+        if not self.settings.reachability or pending.size == 0:
+            return
+        result = second_opinion(
+            self.model,
+            self.profile,
+            self.batch.targets[pending],
+            self.batch.q[pending],
+            self.free,
+            tolerance_ft=self.tolerance,
+            restarts=self.settings.reachability_restarts,
+            seed=int(self.rng.integers(2**31)),
+        )
+        self.extra_evaluations += result.fk_evaluations
+        found = result.reached
+        if found.any():
+            index = pending[found]
+            evaluation = self.batch.evaluate(result.q10[found], index)
+            self.batch.commit(index, result.q10[found], evaluation, np.ones(index.size, bool))
+            self.batch.kept[index] = 0
+            self.polish(index)
+        self.reason[pending[~found]] = result.reason[~found]
+        self.proven[pending[~found]] = True
+        self.report("reachability")
+
+    def _classify(self, index: np.ndarray) -> None:
+        """Reasons from the best configuration found (used without the second method)."""
+        arm = self.model.arm
+        result = evaluate(self.model, self.profile, self.batch.q[index], self.batch.targets[index])
+        reason = np.full(index.size, Reason.OUT_OF_REACH, dtype=np.int8)
+        reason[~result.hard_ok] = Reason.PROFILE
+        reason[result.self_ft < arm.self_clearance_ft] = Reason.SELF_CLEARANCE
+        reason[result.tank_ft < arm.tank_clearance_ft] = Reason.TANK_CLEARANCE
+        self.reason[index] = reason
+
+    def coevolve(self) -> None:
+        """The chosen co-evolution strategy on the reached nodes."""
+        s = self.settings
+        if s.coevolution == "none" or s.coevolution_passes == 0:
+            return
+        self.hood.members = self.reached()
+        snapshot = self.batch.q.copy()
+        phase = f"coevolution:{s.coevolution}"
+        if s.coevolution == "smooth":
+            fraction = np.full(self.batch.size, 0.5)
+            history = [self.hood.total_energy(self.batch)]
+            for _ in range(s.coevolution_passes):
+                kept = smooth_pass(
+                    self.batch,
+                    self.hood,
+                    fraction,
+                    damping=s.damping,
+                    keep_within_ft=0.5 * self.tolerance,
+                )
+                history.append(self.hood.total_energy(self.batch))
+                self.report(phase)
+                window = history[-SMOOTH_WINDOW - 1 :]
+                if kept == 0 or (
+                    len(window) > SMOOTH_WINDOW and window[0] - window[-1] < 1e-3 * window[0]
+                ):
+                    break
+        else:
+            strategy = "penalty_relaxed" if s.coevolution == "alternating" else s.coevolution
+            assert strategy in STRATEGIES
+            rule = penalty_rule(self.batch, self.hood, strategy, s.relaxed_distance_ft)
+            parameters = s.strategy._replace(converged_ft=-1.0)
+            for _ in range(s.coevolution_passes):
+                counts = np.zeros_like(self.batch.kept)
+                for colour in (0, 1):
+                    active = self.hood.members & (self.hood.colour == colour)
+                    es_pass(self.batch, active, parameters, self.rng, accept=rule, kept=counts)
+                if s.coevolution == "alternating":
+                    self.distance_pass()
+                self.report(phase)
+        self._restore_lost(snapshot)
+
+    def distance_pass(self) -> None:
+        """One (1+1)-ES distance pass over the members that are not converged."""
+        s = self.settings
+        converged = self.batch.hard_ok & (self.batch.distance_ft <= s.converged_ft)
+        es_pass(self.batch, self.hood.members & ~converged, s.strategy, self.rng)
+
+    def _restore_lost(self, snapshot: np.ndarray) -> None:
+        """A node co-evolution pushed out of tolerance gets its reached configuration back."""
+        lost = np.flatnonzero(self.hood.members & ~self.reached())
+        if lost.size:
+            result = self.batch.evaluate(snapshot[lost], lost)
+            self.batch.commit(lost, snapshot[lost], result, np.ones(lost.size, bool))
+            self.reverted += int(lost.size)
+
+    def finish(self) -> Table:
+        """The last polish and the table, checked with the model's own FK and legality."""
+        if self.settings.polish:
+            self.polish(np.flatnonzero(self.reached()))
+            self.report("polish")
+        grid, model = self.grid, self.model
+        q10 = np.zeros((grid.size, N_POSITIONING))
+        q10[self.nodes] = self.batch.q
+        q20 = expand10(self.batch.q)
+        error = np.linalg.norm(model.tcp(q20) - self.batch.targets, axis=-1)
+        final = evaluate(model, self.profile, self.batch.q, self.batch.targets)
+        ok = final.hard_ok & model.is_legal(q20) & (error <= self.tolerance)
+        still = np.flatnonzero(~ok)
+        self._classify(still[~self.proven[still]])
+        reason = np.full(grid.size, Reason.OUTSIDE_TANK, dtype=np.int8)
+        reason[self.nodes] = np.where(ok, Reason.REACHED, self.reason)
+        error_ft = np.full(grid.size, np.nan)
+        error_ft[self.nodes] = error
+        reached = (reason == Reason.REACHED).reshape(grid.shape)
+        q10 = q10.reshape(*grid.shape, N_POSITIONING)
+        meta = {
+            **model_meta(model),
+            "profile": self.profile.to_dict(),
+            "settings": self.settings.to_dict(),
+            "seed": self.seed,
+            "tolerance_ft": self.tolerance,
+            "duration_s": time.perf_counter() - self.started,
+            "fk_evaluations": self.fk_evaluations(),
+            "counters": {
+                **self.batch.counters.to_dict(),
+                "reachability_evaluations": self.extra_evaluations,
+                "passes": self.pass_number,
+                "coevolution_reverted": self.reverted,
+            },
+            "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        }
+        table = Table(
+            grid=grid,
+            q10=q10,
+            reached=reached,
+            error_ft=error_ft.reshape(grid.shape),
+            penalty=neighbour_penalty(grid, q10, reached),
+            reason=reason.reshape(grid.shape),
+            meta=meta,
+        )
+        self.report("done")
+        return replace(table, meta={**meta, "stats": table.stats()})
+
+
+def train(
+    model: Model,
+    grid: Grid,
+    *,
+    profile: str | Profile = "default",
+    settings: TrainerSettings | None = None,
+    seed: int = 0,
+    progress: ProgressCallback | None = None,
+    cancel: CancelCallback | None = None,
+) -> Table:
+    """Train an IK table for `grid` (see the module's docstring for the phases).
+
+    progress: called with a `TrainingProgress` at least once per pass. cancel: polled
+    between passes; when it returns True, `CancelledError` is raised and nothing is kept.
+    """
+    chosen = get_profile(profile)
+    chosen_settings = settings or TrainerSettings()
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise ConfigurationError(f"seed must be a whole number >= 0; got {seed!r}")
+    if grid.n_inside == 0:
+        raise ConfigurationError("the grid has no node inside the tank; nothing to train")
+    run = _Run(model, grid, chosen, chosen_settings, seed, progress, cancel)
+    run.solve()
+    run.prove()
+    run.coevolve()
+    return run.finish()
