@@ -25,7 +25,7 @@ import numpy as np
 from app.errors import NotStoppedError, OperatorHoldsControlError
 from app.jobs import JobRunner
 from app.tables import TableRegistry
-from emma.controller import CommandError, Controller
+from emma.controller import CommandError, Controller, ControllerState
 from emma.errors import JointLimitError
 from emma.ik import TableIK
 from emma.model import INDEPENDENT_JOINT_NAMES
@@ -188,6 +188,21 @@ class Station:
                 f"a browser operator ({holder}) holds control; REST motion commands are "
                 "refused until they release it (the e-stop is always accepted)"
             )
+
+    def state_after(self, tick: int, *, timeout_s: float = 0.5) -> ControllerState:
+        """The first published state after tick `tick` (a command's effect shows there).
+
+        Waits only while the controller thread runs; otherwise (tests stepping a fake
+        clock) the latest state at once.
+        """
+        state = self.controller.state
+        if not self.controller.running:
+            return state
+        deadline = time.monotonic() + timeout_s
+        while state.tick <= tick and time.monotonic() < deadline:
+            time.sleep(0.002)
+            state = self.controller.state
+        return state
 
     def wait_until_at_rest(self, *, timeout_s: float) -> bool:
         """Poll until the arm is at rest or `timeout_s` passes; True when at rest."""

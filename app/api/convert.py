@@ -120,9 +120,10 @@ def _finite_or_none(value: float | None) -> float | None:
     return None if value is None or not math.isfinite(value) else float(value)
 
 
-def state_out(station: Station) -> StateOut:
-    """The controller's latest state in degrees and feet."""
-    state = station.controller.state
+def state_out(station: Station, *, after_tick: int | None = None) -> StateOut:
+    """The controller's latest state in degrees and feet; with `after_tick`, the first
+    state published after that tick (so a command's answer shows its effect)."""
+    state = station.controller.state if after_tick is None else station.state_after(after_tick)
     tcp = point_out(state.tcp_ft)
     assert tcp is not None
     return StateOut(

@@ -156,7 +156,7 @@ def _http_error(request: Request, error: Exception) -> ProblemResponse:
 
 
 def _unexpected_error(request: Request, error: Exception) -> ProblemResponse:
-    log.exception("unexpected error on %s %s", request.method, request.url.path)
+    log.error("unexpected error on %s %s", request.method, request.url.path, exc_info=error)
     return problem_response(
         request,
         status=500,

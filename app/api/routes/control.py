@@ -2,7 +2,7 @@
 
 Motion commands (mode, target, joints, speed, reset) need the API key when one is set and
 get 409 while a browser operator holds control. The e-stop needs neither: anyone may stop
-the arm at any time.
+the arm at any time. A command answers the first state published after it (the next tick).
 """
 
 from __future__ import annotations
@@ -28,26 +28,30 @@ def get_state(station: StationDep) -> StateOut:
 
 @motion.put("/mode", summary="Switch mode: robotic, teleop or stopped")
 def put_mode(station: StationDep, body: ModeIn) -> StateOut:
+    tick = station.controller.state.tick
     station.set_mode(body.mode)
-    return state_out(station)
+    return state_out(station, after_tick=tick)
 
 
 @motion.put("/target", summary="Set the TCP target (robotic mode moves there)")
 def put_target(station: StationDep, body: TargetIn) -> StateOut:
+    tick = station.controller.state.tick
     station.set_target_ft((body.x_ft, body.y_ft, body.z_ft))
-    return state_out(station)
+    return state_out(station, after_tick=tick)
 
 
 @motion.put("/joints", summary="Set joint targets by name, degrees (teleop)")
 def put_joints(station: StationDep, body: JointsIn) -> StateOut:
+    tick = station.controller.state.tick
     station.set_joint_targets_deg(body.angles_deg)
-    return state_out(station)
+    return state_out(station, after_tick=tick)
 
 
 @motion.put("/speed", summary="Set the speed scale (0..1 of the limits)")
 def put_speed(station: StationDep, body: SpeedIn) -> StateOut:
+    tick = station.controller.state.tick
     station.controller.set_speed_scale(body.speed_scale)
-    return state_out(station)
+    return state_out(station, after_tick=tick)
 
 
 @router.post(
@@ -55,14 +59,16 @@ def put_speed(station: StationDep, body: SpeedIn) -> StateOut:
     summary="Software e-stop: decelerate and hold (latched). No key needed, never refused",
 )
 def post_estop(station: StationDep) -> StateOut:
-    station.controller.estop()
-    return state_out(station)
+    tick = station.controller.state.tick
+    station.controller.estop(reason="REST API")
+    return state_out(station, after_tick=tick)
 
 
 @motion.post("/reset", summary="Clear the e-stop and faults (does not restart motion)")
 def post_reset(station: StationDep) -> StateOut:
+    tick = station.controller.state.tick
     station.controller.reset()
-    return state_out(station)
+    return state_out(station, after_tick=tick)
 
 
 router.include_router(motion)

@@ -1,0 +1,80 @@
+"""POST /ik: batch IK from the active table, no motion."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from app.station import Station
+from tests.app.api.test_api_control import assert_problem
+
+
+def test_ik_answers_reachable_points_within_the_tolerance(
+    client: TestClient, station: Station
+) -> None:
+    table = station.active_table.table
+    nodes = np.asarray(table.nodes)[np.asarray(table.reached)][:5]
+    response = client.post("/api/v1/ik", json={"points_ft": nodes.tolist()})
+    assert response.status_code == 200, response.text
+    body = response.json()
+    assert len(body["angles_deg"]) == len(nodes) and len(body["angles_deg"][0]) == 20
+    assert all(body["ok"])
+    assert max(body["error_ft"]) < 1.0 / 12.0
+    tcp = station.model.tcp(np.radians(np.array(body["angles_deg"])))
+    assert np.allclose(tcp, nodes, atol=1.0 / 12.0)
+
+
+def test_ik_does_not_move_the_arm(client: TestClient, station: Station) -> None:
+    before = station.controller.state.q_commanded.copy()
+    client.post("/api/v1/ik", json={"points_ft": [[25.0, 0.0, 10.0]]})
+    station.controller.run_for(0.5)
+    assert np.array_equal(station.controller.state.q_commanded, before)
+    assert station.controller.state.target_ft is None
+
+
+def test_ik_out_of_workspace_is_an_answer_with_the_nearest_point(client: TestClient) -> None:
+    body = client.post("/api/v1/ik", json={"points_ft": [[3.0, 0.0, 20.0]]}).json()
+    assert body["ok"] == [False]
+    assert body["reason"][0]
+    assert len(body["nearest_ft"][0]) == 3
+
+
+def test_ik_refine_off_returns_the_interpolation(client: TestClient) -> None:
+    body = client.post(
+        "/api/v1/ik", json={"points_ft": [[25.5, 0.0, 10.5]], "refine": False}
+    ).json()
+    assert body["angles_deg"] == body["raw_angles_deg"]
+
+
+def test_ik_batch_of_a_thousand_points(client: TestClient) -> None:
+    rng = np.random.default_rng(0)
+    points = np.stack(
+        [rng.uniform(18, 33, 1000), np.zeros(1000), rng.uniform(4, 25, 1000)], axis=-1
+    )
+    body = client.post("/api/v1/ik", json={"points_ft": points.tolist()}).json()
+    assert len(body["ok"]) == 1000
+
+
+@pytest.mark.parametrize(
+    "body",
+    [
+        {"points_ft": []},
+        {"points_ft": [[1.0, 2.0]]},
+        {"points_ft": [[1.0, 2.0, "z"]]},
+        {"points_ft": [[1.0, 2.0, 3.0]] * 10_001},
+        {"points_ft": [[1.0, 2.0, 3.0]], "refine": "maybe"},
+        {"points": [[1.0, 2.0, 3.0]]},
+    ],
+)
+def test_bad_ik_requests_are_refused(client: TestClient, body: object) -> None:
+    assert_problem(client.post("/api/v1/ik", json=body), 422)
+
+
+def test_nan_points_are_refused(client: TestClient) -> None:
+    response = client.post(
+        "/api/v1/ik",
+        content='{"points_ft": [[NaN, 0, 1]]}',
+        headers={"content-type": "application/json"},
+    )
+    assert_problem(response, 422, "finite")

@@ -1,0 +1,164 @@
+"""`emma serve` as a subprocess: comes up, drives the arm, stops cleanly; and a killed
+server's running job is marked interrupted at the next start."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+
+from app.jobs import JobStore
+from app.settings import Settings
+from app.station import Station
+from tests.app.conftest import free_port
+
+REPO = Path(__file__).resolve().parents[2]
+LONG_JOB = {"name": "long", "grid": {"kind": "plane", "spacing_ft": 3}}
+
+
+class Serve:
+    def __init__(self, process: subprocess.Popen[str], api: str, log: Path) -> None:
+        self.process, self.api, self.log = process, api, log
+        self.http = httpx.Client(base_url=api, timeout=10.0)
+
+    def state(self) -> dict[str, Any]:
+        return dict(self.http.get("/api/v1/state").json())
+
+    def wait(self, predicate: Callable[[], bool], what: str, timeout_s: float = 30.0) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not predicate():
+            if time.monotonic() > deadline:
+                pytest.fail(f"{what}: not within {timeout_s} s; log:\n{self.log.read_text()}")
+            time.sleep(0.05)
+
+
+def start_serve(data: Path, tables: Path, *extra: str) -> Serve:
+    api_port = free_port()
+    env = {**os.environ, "EMMA_TABLES_DIR": str(tables)}
+    log = data / "serve.log"
+    data.mkdir(parents=True, exist_ok=True)
+    process = subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "serve", "--port", str(api_port), "--data", str(data),
+         "--log-level", "warning", *extra],
+        cwd=REPO, env=env, stdout=log.open("w"), stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    serve = Serve(process, f"http://127.0.0.1:{api_port}", log)
+
+    def healthy() -> bool:
+        if process.poll() is not None:
+            pytest.fail(f"emma serve exited early:\n{log.read_text()}")
+        try:
+            return serve.http.get("/api/v1/health", timeout=1.0).status_code == 200
+        except httpx.HTTPError:
+            return False
+
+    serve.wait(healthy, "emma serve answering /health", timeout_s=90.0)
+    return serve
+
+
+@pytest.fixture
+def serve_factory(tmp_path: Path, committed_tables: Path) -> Iterator[Callable[..., Serve]]:
+    started: list[Serve] = []
+
+    def factory(*extra: str) -> Serve:
+        serve = start_serve(tmp_path / "data", committed_tables, *extra)
+        started.append(serve)
+        return serve
+
+    yield factory
+    for serve in started:
+        if serve.process.poll() is None:
+            serve.process.kill()
+            serve.process.wait(10)
+        serve.http.close()
+
+
+def test_serve_drives_the_arm_and_stops_cleanly_on_sigint(
+    serve_factory: Callable[..., Serve], tmp_path: Path
+) -> None:
+    serve = serve_factory("--ui-port", str(free_port()))
+    http = serve.http
+    assert http.get("/api/v1/health").json()["ui_url"].startswith("http://127.0.0.1:")
+    assert http.get("/").status_code == 200
+
+    # Teleop: a joint target, followed until the measured angle arrives.
+    assert http.put("/api/v1/mode", json={"mode": "teleop"}).status_code == 200
+    start_deg = serve.state()["angles_deg"][2]
+    response = http.put("/api/v1/joints", json={"angles_deg": {"stage2_pitch": start_deg + 2.0}})
+    assert response.status_code == 200, response.text
+    serve.wait(
+        lambda: abs(serve.state()["angles_deg"][2] - (start_deg + 2.0)) < 0.05,
+        "stage2_pitch reaching its target",
+    )
+
+    # Robotic: a TCP target a little away, followed until the TCP arrives.
+    assert http.put("/api/v1/mode", json={"mode": "robotic"}).status_code == 200
+    tcp = serve.state()["tcp_ft"]
+    target = {"x_ft": tcp["x_ft"] + 0.5, "y_ft": 0.0, "z_ft": tcp["z_ft"] - 0.5}
+    response = http.put("/api/v1/target", json=target)
+    assert response.status_code == 200, response.text
+
+    def arrived() -> bool:
+        now = serve.state()["tcp_ft"]
+        return math.dist(now.values(), target.values()) < 1.0 / 12.0
+
+    serve.wait(arrived, "the TCP reaching the target")
+
+    # A running job at Ctrl-C is cancelled and recorded as such.
+    job = http.post("/api/v1/training-jobs", json=LONG_JOB).json()
+    serve.wait(lambda: http.get(job["links"]["self"]).json()["status"] == "running", "job running")
+    serve.process.send_signal(signal.SIGINT)
+    assert serve.process.wait(timeout=30) == 0, serve.log.read_text()
+    assert "stopped cleanly" in serve.log.read_text()
+    store = JobStore(tmp_path / "data" / "jobs.sqlite3")
+    record = store.get(job["id"])
+    store.close()
+    assert record is not None and record.status == "cancelled"
+
+
+def test_a_killed_servers_running_job_is_interrupted_at_the_next_start(
+    serve_factory: Callable[..., Serve], make_settings: Callable[..., Settings]
+) -> None:
+    serve = serve_factory("--no-ui")
+    job = serve.http.post("/api/v1/training-jobs", json=LONG_JOB).json()
+    serve.wait(
+        lambda: serve.http.get(job["links"]["self"]).json()["status"] == "running",
+        "job running",
+    )
+    serve.process.kill()
+    serve.process.wait(10)
+    with Station(make_settings()) as station:
+        record = station.jobs.get(job["id"])
+        assert record.status == "interrupted"
+        assert record.error and "server stopped" in record.error
+        assert record.finished_at is not None
+
+
+def test_serve_refuses_an_exposed_bind_without_a_key(committed_tables: Path) -> None:
+    result = subprocess.run(
+        [sys.executable, "-m", "app.cli", "serve", "--host", "0.0.0.0", "--no-ui"],
+        cwd=REPO, capture_output=True, text=True, timeout=60,
+        env={**os.environ, "EMMA_TABLES_DIR": str(committed_tables)},
+    )  # fmt: skip
+    assert result.returncode == 2
+    assert "API key" in result.stderr
+
+
+def test_serve_refuses_an_unknown_table(committed_tables: Path, tmp_path: Path) -> None:
+    result = subprocess.run(
+        [sys.executable, "-m", "app.cli", "serve", "--table", "nope", "--no-ui",
+         "--data", str(tmp_path)],
+        cwd=REPO, capture_output=True, text=True, timeout=60,
+        env={**os.environ, "EMMA_TABLES_DIR": str(committed_tables)},
+    )  # fmt: skip
+    assert result.returncode == 2
+    assert "nope" in result.stderr
