@@ -319,7 +319,11 @@ class _Run:
 
     # ------------------------------------------------------------------ phases
 
-    def polish(self, index: np.ndarray, batch: Batch | None = None) -> None:
+    def polish(
+        self, index: np.ndarray, batch: Batch | None = None, *, posture: bool = True
+    ) -> None:
+        """The damped-least-squares polish (when on); `posture` pulls towards mid-range in
+        the null space (for seeding; not after co-evolution, which would undo it)."""
         if self.settings.polish and index.size:
             polish(
                 batch or self.batch,
@@ -327,7 +331,7 @@ class _Run:
                 self.settings.polish_iterations,
                 self.settings.damping,
                 stop_margin_rad=self._margin_rad(),
-                posture_gain=POSTURE_GAIN,
+                posture_gain=POSTURE_GAIN if posture else 0.0,
             )
 
     def _margin_rad(self) -> float:
@@ -555,7 +559,7 @@ class _Run:
     def finish(self) -> Table:
         """The last polish and the table, checked with the model's own FK and legality."""
         if self.settings.polish:
-            self.polish(np.flatnonzero(self.reached()))
+            self.polish(np.flatnonzero(self.reached()), posture=False)
             self.report("polish")
         grid, model = self.grid, self.model
         q10 = np.zeros((grid.size, N_POSITIONING))

@@ -1,15 +1,191 @@
-"""`emma train`: not built yet (see the open issues)."""
+"""`emma train`: train an IK table with a progress bar; Ctrl-C stops and writes nothing.
+
+emma train                       # the default plane table -> tables/default.npz
+emma train --grid dome           # the region under the dome -> tables/dome.npz
+emma train --spacing 3 --output coarse --seed 7
+emma train --schedule paper --setting coevolution_passes=40 --output paper
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import signal
+import sys
+from pathlib import Path
+from types import FrameType
 from typing import Any
+
+from emma import EmmaError, default_model
+from emma.errors import CancelledError
+from emma.grid import (
+    DEFAULT_DOME_X_FT,
+    DEFAULT_DOME_Z_FT,
+    DEFAULT_PLANE_X_FT,
+    DEFAULT_PLANE_Z_FT,
+    Grid,
+    plane_grid,
+)
+from emma.model import Model
+from emma.profiles import PROFILES
+from emma.table import save_table
+from emma.trainer import SCHEDULES, TrainerSettings, TrainingProgress, train
+
+DEFAULT_NAMES = {"plane": "default", "dome": "dome"}
 
 
 def register(subparsers: Any) -> None:
-    parser = subparsers.add_parser("train", help="(not built yet)")
+    parser = subparsers.add_parser(
+        "train",
+        help="train an IK table (progress bar; Ctrl-C stops, nothing is written)",
+        description=(
+            "Train an IK table on a grid of the mast-angle-0 plane and write it atomically. "
+            "Without options: the default plane grid (x 15..36 ft, z 1..29 ft, 1 ft), "
+            "the default profile and schedule, seed 0, written to tables/default.npz."
+        ),
+    )
+    parser.add_argument(
+        "--grid",
+        choices=("plane", "dome"),
+        default="plane",
+        help="plane: the default cross-section; dome: z 30..38 ft under the dome",
+    )
+    parser.add_argument("--spacing", type=float, default=1.0, metavar="FT", help="node spacing")
+    parser.add_argument(
+        "--x-range", type=float, nargs=2, metavar=("START", "STOP"), help="radial extent, ft"
+    )
+    parser.add_argument(
+        "--z-range", type=float, nargs=2, metavar=("START", "STOP"), help="height extent, ft"
+    )
+    parser.add_argument("--profile", choices=sorted(PROFILES), default="default")
+    parser.add_argument("--schedule", choices=SCHEDULES, default="default")
+    parser.add_argument(
+        "--setting",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override one trainer setting (JSON value), e.g. --setting coevolution_passes=50",
+    )
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--output",
+        default=None,
+        metavar="NAME|PATH",
+        help="a name (written to tables/NAME.npz) or a path; default: default or dome",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(handler=run)
 
 
+def build_grid(args: argparse.Namespace, model: Model) -> Grid:
+    """The grid the options describe."""
+    x_default, z_default = (
+        (DEFAULT_PLANE_X_FT, DEFAULT_PLANE_Z_FT)
+        if args.grid == "plane"
+        else (DEFAULT_DOME_X_FT, DEFAULT_DOME_Z_FT)
+    )
+    return plane_grid(
+        args.x_range or x_default,
+        args.z_range or z_default,
+        args.spacing,
+        model=model,
+        name=DEFAULT_NAMES[args.grid],
+    )
+
+
+def build_settings(args: argparse.Namespace) -> TrainerSettings:
+    """The schedule's settings with the --setting overrides."""
+    data = TrainerSettings.preset(args.schedule).to_dict()
+    for item in args.setting:
+        name, sep, text = item.partition("=")
+        if not sep:
+            raise EmmaError(f"--setting wants NAME=VALUE; got {item!r}")
+        try:
+            data[name] = json.loads(text)
+        except json.JSONDecodeError:
+            data[name] = text
+    return TrainerSettings.from_dict(data)
+
+
+def output_path(args: argparse.Namespace) -> Path:
+    """Where the table goes: a bare name lands in the committed tables folder."""
+    from app.settings import COMMITTED_TABLES_DIR
+
+    name = args.output or DEFAULT_NAMES[args.grid]
+    if "/" in name or name.endswith(".npz"):
+        return Path(name)
+    return COMMITTED_TABLES_DIR / f"{name}.npz"
+
+
+class _Bar:
+    """A tqdm bar fed by TrainingProgress: passes, nodes reached, penalty."""
+
+    def __init__(self, quiet: bool) -> None:
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=None, unit="pass", disable=quiet, file=sys.stderr, leave=True)
+
+    def __call__(self, update: TrainingProgress) -> None:
+        self.bar.update(update.pass_number - self.bar.n)
+        self.bar.set_postfix_str(
+            f"{update.phase} reached {update.nodes_reached}/{update.nodes_total} "
+            f"penalty {update.penalty_mean_rad:.3f} rad max step {update.max_step_deg:.1f} deg "
+            f"FK {update.fk_evaluations:,}",
+            refresh=False,
+        )
+
+    def close(self) -> None:
+        self.bar.close()
+
+
 def run(args: argparse.Namespace) -> int:
-    raise SystemExit("emma train: not built yet")
+    model = default_model()
+    try:
+        grid = build_grid(args, model)
+        settings = build_settings(args)
+    except EmmaError as error:
+        raise SystemExit(f"emma train: {error}") from None
+    target = output_path(args)
+    stop = {"asked": False}
+
+    def on_interrupt(signum: int, frame: FrameType | None) -> None:
+        if stop["asked"]:
+            raise KeyboardInterrupt
+        stop["asked"] = True
+        print(
+            "\nemma train: stopping at the end of this pass (Ctrl-C again to abort)",
+            file=sys.stderr,
+        )
+
+    previous = signal.signal(signal.SIGINT, on_interrupt)
+    bar = _Bar(args.quiet)
+    try:
+        table = train(
+            model,
+            grid,
+            profile=args.profile,
+            settings=settings,
+            seed=args.seed,
+            progress=bar,
+            cancel=lambda: stop["asked"],
+        )
+    except (CancelledError, KeyboardInterrupt):
+        bar.close()
+        print("emma train: cancelled; nothing was written", file=sys.stderr)
+        return 130
+    except EmmaError as error:
+        bar.close()
+        raise SystemExit(f"emma train: {error}") from None
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    bar.close()
+    path = save_table(table, target)
+    stats = table.stats()
+    print(
+        f"wrote {path}: {stats['n_reached']} of {stats['n_inside']} nodes reached, "
+        f"TCP error max {stats['tcp_error_max_in']:.3g} in, neighbour step max "
+        f"{stats['neighbour_step_max_deg']:.1f} deg, {table.meta['duration_s']:.1f} s, "
+        f"{table.meta['fk_evaluations']:,} FK evaluations",
+        file=sys.stderr,
+    )
+    return 0
