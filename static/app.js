@@ -80,7 +80,9 @@ function tableCard(table) {
   const title = element("h3", {}, table.name,
     element("span", { class: "badge" }, table.source));
   if (table.active) title.append(element("span", { class: "badge active" }, "active"));
-  const card = element("article", { class: "card", "data-table": table.name }, title);
+  const card = element("article", {
+    class: "card", id: `table-${table.name}`, "data-table": table.name,
+  }, title);
   if (table.error) {
     card.append(element("p", { class: "error" }, table.error));
     return card;
@@ -155,7 +157,7 @@ function showJob(job) {
   const actions = row.querySelector(".job-actions");
   if (FINISHED.has(job.status)) {
     actions.replaceChildren(
-      job.links.table ? element("a", { href: `#`, onclick: () => loadTables() }, "table") : "");
+      job.links.table ? element("a", { href: `#table-${job.table}` }, "table") : "");
   } else if (!actions.querySelector("button")) {
     actions.replaceChildren(element("button", {
       type: "button",
@@ -235,7 +237,7 @@ async function submitJob(event) {
   };
   try {
     const job = await api("POST", "/training-jobs", body);
-    message.textContent = `Job ${job.name} ${job.status}.`;
+    message.textContent = `Job ${job.name} submitted (${job.status}); its progress is below.`;
     showJob(job);
     follow(job);
   } catch (error) {
