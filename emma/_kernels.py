@@ -257,3 +257,109 @@ def self_distances_kernel(points, pairs, out):
                 points[n, j, 0], points[n, j, 1], points[n, j, 2],
                 points[n, j + 1, 0], points[n, j + 1, 1], points[n, j + 1, 2],
             )  # fmt: skip
+
+
+# Columns of the tank parameter vector that `clearance_kernel` reads.
+TANK_RADIUS, TANK_DOME_CENTER_Z, TANK_DOME_RADIUS, TANK_RISER_RADIUS = 0, 1, 2, 3
+
+
+@jit
+def _point_tank_distance(x, y, z, tank):
+    """Distance of a point to the tank's boundary (positive inside) and its surface index.
+
+    Surfaces: 0 floor, 1 wall, 2 dome, 3 riser (the dome under the riser's opening); ties go
+    to the lower index, as `numpy.argmin` does.
+    """
+    radial = math.sqrt(x * x + y * y)
+    distance = z
+    surface = 0
+    wall = tank[TANK_RADIUS] - radial
+    if wall < distance:
+        distance = wall
+        surface = 1
+    dz = z - tank[TANK_DOME_CENTER_Z]
+    dome = tank[TANK_DOME_RADIUS] - math.sqrt(radial * radial + dz * dz)
+    if dome < distance:
+        distance = dome
+        surface = 2
+    if surface == 2 and radial < tank[TANK_RISER_RADIUS]:
+        surface = 3
+    return distance, surface
+
+
+@jit
+def clearance_kernel(
+    points, radii, pairs, tank, tank_ft, tank_link, tank_surface, self_ft, self_pair
+):
+    """Smallest tank and self clearance per configuration, without obstacles.
+
+    points (N, 13, 3) ft; radii (12,) ft; pairs (P, 2) link pairs; tank (4,) as TANK_*.
+    Writes tank_ft, tank_link, tank_surface, self_ft and self_pair (index into pairs), (N,).
+    The mast (link 0) is not checked against the tank. A pair whose axes' midpoints are
+    farther apart than the current minimum allows is skipped: the result is unchanged, the
+    first pair reaching the minimum is reported, as `numpy.argmin` would.
+    """
+    n_links = radii.shape[0]
+    half = np.empty(n_links)
+    for n in range(points.shape[0]):
+        best = math.inf
+        best_link = 1
+        best_surface = 0
+        start, start_surface = _point_tank_distance(
+            points[n, 1, 0], points[n, 1, 1], points[n, 1, 2], tank
+        )
+        for k in range(1, n_links):
+            end, end_surface = _point_tank_distance(
+                points[n, k + 1, 0], points[n, k + 1, 1], points[n, k + 1, 2], tank
+            )
+            # Each surface's distance is concave along a segment: the minimum is at an end.
+            if start <= end:
+                value = start - radii[k]
+                surface = start_surface
+            else:
+                value = end - radii[k]
+                surface = end_surface
+            if value < best:
+                best = value
+                best_link = k
+                best_surface = surface
+            start = end
+            start_surface = end_surface
+        tank_ft[n] = best
+        tank_link[n] = best_link
+        tank_surface[n] = best_surface
+
+        for k in range(n_links):
+            dx = points[n, k + 1, 0] - points[n, k, 0]
+            dy = points[n, k + 1, 1] - points[n, k, 1]
+            dz = points[n, k + 1, 2] - points[n, k, 2]
+            half[k] = 0.5 * math.sqrt(dx * dx + dy * dy + dz * dz)
+        best = math.inf
+        best_pair = 0
+        for p in range(pairs.shape[0]):
+            i = pairs[p, 0]
+            j = pairs[p, 1]
+            gap = radii[i] + radii[j]
+            mx = 0.5 * (
+                points[n, i, 0] + points[n, i + 1, 0] - points[n, j, 0] - points[n, j + 1, 0]
+            )
+            my = 0.5 * (
+                points[n, i, 1] + points[n, i + 1, 1] - points[n, j, 1] - points[n, j + 1, 1]
+            )
+            mz = 0.5 * (
+                points[n, i, 2] + points[n, i + 1, 2] - points[n, j, 2] - points[n, j + 1, 2]
+            )
+            lower_bound = math.sqrt(mx * mx + my * my + mz * mz) - half[i] - half[j] - gap
+            if lower_bound > best + 1e-9:
+                continue
+            value = _segment_distance(
+                points[n, i, 0], points[n, i, 1], points[n, i, 2],
+                points[n, i + 1, 0], points[n, i + 1, 1], points[n, i + 1, 2],
+                points[n, j, 0], points[n, j, 1], points[n, j, 2],
+                points[n, j + 1, 0], points[n, j + 1, 1], points[n, j + 1, 2],
+            ) - gap  # fmt: skip
+            if value < best:
+                best = value
+                best_pair = p
+        self_ft[n] = best
+        self_pair[n] = best_pair

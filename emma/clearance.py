@@ -27,8 +27,9 @@ from functools import lru_cache
 import numpy as np
 
 from emma import _kernels
-from emma.errors import ClearanceError
-from emma.model import LINK_NAMES, N_JOINTS, N_LINKS, BoxObstacle, Model, TankConfig
+from emma.errors import ClearanceError, ShapeError
+from emma.model import LINK_NAMES, N_JOINTS, N_LINKS, N_POINTS, BoxObstacle, Model, TankConfig
+from emma.validate import as_points
 
 FLOOR, WALL, DOME, RISER = 0, 1, 2, 3
 FIRST_OBSTACLE = 4
@@ -225,8 +226,65 @@ def pair_clearances(model: Model, points: np.ndarray) -> np.ndarray:
 # ------------------------------------------------------------------ whole configurations
 
 
+_PARAMETERS_CACHE: dict[int, tuple[Model, np.ndarray, np.ndarray]] = {}
+
+
+def _kernel_parameters(model: Model) -> tuple[np.ndarray, np.ndarray]:
+    """Link radii (12,) and tank parameters (4,) as the compiled kernel reads them.
+
+    Cached by identity, like `emma.kinematics.chain_ops`: hashing a Model costs more than
+    the clearance of one configuration.
+    """
+    entry = _PARAMETERS_CACHE.get(id(model))
+    if entry is not None and entry[0] is model:
+        return entry[1], entry[2]
+    tank = model.tank
+    parameters = np.empty(4)
+    parameters[_kernels.TANK_RADIUS] = tank.radius_ft
+    parameters[_kernels.TANK_DOME_CENTER_Z] = tank.dome_center_z_ft
+    parameters[_kernels.TANK_DOME_RADIUS] = tank.dome_radius_ft
+    parameters[_kernels.TANK_RISER_RADIUS] = tank.riser_radius_ft
+    radii = np.asarray(model.arm.link_radii_ft, dtype=np.float64)
+    if len(_PARAMETERS_CACHE) > 64:
+        _PARAMETERS_CACHE.clear()
+    _PARAMETERS_CACHE[id(model)] = (model, radii, parameters)
+    return radii, parameters
+
+
+def _clearance_compiled(model: Model, points: np.ndarray) -> Clearance:
+    """`clearance_from_points` in one compiled pass (a tank without obstacles)."""
+    batch = points.shape[:-2]
+    flat = np.ascontiguousarray(points.reshape(-1, points.shape[-2], 3), dtype=np.float64)
+    n = flat.shape[0]
+    radii, tank = _kernel_parameters(model)
+    tank_ft, self_ft = np.empty(n), np.empty(n)
+    tank_link, tank_surface, pair = (np.empty(n, dtype=np.int64) for _ in range(3))
+    _kernels.clearance_kernel(
+        flat, radii, self_pairs(), tank, tank_ft, tank_link, tank_surface, self_ft, pair
+    )
+    return Clearance(
+        tank_ft=tank_ft.reshape(batch),
+        self_ft=self_ft.reshape(batch),
+        tank_link=tank_link.reshape(batch),
+        tank_surface=tank_surface.reshape(batch),
+        self_pair=self_pairs()[pair].reshape(*batch, 2),
+    )
+
+
 def clearance_from_points(model: Model, points: np.ndarray) -> Clearance:
-    """Smallest tank and self clearance from chain points `(..., 13, 3)`."""
+    """Smallest tank and self clearance from chain points `(..., 13, 3)` in feet.
+
+    Raises `ShapeError` or `NonFiniteError` for points of another shape or not finite.
+    """
+    points = as_points(points)
+    if points.ndim < 2 or points.shape[-2] != N_POINTS:
+        raise ShapeError(f"points must have shape (..., {N_POINTS}, 3); got {points.shape}")
+    return _clearance_of_points(model, points)
+
+
+def _clearance_of_points(model: Model, points: np.ndarray) -> Clearance:
+    if _kernels.AVAILABLE and not model.tank.obstacles:
+        return _clearance_compiled(model, points)
     tank, surface = link_tank_clearances(model, points)
     pairs = pair_clearances(model, points)
     link = np.argmin(tank, axis=-1)
@@ -242,7 +300,7 @@ def clearance_from_points(model: Model, points: np.ndarray) -> Clearance:
 
 def clearance(model: Model, q: np.ndarray) -> Clearance:
     """Smallest tank and self clearance (feet) of configurations `q` `(..., 20)`."""
-    return clearance_from_points(model, model.chain_points(q))
+    return _clearance_of_points(model, model.chain_points(q))
 
 
 def is_legal(model: Model, q: np.ndarray) -> np.ndarray:

@@ -6,12 +6,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from emma import _kernels
 from emma.errors import NonFiniteError, ShapeError
+
+_FLOAT64 = np.dtype(np.float64)
 
 
 def _all_finite(array: np.ndarray) -> bool:
-    from emma import _kernels
-
     if _kernels.AVAILABLE and array.size < 4096:
         # np.isfinite(...).all() costs ~3 us on a 20-vector; the compiled loop ~0.3 us.
         return bool(_kernels.all_finite(array.reshape(-1)))
@@ -23,10 +24,13 @@ def as_array(values: object, last: Sequence[int], name: str) -> np.ndarray:
 
     Raises `ShapeError` or `NonFiniteError` with the offending name and the allowed shapes.
     """
-    try:
-        array = np.asarray(values, dtype=np.float64)
-    except (TypeError, ValueError) as error:
-        raise ShapeError(f"{name} must be an array of numbers: {error}") from None
+    if type(values) is np.ndarray and values.dtype is _FLOAT64:
+        array = values  # the common case, on every scalar call: skip the conversion
+    else:
+        try:
+            array = np.asarray(values, dtype=np.float64)
+        except (TypeError, ValueError) as error:
+            raise ShapeError(f"{name} must be an array of numbers: {error}") from None
     if array.ndim == 0 or array.shape[-1] not in last:
         allowed = " or ".join(f"(..., {n})" for n in last)
         raise ShapeError(f"{name} must have shape {allowed}; got {array.shape}")
