@@ -1,0 +1,552 @@
+"""TCP paths through the table's workspace, with their configurations and a time scaling.
+
+A path runs from where the arm is to a target. Its geometry is piecewise straight in
+cylindrical coordinates (r, z, phi): one straight piece by default; when that would leave
+the table's reached cells, the shortest route over the grid's reached nodes (edges between
+reached corners of a cell stay inside the cell's reached hull), smoothed by cutting every
+corner whose shortcut stays inside. The azimuth phi runs linearly from the start's to the
+target's within [-180, 180] deg, so the mast never crosses the stop: it goes round.
+
+Positions along a path are `s`, feet of TCP travel. `point_at(s)` is exactly on the
+geometry; `q_at(s)` is the table IK of that point (refined), so both are continuous and
+cost one batched IK query. When the start configuration is not the table's own answer for
+its TCP (after teleop), the difference is blended out over the first feet: the IK's
+reference is offset by it, fading smoothly to zero, so q_at(0) is the start configuration
+and the TCP still follows the path. A start outside the reached cells first moves in
+joint space to the IK of the nearest reachable point.
+
+`time_scale(path, model)` finds the fastest progress `s(t)` that keeps every joint within
+its velocity and acceleration limits and the TCP within its speed limit (forward-backward
+passes over samples of the path, the classic time-optimal path parameterisation).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from emma._kernels import jit
+from emma.errors import ConfigurationError, ShapeError
+from emma.ik import TableIK
+from emma.model import FIRST_JOINT_OF_INDEPENDENT, N_JOINTS, N_POSITIONING, Model
+from emma.validate import as_angles, as_points
+
+DEFAULT_TCP_SPEED_FT_S = 0.75
+"""The TCP speed limit of robotic mode (SPEC section 8)."""
+
+_POSITIONING = list(FIRST_JOINT_OF_INDEPENDENT[:N_POSITIONING])
+_ARC_SAMPLE_FT = 0.02  # arc-length table resolution (ft); the s -> t map is linear between
+_CHECK_CELLS = 1.0 / 16.0  # segment membership checks every 1/16 of the grid spacing
+
+
+# ------------------------------------------------------------------ geometry
+
+
+def to_cylindrical(points: np.ndarray) -> np.ndarray:
+    """World points `(..., 3)` -> (r, z, phi) `(..., 3)` (ft, ft, rad in (-pi, pi])."""
+    p = as_points(points)
+    return np.stack(
+        [np.hypot(p[..., 0], p[..., 1]), p[..., 2], np.arctan2(p[..., 1], p[..., 0])], -1
+    )
+
+
+def from_cylindrical(rzphi: np.ndarray) -> np.ndarray:
+    """(r, z, phi) `(..., 3)` -> world points `(..., 3)` (ft)."""
+    r, z, phi = rzphi[..., 0], rzphi[..., 1], rzphi[..., 2]
+    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=-1)
+
+
+def _blend(s: np.ndarray, length_ft: float) -> np.ndarray:
+    """Smooth weight from 1 at s = 0 to 0 at s >= length_ft (C1: zero slope at both ends)."""
+    if length_ft <= 0:
+        return np.where(s <= 0, 1.0, 0.0)
+    x = np.clip(s / length_ft, 0.0, 1.0)
+    return 0.5 * (1.0 + np.cos(np.pi * x))
+
+
+@dataclass(frozen=True, eq=False)
+class Path:
+    """A planned TCP path with its configurations (feet, radians; `s` in feet of travel).
+
+    knots: `(K, 3)` (r, z, phi) corners of the piecewise-straight geometry (K >= 2).
+    target_ft: `(3,)` the requested target; end_ft: `(3,)` where the path ends (the
+    nearest reachable point when the target is out of the workspace).
+    reaches_target: end_ft is the target. routed: the straight path left the reached
+    cells and the path goes round. entry_ft: feet at the start moved in joint space from
+    a start outside the reached cells (0 when the start is inside). blend_ft: feet over
+    which a start configuration that differs from the table's answer is blended out.
+    waypoints_s `(M,)`, waypoints_ft `(M, 3)`, waypoints_q `(M, 20)`: samples of the path.
+    max_error_ft: largest TCP error of the waypoints' configurations after the entry.
+    """
+
+    ik: TableIK
+    start_q: np.ndarray
+    knots: np.ndarray
+    target_ft: np.ndarray
+    end_ft: np.ndarray
+    reaches_target: bool
+    routed: bool
+    entry_ft: float
+    blend_ft: float
+    offset_q10: np.ndarray
+    entry_q: np.ndarray
+    arc_s: np.ndarray
+    arc_t: np.ndarray
+    waypoints_s: np.ndarray
+    waypoints_ft: np.ndarray
+    waypoints_q: np.ndarray
+    max_error_ft: float
+
+    @property
+    def length_ft(self) -> float:
+        """Length of the path (ft of TCP travel)."""
+        return float(self.arc_s[-1])
+
+    def cylindrical_at(self, s: np.ndarray | float) -> np.ndarray:
+        """(r, z, phi) `(..., 3)` at positions `s` `(...)` (ft, clipped to [0, length])."""
+        s = np.clip(np.asarray(s, dtype=np.float64), 0.0, self.length_ft)
+        t = np.interp(s, self.arc_s, self.arc_t)
+        piece = np.minimum(t.astype(np.int64), len(self.knots) - 2)
+        local = (t - piece)[..., None]
+        return self.knots[piece] + local * (self.knots[piece + 1] - self.knots[piece])
+
+    def point_at(self, s: np.ndarray | float) -> np.ndarray:
+        """TCP points `(..., 3)` (ft, world) at positions `s` `(...)` (ft)."""
+        return from_cylindrical(self.cylindrical_at(s))
+
+    def q_at(self, s: np.ndarray | float) -> np.ndarray:
+        """Configurations `(..., 20)` (rad) at positions `s` `(...)` (ft).
+
+        Continuous in s; q_at(0) is the start configuration. The jaws keep their opening.
+        """
+        s = np.clip(np.asarray(s, dtype=np.float64), 0.0, self.length_ft)
+        rzphi = self.cylindrical_at(s)
+        weight = _blend(s - self.entry_ft, self.blend_ft)[..., None]
+        result = self.ik.solve(
+            from_cylindrical(rzphi),
+            mast=rzphi[..., 2] if self.ik.is_plane else None,
+            offset_q10=weight * self.offset_q10,
+        )
+        q = result.q.copy()
+        if self.entry_ft > 0:
+            inside = s < self.entry_ft
+            if np.any(inside):
+                f = (s / self.entry_ft)[..., None]
+                entry = (1.0 - f) * self.start_q + f * self.entry_q
+                q = np.where(inside[..., None], entry, q)
+        q[..., 18:] = self.start_q[18:]
+        return q
+
+
+# ------------------------------------------------------------------ planning
+
+
+def _segment_inside(ik: TableIK, a: np.ndarray, b: np.ndarray, step: float) -> bool:
+    """Whether the straight segment a -> b (grid coordinates) stays in the reached cells.
+
+    For a volume table the segment is the one the path runs: straight in (r, z, phi).
+    """
+    n = max(2, math.ceil(float(np.linalg.norm(b - a)) / step) + 1)
+    t = np.linspace(0.0, 1.0, n)[:, None]
+    if ik.is_plane:
+        return bool(ik.contains_grid(a + t * (b - a)).all())
+    ca, cb = to_cylindrical(a), to_cylindrical(b)
+    cb[2] = ca[2] + math.remainder(cb[2] - ca[2], 2.0 * math.pi)
+    return bool(ik.contains(from_cylindrical(ca + t * (cb - ca))).all())
+
+
+def _grid_graph(ik: TableIK) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Edges between the reached corners of every cell: (pairs (E, 2), lengths (E,),
+    node coordinates (nodes, d)). The hull of a cell's reached corners is convex, so
+    each such edge stays in the reached cells."""
+    grid = ik.table.grid
+    d = grid.ndim
+    coordinates = grid.coordinates.reshape(-1, d)
+    reached = ik.table.reached.reshape(-1)
+    node_index = np.arange(grid.size).reshape(grid.shape)
+    lo = node_index[tuple(slice(0, -1) for _ in range(d))].reshape(-1)
+    strides = np.array([math.prod(grid.shape[a + 1 :]) for a in range(d)])
+    corners = np.array([[(k >> a) & 1 for a in range(d)] for k in range(2**d)]) @ strides
+    cell_nodes = lo[:, None] + corners[None, :]  # (cells, 2^d)
+    pairs = []
+    for i in range(2**d):
+        for j in range(i + 1, 2**d):
+            a, b = cell_nodes[:, i], cell_nodes[:, j]
+            both = reached[a] & reached[b]
+            pairs.append(np.stack([a[both], b[both]], axis=1))
+    edges = np.unique(np.concatenate(pairs), axis=0)
+    lengths = np.linalg.norm(coordinates[edges[:, 1]] - coordinates[edges[:, 0]], axis=1)
+    return edges, lengths, coordinates
+
+
+def _cell_corners(ik: TableIK, c: np.ndarray) -> np.ndarray:
+    """Flat indices of the reached corners of the cell holding grid point c `(d,)`."""
+    grid = ik.table.grid
+    index = []
+    for a, axis in enumerate(grid.axes):
+        k = int(np.clip(np.searchsorted(axis, c[a], side="right") - 1, 0, axis.size - 2))
+        index.append((k, k + 1))
+    corners = []
+    for offsets in np.ndindex(*(2,) * grid.ndim):
+        node = tuple(index[a][o] for a, o in enumerate(offsets))
+        if ik.table.reached[node]:
+            corners.append(int(np.ravel_multi_index(node, grid.shape)))
+    return np.array(corners, dtype=np.int64)
+
+
+def _route(ik: TableIK, start: np.ndarray, end: np.ndarray) -> tuple[np.ndarray, bool]:
+    """Grid-coordinate corners `(K, d)` of a path from start to end through reached cells.
+
+    Both ends must be inside. Returns (corners, found); when no route exists (the reached
+    region is in pieces) the route ends at the reached node nearest `end` that `start`
+    can reach, and found is False.
+    """
+    edges, lengths, coordinates = _grid_graph(ik)
+    n = len(coordinates)
+    source, sink = n, n + 1
+    extra_pairs, extra_lengths = [], []
+    for vertex, point in ((source, start), (sink, end)):
+        corners = _cell_corners(ik, point)
+        extra_pairs.append(np.stack([np.full(len(corners), vertex), corners], axis=1))
+        extra_lengths.append(np.linalg.norm(coordinates[corners] - point, axis=1))
+    all_pairs = np.concatenate([edges, *extra_pairs])
+    all_lengths = np.concatenate([lengths, *extra_lengths]) + 1e-12  # 0 would mean no edge
+    graph = coo_matrix((all_lengths, (all_pairs[:, 0], all_pairs[:, 1])), shape=(n + 2, n + 2))
+    distance, previous = dijkstra(
+        graph.tocsr(), directed=False, indices=source, return_predecessors=True
+    )
+    points = np.concatenate([coordinates, start[None], end[None]])
+    found = bool(np.isfinite(distance[sink]))
+    last = sink
+    if not found:
+        reachable = np.flatnonzero(np.isfinite(distance[:n]))
+        last = int(reachable[np.argmin(np.linalg.norm(coordinates[reachable] - end, axis=1))])
+    chain = [last]
+    while chain[-1] != source:
+        chain.append(int(previous[chain[-1]]))
+    return points[chain[::-1]], found
+
+
+def _pull_string(ik: TableIK, corners: np.ndarray, step: float) -> np.ndarray:
+    """Drop every corner whose neighbours see each other inside the reached cells."""
+    kept = [0]
+    i = 0
+    while i < len(corners) - 1:
+        j = len(corners) - 1
+        while j > i + 1 and not _segment_inside(ik, corners[i], corners[j], step):
+            j -= 1
+        kept.append(j)
+        i = j
+    return corners[kept]
+
+
+def _arc_table(knots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Arc length s (ft) against the knot parameter t (piece index + local fraction)."""
+    ts, ss = [np.zeros(1)], [np.zeros(1)]
+    total = 0.0
+    for k in range(len(knots) - 1):
+        a, b = knots[k], knots[k + 1]
+        r_max = max(abs(a[0]), abs(b[0]))
+        rough = math.hypot(b[0] - a[0], b[1] - a[1]) + r_max * abs(b[2] - a[2])
+        n = max(8, math.ceil(rough / _ARC_SAMPLE_FT))
+        t = np.linspace(0.0, 1.0, n + 1)
+        points = from_cylindrical(a + t[:, None] * (b - a))
+        steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
+        ts.append(k + t[1:])
+        ss.append(total + np.cumsum(steps))
+        total += float(steps.sum())
+    return np.concatenate(ss), np.concatenate(ts)
+
+
+def _azimuth_near(phi: float, reference: float) -> float:
+    """phi shifted by whole turns to within half a turn of `reference`, clipped to +-pi."""
+    shifted = reference + math.remainder(phi - reference, 2.0 * math.pi)
+    return min(max(shifted, -math.pi), math.pi)
+
+
+def plan_path(
+    ik: TableIK,
+    start_q: np.ndarray,
+    target_ft: np.ndarray,
+    *,
+    waypoint_spacing_ft: float = 0.25,
+    blend_ft: float = 2.0,
+) -> Path:
+    """Plan a path from configuration `start_q` `(20,)` (rad) to the world target `(3,)` (ft).
+
+    Straight in (r, z, phi) when that stays in the reached cells, else routed through
+    them; to the nearest reachable point when the target is out of the workspace.
+    waypoint_spacing_ft: spacing of the waypoint samples; blend_ft: distance over which a
+    start configuration other than the table's answer is blended out.
+    Raises `ShapeError` / `NonFiniteError` for bad input.
+    """
+    q0 = as_angles(start_q, (N_JOINTS,), "start_q")
+    if q0.shape != (N_JOINTS,):
+        raise ShapeError(f"start_q must have shape (20,); got {q0.shape}")
+    target = as_points(target_ft, "target_ft")
+    if target.shape != (3,):
+        raise ShapeError(f"target_ft must have shape (3,); got {target.shape}")
+    if not (waypoint_spacing_ft > 0 and blend_ft >= 0):
+        raise ConfigurationError("waypoint_spacing_ft must be > 0 and blend_ft >= 0")
+    model = ik.model
+    p0 = model.tcp(q0)
+    grid_step = min(ik.table.grid.spacing_ft) * _CHECK_CELLS
+
+    start_c = ik.grid_coordinates(p0)
+    entry_c = ik.nearest_grid(start_c)
+    entry_ft = float(np.linalg.norm(entry_c - start_c))
+    end_c = ik.nearest_grid(ik.grid_coordinates(target))
+    reaches = bool(np.allclose(end_c, ik.grid_coordinates(target), atol=1e-9, rtol=0.0))
+
+    corners = np.stack([entry_c, end_c])
+    routed = False
+    if not _segment_inside(ik, entry_c, end_c, grid_step):
+        route, found = _route(ik, entry_c, end_c)
+        corners = _pull_string(ik, route, grid_step)
+        routed = True
+        reaches = reaches and found
+    if entry_ft > 0:
+        corners = np.concatenate([start_c[None], corners])
+
+    phi0 = _azimuth_near(math.atan2(p0[1], p0[0]), float(q0[0]))
+    phi1 = math.atan2(target[1], target[0])
+    knots = _knots(ik, corners, phi0, phi1)
+    arc_s, arc_t = _arc_table(knots)
+    end_ft = from_cylindrical(knots[-1])
+
+    # The offset that makes the IK's answer at the start (or entry) the start configuration.
+    entry_point = from_cylindrical(knots[1] if entry_ft > 0 else knots[0])
+    mast = float(knots[1 if entry_ft > 0 else 0][2])
+    first = ik.solve(entry_point, mast=np.array(mast) if ik.is_plane else None)
+    offset = np.zeros(N_POSITIONING)
+    entry_q = first.q.copy()
+    if entry_ft == 0:
+        offset = q0[_POSITIONING] - first.raw_q[_POSITIONING]
+    entry_q[18:] = q0[18:]
+
+    path = Path(
+        ik=ik,
+        start_q=_readonly(q0.copy()),
+        knots=_readonly(knots),
+        target_ft=_readonly(target.copy()),
+        end_ft=_readonly(end_ft),
+        reaches_target=reaches,
+        routed=routed,
+        entry_ft=_entry_length(arc_s, arc_t) if entry_ft > 0 else 0.0,
+        blend_ft=float(min(blend_ft, arc_s[-1])),
+        offset_q10=_readonly(offset),
+        entry_q=_readonly(entry_q),
+        arc_s=_readonly(arc_s),
+        arc_t=_readonly(arc_t),
+        waypoints_s=np.empty(0),
+        waypoints_ft=np.empty((0, 3)),
+        waypoints_q=np.empty((0, N_JOINTS)),
+        max_error_ft=0.0,
+    )
+    return _with_waypoints(path, waypoint_spacing_ft)
+
+
+def _entry_length(arc_s: np.ndarray, arc_t: np.ndarray) -> float:
+    """Arc length of the first piece (the entry from outside the reached cells)."""
+    return float(np.interp(1.0, arc_t, arc_s))
+
+
+def _knots(ik: TableIK, corners: np.ndarray, phi0: float, phi1: float) -> np.ndarray:
+    """(r, z, phi) knots from grid-coordinate corners `(K, d)`, phi linear in the route
+    length from phi0 to phi1 (both within [-pi, pi], so the mast never crosses the stop)."""
+    if not ik.is_plane:
+        # A volume table's corners are world points: their own azimuths, unwrapped.
+        rzphi = to_cylindrical(corners)
+        rzphi[:, 2] = np.unwrap(rzphi[:, 2])
+        rzphi[:, 2] += phi0 - rzphi[0, 2]
+        rzphi[-1, 2] = phi1 if len(rzphi) > 1 else phi0
+        return rzphi
+    rz = corners
+    legs = np.linalg.norm(np.diff(rz, axis=0), axis=1)
+    total = float(legs.sum())
+    fraction = np.concatenate([[0.0], np.cumsum(legs)]) / total if total > 0 else None
+    if fraction is None:
+        fraction = np.linspace(0.0, 1.0, len(rz))
+    phi = phi0 + fraction * (phi1 - phi0)
+    return np.column_stack([rz, phi])
+
+
+def _with_waypoints(path: Path, spacing_ft: float) -> Path:
+    """The path with its waypoint samples (every `spacing_ft` and at every knot)."""
+    length = path.length_ft
+    n = max(2, math.ceil(length / spacing_ft) + 1)
+    knot_s = np.interp(np.arange(len(path.knots)), path.arc_t, path.arc_s)
+    s = np.unique(np.concatenate([np.linspace(0.0, length, n), knot_s]))
+    points = path.point_at(s)
+    q = path.q_at(s)
+    after_entry = s >= path.entry_ft
+    error = np.linalg.norm(path.ik.model.tcp(q) - points, axis=-1)
+    max_error = float(error[after_entry].max()) if after_entry.any() else 0.0
+    return Path(
+        **{
+            **{f: getattr(path, f) for f in path.__dataclass_fields__},
+            "waypoints_s": _readonly(s),
+            "waypoints_ft": _readonly(points),
+            "waypoints_q": _readonly(q),
+            "max_error_ft": max_error,
+        }
+    )
+
+
+def _readonly(array: np.ndarray) -> np.ndarray:
+    array = np.asarray(array, dtype=np.float64)
+    array.flags.writeable = False
+    return array
+
+
+# ------------------------------------------------------------------ time scaling
+
+
+@dataclass(frozen=True, eq=False)
+class Timing:
+    """A time scaling of a path: progress s (ft) against time t (s) at samples.
+
+    s, t, sdot: `(N,)` position (ft), time (s) and speed (ft/s) at each sample; the
+    acceleration is constant between samples. duration_s: total time.
+    """
+
+    s: np.ndarray
+    t: np.ndarray
+    sdot: np.ndarray
+
+    @property
+    def duration_s(self) -> float:
+        """Time to run the whole path (s)."""
+        return float(self.t[-1])
+
+    def s_at(self, t: np.ndarray | float) -> np.ndarray:
+        """Progress `(...)` (ft) at times `t` `(...)` (s), clipped to [0, duration]."""
+        t = np.clip(np.asarray(t, dtype=np.float64), 0.0, self.duration_s)
+        k = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.t) - 2)
+        dt = self.t[k + 1] - self.t[k]
+        accel = np.where(dt > 0, (self.sdot[k + 1] - self.sdot[k]) / np.where(dt > 0, dt, 1), 0)
+        tau = t - self.t[k]
+        return np.minimum(self.s[k] + self.sdot[k] * tau + 0.5 * accel * tau**2, self.s[k + 1])
+
+    def speed_at(self, t: np.ndarray | float) -> np.ndarray:
+        """Progress speed `(...)` (ft/s) at times `t` `(...)` (s)."""
+        return np.interp(np.asarray(t, dtype=np.float64), self.t, self.sdot)
+
+
+def time_scale(
+    path: Path,
+    model: Model,
+    *,
+    tcp_speed_ft_s: float = DEFAULT_TCP_SPEED_FT_S,
+    speed_scale: float = 1.0,
+    spacing_ft: float = 0.015,
+    margin: float = 0.98,
+) -> Timing:
+    """The fastest progress along `path` within the joint and TCP limits.
+
+    Samples the path every `spacing_ft` (default: one 50 Hz tick at 0.75 ft/s); between
+    samples the progress accelerates uniformly. Every independent joint keeps within
+    `margin` of its velocity and acceleration limits, measured as a controller sees them:
+    velocities over each interval between samples, accelerations between consecutive
+    intervals (`joint_rates`); the TCP keeps within tcp_speed_ft_s x speed_scale. Starts and
+    ends at rest.
+    """
+    if not (tcp_speed_ft_s > 0 and 0 < speed_scale <= 1 and spacing_ft > 0 and 0 < margin <= 1):
+        raise ConfigurationError(
+            "tcp_speed_ft_s and spacing_ft must be > 0, speed_scale and margin in (0, 1]"
+        )
+    length = path.length_ft
+    n = max(3, math.ceil(length / spacing_ft) + 1)
+    s = np.linspace(0.0, length, n)
+    if length <= 0:
+        zeros = np.zeros(n)
+        return Timing(_readonly(s), _readonly(zeros), _readonly(zeros))
+    h = s[1] - s[0]
+    q = path.q_at(s)[:, _POSITIONING]
+    dq = np.gradient(q, h, axis=0)  # (n, 10) rad/ft
+    ddq = np.zeros_like(q)
+    ddq[1:-1] = (q[2:] - 2.0 * q[1:-1] + q[:-2]) / h**2
+    v_max = margin * model.independent_velocity_limits[:N_POSITIONING]
+    a_max = margin * model.independent_acceleration_limits[:N_POSITIONING]
+    # s is arc length to about 1e-5: keep the TCP a hair under its limit.
+    v_tcp = 0.999 * tcp_speed_ft_s * speed_scale
+    with np.errstate(divide="ignore"):
+        x_velocity = np.min((v_max / np.abs(dq)) ** 2, axis=1)
+        x_curvature = np.min(a_max / np.abs(ddq), axis=1)
+    x_max = np.minimum(np.minimum(x_velocity, x_curvature), v_tcp**2)
+    for _ in range(20):
+        x = _profile(dq, ddq, a_max, x_max, float(h))
+        t = _times(x, h)
+        velocity, acceleration = joint_rates(q, t)
+        over_v = np.any(np.abs(velocity) > v_max / margin * (1 + 1e-9), axis=1)  # (n - 1,)
+        over_a = np.any(np.abs(acceleration) > a_max / margin * (1 + 1e-9), axis=1)  # (n - 2,)
+        if not (over_v.any() or over_a.any()):
+            break
+        # Slow down where the discrete rates exceed a limit and try again.
+        bad = np.zeros(n, dtype=bool)
+        bad[:-1] |= over_v
+        bad[1:] |= over_v
+        bad[:-2] |= over_a
+        bad[1:-1] |= over_a
+        bad[2:] |= over_a
+        x_max = np.where(bad, 0.8 * np.minimum(x_max, x), x_max)
+    return Timing(_readonly(s), _readonly(t), _readonly(np.sqrt(x)))
+
+
+@jit
+def _profile(dq, ddq, a_max, x_max, h):
+    """sdot^2 `(n,)` at the samples: a backward pass (from where it can still stop at the
+    end), then a forward pass (accelerate as hard as allowed, never above the first).
+
+    dq, ddq `(n, J)` rad/ft, rad/ft²; a_max `(J,)` rad/s²; x_max `(n,)` ft²/s²; h ft.
+    The acceleration bound of joint j at sdot^2 = x is linear in x,
+    |dq_j sddot + ddq_j x| <= a_j, so every step has a closed form.
+    """
+    n, joints = dq.shape
+    x_back = np.empty(n)
+    x_back[n - 1] = 0.0
+    for k in range(n - 2, -1, -1):
+        # The largest x with x + 2 h sddot_min(x) <= x_back[k + 1], where
+        # sddot_min(x) = max_j (-a_j / |dq_j| - ddq_j / dq_j x).
+        best = x_max[k]
+        for j in range(joints):
+            if dq[k, j] == 0.0:
+                continue
+            alpha = -a_max[j] / abs(dq[k, j])
+            beta = -ddq[k, j] / dq[k, j]
+            coefficient = 1.0 + 2.0 * h * beta
+            if coefficient > 0.0:
+                best = min(best, (x_back[k + 1] - 2.0 * h * alpha) / coefficient)
+        x_back[k] = max(best, 0.0)
+    x = np.empty(n)
+    x[0] = 0.0
+    for k in range(n - 1):
+        accel = np.inf
+        for j in range(joints):
+            if dq[k, j] == 0.0:
+                continue
+            accel = min(accel, a_max[j] / abs(dq[k, j]) - ddq[k, j] / dq[k, j] * x[k])
+        x[k + 1] = min(x[k] + 2.0 * h * max(accel, 0.0), x_back[k + 1])
+    return x
+
+
+def _times(x: np.ndarray, h: float) -> np.ndarray:
+    """Times (s) of the samples for sdot^2 = x `(n,)`, uniform acceleration between."""
+    sdot = np.sqrt(x)
+    average = 0.5 * (sdot[1:] + sdot[:-1])
+    dt = h / np.where(average > 0, average, np.inf)
+    return np.concatenate([[0.0], np.cumsum(dt)])
+
+
+def joint_rates(q: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Discrete joint velocities `(n - 1, J)` over each interval and accelerations
+    `(n - 2, J)` between consecutive intervals, of samples q `(n, J)` at times t `(n,)`."""
+    dt = np.diff(t)
+    velocity = np.diff(q, axis=0) / dt[:, None]
+    middle = 0.5 * (dt[1:] + dt[:-1])
+    acceleration = np.diff(velocity, axis=0) / middle[:, None]
+    return velocity, acceleration
