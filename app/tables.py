@@ -8,7 +8,6 @@ file is touched. Committed tables (`tables/`) are read-only; trained tables go t
 
 from __future__ import annotations
 
-import io
 import re
 import threading
 from dataclasses import dataclass
@@ -137,7 +136,8 @@ class TableRegistry:
         return summarise(entry, table)
 
     def plot_png(self, name: str) -> bytes:
-        """A PNG of the table's TCP error, neighbour penalty and reachability maps (cached)."""
+        """A PNG of the table's TCP error, neighbour penalty, reachability and a few arms
+        (`emma.plotting.render_png`, cached per file version)."""
         entry = self.entry(name)
         table = self.load(name)
         stamp = _stamp(entry.path)
@@ -145,7 +145,9 @@ class TableRegistry:
             cached = self._plots.get(entry.path)
             if cached is not None and cached[0] == stamp:
                 return cached[1]
-        png = render_table_png(table, title=name)
+        from emma.plotting import render_png
+
+        png = render_png(table, self.model, title=f"table {name}")
         with self._lock:
             self._plots[entry.path] = (stamp, png)
         return png
@@ -180,58 +182,3 @@ def _plain(value: Any) -> Any:
     if isinstance(value, float) and not np.isfinite(value):
         return None
     return value
-
-
-def render_table_png(table: Table, *, title: str) -> bytes:
-    """Three maps side by side: TCP error (in), neighbour penalty, reached (PNG bytes).
-
-    A plane table is drawn over (x, z); a volume table shows its middle y slice.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-
-    grid = table.grid
-    inside = np.asarray(grid.inside, dtype=bool)
-    reached = np.asarray(table.reached, dtype=bool) & inside
-    error_in = np.where(reached, np.asarray(table.error_ft, dtype=float) * 12.0, np.nan)
-    penalty = np.where(reached, np.asarray(table.penalty, dtype=float), np.nan)
-    reach = np.where(inside, reached.astype(float), np.nan)
-    axes = grid.axes
-    if grid.ndim == 3:
-        middle = grid.shape[1] // 2
-        error_in, penalty, reach = (a[:, middle, :] for a in (error_in, penalty, reach))
-        horizontal, vertical = axes[0], axes[2]
-    else:
-        horizontal, vertical = axes[0], axes[1]
-    extent = _extent(horizontal, vertical)
-
-    figure = Figure(figsize=(12, 4.2), dpi=80, layout="constrained")
-    panels = figure.subplots(1, 3)
-    maps = (
-        (error_in, "TCP error (in)", "viridis"),
-        (penalty, "neighbour penalty (rad)", "magma"),
-        (reach, "reached (1) / unreachable (0)", "RdYlGn"),
-    )
-    for panel, (values, label, cmap) in zip(panels, maps, strict=True):
-        image = panel.imshow(
-            values.T, origin="lower", extent=extent, cmap=cmap, aspect="equal",
-            interpolation="nearest",
-        )  # fmt: skip
-        panel.set_title(label)
-        panel.set_xlabel("r (ft)")
-        panel.set_ylabel("z (ft)")
-        figure.colorbar(image, ax=panel, shrink=0.8)
-    figure.suptitle(f"table {title}")
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png")
-    return buffer.getvalue()
-
-
-def _extent(horizontal: np.ndarray, vertical: np.ndarray) -> tuple[float, float, float, float]:
-    def edges(axis: np.ndarray) -> tuple[float, float]:
-        half = float(np.diff(axis).mean()) / 2 if axis.size > 1 else 0.5
-        return float(axis[0]) - half, float(axis[-1]) + half
-
-    return (*edges(horizontal), *edges(vertical))
