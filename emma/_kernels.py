@@ -152,8 +152,13 @@ def frames_kernel(q, ops, z_top, points, rotations):
 
 
 @jit
-def jacobian_kernel(q, ops, z_top, tcp, jac):
-    """TCP and d TCP / d q for all 20 joints: tcp (N, 3), jac (N, 3, 20)."""
+def jacobian_kernel(q, ops, z_top, columns, tcp, jac):
+    """TCP and its derivatives: tcp (N, 3), jac (N, 3, C) with C columns.
+
+    columns (20,) int: the column each joint's derivative adds into, -1 for none; identity
+    for d TCP / d q, the coupling for the positioning joints (a coupled input moves all its
+    joints, so its column is the sum of theirs).
+    """
     R = np.empty((3, 3))
     n_joints = q.shape[1]
     axes = np.zeros((n_joints, 3))
@@ -188,16 +193,20 @@ def jacobian_kernel(q, ops, z_top, tcp, jac):
         tcp[n, 0] = px
         tcp[n, 1] = py
         tcp[n, 2] = pz
+        jac[n, :, :] = 0.0
         for j in range(n_joints):
+            column = columns[j]
+            if column < 0:
+                continue
             dx = px - origins[j, 0]
             dy = py - origins[j, 1]
             dz = pz - origins[j, 2]
             ax = axes[j, 0]
             ay = axes[j, 1]
             az = axes[j, 2]
-            jac[n, 0, j] = ay * dz - az * dy
-            jac[n, 1, j] = az * dx - ax * dz
-            jac[n, 2, j] = ax * dy - ay * dx
+            jac[n, 0, column] += ay * dz - az * dy
+            jac[n, 1, column] += az * dx - ax * dz
+            jac[n, 2, column] += ax * dy - ay * dx
 
 
 @jit

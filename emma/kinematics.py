@@ -221,34 +221,39 @@ def tcp_frame(arm: ArmConfig, q: np.ndarray) -> np.ndarray:
     return T
 
 
-def tcp_and_full_jacobian(arm: ArmConfig, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """TCP `(..., 3)` and d TCP / d q for each of the 20 joints `(..., 3, 20)` (ft/rad)."""
+# Column of each joint's derivative: all 20 (the full Jacobian) or the positioning joints.
+_FULL_COLUMNS = np.arange(N_JOINTS, dtype=np.int64)
+_POSITIONING_COLUMNS = np.array(
+    [i if i < N_POSITIONING else -1 for i in INDEPENDENT_OF_JOINT], dtype=np.int64
+)
+# (20, 10): the same coupling as a matrix, for the numpy path.
+_POSITIONING_SUM = np.zeros((N_JOINTS, N_POSITIONING))
+_POSITIONING_SUM[_POSITIONING_COLUMNS >= 0, _POSITIONING_COLUMNS[_POSITIONING_COLUMNS >= 0]] = 1.0
+for _array in (_FULL_COLUMNS, _POSITIONING_COLUMNS, _POSITIONING_SUM):
+    _array.flags.writeable = False
+
+
+def _tcp_and_jacobian(
+    arm: ArmConfig, q: np.ndarray, columns: np.ndarray, n_columns: int
+) -> tuple[np.ndarray, np.ndarray]:
     flat, batch = _flat(q)
     ops = chain_ops(arm)
     n = flat.shape[0]
     if _kernels.AVAILABLE:
         position = np.empty((n, 3))
-        jac = np.empty((n, 3, N_JOINTS))
-        _kernels.jacobian_kernel(
-            flat,
-            ops.table,
-            ops.z_top,
-            position,
-            jac,
-        )
+        jac = np.empty((n, 3, n_columns))
+        _kernels.jacobian_kernel(flat, ops.table, ops.z_top, columns, position, jac)
     else:
         points, _, maybe_jac = _walk_numpy(ops, flat, False, True)
         assert maybe_jac is not None
-        position, jac = points[:, -1], maybe_jac
-    return position.reshape(*batch, 3), jac.reshape(*batch, 3, N_JOINTS)
+        position = points[:, -1]
+        jac = maybe_jac if n_columns == N_JOINTS else maybe_jac @ _POSITIONING_SUM
+    return position.reshape(*batch, 3), jac.reshape(*batch, 3, n_columns)
 
 
-# (20, 10): sums the columns of coupled joints into their independent positioning joint.
-_POSITIONING_SUM = np.zeros((N_JOINTS, N_POSITIONING))
-for _j, _i in enumerate(INDEPENDENT_OF_JOINT):
-    if _i < N_POSITIONING:
-        _POSITIONING_SUM[_j, _i] = 1.0
-_POSITIONING_SUM.flags.writeable = False
+def tcp_and_full_jacobian(arm: ArmConfig, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """TCP `(..., 3)` and d TCP / d q for each of the 20 joints `(..., 3, 20)` (ft/rad)."""
+    return _tcp_and_jacobian(arm, q, _FULL_COLUMNS, N_JOINTS)
 
 
 def tcp_and_jacobian(arm: ArmConfig, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -256,8 +261,7 @@ def tcp_and_jacobian(arm: ArmConfig, q: np.ndarray) -> tuple[np.ndarray, np.ndar
 
     A coupled input moves all its joints, so its column is the sum of theirs.
     """
-    position, jac = tcp_and_full_jacobian(arm, q)
-    return position, jac @ _POSITIONING_SUM
+    return _tcp_and_jacobian(arm, q, _POSITIONING_COLUMNS, N_POSITIONING)
 
 
 def jacobian(arm: ArmConfig, q: np.ndarray) -> np.ndarray:
