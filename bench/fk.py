@@ -2,8 +2,9 @@
 
 Prints one JSON object. Every figure is measured `--repeats` times in this run and given as
 median, min and max, so the machine's noise is visible next to it: throughput in
-configurations per second on one core (batch shape leading, one call per batch), latency of
-one scalar call in microseconds (the median of many single calls per repeat).
+configurations per second on one core (batch shape leading, one call per batch; by elapsed
+time and by this process's CPU time, which differ when other processes share the machine),
+latency of one scalar call in microseconds (the median of many single calls per repeat).
 
     python bench/fk.py [--batch 100000] [--repeats 5]
 
@@ -45,15 +46,20 @@ def _summary(values: list[float], digits: int) -> dict[str, float]:
 
 def throughput(
     function: Callable[[np.ndarray], Any], q: np.ndarray, repeats: int
-) -> dict[str, float]:
-    """Configurations per second of `function(q)` for a batch q (N, 20), over the repeats."""
+) -> dict[str, Any]:
+    """Configurations per second of `function(q)` for a batch q (N, 20), over the repeats.
+
+    "wall" divides by the elapsed time; "cpu" by this process's CPU time, which is what one
+    core delivers when other processes share the machine (the load average says how much).
+    """
     function(q[:8])  # compile / warm up outside the timing
-    rates = []
+    wall, cpu = [], []
     for _ in range(repeats):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         function(q)
-        rates.append(len(q) / (time.perf_counter() - start))
-    return _summary(rates, 0)
+        wall.append(len(q) / (time.perf_counter() - start))
+        cpu.append(len(q) / max(time.process_time() - start_cpu, 1e-9))
+    return {"wall": _summary(wall, 0), "cpu": _summary(cpu, 0)}
 
 
 def latency_us(
@@ -130,16 +136,21 @@ def main(argv: list[str] | None = None) -> int:
         **paths,
     }
     best = paths.get("numba", paths["numpy"])
-    figures["goals"] = {
-        name: {
-            "goal": goal,
-            "median": best[name]["median"],
-            "met": best[name]["median"] <= goal
-            if name.endswith("_us")
-            else best[name]["median"] >= goal,
-        }
-        for name, goal in GOALS.items()
-    }
+    goals: dict[str, Any] = {}
+    for name, goal in GOALS.items():
+        if name.endswith("_us"):
+            median = best[name]["median"]
+            goals[name] = {"goal_at_most": goal, "median": median, "met": median <= goal}
+        else:
+            wall, cpu = best[name]["wall"]["median"], best[name]["cpu"]["median"]
+            goals[name] = {
+                "goal_at_least": goal,
+                "median_wall": wall,
+                "median_cpu": cpu,
+                "met_wall": wall >= goal,
+                "met_cpu": cpu >= goal,
+            }
+    figures["goals"] = goals
     json.dump(figures, sys.stdout, indent=2)
     sys.stdout.write("\n")
     return 0
