@@ -1,8 +1,10 @@
 """Compiled loops of the table IK (numba): cell interpolation, refinement, result checks.
 
 `solve_kernel` runs the three steps for a flat batch of targets in one call and writes into
-arrays the caller allocated, like the chain kernels of `emma._kernels` (whose FK walks and
-segment distance it reuses); `solve_kernel_parallel` splits a large batch over threads.
+arrays the caller allocated, like the chain kernels of `emma._kernels` (whose rotation and
+segment distance it reuses; its chain walks take one cosine and sine per positioning joint,
+since the coupled joints share their angles); `solve_kernel_parallel` splits a large batch
+over threads.
 `emma.ik` holds the numpy versions of the same steps, used when EMMA_NUMBA=0; tests check
 both agree.
 
@@ -43,7 +45,6 @@ from emma._kernels import (
     TRANS_Z,
     _rotate,
     _segment_distance,
-    jacobian_kernel,
     jit,
 )
 
@@ -181,29 +182,84 @@ def _expand(q10, independent_of_joint, q20):
 
 
 @jit
-def _refine_one(target, q_ref, refine, ops, z_top, q20, tcp, jac, J, A, rhs, y, q):
+def _tcp_jacobian(q10, ops, z_top, independent_of_joint, cos_sin, R, axes, origins, tcp, J):
+    """TCP (3,) ft and d TCP / d q10 (3, 10) ft/rad of the 20 angles that q10 drives.
+
+    The walk of `emma._kernels.jacobian_kernel` with one cosine and sine per positioning
+    joint, summing the columns of coupled joints (a coupled input moves all its joints).
+    cos_sin (10, 2), R (3, 3), axes and origins (K, 3) are scratch.
+    """
+    for i in range(10):
+        cos_sin[i, 0] = math.cos(q10[i])
+        cos_sin[i, 1] = math.sin(q10[i])
+    R[:, :] = 0.0
+    R[0, 0] = 1.0
+    R[1, 1] = 1.0
+    R[2, 2] = 1.0
+    px = 0.0
+    py = 0.0
+    pz = z_top
+    for k in range(ops.shape[0]):
+        kind = int(ops[k, OP_KIND])
+        if kind == TRANS_Z:
+            length = ops[k, OP_LENGTH]
+            px += length * R[0, 2]
+            py += length * R[1, 2]
+            pz += length * R[2, 2]
+            continue
+        j = int(ops[k, OP_JOINT])
+        if j < 0:
+            _rotate(R, kind, ops[k, OP_COS], ops[k, OP_SIN])
+            continue
+        i = independent_of_joint[j]
+        # Rotating about local axis `kind` leaves that column of R unchanged.
+        for a in range(3):
+            axes[k, a] = R[a, kind]
+        origins[k, 0] = px
+        origins[k, 1] = py
+        origins[k, 2] = pz
+        _rotate(R, kind, cos_sin[i, 0], cos_sin[i, 1])
+    tcp[0] = px
+    tcp[1] = py
+    tcp[2] = pz
+    J[:, :] = 0.0
+    for k in range(ops.shape[0]):
+        j = int(ops[k, OP_JOINT])
+        if int(ops[k, OP_KIND]) == TRANS_Z or j < 0:
+            continue
+        i = independent_of_joint[j]
+        if i >= 10:
+            continue
+        dx = px - origins[k, 0]
+        dy = py - origins[k, 1]
+        dz = pz - origins[k, 2]
+        J[0, i] += axes[k, 1] * dz - axes[k, 2] * dy
+        J[1, i] += axes[k, 2] * dx - axes[k, 0] * dz
+        J[2, i] += axes[k, 0] * dy - axes[k, 1] * dx
+
+
+@jit
+def _refine_one(target, q_ref, refine, ops, z_top, scratch, J, A, rhs, y, q):
     """Damped Gauss-Newton projection of the reference q_ref (10,) onto the target (3,).
 
     Each step solves the linearised problem: the configuration nearest q_ref in the metric
     diag(1 / inverse_weight2) whose linearised TCP is the target, damped by `damping`
     (relative to the trace of J W^-1 J^T), clipped into the limits. A fixed number of steps
     from q_ref, so the result is a continuous function of target and reference.
-    Writes q (10,); the other arrays are scratch.
+    Writes q (10,); scratch = (cos_sin, R, axes, origins, tcp) and the rest are scratch.
     """
     free, inverse_weight2, lower, upper, independent_of_joint, iterations, damping = refine
+    cos_sin, R, axes, origins, tcp = scratch
     for i in range(10):
         q[i] = q_ref[i]
     for _ in range(iterations):
-        _expand(q, independent_of_joint, q20)
-        jacobian_kernel(q20, ops, z_top, tcp, jac)
-        J[:, :] = 0.0
-        for j in range(20):
-            i = independent_of_joint[j]
-            if i < 10 and free[i]:
+        _tcp_jacobian(q, ops, z_top, independent_of_joint, cos_sin, R, axes, origins, tcp, J)
+        for i in range(10):
+            if not free[i]:
                 for r in range(3):
-                    J[r, i] += jac[0, r, j]
+                    J[r, i] = 0.0
         for r in range(3):
-            s = target[r] - tcp[0, r]
+            s = target[r] - tcp[r]
             for i in range(10):
                 s += J[r, i] * (q[i] - q_ref[i])
             rhs[r] = s
@@ -372,8 +428,6 @@ def solve_kernel(
     raw10 = np.empty(10)
     q10 = np.empty(10)
     q20 = np.zeros((1, 20))
-    tcp = np.empty((1, 3))
-    jac = np.empty((1, 3, 20))
     J = np.empty((3, 10))
     A = np.empty((3, 3))
     rhs = np.empty(3)
@@ -382,6 +436,7 @@ def solve_kernel(
     centres = np.empty((12, 3))
     cos_sin = np.empty((10, 2))
     R = np.empty((3, 3))
+    scratch = (cos_sin, R, np.empty((ops.shape[0], 3)), np.empty((ops.shape[0], 3)), np.empty(3))
     outside = 0
     for n in range(targets.shape[0]):
         target = targets[n]
@@ -407,7 +462,7 @@ def solve_kernel(
             for j in range(10):
                 raw10[j] += offset[n, j]
         if refine_on:
-            _refine_one(target, raw10, refine, ops, z_top, q20, tcp, jac, J, A, rhs, y, q10)
+            _refine_one(target, raw10, refine, ops, z_top, scratch, J, A, rhs, y, q10)
         else:
             q10[:] = raw10
         _expand(raw10, independent_of_joint, q20)
