@@ -14,6 +14,7 @@ active, when it may change, who may command motion).
 from __future__ import annotations
 
 import math
+import sys
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -35,6 +36,10 @@ if TYPE_CHECKING:
     from emma.clock import Clock
     from emma.model import Model
     from emma.table import Table
+
+
+SWITCH_INTERVAL_S = 0.0005
+"""The interpreter's thread switch interval while a station runs (see `Station.start`)."""
 
 
 @dataclass(frozen=True)
@@ -85,6 +90,10 @@ class Station:
         """Start the controller thread. Idempotent."""
         with self._lock:
             if not self._started:
+                # The controller thread shares the GIL with the API's and the UI's threads;
+                # Python hands the GIL over every switch interval (5 ms by default), which
+                # would bound a tick's wait at 5 ms. 0.5 ms keeps the tick near its own cost.
+                sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL_S))
                 self.controller.start()
                 self._started = True
 

@@ -12,6 +12,7 @@ through `events` as `(kind, payload)` pairs:
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import os
@@ -23,6 +24,10 @@ from typing import TYPE_CHECKING, Any, Protocol
 if TYPE_CHECKING:
     from emma.grid import Grid
     from emma.model import Model
+
+
+WORKER_NICENESS = 10
+"""How much lower than the station a worker process is scheduled (POSIX nice increment)."""
 
 
 class _Queue(Protocol):
@@ -105,6 +110,9 @@ def run_training_job(
     Never raises: every outcome is sent on `events`. The job also counts as cancelled when
     the station process (`parent_pid`) has gone, so an orphan never writes a table.
     """
+    # Training may take every cycle it gets; the controller and the API come first.
+    with contextlib.suppress(OSError):
+        os.nice(WORKER_NICENESS)
     from emma.errors import CancelledError, EmmaError
 
     def cancelled() -> bool:

@@ -61,6 +61,9 @@ class IKIn(Request):
         examples=[[[25.0, 0.0, 10.0]]],
     )
     refine: bool = Field(default=True, description="Damped least-squares refinement.")
+    include_raw: bool = Field(
+        default=False, description="Also answer the interpolated angles before refinement."
+    )
 
 
 class ActivateTableIn(Request):

@@ -97,7 +97,9 @@ class StateOut(Response):
 
 class IKOut(Response):
     angles_deg: list[list[float]] = Field(description="(N, 20) joint angles (deg).")
-    raw_angles_deg: list[list[float]] = Field(description="(N, 20) before refinement.")
+    raw_angles_deg: list[list[float]] | None = Field(
+        default=None, description="(N, 20) before refinement, when asked (include_raw)."
+    )
     error_ft: list[float | None] = Field(description="TCP distance to each point (ft).")
     ok: list[bool]
     reason: list[str] = Field(description='"" when ok, else why not.')

@@ -42,9 +42,12 @@ def test_ik_out_of_workspace_is_an_answer_with_the_nearest_point(client: TestCli
 
 def test_ik_refine_off_returns_the_interpolation(client: TestClient) -> None:
     body = client.post(
-        "/api/v1/ik", json={"points_ft": [[25.5, 0.0, 10.5]], "refine": False}
+        "/api/v1/ik", json={"points_ft": [[25.5, 0.0, 10.5]], "refine": False, "include_raw": True}
     ).json()
     assert body["angles_deg"] == body["raw_angles_deg"]
+    refined = client.post("/api/v1/ik", json={"points_ft": [[25.5, 0.0, 10.5]]}).json()
+    assert refined["raw_angles_deg"] is None
+    assert refined["error_ft"][0] <= body["error_ft"][0]
 
 
 def test_ik_batch_of_a_thousand_points(client: TestClient) -> None:
