@@ -114,3 +114,11 @@ class InvalidJobError(StationError, ValueError):
     status = 422
     slug = "invalid-training-job"
     title = "Invalid training job"
+
+
+class DataFolderInUseError(StationError):
+    """Another running station uses the same data folder (job records, trained tables)."""
+
+    status = 409
+    slug = "data-folder-in-use"
+    title = "Data folder in use"

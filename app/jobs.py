@@ -19,6 +19,7 @@ Policy (documented in docs/ARCHITECTURE.md, "Station"):
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import json
 import multiprocessing
 import os
@@ -30,9 +31,10 @@ import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import IO, TYPE_CHECKING, Any, Literal
 
 from app.errors import (
+    DataFolderInUseError,
     GridTooLargeError,
     InvalidJobError,
     JobFinishedError,
@@ -225,6 +227,9 @@ class JobRunner:
         self.settings = settings
         self.model = model
         self.tables = tables
+        # One station per data folder: a second one would mark the first one's running
+        # jobs interrupted. The lock goes with the process, however it ends.
+        self._folder_lock = _lock_folder(Path(settings.data))
         self.store = JobStore(settings.jobs_db)
         self._context = multiprocessing.get_context("spawn")
         self._lock = threading.RLock()
@@ -362,6 +367,7 @@ class JobRunner:
             if worker.monitor is not None:
                 worker.monitor.join(2.0)
         self.store.close()
+        self._folder_lock.close()
 
     @property
     def running_count(self) -> int:
@@ -463,6 +469,26 @@ class JobRunner:
             self.store.update(record)
         self._notify(record)
         self._dispatch()
+
+
+def _lock_folder(folder: Path) -> IO[str]:
+    """Hold an exclusive lock on `folder/.station.lock`; `DataFolderInUseError` if taken."""
+    folder.mkdir(parents=True, exist_ok=True)
+    handle = (folder / ".station.lock").open("a+")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        handle.seek(0)
+        owner = handle.read().strip() or "another process"
+        handle.close()
+        raise DataFolderInUseError(
+            f"the data folder {folder} is in use by another station ({owner}); stop it or "
+            "choose another folder (--data or EMMA_DATA)"
+        ) from None
+    handle.truncate(0)
+    handle.write(f"pid {os.getpid()}\n")
+    handle.flush()
+    return handle
 
 
 def _check_trainer_inputs(spec: dict[str, Any]) -> None:

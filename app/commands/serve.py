@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         station = Station(settings)
     except (EmmaError, StationError) as error:
-        _say(f"cannot load table {settings.table!r}: {error}")
+        _say(f"cannot start (table {settings.table!r}, data {settings.data}): {error}")
         return 2
 
     ui = None

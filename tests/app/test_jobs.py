@@ -1,0 +1,70 @@
+"""The job store and runner below the API: SQLite in WAL mode, interrupted records, one
+station per data folder, listeners."""
+
+from __future__ import annotations
+
+import sqlite3
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from app.errors import DataFolderInUseError, JobFinishedError, UnknownJobError
+from app.jobs import JobRecord, JobStore
+from app.settings import Settings
+from app.station import Station
+from tests.app.conftest import SMALL_JOB
+
+
+def test_store_uses_wal_and_keeps_records(tmp_path: Path) -> None:
+    store = JobStore(tmp_path / "jobs.sqlite3")
+    record = JobRecord(id="j1", name="t", status="queued", spec={"a": 1}, created_at=1.0)
+    store.insert(record)
+    store.close()
+    db = sqlite3.connect(tmp_path / "jobs.sqlite3")
+    assert db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    db.close()
+    store = JobStore(tmp_path / "jobs.sqlite3")
+    assert store.get("j1") == record
+    assert store.get("nope") is None
+    store.close()
+
+
+def test_queued_and_running_records_become_interrupted(tmp_path: Path) -> None:
+    store = JobStore(tmp_path / "jobs.sqlite3")
+    for i, status in enumerate(("queued", "running", "succeeded", "failed")):
+        store.insert(
+            JobRecord(id=f"j{i}", name=f"t{i}", status=status, spec={}, created_at=float(i))  # type: ignore[arg-type]
+        )
+    assert sorted(store.mark_interrupted("server died")) == ["j0", "j1"]
+    statuses = {r.id: r.status for r in store.records()}
+    assert statuses == {"j0": "interrupted", "j1": "interrupted", "j2": "succeeded", "j3": "failed"}
+    assert store.get("j1").error == "server died"  # type: ignore[union-attr]
+    store.close()
+
+
+def test_one_station_per_data_folder(make_settings: Callable[..., Settings]) -> None:
+    settings = make_settings()
+    with Station(settings), pytest.raises(DataFolderInUseError, match="in use"):
+        Station(settings)
+    with Station(settings):
+        pass
+
+
+def test_listeners_see_every_status(station: Station) -> None:
+    seen: list[str] = []
+    unsubscribe = station.jobs.subscribe(lambda record: seen.append(record.status))
+    record = station.jobs.submit({"name": "listened", "profile": "default", "seed": 0, **SMALL_JOB})
+    deadline = time.monotonic() + 60
+    while not station.jobs.get(record.id).finished:
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    time.sleep(0.1)
+    unsubscribe()
+    assert seen[0] == "queued" and "running" in seen and seen[-1] == "succeeded"
+    assert station.jobs.get(record.id).table == "listened"
+    with pytest.raises(JobFinishedError):
+        station.jobs.cancel(record.id)
+    with pytest.raises(UnknownJobError):
+        station.jobs.cancel("nope")
