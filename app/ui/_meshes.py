@@ -88,7 +88,9 @@ def riser(tank: TankConfig) -> trimesh.Trimesh:
     return pipe
 
 
-def dome_outline(tank: TankConfig, *, meridians: int = 12, rings: int = 4) -> np.ndarray:
+def dome_outline(
+    tank: TankConfig, *, meridians: int = 12, rings: int = 4, points: int = 12
+) -> np.ndarray:
     """Line segments tracing the dome: meridians and horizontal rings, `(S, 2, 3)` ft.
 
     Also the wall's top and bottom circles, so the tank reads as a volume.
@@ -99,12 +101,12 @@ def dome_outline(tank: TankConfig, *, meridians: int = 12, rings: int = 4) -> np
     theta_edge = math.asin(min(1.0, tank.radius_ft / dome_r))
     segments: list[np.ndarray] = []
 
-    def circle(radius: float, z: float, n: int = 96) -> None:
+    def circle(radius: float, z: float, n: int = 4 * points) -> None:
         a = np.linspace(0.0, 2.0 * math.pi, n + 1)
         pts = np.stack([radius * np.cos(a), radius * np.sin(a), np.full_like(a, z)], axis=-1)
         segments.append(np.stack([pts[:-1], pts[1:]], axis=1))
 
-    theta = np.linspace(0.0, theta_edge, 24)
+    theta = np.linspace(0.0, theta_edge, points)
     for k in range(meridians):
         phi = 2.0 * math.pi * k / meridians
         r = dome_r * np.sin(theta)

@@ -21,6 +21,9 @@ from emma.model import LINK_NAMES, Model
 ArmStatus = Literal["ok", "limited", "stopped"]
 NodeColoring = Literal["error", "penalty"]
 
+POSE_TOLERANCE_RAD = 1e-5
+"""Joint motion below this (0.0006 deg) is not sent to the browsers."""
+
 ARM_ROOT = "/arm"
 GHOST_ROOT = "/ghost"
 TCP_NAME = "/tcp"
@@ -41,9 +44,9 @@ def _add_mesh(
     color: _palette.Rgb,
     opacity: float | None = None,
     side: Literal["front", "back", "double"] = "front",
-    cast_shadow: bool = True,
 ) -> viser.MeshHandle:
-    # Plain meshes (not GLB) so that a colour change is one small message.
+    # Plain meshes (not GLB) so that a colour change is one small message. No shadows:
+    # they cost the browser a second pass per frame and tell an operator little here.
     return scene.add_mesh_simple(
         name,
         np.asarray(mesh.vertices, dtype=np.float32),
@@ -51,8 +54,8 @@ def _add_mesh(
         color=color,
         opacity=opacity,
         side=side,
-        cast_shadow=cast_shadow,
-        receive_shadow=opacity is None,
+        cast_shadow=False,
+        receive_shadow=False,
     )
 
 
@@ -88,7 +91,6 @@ class ArmView:
                     body,
                     color=self._stage_colors[k],
                     opacity=opacity,
-                    cast_shadow=opacity is None,
                 )
             )
             joint = _meshes.joint_mesh(k, model.arm.link_radii_ft[k])
@@ -100,7 +102,6 @@ class ArmView:
                         joint,
                         color=_palette.shade(self._stage_colors[k], 0.55),
                         opacity=opacity,
-                        cast_shadow=opacity is None,
                     )
                 )
 
@@ -115,9 +116,12 @@ class ArmView:
                 frame.visible = visible
 
     def set_pose(self, q: np.ndarray) -> bool:
-        """Pose the links at `q` (20,) rad. Returns False (and sends nothing) if unchanged."""
+        """Pose the links at `q` (20,) rad. Returns False (and sends nothing) if no joint
+        moved by more than `POSE_TOLERANCE_RAD` (a servo settling is not news)."""
         q = np.asarray(q, dtype=float)
-        if self._last_q is not None and np.array_equal(q, self._last_q):
+        if self._last_q is not None and np.allclose(
+            q, self._last_q, rtol=0.0, atol=POSE_TOLERANCE_RAD
+        ):
             return False
         self._last_q = q.copy()
         T = self._model.link_frames(q)
@@ -144,6 +148,9 @@ class StationScene:
         self._model = model
         scene = server.scene
         scene.set_up_direction("+z")
+        # Lights without shadow maps: a shadow pass per light per frame is what makes the
+        # page slow on machines without a GPU (software WebGL).
+        scene.configure_default_lights(enabled=True, cast_shadow=False)
         self._add_tank(scene)
         self.arm = ArmView(scene, model, root=ARM_ROOT)
         self.ghost = ArmView(scene, model, root=GHOST_ROOT, opacity=0.3, color=_palette.GHOST)
@@ -173,7 +180,6 @@ class StationScene:
             color=_palette.TANK_WALL,
             opacity=0.12,
             side="double",
-            cast_shadow=False,
         )
         _add_mesh(
             scene,
@@ -181,7 +187,6 @@ class StationScene:
             _meshes.tank_floor(tank),
             color=_palette.TANK_FLOOR,
             opacity=0.55,
-            cast_shadow=False,
         )
         scene.add_line_segments(
             "/tank/dome",

@@ -22,12 +22,18 @@ from app.ui import _view
 from app.ui._panel import OperatorPanel
 from app.ui._scene import StationScene
 from app.ui._view import Mode, StationView
+from emma.model import FIRST_JOINT_OF_INDEPENDENT, INDEPENDENT_JOINT_NAMES
 
 if TYPE_CHECKING:
     from app.station import ActiveTable, Station
+    from emma.controller import ControllerState
 
 TARGET_NAME = "/target"
 OPERATOR_PREFIX = "browser-"
+GIZMO_PX = 110.0
+"""Size of the target gizmo on screen (pixels): the same at every zoom."""
+LIMITED_HOLD_S = 0.5
+"""The arm stays painted "limited" this long after the last limited tick (no flicker)."""
 HEARTBEAT_S = 0.2
 """How often the UI tells the controller that the operator's browser is still connected."""
 
@@ -83,20 +89,25 @@ class StationUi:
         self.stats = UiStats() if measure else None
         self._lock = threading.RLock()
         self._sessions: dict[int, _Session] = {}
-        self._latest: Any = None
         self._wake = threading.Event()
         self._stopping = threading.Event()
         self._dirty_table = True
         self._dirty_jobs = True
         self._jobs: tuple[_view.JobView, ...] = ()
         self._ghost_key: tuple[float, ...] | None = None
-        self._ghost: tuple[np.ndarray | None, bool, str | None] = (None, False, None)
+        self._ghost_q: np.ndarray | None = None
+        self._snap: tuple[np.ndarray, str] | None = None
+        self._limited_until = 0.0
 
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.server.gui.configure_theme(
             show_share_button=False, control_width="medium", brand_color=(40, 90, 160)
         )
         self.scene = StationScene(self.server, self._model)
+        camera = self.server.initial_camera
+        # The arm's working side of the tank, left of the control panel.
+        camera.position = (60.0, -40.0, 34.0)
+        camera.look_at = (26.0, 12.0, 13.0)
         self.server.on_client_connect(self._on_connect)
         self.server.on_client_disconnect(self._on_disconnect)
         self._unsubscribe: list[Callable[[], None]] = [
@@ -104,7 +115,7 @@ class StationUi:
             station.subscribe_table(self._on_table),
             station.jobs.subscribe(self._on_job),
         ]
-        self._latest = self._controller.state
+        self._latest: ControllerState = self._controller.state
         self._thread = threading.Thread(target=self._run, name="emma-ui", daemon=True)
         self._thread.start()
 
@@ -128,7 +139,7 @@ class StationUi:
 
     # ------------------------------------------------------------------ inputs
 
-    def _on_state(self, state: Any) -> None:
+    def _on_state(self, state: ControllerState) -> None:
         # Runs in the controller's tick: hand off and return.
         start = time.perf_counter()
         self._latest = state
@@ -146,14 +157,12 @@ class StationUi:
         self._wake.set()
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
-        client.camera.up_direction = (0.0, 0.0, 1.0)
-        client.camera.position = (55.0, -62.0, 40.0)
-        client.camera.look_at = (0.0, 0.0, 14.0)
         panel = OperatorPanel(client, self._model, _Commands(self))
         start = np.asarray(self._target_or_tcp(self._latest), dtype=float)
         gizmo = client.scene.add_transform_controls(
             TARGET_NAME,
-            scale=4.0,
+            scale=GIZMO_PX,
+            fixed=True,
             disable_rotations=True,
             depth_test=False,
             line_width=3.0,
@@ -177,13 +186,31 @@ class StationUi:
         if event.client is None:
             return
         session.dragging = event.phase != "end"
-        if self._holder() != operator_id(event.client.client_id):
+        client_id = event.client.client_id
+        if self._holder() != operator_id(client_id):
             return
-        message = self._commands_call(
-            event.client.client_id, lambda: self._controller.set_target(event.target.position)
-        )
+        point = np.asarray(event.target.position, dtype=float)
+        message = self._commands_call(client_id, lambda me: self._send_target(point, me))
         if message and event.phase == "end":
             session.panel.say(message)
+
+    def _send_target(self, point_ft: np.ndarray, me: str) -> None:
+        """Send a gizmo target; outside the workspace, send the nearest reachable point and
+        say so (the ghost is drawn snapped there)."""
+        from emma.controller import OutOfWorkspaceError
+
+        try:
+            self._controller.set_target(point_ft, client_id=me)
+            self._snap = None
+        except OutOfWorkspaceError as error:
+            nearest = np.asarray(error.nearest_ft, dtype=float)
+            self._controller.set_target(nearest, client_id=me)
+            self._snap = (
+                nearest,
+                f"target {_view.format_point(point_ft)} is outside the workspace "
+                f"({error.reason}): snapped to the nearest reachable point "
+                f"{_view.format_point(nearest)}",
+            )
 
     # ------------------------------------------------------------------ the loop
 
@@ -220,15 +247,21 @@ class StationUi:
         if holder is not None and holder in connected:
             self._controller.operator_heartbeat(holder)
 
-    def _update_scene(self, state: Any) -> None:
+    def _update_scene(self, state: ControllerState) -> None:
         start = time.perf_counter()
         if self._dirty_table:
             self._dirty_table = False
             self._draw_table()
         view = _scene_inputs(state)
+        status = view.status
+        now = time.monotonic()
+        if status == "limited":
+            self._limited_until = now + LIMITED_HOLD_S
+        elif status == "ok" and now < self._limited_until:
+            status = "limited"
         ghost_q, snapped = self._ghost_for(view.target_ft)
         with self.server.atomic():
-            sent = self.scene.set_arm(view.q_rad, view.status)
+            sent = self.scene.set_arm(view.q_rad, status)
             self.scene.set_ghost(ghost_q, snapped=snapped)
             self.scene.set_path(view.path_ft)
             self._move_gizmos(view.target_ft)
@@ -249,28 +282,24 @@ class StationUi:
         )
 
     def _ghost_for(self, target_ft: np.ndarray | None) -> tuple[np.ndarray | None, bool]:
-        """The arm at the target's IK solution; snapped to the nearest reachable point
-        when the target is outside the workspace. Solved once per distinct target."""
+        """The arm at the target's IK solution (solved once per distinct target), and
+        whether the target was snapped from outside the workspace."""
         if target_ft is None:
-            self._ghost = (None, False, None)
+            self._ghost_key = None
+            self._ghost_q = None
             return None, False
         key = tuple(np.round(np.asarray(target_ft, dtype=float), 4))
         if key != self._ghost_key:
             self._ghost_key = key
-            ik = self._station.active_table.ik
-            result = ik.solve(np.asarray(target_ft, dtype=float))
-            if bool(result.ok):
-                self._ghost = (np.asarray(result.q), False, None)
-            else:
-                nearest = np.asarray(result.nearest_ft, dtype=float)
-                snapped = ik.solve(nearest)
-                self._ghost = (
-                    np.asarray(snapped.q),
-                    True,
-                    f"target outside the workspace ({result.reason}); the nearest "
-                    f"reachable point is {_view.format_point(nearest)}",
-                )
-        return self._ghost[0], self._ghost[1]
+            result = self._station.active_table.ik.solve(np.asarray(target_ft, dtype=float)[None])
+            self._ghost_q = np.asarray(result.q[0], dtype=float)
+        return self._ghost_q, self._snap_note(target_ft) is not None
+
+    def _snap_note(self, target_ft: np.ndarray | None) -> str | None:
+        snap = self._snap
+        if snap is None or target_ft is None or not np.allclose(snap[0], target_ft, atol=1e-6):
+            return None
+        return snap[1]
 
     def _move_gizmos(self, target_ft: np.ndarray | None) -> None:
         if target_ft is None:
@@ -289,7 +318,7 @@ class StationUi:
             if not session.dragging and not np.allclose(session.gizmo.position, target_ft):
                 session.gizmo.position = np.asarray(target_ft, dtype=float)
 
-    def _refresh_panels(self, state: Any) -> None:
+    def _refresh_panels(self, state: ControllerState) -> None:
         view = self._build_view(state)
         with self._lock:
             sessions = list(self._sessions.values())
@@ -300,7 +329,7 @@ class StationUi:
         client_id = session.client.client_id
         session.panel.refresh(view, is_holder=view.holder == operator_id(client_id))
 
-    def _build_view(self, state: Any) -> StationView:
+    def _build_view(self, state: ControllerState) -> StationView:
         if self._dirty_jobs:
             self._dirty_jobs = False
             records = self._station.jobs.records(limit=20)
@@ -316,33 +345,33 @@ class StationUi:
             table_name=self._station.active_table.name,
             table_names=names,
             jobs=self._jobs,
-            workspace_note=self._ghost[2],
+            workspace_note=self._snap_note(state.target_ft),
         )
 
     # ------------------------------------------------------------------ operator rule
 
     def _holder(self) -> str | None:
-        holder = self._controller.operator
-        return None if holder is None else str(holder)
+        return self._controller.operator
 
     def _release(self, client_id: int) -> None:
-        if self._holder() == operator_id(client_id):
-            self._controller.release_operator(operator_id(client_id))
+        self._controller.release_operator(operator_id(client_id))
 
-    def _commands_call(self, client_id: int, action: Callable[[], object]) -> str | None:
-        """Run `action` for browser `client_id` if it holds control; else say why not."""
+    def _commands_call(self, client_id: int, action: Callable[[str], object]) -> str | None:
+        """Run `action(operator id)` for browser `client_id` if it holds control; else, or
+        when the station refuses, the sentence that says why."""
+        me = operator_id(client_id)
         holder = self._holder()
-        if holder != operator_id(client_id):
+        if holder != me:
             if holder is None:
-                return "Take control first: nobody holds it."
+                return "Take control first (nobody holds it)."
             return f"Browser {holder} holds control; it must release it first."
         try:
-            action()
-        except Exception as error:  # the station's errors say what was wrong
+            action(me)
+        except Exception as error:  # the station's errors say what was wrong and what is allowed
             return str(error) or type(error).__name__
         return None
 
-    def _target_or_tcp(self, state: Any) -> np.ndarray:
+    def _target_or_tcp(self, state: ControllerState) -> np.ndarray:
         inputs = _scene_inputs(state)
         return inputs.target_ft if inputs.target_ft is not None else inputs.tcp_ft
 
@@ -368,34 +397,36 @@ class _Commands:
         return None
 
     def set_mode(self, client_id: int, mode: Mode) -> str | None:
-        return self._ui._commands_call(client_id, lambda: self._controller.set_mode(mode))
+        return self._ui._commands_call(
+            client_id, lambda me: self._controller.set_mode(mode, client_id=me)
+        )
 
     def estop(self, client_id: int) -> str | None:
         # The e-stop is accepted from anyone, always.
-        self._controller.estop()
+        self._controller.estop("UI button", client_id=operator_id(client_id))
         return None
 
     def reset(self, client_id: int) -> str | None:
-        return self._ui._commands_call(client_id, self._controller.reset)
+        return self._ui._commands_call(client_id, lambda me: self._controller.reset(client_id=me))
 
     def set_speed_scale(self, client_id: int, scale: float) -> str | None:
         return self._ui._commands_call(
-            client_id, lambda: self._controller.set_speed_scale(float(scale))
+            client_id, lambda me: self._controller.set_speed_scale(float(scale), client_id=me)
         )
 
     def set_joint_target(self, client_id: int, joint: int, angle_deg: float) -> str | None:
-        def action() -> None:
-            q11 = np.radians(joint_targets_deg(self._controller.state))
-            q11[joint] = np.radians(angle_deg)
-            self._controller.set_joint_targets(q11)
-
-        return self._ui._commands_call(client_id, action)
+        # One joint by name: the controller keeps the others' targets.
+        name = INDEPENDENT_JOINT_NAMES[joint]
+        angle = float(np.radians(angle_deg))
+        return self._ui._commands_call(
+            client_id, lambda me: self._controller.set_joint_targets({name: angle}, client_id=me)
+        )
 
     def activate_table(self, client_id: int, name: str) -> str | None:
-        return self._ui._commands_call(client_id, lambda: self._ui._station.activate_table(name))
+        return self._ui._commands_call(client_id, lambda me: self._ui._station.activate_table(name))
 
     def start_training(self, client_id: int, spec: dict[str, Any]) -> str | None:
-        return self._ui._commands_call(client_id, lambda: self._ui._station.jobs.submit(spec))
+        return self._ui._commands_call(client_id, lambda me: self._ui._station.jobs.submit(spec))
 
     def set_node_view(self, *, visible: bool, coloring: str) -> None:
         self._ui.scene.set_nodes_visible(visible)
@@ -414,7 +445,7 @@ class _SceneInputs:
     status: Any
 
 
-def _scene_inputs(state: Any) -> _SceneInputs:
+def _scene_inputs(state: ControllerState) -> _SceneInputs:
     view = view_from_state(state, holder=None, table_name="")
     return _SceneInputs(
         q_rad=view.q_rad,
@@ -425,19 +456,18 @@ def _scene_inputs(state: Any) -> _SceneInputs:
     )
 
 
-def joint_targets_deg(state: Any) -> np.ndarray:
+def joint_targets_deg(state: ControllerState) -> np.ndarray:
     """The 11 independent joint targets in degrees (the teleop sliders' values)."""
     return np.degrees(np.asarray(state.joint_targets, dtype=float))
 
 
-def path_points(state: Any) -> np.ndarray | None:
+def path_points(state: ControllerState) -> np.ndarray | None:
     """The planned path's waypoints (M, 3) ft, or None."""
-    path = getattr(state, "path_ft", None)
-    return None if path is None else np.asarray(path, dtype=float)
+    return None if state.path_ft is None else np.asarray(state.path_ft, dtype=float)
 
 
 def view_from_state(
-    state: Any,
+    state: ControllerState,
     *,
     holder: str | None,
     table_name: str,
@@ -453,7 +483,7 @@ def view_from_state(
     if mode == "teleop":
         q11_deg = joint_targets_deg(state)
     else:
-        q11_deg = np.degrees(q_rad[[0, 1, 2, 3, 4, 5, 10, 11, 16, 17, 18]])
+        q11_deg = np.degrees(q_rad[list(FIRST_JOINT_OF_INDEPENDENT)])
     limits = tuple(str(s) for s in state.limits)
     if workspace_note:
         limits = (*limits, workspace_note)
@@ -464,12 +494,12 @@ def view_from_state(
         tcp_ft=tcp,
         target_ft=target,
         tcp_to_target_ft=None if target is None else float(np.linalg.norm(target - tcp)),
-        ik_error_ft=getattr(state, "ik_error_ft", None),
+        ik_error_ft=state.ik_error_ft,
         speed_scale=float(state.speed_scale),
         estopped=bool(state.estopped),
         stopped_by=tuple(str(s) for s in state.stop_reasons),
         limits=limits,
-        fault=getattr(state, "fault", None),
+        fault=state.fault,
         holder=holder,
         table_name=table_name,
         table_names=table_names,

@@ -56,9 +56,18 @@ class StationView:
         """How the arm is painted: stopped (e-stop, watchdog, fault), limited, or ok."""
         if self.estopped or self.stopped_by or self.fault:
             return "stopped"
-        if self.limits:
+        if any(is_warning_limit(text) for text in self.limits):
             return "limited"
         return "ok"
+
+
+NOMINAL_LIMITS: tuple[str, ...] = ("TCP speed limit",)
+"""Limits that shape every normal move (the TCP speed cap): not a warning."""
+
+
+def is_warning_limit(text: str) -> bool:
+    """Whether an active limit (a sentence of the controller) should turn the arm yellow."""
+    return not any(nominal in text for nominal in NOMINAL_LIMITS)
 
 
 def job_view(record_id: str, name: str, status: str, progress: dict | None) -> JobView:

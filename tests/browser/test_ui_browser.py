@@ -1,0 +1,206 @@
+"""The station's 3-D UI driven in a real Chromium, against `emma serve` on free ports.
+
+The checks run in order on one server and one browser (software WebGL makes every step
+cost seconds): connect, controls, control, teleop, a watcher tab, robotic, e-stop, and the
+operator's tab closing. Screenshots go to static/screenshots/.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from _viser_page import (
+    button,
+    drag_gizmo_axis,
+    element_id,
+    is_disabled,
+    node_pose,
+    open_station,
+    select,
+    slider_info,
+    sliders,
+    type_slider,
+    wait_node_moved,
+)
+
+from emma import INDEPENDENT_JOINT_NAMES, default_model
+
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
+
+SCREENSHOTS = Path(__file__).resolve().parents[2] / "static" / "screenshots"
+GIZMO_PX = 110.0
+
+
+def _point(p: dict[str, float] | None) -> np.ndarray | None:
+    return None if p is None else np.array([p["x_ft"], p["y_ft"], p["z_ft"]])
+
+
+@pytest.fixture(scope="module")
+def pages(station_server: Any, browser_context: Any) -> dict[str, Any]:
+    """The tabs the checks share: "operator" first, "watcher" later."""
+    return {"operator": open_station(browser_context, station_server.ui)}
+
+
+def _shot(page: Any, name: str) -> None:
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(SCREENSHOTS / f"{name}.png"))
+
+
+def test_page_shows_mode_estop_and_one_slider_per_joint_with_its_limits(pages):
+    page = pages["operator"]
+    model = default_model()
+    assert button(page, "E-STOP").is_visible()
+    assert page.locator(f'[id="{element_id(page, "Mode")}"]').is_visible()
+    lower = np.degrees(model.independent_lower)
+    upper = np.degrees(model.independent_upper)
+    found = sliders(page)
+    for i, name in enumerate(INDEPENDENT_JOINT_NAMES):
+        info = found[f"{name} (deg)"]
+        assert info["min"] == pytest.approx(lower[i], abs=1e-3), name
+        assert info["max"] == pytest.approx(upper[i], abs=1e-3), name
+        # Nobody holds control yet: the sliders follow the arm, disabled.
+        assert info["disabled"], name
+    assert len([label for label in found if label.endswith("(deg)")]) == 11
+
+
+def test_first_browser_takes_control(pages, station_server):
+    page = pages["operator"]
+    button(page, "Take control").click()
+    page.get_by_text("You hold control.").wait_for(timeout=20_000)
+    state = station_server.wait_state(
+        lambda s: s["operator"] is not None, timeout_s=10, what="the browser taking control"
+    )
+    assert state["operator"].startswith("browser-")
+    pages["operator_id"] = state["operator"]
+
+
+def test_teleop_slider_moves_that_link_in_the_scene_and_in_the_state(pages, station_server):
+    page = pages["operator"]
+    select(page, "Mode", "teleop")
+    station_server.wait_state(lambda s: s["mode"] == "teleop", timeout_s=10, what="teleop mode")
+    page.wait_for_function(
+        "() => document.querySelector('[data-emma-status=\"teleop\"]') !== null", timeout=20_000
+    )
+    label = "stage3_pitch (deg)"
+    page.wait_for_function(
+        """(start) => { const l = Array.from(document.querySelectorAll('label'))
+            .find(l => l.textContent.startsWith(start));
+            return l && document.querySelector(`[id="${l.getAttribute('for')}"] [role=slider]`)
+              .getAttribute('aria-disabled') === 'false'; }""",
+        arg=label,
+        timeout=20_000,
+    )
+    start_deg = station_server.state()["joint_targets_deg"]["stage3_pitch"]
+    goal_deg = start_deg + 4.0 if start_deg < 40.0 else start_deg - 4.0
+    # Stage 3's pitch turns link stage3 about its start and carries stage 4 along.
+    before = node_pose(page, "/arm/stage4_seg1")
+    assert before is not None
+    type_slider(page, label, round(goal_deg, 1))
+    wait_node_moved(page, "/arm/stage4_seg1", before, timeout_s=20)
+    index = 3  # stage3_pitch among the 20 angles
+    state = station_server.wait_state(
+        lambda s: abs(s["angles_deg"][index] - goal_deg) < 0.2,
+        timeout_s=30,
+        what="stage3_pitch reaching the slider's value",
+    )
+    assert state["joint_targets_deg"]["stage3_pitch"] == pytest.approx(goal_deg, abs=0.06)
+    # The browser shows the link where the state says it is.
+    time.sleep(0.5)
+    model = default_model()
+    q = np.radians(station_server.state()["angles_deg"])
+    expected = model.link_frames(q)[4, :3, 3]
+    pose = node_pose(page, "/arm/stage4_seg1")
+    assert pose is not None
+    np.testing.assert_allclose(pose[0], expected, atol=0.05)
+    _shot(page, "teleop")
+
+
+def test_a_second_tab_watches_and_cannot_command(pages, station_server, browser_context):
+    watcher = open_station(browser_context, station_server.ui)
+    pages["watcher"] = watcher
+    watcher.get_by_text("Watching.").wait_for(timeout=20_000)
+    assert is_disabled(watcher, "Mode")
+    assert slider_info(watcher, "stage1_pitch (deg)")["disabled"]
+    assert button(watcher, "Take control").is_disabled()
+    # The REST API is refused too while a browser holds control.
+    response = station_server.http.put("/api/v1/mode", json={"mode": "stopped"})
+    assert response.status_code == 409
+    assert station_server.state()["operator"] == pages["operator_id"]
+    assert station_server.state()["mode"] == "teleop"
+
+
+def test_dragging_the_gizmo_in_robotic_mode_moves_the_arm_to_the_target(pages, station_server):
+    page = pages["operator"]
+    select(page, "Mode", "robotic")
+    station_server.wait_state(lambda s: s["mode"] == "robotic", timeout_s=10, what="robotic")
+    start = station_server.wait_state(
+        lambda s: s["at_rest"], timeout_s=30, what="the arm coming to rest"
+    )
+    tcp0 = _point(start["tcp_ft"])
+    # Down (world -z): the workspace goes on below the home TCP.
+    drag_gizmo_axis(page, "/target", axis=2, gizmo_px=GIZMO_PX, drag_px=-40.0, steps=2)
+    state = station_server.wait_state(
+        lambda s: s["target_ft"] is not None, timeout_s=20, what="the gizmo setting a target"
+    )
+    target = _point(state["target_ft"])
+    assert target is not None and tcp0 is not None
+    assert np.linalg.norm(target - tcp0) > 0.3
+    moving = station_server.wait_state(
+        lambda s: s["path_length_ft"] is not None, timeout_s=10, what="a path being planned"
+    )
+    assert moving["target_ft"] is not None
+    _shot(page, "robotic")
+    station_server.wait_state(
+        lambda s: np.linalg.norm(_point(s["tcp_ft"]) - target) < 0.05 and s["at_rest"],
+        timeout_s=60,
+        what="the TCP arriving at the target",
+    )
+
+
+def test_estop_button_stops_the_arm_and_the_state_says_so(pages, station_server):
+    page = pages["operator"]
+    # Get the arm moving again, then stop it.
+    state = station_server.state()
+    tcp = _point(state["tcp_ft"])
+    assert tcp is not None
+    drag_gizmo_axis(page, "/target", axis=2, gizmo_px=GIZMO_PX, drag_px=40.0, steps=2)
+    station_server.wait_state(
+        lambda s: (
+            s["target_ft"] is not None
+            and np.linalg.norm(_point(s["target_ft"]) - tcp) > 0.3
+            and max(abs(v) for v in s["velocities_deg_s"]) > 0.05
+        ),
+        timeout_s=20,
+        what="the arm moving to a new target",
+    )
+    button(page, "E-STOP").click()
+    stopped = station_server.wait_state(
+        lambda s: s["estop"] and s["mode"] == "stopped", timeout_s=10, what="the e-stop"
+    )
+    assert any("e-stop" in reason for reason in stopped["stop_reasons"])
+    station_server.wait_state(lambda s: s["at_rest"], timeout_s=20, what="the arm at rest")
+    page.get_by_text("E-STOP LATCHED").wait_for(timeout=20_000)
+    color = page.evaluate(
+        """() => { const o = window.__viserMutable.nodeRefFromName['/arm/stage1/body'];
+            let c = null; o.traverse(m => { if (m.material && !c) c = m.material.color; });
+            return c ? [c.r, c.g, c.b] : null; }"""
+    )
+    assert color is not None and color[0] > 0.6 and color[1] < 0.4, color
+    _shot(page, "estop")
+
+
+def test_closing_the_operators_tab_releases_control_with_the_arm_stopped(pages, station_server):
+    pages["operator"].close()
+    state = station_server.wait_state(
+        lambda s: s["operator"] is None, timeout_s=15, what="control released on tab close"
+    )
+    assert state["mode"] == "stopped"
+    watcher = pages["watcher"]
+    watcher.get_by_text("Nobody holds control").wait_for(timeout=20_000)
+    assert not button(watcher, "Take control").is_disabled()
+    assert math.isfinite(state["tcp_ft"]["x_ft"])
