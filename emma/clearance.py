@@ -20,6 +20,7 @@ minus both radii.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -282,9 +283,30 @@ def clearance_from_points(model: Model, points: np.ndarray) -> Clearance:
     return _clearance_of_points(model, points)
 
 
+_NUMPY_CHUNK = 1024
+"""Configurations per numpy pass: 55 pairs x 3 coordinates stay in cache."""
+
+
 def _clearance_of_points(model: Model, points: np.ndarray) -> Clearance:
     if _kernels.AVAILABLE and not model.tank.obstacles:
         return _clearance_compiled(model, points)
+    batch = points.shape[:-2]
+    flat = points.reshape(-1, N_POINTS, 3)
+    if len(flat) <= _NUMPY_CHUNK:
+        return _clearance_numpy(model, points)
+    parts = [
+        _clearance_numpy(model, flat[start : start + _NUMPY_CHUNK])
+        for start in range(0, len(flat), _NUMPY_CHUNK)
+    ]
+    joined = {
+        f.name: np.concatenate([getattr(part, f.name) for part in parts])
+        for f in dataclasses.fields(Clearance)
+    }
+    return Clearance(**{name: v.reshape(*batch, *v.shape[1:]) for name, v in joined.items()})
+
+
+def _clearance_numpy(model: Model, points: np.ndarray) -> Clearance:
+    """`clearance_from_points` in numpy (and with obstacles), for points (..., 13, 3)."""
     tank, surface = link_tank_clearances(model, points)
     pairs = pair_clearances(model, points)
     link = np.argmin(tank, axis=-1)

@@ -103,6 +103,22 @@ def test_numba_and_numpy_paths_agree(monkeypatch: pytest.MonkeyPatch) -> None:
         np.testing.assert_allclose(value, fallback[name], rtol=0, atol=1e-11, err_msg=name)
 
 
+def test_numpy_path_splits_large_batches_without_changing_them(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    if not _kernels.AVAILABLE:
+        pytest.skip("numba is off (EMMA_NUMBA=0): there is only the numpy path")
+    # More than one numpy chunk (4096 configurations for FK, 1024 for clearance), in a
+    # batch shape of two axes.
+    q = _random_q(2 * 2101, seed=5, spread=2.0).reshape(2, 2101, 20)
+    compiled = _everything(q)
+    monkeypatch.setattr(_kernels, "AVAILABLE", False)
+    fallback = _everything(q)
+    for name, value in compiled.items():
+        assert value.shape == fallback[name].shape, name
+        np.testing.assert_allclose(value, fallback[name], rtol=0, atol=1e-11, err_msg=name)
+
+
 # ------------------------------------------------------------------ invariants
 
 
