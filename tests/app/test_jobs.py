@@ -4,17 +4,15 @@ station per data folder, listeners."""
 from __future__ import annotations
 
 import sqlite3
-import time
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
-from app.errors import DataFolderInUseError, JobFinishedError, UnknownJobError
+from app.errors import DataFolderInUseError
 from app.jobs import JobRecord, JobStore
 from app.settings import Settings
 from app.station import Station
-from tests.app.conftest import SMALL_JOB
 
 
 def test_store_uses_wal_and_keeps_records(tmp_path: Path) -> None:
@@ -50,21 +48,3 @@ def test_one_station_per_data_folder(make_settings: Callable[..., Settings]) -> 
         Station(settings)
     with Station(settings):
         pass
-
-
-def test_listeners_see_every_status(station: Station) -> None:
-    seen: list[str] = []
-    unsubscribe = station.jobs.subscribe(lambda record: seen.append(record.status))
-    record = station.jobs.submit({"name": "listened", "profile": "default", "seed": 0, **SMALL_JOB})
-    deadline = time.monotonic() + 60
-    while not station.jobs.get(record.id).finished:
-        assert time.monotonic() < deadline
-        time.sleep(0.05)
-    time.sleep(0.1)
-    unsubscribe()
-    assert seen[0] == "queued" and "running" in seen and seen[-1] == "succeeded"
-    assert station.jobs.get(record.id).table == "listened"
-    with pytest.raises(JobFinishedError):
-        station.jobs.cancel(record.id)
-    with pytest.raises(UnknownJobError):
-        station.jobs.cancel("nope")

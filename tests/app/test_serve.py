@@ -16,6 +16,7 @@ from typing import Any
 import httpx
 import pytest
 
+from app.cli import main
 from app.jobs import JobStore
 from app.settings import Settings
 from app.station import Station
@@ -143,22 +144,20 @@ def test_a_killed_servers_running_job_is_interrupted_at_the_next_start(
         assert record.finished_at is not None
 
 
-def test_serve_refuses_an_exposed_bind_without_a_key(committed_tables: Path) -> None:
-    result = subprocess.run(
-        [sys.executable, "-m", "app.cli", "serve", "--host", "0.0.0.0", "--no-ui"],
-        cwd=REPO, capture_output=True, text=True, timeout=60,
-        env={**os.environ, "EMMA_TABLES_DIR": str(committed_tables)},
-    )  # fmt: skip
-    assert result.returncode == 2
-    assert "API key" in result.stderr
+def test_serve_refuses_an_exposed_bind_without_a_key(
+    committed_tables: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setenv("EMMA_TABLES_DIR", str(committed_tables))
+    assert main(["serve", "--host", "0.0.0.0", "--no-ui"]) == 2
+    assert "API key" in capsys.readouterr().err
 
 
-def test_serve_refuses_an_unknown_table(committed_tables: Path, tmp_path: Path) -> None:
-    result = subprocess.run(
-        [sys.executable, "-m", "app.cli", "serve", "--table", "nope", "--no-ui",
-         "--data", str(tmp_path)],
-        cwd=REPO, capture_output=True, text=True, timeout=60,
-        env={**os.environ, "EMMA_TABLES_DIR": str(committed_tables)},
-    )  # fmt: skip
-    assert result.returncode == 2
-    assert "nope" in result.stderr
+def test_serve_refuses_an_unknown_table(
+    committed_tables: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    monkeypatch.setenv("EMMA_TABLES_DIR", str(committed_tables))
+    assert main(["serve", "--table", "nope", "--no-ui", "--data", str(tmp_path)]) == 2
+    assert "no table named 'nope'" in capsys.readouterr().err

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import time
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -33,6 +32,8 @@ def events(client: TestClient, url: str) -> Iterator[tuple[str, dict[str, Any]]]
 
 
 def test_a_job_from_creation_to_an_activated_table(client: TestClient, station: Station) -> None:
+    heard: list[str] = []
+    station.jobs.subscribe(lambda record: heard.append(record.status))
     response = client.post("/api/v1/training-jobs", json={"name": "small", **SMALL_JOB})
     assert response.status_code == 202, response.text
     job = response.json()
@@ -57,6 +58,11 @@ def test_a_job_from_creation_to_an_activated_table(client: TestClient, station: 
     assert listed["small"]["source"] == "trained"
     assert listed["small"]["stats"]["n_inside"] == 20
     assert (station.settings.data_tables_dir / "small.npz").exists()
+    assert heard[0] == "queued" and "running" in heard and heard[-1] == "succeeded"
+    # Finished: it cannot be cancelled, and its table's name is taken.
+    assert_problem(client.post(job["links"]["cancel"]), 409, "finished")
+    response = client.post("/api/v1/training-jobs", json={"name": "small", **SMALL_JOB})
+    assert_problem(response, 409, "exists")
 
     # Activation: refused while the arm moves, accepted once it is stopped at rest.
     client.put("/api/v1/mode", json={"mode": "teleop"})
@@ -123,16 +129,6 @@ def create_app_for(station: Station) -> Any:
     return create_app(station)
 
 
-def test_finished_job_cannot_be_cancelled(client: TestClient) -> None:
-    job = client.post("/api/v1/training-jobs", json={"name": "done", **SMALL_JOB}).json()
-    final = [body for _, body in events(client, job["links"]["events"])][-1]
-    assert final["status"] == "succeeded"
-    assert_problem(client.post(job["links"]["cancel"]), 409, "finished")
-    # Its table now exists: the name is taken.
-    response = client.post("/api/v1/training-jobs", json={"name": "done", **SMALL_JOB})
-    assert_problem(response, 409, "exists")
-
-
 @pytest.mark.parametrize(
     ("body", "status", "words"),
     [
@@ -181,13 +177,9 @@ def test_unknown_job_is_404(client: TestClient) -> None:
     assert_problem(response, 422)
 
 
-def test_a_dome_job_is_accepted(client: TestClient) -> None:
+def test_a_dome_grid_is_checked_like_a_plane_grid(client: TestClient, station: Station) -> None:
+    station.jobs.validate({"name": "dome", "grid": {"kind": "dome", "spacing_ft": 6.0}})
     response = client.post(
-        "/api/v1/training-jobs", json={"name": "dome", "grid": {"kind": "dome", "spacing_ft": 6}}
+        "/api/v1/training-jobs", json={"name": "dome", "grid": {"kind": "dome", "spacing_ft": 0.1}}
     )
-    assert response.status_code == 202, response.text
-    client.post(response.json()["links"]["cancel"])
-    deadline = time.monotonic() + 30
-    while client.get(response.headers["location"]).json()["status"] != "cancelled":
-        assert time.monotonic() < deadline
-        time.sleep(0.1)
+    assert_problem(response, 422, "nodes")
