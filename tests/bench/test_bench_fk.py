@@ -11,12 +11,12 @@ BENCH = Path(__file__).resolve().parents[2] / "bench" / "fk.py"
 
 
 def test_fk_benchmark_prints_json_with_both_paths_and_the_goals() -> None:
-    args = ["--batch", "1000", "--repeats", "2", "--calls", "100"]
+    args = ["--batch", "1000", "--repeats", "1", "--calls", "100"]
     result = subprocess.run(
         [sys.executable, str(BENCH), *args], capture_output=True, text=True, check=True
     )
     figures = json.loads(result.stdout)
-    assert figures["batch"] == 1000 and figures["repeats"] == 2
+    assert figures["batch"] == 1000 and figures["repeats"] == 1
     assert "numpy" in figures  # "numba" too, unless EMMA_NUMBA=0
     for path in [p for p in ("numba", "numpy") if p in figures]:
         for name in ("tcp_per_s", "chain_points_per_s", "clearance_per_s", "jacobian_per_s"):

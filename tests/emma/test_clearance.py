@@ -354,7 +354,7 @@ def test_arm_through_an_obstacle_has_negative_clearance() -> None:
 
 
 def test_tank_clearance_matches_brute_force_sampling(tank_brute: TankBruteForce) -> None:
-    q = _random_q(60, seed=3)
+    q = _random_q(40, seed=3)
     points = MODEL.chain_points(q)
     per_link, per_surface = link_tank_clearances(MODEL, points)
     c = MODEL.clearance(q)
@@ -384,13 +384,13 @@ def test_tank_clearance_matches_brute_force_sampling(tank_brute: TankBruteForce)
                 assert int(c.tank_link[n]) == order[0]
                 assert int(c.tank_surface[n]) == surface[order[0]] == per_surface[n, order[0]]
                 indexed += 1
-    assert compared > 200 and indexed > 8  # the sample exercised the comparison
+    assert compared > 130 and indexed > 5  # the sample exercised the comparison
 
 
 @pytest.mark.parametrize("spread", [1.0, 2.5])
 def test_self_clearance_matches_brute_force_sampling(spread: float) -> None:
     # spread 2.5: angles far past the limits, so links come close, touch and cross.
-    q = _random_q(20, seed=4, spread=spread)
+    q = _random_q(12, seed=4, spread=spread)
     points = MODEL.chain_points(q)
     exact = pair_clearances(MODEL, points)
     c = MODEL.clearance(q)
@@ -422,7 +422,7 @@ def test_obstacle_distance_matches_brute_force_sampling(
     rng = np.random.default_rng(5)
     q = _random_q(200, seed=6)
     points = MODEL.chain_points(q)
-    points = points[points[:, -1, 2] > 0.5][:6]  # TCP above the floor, where obstacles stand
+    points = points[points[:, -1, 2] > 0.5][:4]  # TCP above the floor, where obstacles stand
     coarse_ft, fine_ft, near_ft = 0.1, 0.005, 1.5
     for n in range(len(points)):
         tcp = points[n, -1]

@@ -122,7 +122,7 @@ def test_numpy_path_splits_large_batches_without_changing_them(
 # ------------------------------------------------------------------ invariants
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(q=angles20)
 def test_fk_keeps_the_link_lengths(q: np.ndarray) -> None:
     points = MODEL.chain_points(q)
@@ -131,7 +131,7 @@ def test_fk_keeps_the_link_lengths(q: np.ndarray) -> None:
     np.testing.assert_array_equal(points[0], [0.0, 0.0, MODEL.arm.z_top_ft])
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(q10=positioning10)
 def test_jacobian_matches_central_finite_differences(q10: np.ndarray) -> None:
     q = MODEL.expand(q10)

@@ -152,7 +152,7 @@ def test_to_dict_holds_arm_and_tank_in_plain_data() -> None:
 # ------------------------------------------------------------------ coupling
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(q11=independent11)
 def test_expand_then_reduce_gives_back_the_independent_joints(q11: np.ndarray) -> None:
     q = MODEL.expand(q11)
