@@ -27,7 +27,7 @@ from app.errors import NotStoppedError, OperatorHoldsControlError
 from app.jobs import JobRunner
 from app.tables import TableRegistry
 from emma.controller import CommandError, Controller, ControllerState
-from emma.errors import JointLimitError
+from emma.errors import EmmaError, JointLimitError
 from emma.ik import TableIK
 from emma.model import INDEPENDENT_JOINT_NAMES
 
@@ -110,7 +110,11 @@ class Station:
             self._closed = True
         try:
             if self._started:
-                self.controller.set_mode("stopped")
+                try:
+                    self.controller.set_mode("stopped")
+                except EmmaError:
+                    # A browser still holds control: the e-stop is accepted from anyone.
+                    self.controller.estop("station shutting down")
                 self.wait_until_at_rest(timeout_s=stop_timeout_s)
         finally:
             if self._started:

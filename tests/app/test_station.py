@@ -46,3 +46,16 @@ def test_activation_needs_the_stopped_mode(station: Station) -> None:
     with pytest.raises(NotStoppedError, match="mode is 'teleop'"):
         station.activate_table("spare")
     assert station.active_table.name == "default"
+
+
+def test_close_stops_the_arm_even_while_a_browser_holds_control(
+    make_settings: Callable[..., Settings],
+) -> None:
+    station = Station(make_settings())
+    station.start()
+    station.set_mode("teleop")
+    station.set_joint_targets_deg({"mast_roll": 20.0})
+    assert station.controller.claim_operator("browser-7")
+    station.close()
+    assert station.controller.state.at_rest
+    assert station.controller.state.mode == "stopped"
