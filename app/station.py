@@ -83,6 +83,8 @@ class Station:
         self._closed = False
         self.ui_url: str | None = None
         """The viser UI's address, set by whoever starts the UI (`emma serve`)."""
+        self.closing = threading.Event()
+        """Set when the station begins to shut down: long-lived streams end on it."""
 
     # ------------------------------------------------------------------ life cycle
 
@@ -108,6 +110,7 @@ class Station:
             if self._closed:
                 return
             self._closed = True
+        self.closing.set()
         try:
             if self._started:
                 try:

@@ -15,7 +15,10 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
+import uvicorn
 from pydantic import ValidationError
+
+from app.station import Station
 
 
 def register(subparsers: Any) -> None:
@@ -106,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
             log_level=args.log_level,
             timeout_graceful_shutdown=2,
         )
-        server = uvicorn.Server(config)
+        server = _StationServer(config, station)
         _say(
             f"API http://{_display_host(settings.host)}:{settings.port}/ (docs at /docs), "
             f"UI {station.ui_url or 'off'}, table {station.active_table.name!r}, "
@@ -124,6 +127,19 @@ def run(args: argparse.Namespace) -> int:
             signal.signal(signal.SIGTERM, previous_sigterm)
         _say("stopped cleanly")
     return 0
+
+
+class _StationServer(uvicorn.Server):
+    """uvicorn that tells the station at the first Ctrl-C, so that event streams end at once
+    instead of holding the graceful shutdown until its time-out."""
+
+    def __init__(self, config: uvicorn.Config, station: Station) -> None:
+        super().__init__(config)
+        self._station = station
+
+    def handle_exit(self, sig: int, frame: FrameType | None) -> None:
+        self._station.closing.set()
+        super().handle_exit(sig, frame)
 
 
 def _display_host(host: str) -> str:

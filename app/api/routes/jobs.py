@@ -18,6 +18,9 @@ from app.jobs import JobRecord
 
 router = APIRouter(prefix="/training-jobs", tags=["training jobs"])
 
+STREAM_POLL_S = 0.5
+"""How often an idle event stream looks whether the station is shutting down."""
+
 StatusFilter = Literal["queued", "running", "succeeded", "failed", "cancelled", "interrupted"]
 
 
@@ -88,7 +91,12 @@ async def job_events(station: StationDep, job: JobDep) -> AsyncIterator[ServerSe
         count = 0
         yield ServerSentEvent(data=job_out(current), event="status", id=str(count))
         while not current.finished:
-            record = await changes.get()
+            try:
+                record = await asyncio.wait_for(changes.get(), timeout=STREAM_POLL_S)
+            except TimeoutError:
+                if station.closing.is_set():
+                    return  # the server shuts down: end the stream instead of being cut
+                continue
             event = "progress" if record.status == current.status else "status"
             current = record
             count += 1
