@@ -118,6 +118,9 @@ class StationUi:
         self._latest: ControllerState = self._controller.state
         self._thread = threading.Thread(target=self._run, name="emma-ui", daemon=True)
         self._thread.start()
+        # Its own thread, so a slow scene update never starves the operator's heartbeat.
+        self._beat = threading.Thread(target=self._beat_loop, name="emma-ui-beat", daemon=True)
+        self._beat.start()
 
     @property
     def port(self) -> int:
@@ -132,6 +135,7 @@ class StationUi:
         for unsubscribe in self._unsubscribe:
             unsubscribe()
         self._thread.join(timeout=5.0)
+        self._beat.join(timeout=5.0)
         with self._lock:
             for client_id in list(self._sessions):
                 self._release(client_id)
@@ -217,19 +221,14 @@ class StationUi:
     def _run(self) -> None:
         last_update = 0.0
         last_panel = 0.0
-        last_heartbeat = 0.0
         while not self._stopping.is_set():
-            self._wake.wait(timeout=HEARTBEAT_S / 2)
+            self._wake.wait(timeout=0.5)
             if self._stopping.is_set():
                 break
             wait = last_update + self._min_period_s - time.monotonic()
             if wait > 0:
                 time.sleep(wait)
             self._wake.clear()
-            now = time.monotonic()
-            if now - last_heartbeat >= HEARTBEAT_S:
-                last_heartbeat = now
-                self._heartbeat()
             state = self._latest
             try:
                 last_update = time.monotonic()
@@ -239,6 +238,10 @@ class StationUi:
                     self._refresh_panels(state)
             except Exception as error:  # the UI must outlive one bad update
                 print(f"emma ui: update failed: {type(error).__name__}: {error}")
+
+    def _beat_loop(self) -> None:
+        while not self._stopping.wait(HEARTBEAT_S):
+            self._heartbeat()
 
     def _heartbeat(self) -> None:
         holder = self._holder()
