@@ -62,6 +62,21 @@ ACTIVE_STATUSES: frozenset[str] = frozenset({"queued", "running"})
 FINISHED_STATUSES: frozenset[str] = frozenset(JOB_STATUSES) - ACTIVE_STATUSES
 
 
+DEFAULT_PLANE_GRID: dict[str, Any] = {
+    "kind": "plane",
+    "x_range_ft": [15.0, 36.0],
+    "z_range_ft": [1.0, 29.0],
+    "spacing_ft": 1.0,
+}
+DEFAULT_SPEC: dict[str, Any] = {
+    "grid": DEFAULT_PLANE_GRID,
+    "profile": "default",
+    "seed": 0,
+    "settings": {},
+}
+"""A job spec's defaults (every field but `name`); the grid is the SPEC's default grid."""
+
+
 @dataclass(frozen=True)
 class JobRecord:
     """One training job as stored. Times are POSIX seconds; `spec` is the request as data."""
@@ -265,37 +280,56 @@ class JobRunner:
 
     # ------------------------------------------------------------------ commands
 
-    def validate(self, spec: dict[str, Any]) -> None:
-        """Check a job spec without queueing it; raises the named error that says why not."""
-        check_table_name(spec["name"])
+    def validate(self, spec: dict[str, Any]) -> dict[str, Any]:
+        """Check a job spec without queueing it; returns it with its defaults filled in.
+
+        spec: {"name": table name, "grid": {"kind": "plane", "x_range_ft", "z_range_ft",
+        "spacing_ft"} or {"kind": "dome", "spacing_ft"}, "profile": "default", "seed": 0,
+        "settings": {TrainerSettings fields}}; all but the name have defaults. Raises the
+        named error that says why not.
+        """
+        from emma.errors import EmmaError
+
+        unknown = set(spec) - set(DEFAULT_SPEC) - {"name"}
+        if unknown:
+            raise InvalidJobError(
+                f"unknown job fields {sorted(unknown)}; allowed: name, {', '.join(DEFAULT_SPEC)}"
+            )
+        full = {**DEFAULT_SPEC, **spec}
+        check_table_name(full.get("name"))  # type: ignore[arg-type]
+        grid = {**DEFAULT_PLANE_GRID, **full["grid"]} if isinstance(full["grid"], dict) else None
+        if grid is None or grid.get("kind") not in ("plane", "dome"):
+            raise InvalidJobError("grid must be {'kind': 'plane' | 'dome', 'spacing_ft': ...}")
+        if grid["kind"] == "dome":
+            grid = {"kind": "dome", "spacing_ft": grid["spacing_ft"]}
+        full["grid"] = grid
         try:
-            nodes = planned_node_count(spec["grid"])
-        except (KeyError, TypeError, ValueError, ZeroDivisionError) as error:
+            nodes = planned_node_count(grid)
+        except (KeyError, TypeError, ValueError, ZeroDivisionError, OverflowError) as error:
             raise InvalidJobError(f"grid spec is incomplete or invalid: {error}") from None
         if nodes > self.settings.max_grid_nodes:
             raise GridTooLargeError(
                 f"the grid has {nodes} nodes; this station trains at most "
                 f"{self.settings.max_grid_nodes} (use a larger spacing_ft or smaller ranges)"
             )
-        from emma.errors import EmmaError
-
         try:
-            grid = grid_from_spec(self.model, spec["grid"])
-            _check_trainer_inputs(spec)
+            built = grid_from_spec(self.model, grid)
+            _check_trainer_inputs(full)
         except (EmmaError, ValueError, TypeError, KeyError) as error:
             raise InvalidJobError(str(error)) from None
-        if grid.n_inside == 0:
+        if built.n_inside == 0:
             raise InvalidJobError("the grid has no node inside the tank; move its ranges")
+        return full
 
     def submit(self, spec: dict[str, Any]) -> JobRecord:
         """Queue a job (and start it if a slot is free). Returns its record."""
-        self.validate(spec)
+        spec = self.validate(spec)
         with self._lock:
             if self._closed:
                 raise JobQueueFullError("the station is shutting down; no new jobs")
             name = spec["name"]
             self.tables.new_table_path(name)  # raises if the table exists
-            active = [r for r in self.store.records(limit=10_000) if r.status in ACTIVE_STATUSES]
+            active = self._active_records()
             if any(r.name == name for r in active):
                 raise TableNameTakenError(
                     f"a queued or running job will write table {name!r}; choose another name"
@@ -351,7 +385,7 @@ class JobRunner:
         """Cancel every queued and running job (recorded as cancelled) and wait for them."""
         with self._lock:
             self._closed = True
-            pending = [r for r in self.store.records(limit=10_000) if r.status in ACTIVE_STATUSES]
+            pending = self._active_records()
         for record in pending:
             with contextlib.suppress(JobFinishedError, UnknownJobError):
                 self.cancel(record.id)
@@ -375,6 +409,14 @@ class JobRunner:
             return len(self._workers)
 
     # ------------------------------------------------------------------ internals
+
+    def _active_records(self) -> list[JobRecord]:
+        """Queued and running records, newest first."""
+        return [
+            r
+            for status in ("running", "queued")
+            for r in self.store.records(status=status, limit=10_000)
+        ]
 
     def _notify(self, record: JobRecord) -> None:
         with self._lock:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from app.errors import DataFolderInUseError
+from app.errors import DataFolderInUseError, StationError
 from app.jobs import JobRecord, JobStore
 from app.settings import Settings
 from app.station import Station
@@ -48,3 +48,17 @@ def test_one_station_per_data_folder(make_settings: Callable[..., Settings]) -> 
         Station(settings)
     with Station(settings):
         pass
+
+
+def test_a_spec_gets_its_defaults_and_bad_ones_are_named(station: Station) -> None:
+    full = station.jobs.validate({"name": "x", "grid": {"kind": "plane", "spacing_ft": 7}})
+    assert full["profile"] == "default" and full["seed"] == 0 and full["settings"] == {}
+    assert full["grid"]["x_range_ft"] == [15.0, 36.0]
+    for bad in (
+        {"grid": {"kind": "plane", "spacing_ft": 7}},
+        {"name": "x", "grid": "plane"},
+        {"name": "x", "grid": {"kind": "plane", "spacing_ft": "wide"}},
+        {"name": "x", "colour": "red"},
+    ):
+        with pytest.raises(StationError):
+            station.jobs.validate(bad)
