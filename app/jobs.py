@@ -489,24 +489,24 @@ class JobRunner:
             if outcome is not None:
                 break
             if kind == "progress":
-                record = replace(self.get(job_id), progress=payload)
-                self.store.update(record)
+                with self._lock:  # read-modify-write against cancel() in a request thread
+                    record = replace(self.get(job_id), progress=payload)
+                    self.store.update(record)
                 self._notify(record)
             else:
                 outcome = (kind, payload)
         worker.process.join(5.0)
         kind, payload = outcome
-        record = self.get(job_id)
         now = time.time()
-        if kind == "succeeded":
-            record = replace(record, status="succeeded", finished_at=now, table=record.name)
-        elif kind == "cancelled":
-            record = replace(
-                record, status="cancelled", finished_at=now, error=payload.get("message")
-            )
-        else:
-            record = replace(record, status="failed", finished_at=now, error=payload.get("message"))
         with self._lock:
+            record = self.get(job_id)
+            if kind == "succeeded":
+                record = replace(record, status="succeeded", finished_at=now, table=record.name)
+            else:
+                status: JobStatus = "cancelled" if kind == "cancelled" else "failed"
+                record = replace(
+                    record, status=status, finished_at=now, error=payload.get("message")
+                )
             self._workers.pop(job_id, None)
             self.store.update(record)
         self._notify(record)
