@@ -281,6 +281,7 @@ class Controller:
         self._lock = threading.RLock()
         self._q11 = q11
         self._dq11 = np.zeros(N_INDEPENDENT)
+        self._margins: np.ndarray | None = None  # limiter margins of _q11, when known
         self._q_measured = self._expand(q11)
         self._mode: Mode = "stopped"
         self._speed_scale = 1.0
@@ -635,6 +636,7 @@ class Controller:
                 self._q11 = np.clip(
                     self._reduce(self._q_measured), self._limiter.lower, self._limiter.upper
                 )
+                self._margins = None
             self._estop = None
             self._fault = None
             self._stop_note = None
@@ -664,11 +666,16 @@ class Controller:
             ):
                 silent = now - self._operator_seen
                 self._operator_lost(f"operator lost: {self._operator} silent for {silent:.2f} s")
+            if self._margins is None:
+                self._margins = self._limiter.margins(self._q11)
             request, notes = self._request(now)
-            limited = self._limiter.apply(self._q11, self._dq11, request)
+            limited = self._limiter.apply(self._q11, self._dq11, request, margins_now=self._margins)
             self._q11, self._dq11 = limited.q11, limited.dq11
+            self._margins = limited.margins_ft
             if self._follower is not None:
                 self._follower.advance(limited.q11)
+                if self._follower.arrived and not self._dq11.any():
+                    self._follower = None  # arrived: hold there, the target stays shown
             q_commanded = self._expand(self._q11)
             previous = self._q_measured
             self._q_measured = np.asarray(self._plant.update(q_commanded, self.dt), dtype=float)
@@ -710,9 +717,8 @@ class Controller:
             return self._slew(self._joint_targets), ()
         if self._follower is None:
             return zero, ()
-        return self._follower.request(
-            self._q11, self._dq11, self._speed_scale, self._limiter.margins(self._q11)
-        )
+        assert self._margins is not None
+        return self._follower.request(self._q11, self._dq11, self._speed_scale, self._margins)
 
     def _speed_limits(self) -> np.ndarray:
         return self._limiter.velocity_limits * self._speed_scale

@@ -2,17 +2,20 @@
 
 The follower owns the progress `s` (ft of TCP path) and its rate `sdot` (ft/s). Each tick it
 proposes a few next progress values, from the fastest it wants (TCP speed limit times the
-speed scale, its acceleration, a speed profile that slows down in time for curves and the
+speed scale, its acceleration, a speed profile that slows down in time for corners and the
 end) down to braking, turns each into the joint velocity that lands on `path.q_at(s)`, and
-keeps the fastest one the limiter would pass unchanged (`Limiter.admissible`). So a joint
-limit slows the progress along the path and the TCP stays on it. When nothing is
-admissible (a sharp re-plan while moving) it asks for the slowest candidate and the limiter
-decides; the arm rejoins the path as the progress slows.
+keeps the fastest one that the limiter would pass unchanged (`Limiter.check`) and that keeps
+the TCP within its speed limit. So a joint limit slows the progress along the path and the
+TCP stays on it. When nothing passes (a sharp re-plan while moving) it asks for the
+slowest candidate and lets the limiter decide; the progress then follows where the arm's
+motion projects onto the path, so the arm rejoins the path instead of chasing a point.
 
-The profile is computed once per path: at samples of the path, the speed the joint
-velocity and acceleration limits allow (`|dq/ds| sdot <= v`, `|d2q/ds2| sdot^2 <= a`), then
-lowered so that it can always slow down at a conservative path deceleration to the next
-samples and to rest at the end.
+The profile looks ahead: the path is sampled one full-speed tick apart, a little further
+than the arm needs to stop, and extended as it moves (the samples ride along with the
+candidates' IK query). Table IK is continuous but its slope jumps at cell edges, so the
+profile bounds the speed by the velocity limits (`|dq/ds| sdot <= v`) and by the change of
+slope met within one tick (`|delta dq/ds| sdot <= a dt`), then lowers it so that the arm
+can always slow down in time at a conservative path deceleration, to rest at the end.
 """
 
 from __future__ import annotations
@@ -22,8 +25,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from emma._kernels import jit
 from emma.kinematics import tcp_and_jacobian
-from emma.limiter import Limiter, stopping_speed
+from emma.limiter import CHECK_WORDS, Limiter, stopping_speed
 from emma.model import (
     FIRST_JOINT_OF_INDEPENDENT,
     INDEPENDENT_OF_JOINT,
@@ -34,21 +38,116 @@ from emma.model import (
 if TYPE_CHECKING:
     from emma.ik import TableIK
 
-_SAMPLE_FT = 0.05
-"""Spacing of the profile's samples along the path (ft)."""
-_MAX_SAMPLES = 4000
+_MAX_SPACING_FT = 0.015
+"""Largest spacing of the profile's samples (ft): one 50 Hz tick at 0.75 ft/s."""
+_LOOK_MARGIN_FT = 0.5
+"""How much further than the stopping distance the samples reach ahead (ft)."""
+_MAX_NEW_SAMPLES = 16
+"""Samples added per tick at most (the look-ahead catches up over a few ticks)."""
 _CANDIDATES = 12
-"""Progress values tried per tick (one batched admissibility check)."""
+"""Progress values tried per tick (one batched IK query and limiter check)."""
 _PROFILE_MARGIN = 0.9
-"""Fraction of the limit-derived speed the profile uses (the rest absorbs curvature error)."""
+"""Fraction of the limit-derived speed the profile uses."""
 _POSITIONING = list(FIRST_JOINT_OF_INDEPENDENT[:N_POSITIONING])
+_EXPAND = list(INDEPENDENT_OF_JOINT)
+
+
+@jit
+def _window_profile(
+    s: np.ndarray,
+    q: np.ndarray,
+    v_max: np.ndarray,
+    a_max: np.ndarray,
+    dt: float,
+    margin: float,
+    stop_at_end: bool,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The speed profile over samples `s` `(n,)` ft (n >= 3) of a path `q` `(n, J)` rad.
+
+    Returns sdot² `(n,)`: the largest at each sample from which the arm can slow down in
+    time for every later sample's bound (and to rest at the last when `stop_at_end`), with
+    every joint within `margin` of its limits; and dq/ds, d²q/ds² `(n, J)`.
+
+    Bounds per sample: velocity |q'| sdot <= v; a change of slope met within one tick,
+    |delta q'| sdot <= a dt (table IK's slope jumps at cell edges; over two intervals, so a
+    corner between samples is seen whole); and some path acceleration sddot keeping every
+    |q' sddot + q'' sdot²| <= a: joint j allows sddot in [-a_j/|q'_j| + b_j x, a_j/|q'_j| +
+    b_j x] with b = -q''/q', x = sdot², so two joints' ranges meet while
+    (b_j - b_i) x <= a_i/|q'_i| + a_j/|q'_j|. The backward pass x_k = x_{k+1} - 2 h sddot
+    with the least sddot, linear in x, has a closed form at every step.
+    """
+    n, joints = q.shape
+    slope = np.empty((n - 1, joints))
+    h = np.empty(n - 1)
+    for i in range(n - 1):
+        h[i] = s[i + 1] - s[i]
+        for j in range(joints):
+            slope[i, j] = (q[i + 1, j] - q[i, j]) / h[i]
+    tangent = np.empty((n, joints))
+    curvature = np.zeros((n, joints))
+    x_max = np.empty(n)
+    width = np.empty(joints)
+    b = np.empty(joints)
+    for i in range(n):
+        before = slope[max(i - 1, 0)]
+        after = slope[min(i, n - 2)]
+        best = 1e12
+        for j in range(joints):
+            tangent[i, j] = 0.5 * (before[j] + after[j])
+            if 0 < i < n - 1:
+                curvature[i, j] = (after[j] - before[j]) / (0.5 * (h[i - 1] + h[i]))
+            peak = max(abs(before[j]), abs(after[j]))
+            if peak > 0.0:
+                best = min(best, (margin * v_max[j] / peak) ** 2)
+            kink = max(
+                abs(slope[min(i + 1, n - 2), j] - slope[max(i - 1, 0), j]),
+                abs(slope[min(i, n - 2), j] - slope[max(i - 2, 0), j]),
+            )
+            if kink > 0.0:
+                best = min(best, (margin * a_max[j] * dt / kink) ** 2)
+            t = tangent[i, j]
+            if abs(t) > 1e-12:
+                width[j] = margin * a_max[j] / abs(t)
+                b[j] = -curvature[i, j] / t
+            else:
+                width[j] = 1e12
+                b[j] = 0.0
+        for j in range(joints):
+            for k in range(joints):
+                gap = b[j] - b[k]
+                if gap > 0.0:
+                    best = min(best, (width[j] + width[k]) / gap)
+        x_max[i] = best
+    x = np.empty(n)
+    x[n - 1] = 0.0 if stop_at_end else x_max[n - 1]
+    for i in range(n - 2, -1, -1):
+        best = x_max[i]
+        for j in range(joints):
+            t = tangent[i, j]
+            if abs(t) < 1e-12:
+                continue
+            # Slow down on half the acceleration: the other half is for the corners and
+            # curves met while slowing.
+            alpha = -0.5 * margin * a_max[j] / abs(t)
+            # Curvature that would help a joint slow down is not counted on: at a corner
+            # between samples it is an artefact of the sampling.
+            beta = max(-curvature[i, j] / t, 0.0)
+            coefficient = 1.0 + 2.0 * h[i] * beta
+            if coefficient > 0.0:
+                best = min(best, (x[i + 1] - 2.0 * h[i] * alpha) / coefficient)
+        x[i] = max(best, 0.0)
+    return x, tangent, curvature
+
+
+def _word(code: int) -> str:
+    return CHECK_WORDS[code] if code < len(CHECK_WORDS) else "TCP speed limit"
 
 
 class PathFollower:
     """Follows one planned path (`emma.paths.Path`) from the state it was planned at.
 
-    path: anything with `length_ft`, `q_at(s)` (..., 20), `point_at(s)` (..., 3) and
-    `waypoints_ft` (M, 3). limiter: the controller's limiter (limits, tick).
+    path: anything with `length_ft`, `q_at(s)` (..., 20) and `waypoints_ft` (M, 3) (and
+    `waypoints_q` (M, 20)). limiter: the controller's limiter (limits, tick, model).
     sdot_ft_s: the TCP speed along the path at the start (continuity of a re-plan).
     """
 
@@ -73,8 +172,18 @@ class PathFollower:
         self.preview_ft = preview
         self.progress_ft = 0.0
         self.sdot_ft_s = max(0.0, float(sdot_ft_s))
-        self._pending: tuple[float, float] | None = None
-        self._build_profile()
+        self._pending: tuple[float, bool, np.ndarray] | None = None
+        self._v_max = limiter.velocity_limits[:N_POSITIONING]
+        self._a_max = limiter.acceleration_limits[:N_POSITIONING]
+        self._spacing = min(_MAX_SPACING_FT, self.tcp_speed_ft_s * limiter.dt)
+        self._a_path = self._path_deceleration()
+        stop = self.tcp_speed_ft_s**2 / (2.0 * self._a_path)
+        self._look_ft = stop + _LOOK_MARGIN_FT
+        reach = min(self.length_ft, self._look_ft)
+        ahead = np.unique(np.append(np.arange(0.0, reach, self._spacing), reach))
+        self._s = np.empty(0)
+        self._q = np.empty((0, N_POSITIONING))
+        self._add(ahead, None)
 
     @classmethod
     def plan(
@@ -93,55 +202,81 @@ class PathFollower:
         starting at the TCP speed the arm has along the new path."""
         from emma.paths import plan_path
 
-        q20 = np.asarray(q11)[list(INDEPENDENT_OF_JOINT)]
+        q20 = np.asarray(q11)[_EXPAND]
         path = plan_path(ik, q20, np.asarray(target_ft, dtype=float))
-        follower = cls(
+        sdot = 0.0
+        if np.any(dq11) and path.length_ft > 0:
+            _, jacobian = tcp_and_jacobian(ik.model.arm, q20)
+            v_tcp = jacobian @ np.asarray(dq11)[:N_POSITIONING]
+            ahead = min(float(path.length_ft), 1e-3)
+            tangent = np.asarray(path.point_at(ahead)) - np.asarray(path.point_at(0.0))
+            norm = float(np.linalg.norm(tangent))
+            if norm > 0:
+                sdot = max(0.0, float(v_tcp @ tangent) / norm)
+        return cls(
             path,
             limiter,
             tcp_speed_ft_s=tcp_speed_ft_s,
             tcp_acceleration_ft_s2=tcp_acceleration_ft_s2,
+            sdot_ft_s=sdot,
             ik_error_ft=ik_error_ft,
         )
-        if np.any(dq11) and follower.length_ft > 0:
-            _, jacobian = tcp_and_jacobian(ik.model.arm, q20)
-            v_tcp = jacobian @ np.asarray(dq11)[:N_POSITIONING]
-            ahead = min(follower.length_ft, 1e-3)
-            tangent = np.asarray(path.point_at(ahead)) - np.asarray(path.point_at(0.0))
-            norm = float(np.linalg.norm(tangent))
-            if norm > 0:
-                follower.sdot_ft_s = max(0.0, float(v_tcp @ tangent) / norm)
-        return follower
 
-    # ------------------------------------------------------------------ profile
+    # ------------------------------------------------------------------ the profile
 
-    def _build_profile(self) -> None:
-        L = self.length_ft
-        n = int(min(_MAX_SAMPLES, max(3, math.ceil(L / _SAMPLE_FT) + 1)))
-        s = np.linspace(0.0, L, n)
-        q10 = np.asarray(self.path.q_at(s))[:, _POSITIONING]
-        limiter = self.limiter
-        v_max = limiter.velocity_limits[:N_POSITIONING]
-        a_max = limiter.acceleration_limits[:N_POSITIONING]
-        if L > 0:
-            d1 = np.gradient(q10, s, axis=0)
-            d2 = np.gradient(d1, s, axis=0)
-        else:
-            d1 = d2 = np.zeros_like(q10)
-        with np.errstate(divide="ignore"):
-            by_velocity = np.min(v_max / np.abs(d1), axis=1)
-            by_curvature = np.min(np.sqrt(a_max / np.abs(d2)), axis=1)
-            # How hard the arm can slow along the path (ft/s²), with room for curvature.
-            brake = np.min(a_max / np.abs(d1), axis=1)
-        mvc = _PROFILE_MARGIN * np.minimum(by_velocity, by_curvature)
-        mvc = np.minimum(mvc, 1e6)
-        self._a_path = float(min(self.tcp_acceleration_ft_s2, 0.5 * np.min(np.minimum(brake, 1e6))))
-        self._a_brake = np.minimum(brake, 1e6)
-        mvc[-1] = 0.0
-        # v(s) <= min over s' >= s of sqrt(mvc(s')^2 + 2 a (s' - s)): a reverse running minimum.
-        energy = mvc**2 + 2.0 * self._a_path * s
-        suffix = np.minimum.accumulate(energy[::-1])[::-1]
-        self._profile = np.sqrt(np.maximum(suffix - 2.0 * self._a_path * s, 0.0))
-        self._s = s
+    def _path_deceleration(self) -> float:
+        """A path deceleration (ft/s²) the joints can always give: half the smallest
+        `a / |dq/ds|` over the waypoints, and no more than the TCP acceleration."""
+        waypoints_q = getattr(self.path, "waypoints_q", None)
+        waypoints_s = getattr(self.path, "waypoints_s", None)
+        brake = math.inf
+        if waypoints_q is not None and waypoints_s is not None and len(waypoints_s) > 2:
+            q10 = np.asarray(waypoints_q)[:, _POSITIONING]
+            slope = np.abs(np.diff(q10, axis=0) / np.diff(waypoints_s)[:, None])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                brake = float(np.nanmin(self._a_max / slope))
+        return float(min(self.tcp_acceleration_ft_s2, max(0.5 * brake, 0.05)))
+
+    def _add(self, s: np.ndarray, q20: np.ndarray | None) -> None:
+        """Append samples at positions `s` (increasing, beyond the last), IK'd if not given."""
+        if s.size == 0:
+            return
+        q = np.asarray(self.path.q_at(s) if q20 is None else q20)[:, _POSITIONING]
+        self._s = np.concatenate([self._s, s])
+        self._q = np.concatenate([self._q, q])
+
+    def _profile_at(self, position: float, sdot: float) -> tuple[float, float, float, np.ndarray]:
+        """At `position` (ft), for the present speed `sdot`: the profile speed (ft/s), the
+        lowest and highest speeds the joints allow next tick, and dq/ds there (10,)."""
+        k = min(int(np.searchsorted(self._s, position, side="right")) - 1, len(self._s) - 1)
+        k = max(k, 0)
+        lo = max(k - 2, 0)
+        s = self._s[lo:]
+        if len(s) < 3:
+            return 0.0, 0.0, 0.0, np.zeros(N_POSITIONING)
+        x, tangent, curvature = _window_profile(
+            s,
+            self._q[lo:],
+            self._v_max,
+            self._a_max,
+            self.limiter.dt,
+            _PROFILE_MARGIN,
+            bool(s[-1] >= self.length_ft),
+        )
+        first = k - lo
+        # sdot² is linear in s at a constant path acceleration: interpolate between samples.
+        nxt = min(first + 1, len(s) - 1)
+        step = s[nxt] - s[first]
+        f = min(max((position - s[first]) / step, 0.0), 1.0) if step > 0 else 0.0
+        profile = math.sqrt(max(x[first] + f * (x[nxt] - x[first]), 0.0))
+        # Next tick's speed range from the joint accelerations |q' sddot + q'' sdot²| <= a.
+        t, c = tangent[first], curvature[first]
+        moving = np.abs(t) > 1e-12
+        bound = self._a_max[moving] / np.abs(t[moving])
+        shift = c[moving] / t[moving] * sdot * sdot
+        lowest = sdot + self.limiter.dt * float(np.max(-bound - shift, initial=-1e6))
+        highest = sdot + self.limiter.dt * float(np.min(bound - shift, initial=1e6))
+        return profile, max(lowest, 0.0), max(highest, 0.0), t
 
     # ------------------------------------------------------------------ per tick
 
@@ -158,36 +293,72 @@ class PathFollower:
         dt = limiter.dt
         L = self.length_ft
         s, sdot = self.progress_ft, self.sdot_ft_s
-        profile = float(np.interp(s, self._s, self._profile))
+        profile, lowest, highest, _ = self._profile_at(s, sdot)
+        cap = self.tcp_speed_ft_s * speed_scale
         end = float(stopping_speed(L - s, self._a_path, dt))
-        desired = min(
-            self.tcp_speed_ft_s * speed_scale, sdot + self.tcp_acceleration_ft_s2 * dt, profile, end
-        )
-        desired = max(desired, 0.0)
-        brake = float(np.interp(s, self._s, self._a_brake))
-        lowest = max(0.0, sdot - brake * dt)
-        speeds = np.linspace(desired, min(desired, lowest), _CANDIDATES)
+        desired = max(0.0, min(cap, sdot + self.tcp_acceleration_ft_s2 * dt, profile, end))
+        notes: tuple[str, ...] = ()
+        if profile < min(cap, end) and desired == profile:
+            notes = ("path slowed by joint velocity and acceleration limits",)
+        # Mostly at or below the wish, a few above it: where the path bends, a joint may
+        # not be able to slow down as fast as the wish asks, only to go on.
+        below = np.linspace(desired, min(desired, lowest), _CANDIDATES - 3)
+        above = np.linspace(desired, max(desired, min(highest, cap)), 4)[1:]
+        speeds = np.concatenate([below, above])
         s_next = np.minimum(s + speeds * dt, L)
-        q10 = np.asarray(self.path.q_at(s_next))[:, _POSITIONING]
+
+        # Extend the look-ahead in the same IK query.
+        last = float(self._s[-1])
+        reach = min(L, s + self._look_ft)
+        new = np.arange(last + self._spacing, reach + self._spacing, self._spacing)
+        new = np.unique(np.minimum(new[:_MAX_NEW_SAMPLES], L))
+        new = new[new > last]
+        q_all = np.asarray(self.path.q_at(np.concatenate([s_next, new])))
+        self._add(new, q_all[len(s_next) :])
+
         V = np.empty((len(speeds), N_INDEPENDENT))
-        V[:, :N_POSITIONING] = (q10 - q11[:N_POSITIONING]) / dt
+        V[:, :N_POSITIONING] = (q_all[: len(s_next), _POSITIONING] - q11[:N_POSITIONING]) / dt
         gripper = float(dq11[-1])
         step = float(limiter.acceleration_limits[-1]) * dt
         V[:, -1] = math.copysign(max(abs(gripper) - step, 0.0), gripper)
-        ok = limiter.admissible(q11, dq11, V, margins_now)
-        notes: tuple[str, ...] = ()
-        if ok.any():
-            i = int(np.argmax(ok))
+        codes = limiter.check(q11, dq11, V, margins_now)
+        # The TCP is the path's only where the IK is exact: hold its speed as well.
+        tcp = limiter.model.tcp(np.concatenate([q11[None], q11 + V * dt])[:, _EXPAND])
+        tcp_speed = np.linalg.norm(tcp[1:] - tcp[0], axis=-1) / dt
+        codes = np.where((codes == 0) & (tcp_speed > cap * (1 + 1e-9)), len(CHECK_WORDS), codes)
+        ok = codes == 0
+        n_below = len(below)
+        if ok[:n_below].any():
+            i = int(np.argmax(ok[:n_below]))
             if i > 0:
-                notes = ("path slowed by joint or clearance limits",)
+                notes = (*notes, f"path slowed by {_word(int(codes[0]))}")
+        elif ok.any():
+            i = int(np.argmax(ok))
+            notes = (*notes, f"path kept faster by {_word(int(codes[0]))}")
         else:
-            i = len(speeds) - 1
-            notes = ("path follower: limits hold the arm off the path",)
-        self._pending = (float(s_next[i]), float(s_next[i] - s) / dt)
+            i = n_below - 1
+            notes = (*notes, f"path follower: {_word(int(codes[i]))} holds the arm off the path")
+        if L - s_next[i] < 1e-9:
+            s_next[i] = L  # arrival, not a rounding error short of it
+        self._pending = (float(s_next[i]), bool(ok.any()), np.array(q11, dtype=float))
         return V[i], notes
 
     def advance(self, q11: np.ndarray) -> None:
-        """Commit the progress of the tick whose request the limiter has applied."""
-        if self._pending is not None:
-            self.progress_ft, self.sdot_ft_s = self._pending
-            self._pending = None
+        """Commit the progress of the tick whose request the limiter has applied.
+
+        When the limiter had to change the request, the progress is where the arm's motion
+        projects onto the path, so that the arm rejoins it instead of chasing a point ahead.
+        """
+        if self._pending is None:
+            return
+        s_next, exact, q_before = self._pending
+        self._pending = None
+        s = self.progress_ft
+        if not exact:
+            tangent = self._profile_at(s, self.sdot_ft_s)[3]
+            norm2 = float(tangent @ tangent)
+            moved = (np.asarray(q11) - q_before)[:N_POSITIONING]
+            ds = float(moved @ tangent) / norm2 if norm2 > 0 else 0.0
+            s_next = min(max(s + ds, s), s_next, self.length_ft)
+        self.progress_ft = s_next
+        self.sdot_ft_s = (s_next - s) / self.limiter.dt

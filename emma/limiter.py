@@ -30,8 +30,15 @@ from typing import NamedTuple
 
 import numpy as np
 
+from emma._kernels import jit
 from emma.clearance import link_tank_clearances, pair_clearances
-from emma.model import INDEPENDENT_JOINT_NAMES, INDEPENDENT_OF_JOINT, N_INDEPENDENT, Model
+from emma.model import (
+    INDEPENDENT_JOINT_NAMES,
+    INDEPENDENT_OF_JOINT,
+    N_INDEPENDENT,
+    N_LINKS,
+    Model,
+)
 
 _SLACK = 1e-9
 """Relative slack on velocity and acceleration checks (floating point, not physics)."""
@@ -41,6 +48,19 @@ _SEARCH_STEPS = 32
 """Grid points per pass of the brake search (two passes: resolution 1 / 32**2)."""
 _CLEARANCE_STEPS = 8
 """Grid points of the clearance brake search (each costs three clearance evaluations)."""
+
+
+CHECK_WORDS: tuple[str, ...] = (
+    "",
+    "non-finite command",
+    "velocity limit",
+    "acceleration limit",
+    "at limit",
+    "joint limit braking",
+    "clearance slow-down",
+    "clearance stop",
+)
+"""What `Limiter.check` codes mean (0: passes unchanged)."""
 
 
 @dataclass(frozen=True)
@@ -103,6 +123,85 @@ def stopping_speed(
     return acceleration * dt * (d / (n + 1.0) + n / 2.0)
 
 
+@jit
+def _candidates_kernel(
+    q: np.ndarray,
+    dq: np.ndarray,
+    V: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    v_max: np.ndarray,
+    a_max: np.ndarray,
+    dt: float,
+    at_limit: float,
+    samples: np.ndarray,
+    codes: np.ndarray,
+    inside: np.ndarray,
+) -> None:
+    """For each candidate velocity V[k] `(K, J)` applied this tick from `(q, dq)`: the
+    next configuration, the midpoint and the end of its proportional stop (samples
+    `(K, 3, J)`), whether both stay inside the limits, and the first joint check it fails
+    (codes: 0 none, 1 non-finite, 2 velocity, 3 acceleration, 4 at a limit, 5 position).
+
+    A proportional stop moves `V dt` this tick, then `V (1 - i dt / T) dt` on tick i, until
+    rest at T = max_j |V_j| / a_j: `V dt (1 + n - n (n + 1) dt / (2 T))`, n = floor(T / dt).
+    """
+    K, J = V.shape
+    for k in range(K):
+        code = 0
+        finite = True
+        for j in range(J):
+            if not math.isfinite(V[k, j]):
+                finite = False
+        if not finite:
+            code = 1
+        T = 0.0
+        for j in range(J):
+            v = V[k, j] if finite else 0.0
+            T = max(T, abs(v) / a_max[j])
+            if code == 0 and abs(v) > v_max[j] * (1.0 + _SLACK):
+                code = 2
+        if code == 0:
+            for j in range(J):
+                if abs(V[k, j] - dq[j]) > a_max[j] * dt * (1.0 + _SLACK):
+                    code = 3
+        if code == 0:
+            for j in range(J):
+                v = V[k, j]
+                if (q[j] >= upper[j] - at_limit and v > 0) or (
+                    q[j] <= lower[j] + at_limit and v < 0
+                ):
+                    code = 4
+        n = math.floor(T / dt)
+        ticks = 1.0 + n - n * (n + 1.0) * dt / (2.0 * T) if T > 0 else 1.0
+        ok = True
+        for j in range(J):
+            v = V[k, j] if finite else 0.0
+            q_next = q[j] + v * dt
+            q_stop = q[j] + v * dt * ticks
+            samples[k, 0, j] = q_next
+            samples[k, 1, j] = 0.5 * (q_next + q_stop)
+            samples[k, 2, j] = q_stop
+            low = lower[j] - _POSITION_SLACK_RAD
+            high = upper[j] + _POSITION_SLACK_RAD
+            if not (low <= q_next <= high and low <= q_stop <= high):
+                ok = False
+        inside[k] = ok
+        if code == 0 and not ok:
+            code = 5
+        codes[k] = code
+
+
+def reach_ft_per_rad(model: Model) -> np.ndarray:
+    """For each independent joint `(11,)`: how far (ft) a point of the arm can move per rad
+    of it, at most: the length of the chain after each joint it drives, summed."""
+    lengths = np.asarray(model.arm.link_lengths_ft)
+    # The first link each of the 20 joints moves; the jaws move no capsule.
+    first_link = (0, 1, 2, 3, 4, 4, 5, 5, 6, 6, 7, 7, 8, 8, 9, 9, 10, 10, N_LINKS, N_LINKS)
+    after = np.array([lengths[k:].sum() for k in first_link])
+    return after @ model.coupling_matrix
+
+
 class Limiter:
     """Joint position, velocity and acceleration limits, braking and clearance, per tick.
 
@@ -125,6 +224,7 @@ class Limiter:
         self._approach = np.array([s.tank_approach_ft_s, s.self_approach_ft_s])
         self._legal = np.array([model.arm.tank_clearance_ft, model.arm.self_clearance_ft])
         self._expand = list(INDEPENDENT_OF_JOINT)
+        self._reach = reach_ft_per_rad(model)
 
     # ------------------------------------------------------------------ pure pieces
 
@@ -136,6 +236,46 @@ class Limiter:
         pairs = pair_clearances(self.model, points).min(axis=-1)
         return np.stack([tank, pairs], axis=-1) - self._legal
 
+    def _near_margins(
+        self,
+        samples: np.ndarray,
+        q11: np.ndarray,
+        margins_now: np.ndarray,
+        exact_below: np.ndarray | float | None = None,
+    ) -> np.ndarray:
+        """`margins` of configurations `(..., 11)` near `q11`, whose margins are known.
+
+        Self margins are exact. A tank margin is exact where it could matter, else it is
+        the lower bound `margins_now - B`: no point of the arm moves further than
+        B = sum_k reach_k |dq_k| (ft), and the tank clearance cannot fall faster than its
+        points move. It matters where the bound is below `exact_below` `(...)` (default:
+        the top of the slow-down band).
+        """
+        samples = np.asarray(samples, dtype=float)
+        bound = np.abs(samples - q11) @ self._reach
+        lower = margins_now[0] - bound
+        points = self.model.chain_points(samples[..., self._expand])
+        out = np.empty((*samples.shape[:-1], 2))
+        out[..., 1] = pair_clearances(self.model, points).min(axis=-1) - self._legal[1]
+        out[..., 0] = lower
+        threshold = self._band[0] if exact_below is None else exact_below
+        near = lower < threshold
+        if near.any():
+            tank = link_tank_clearances(self.model, points[near])[0].min(axis=-1)
+            out[near, 0] = tank - self._legal[0]
+        return out
+
+    def _stop_margins(
+        self, samples: np.ndarray, q11: np.ndarray, margins_now: np.ndarray
+    ) -> np.ndarray:
+        """Margins `(K, 3, 2)` of stop samples `(K, 3, 11)`, exact where a check needs them:
+        the next configuration for the slow-down, the stopping motion for the legal floor."""
+        allowed = self._allowed_drop(margins_now)[0]
+        floor = min(float(margins_now[0]), 0.0)
+        exact_below = np.full(samples.shape[:-1], floor)
+        exact_below[:, 0] = max(floor, float(margins_now[0]) - allowed)
+        return self._near_margins(samples, q11, margins_now, exact_below)
+
     def stop_time(self, dq11: np.ndarray) -> np.ndarray:
         """Time `(...)` s of a proportional stop at the acceleration limits from `dq11`."""
         return np.max(np.abs(dq11) / self.acceleration_limits, axis=-1)
@@ -146,26 +286,40 @@ class Limiter:
         factor = np.where(np.greater(T, self.dt), 1.0 - self.dt / np.where(T > 0, T, 1.0), 0.0)
         return dq11 * factor[..., None]
 
-    def stop_point(self, q11: np.ndarray, dq11: np.ndarray) -> np.ndarray:
-        """Where a proportional stop ends when `dq11` is applied this tick from `q11`.
+    def _candidates(
+        self, q11: np.ndarray, dq11: np.ndarray, candidates: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Joint checks of candidate velocities `(K, 11)` (see `_candidates_kernel`):
+        samples `(K, 3, 11)` (next, midway, stop point), codes `(K,)`, inside `(K,)`."""
+        V = np.ascontiguousarray(candidates, dtype=float).reshape(-1, N_INDEPENDENT)
+        samples = np.empty((V.shape[0], 3, N_INDEPENDENT))
+        codes = np.empty(V.shape[0], dtype=np.int64)
+        inside = np.empty(V.shape[0], dtype=np.bool_)
+        _candidates_kernel(
+            np.ascontiguousarray(q11, dtype=float),
+            np.ascontiguousarray(dq11, dtype=float),
+            V,
+            self.lower,
+            self.upper,
+            self.velocity_limits,
+            self.acceleration_limits,
+            self.dt,
+            self.settings.at_limit_rad,
+            samples,
+            codes,
+            inside,
+        )
+        return samples, codes, inside
 
-        The arm moves `dq * dt` this tick, then `dq (1 - k dt / T) dt` on tick k, until rest.
-        """
-        dt = self.dt
-        T = self.stop_time(dq11)
-        n = np.floor(T / dt)
-        safe_T = np.where(T > 0, T, 1.0)
-        ticks = np.where(T > 0, 1.0 + n - n * (n + 1.0) * dt / (2.0 * safe_T), 1.0)
-        return q11 + dq11 * (dt * ticks)[..., None]
+    def stop_point(self, q11: np.ndarray, dq11: np.ndarray) -> np.ndarray:
+        """Where a proportional stop ends when `dq11` `(..., 11)` is applied this tick from
+        `q11` `(11,)`: `dq dt` this tick, then `dq (1 - k dt / T) dt` on tick k, until rest."""
+        dq11 = np.asarray(dq11, dtype=float)
+        return self._candidates(q11, np.zeros(N_INDEPENDENT), dq11)[0][:, 2].reshape(dq11.shape)
 
     def within_limits(self, q11: np.ndarray, dq11: np.ndarray) -> np.ndarray:
         """Per candidate velocity `(K, 11)`: this tick and its stop stay inside the limits."""
-        slack = _POSITION_SLACK_RAD
-        ok = np.ones(dq11.shape[:-1], dtype=bool)
-        for point in (q11 + dq11 * self.dt, self.stop_point(q11, dq11)):
-            inside = (point >= self.lower - slack) & (point <= self.upper + slack)
-            ok &= np.all(inside, axis=-1)
-        return ok
+        return self._candidates(q11, np.zeros(N_INDEPENDENT), dq11)[2]
 
     def _blocked(self, q11: np.ndarray, dq11: np.ndarray) -> np.ndarray:
         """Joints at a limit asked to move out of it `(..., 11)`."""
@@ -185,41 +339,48 @@ class Limiter:
         floor = np.minimum(margins_now, 0.0) - _SLACK
         return np.all(margins_path >= floor, axis=(-1, -2))
 
-    def _stop_samples(self, q11: np.ndarray, dq11: np.ndarray) -> np.ndarray:
-        """Configurations `(K, 3, 11)` checked for clearance: next tick, midway, stop point."""
-        q_next = q11 + dq11 * self.dt
-        q_stop = self.stop_point(q11, dq11)
-        return np.stack([q_next, 0.5 * (q_next + q_stop), q_stop], axis=-2)
-
     # ------------------------------------------------------------------ checks for planners
+
+    def check(
+        self, q11: np.ndarray, dq11: np.ndarray, candidates: np.ndarray, margins_now: np.ndarray
+    ) -> np.ndarray:
+        """The first limit each candidate velocity `(K, 11)` would meet `(K,)` int: 0 when
+        `apply` would pass it unchanged, else an index into `CHECK_WORDS`.
+
+        Planners (the robotic mode's path follower) pick among passing candidates, so that
+        the limiter does not bend their motion off the path. margins_now: `margins(q11)`.
+        """
+        samples, codes, _ = self._candidates(q11, dq11, candidates)
+        free = codes == 0
+        if free.any():
+            around = self._stop_margins(samples[free], q11, margins_now)
+            drop = margins_now - around[:, 0, :]
+            slowed = np.any(drop > self._allowed_drop(margins_now) + _SLACK, axis=-1)
+            stopped = ~self._clearance_ok(margins_now, around)
+            codes[free] = np.where(slowed, 6, np.where(stopped, 7, 0))
+        return codes
 
     def admissible(
         self, q11: np.ndarray, dq11: np.ndarray, candidates: np.ndarray, margins_now: np.ndarray
     ) -> np.ndarray:
-        """Which candidate velocities `(K, 11)` `apply` would pass unchanged `(K,)` bool.
-
-        Planners (the robotic mode's path follower) pick among these, so that the limiter
-        does not bend their motion off the path. margins_now: `margins(q11)` `(2,)`.
-        """
-        V = np.asarray(candidates, dtype=float)
-        ok = np.all(np.isfinite(V), axis=-1)
-        V = np.where(np.isfinite(V), V, 0.0)
-        ok &= np.all(np.abs(V) <= self.velocity_limits * (1 + _SLACK), axis=-1)
-        ok &= np.all(np.abs(V - dq11) <= self.acceleration_limits * self.dt * (1 + _SLACK), axis=-1)
-        ok &= ~np.any(self._blocked(q11, V), axis=-1)
-        ok &= self.within_limits(q11, V)
-        samples = self.margins(self._stop_samples(q11, V))
-        drop = margins_now - samples[:, 0, :]
-        ok &= np.all(drop <= self._allowed_drop(margins_now) + _SLACK, axis=-1)
-        ok &= self._clearance_ok(margins_now, samples)
-        return ok
+        """Which candidate velocities `(K, 11)` `apply` would pass unchanged `(K,)` bool."""
+        return self.check(q11, dq11, candidates, margins_now) == 0
 
     # ------------------------------------------------------------------ one tick
 
-    def apply(self, q11: np.ndarray, dq11: np.ndarray, request: np.ndarray) -> Limited:
+    def apply(
+        self,
+        q11: np.ndarray,
+        dq11: np.ndarray,
+        request: np.ndarray,
+        *,
+        margins_now: np.ndarray | None = None,
+    ) -> Limited:
         """One tick from the commanded state `(q11, dq11)` with the mode's `request` (rad/s).
 
-        Returns the new commanded state inside every limit and the words for what bound it.
+        margins_now: `margins(q11)` when the caller has it (the previous tick's
+        `Limited.margins_ft`), else computed. Returns the new commanded state inside every
+        limit, the words for what bound it and the margins of the new state.
         """
         dt = self.dt
         limits: list[str] = []
@@ -239,11 +400,14 @@ class Limiter:
             v /= ratio
             limits.append("velocity limit")
 
-        both = self.margins(np.stack([q11, q11 + v * dt]))
-        margins_now = both[0]
-        drop = margins_now - both[1]
+        if margins_now is None:
+            margins_now = self.margins(q11)
         allowed = self._allowed_drop(margins_now)
-        slowed = drop > allowed
+        slowed = np.zeros(2, dtype=bool)
+        if np.isfinite(allowed).any() and v.any():
+            # Inside a slow-down band: how much would this step cost in clearance?
+            drop = margins_now - self._near_margins(q11 + v * dt, q11, margins_now)
+            slowed = drop > allowed
         if slowed.any():
             factor = float(np.min(np.where(slowed, allowed / np.where(slowed, drop, 1.0), 1.0)))
             v *= max(factor, 0.0)
@@ -266,17 +430,18 @@ class Limiter:
             names = ", ".join(INDEPENDENT_JOINT_NAMES[j] for j in np.flatnonzero(over))
             limits.append(f"braking for joint limit: {names or 'limits'}")
 
-        samples = self.margins(self._stop_samples(q11, v[None]))
+        samples = self._stop_margins(self._candidates(q11, dq11, v)[0], q11, margins_now)
         if not self._clearance_ok(margins_now, samples)[0]:
             bad = samples[0].min(axis=0) < np.minimum(margins_now, 0.0) - _SLACK
             kinds = [k for k, b in zip(("tank", "self"), bad, strict=True) if b]
             lambdas = np.linspace(0.0, 1.0, _CLEARANCE_STEPS + 1)[:-1]
             V = v_brake + lambdas[:, None] * (v - v_brake)
-            ok = self._clearance_ok(margins_now, self.margins(self._stop_samples(q11, V)))
+            around = self._stop_margins(self._candidates(q11, dq11, V)[0], q11, margins_now)
+            ok = self._clearance_ok(margins_now, around)
             ok &= self.within_limits(q11, V)
             ok[0] = True  # braking is the best there is, even if it cannot keep clearance
             v = V[int(np.flatnonzero(ok)[-1])]
-            samples = self.margins(self._stop_samples(q11, v[None]))
+            samples = self._stop_margins(self._candidates(q11, dq11, v)[0], q11, margins_now)
             limits.append(f"clearance stop: {', '.join(kinds)}")
 
         q_new = np.clip(q11 + v * dt, self.lower, self.upper)

@@ -1,0 +1,151 @@
+"""Robotic mode on the real table IK (a coarse table trained in the session) and paths."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from _controller_tables import coarse_ik
+
+from emma import default_model
+from emma.clock import FakeClock
+from emma.controller import (
+    Controller,
+    ControllerSettings,
+    ControllerState,
+    ModeError,
+    OutOfWorkspaceError,
+)
+
+MODEL = default_model()
+INCH = 1.0 / 12.0
+V20 = np.asarray(MODEL.velocity_limits)
+A20 = np.asarray(MODEL.acceleration_limits)
+
+
+def robotic(**settings: float) -> Controller:
+    c = Controller(MODEL, coarse_ik(), clock=FakeClock(), settings=ControllerSettings(**settings))
+    c.set_mode("robotic")
+    return c
+
+
+def run_until_arrived(c: Controller, limit_s: float = 120.0) -> list[ControllerState]:
+    states = []
+    for _ in range(round(limit_s * c.rate_hz)):
+        states.append(c.run_ticks(1))
+        if c.state.path_ft is None and not c.state.dq_commanded.any():
+            break
+    return states
+
+
+def off_path_ft(path, points: np.ndarray) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """Distance of each point `(N, 3)` to the path (dense samples of its geometry)."""
+    dense = path.point_at(np.linspace(0.0, path.length_ft, 20001))
+    return np.array([np.min(np.linalg.norm(dense - p, axis=1)) for p in points])
+
+
+def assert_smooth(states: list[ControllerState], dt: float, field: str = "q_commanded") -> None:
+    q = np.array([getattr(s, field) for s in states])
+    v = np.diff(q, axis=0) / dt
+    a = np.diff(v, axis=0) / dt
+    assert np.all(np.abs(v) <= V20 * (1 + 1e-9) + 1e-12)
+    assert np.all(np.abs(a) <= A20 * (1 + 1e-6) + 1e-9)
+
+
+def test_when_target_is_reachable_expect_arrival_within_a_hundredth_of_an_inch() -> None:
+    c = robotic()
+    target = np.array([30.0, 4.0, 9.0])
+    c.set_target(target)
+    path = c._follower.path  # type: ignore[union-attr]
+    assert c.state.path_ft is None  # published on the next tick
+    states = run_until_arrived(c)
+    assert states[0].path_ft is not None and states[0].target_ft is not None
+    final = states[-1]
+    assert np.linalg.norm(final.tcp_commanded_ft - target) < 0.01 * INCH
+    settled = c.run_for(1.0)
+    assert np.linalg.norm(settled.tcp_ft - target) < 0.01 * INCH  # measured, too
+    assert final.path_ft is None and final.mode == "robotic"
+    assert_smooth(states, c.dt)
+    tcp = np.array([s.tcp_commanded_ft for s in states])
+    assert off_path_ft(path, tcp[::5]).max() < INCH
+    speed = np.linalg.norm(np.diff(tcp, axis=0), axis=1) / c.dt
+    assert speed.max() <= 0.75 * (1 + 1e-6)
+
+
+def test_when_joint_limits_bind_expect_slower_progress_and_the_tcp_on_the_path() -> None:
+    # A TCP speed the joints cannot give: their limits bind along most of the path.
+    c = robotic(tcp_speed_ft_s=4.0, tcp_acceleration_ft_s2=4.0)
+    target = np.array([22.0, -6.0, 16.0])
+    c.set_target(target)
+    path = c._follower.path  # type: ignore[union-attr]
+    states = run_until_arrived(c)
+    bound = [s for s in states if any("joint velocity and acceleration" in w for w in s.limits)]
+    assert len(bound) > len(states) // 3
+    assert_smooth(states, c.dt)
+    assert_smooth(states, c.dt, "q_measured")
+    tcp = np.array([s.tcp_commanded_ft for s in states])
+    measured = np.array([s.tcp_ft for s in states])
+    assert off_path_ft(path, tcp[::3]).max() < INCH
+    assert off_path_ft(path, measured[::3]).max() < INCH
+    speed = np.linalg.norm(np.diff(tcp, axis=0), axis=1) / c.dt
+    assert speed.max() < 4.0  # the joints, not the TCP limit, set the pace
+    assert np.linalg.norm(states[-1].tcp_commanded_ft - target) < 0.01 * INCH
+
+
+def test_when_target_is_out_of_the_workspace_expect_refusal_with_the_nearest_point() -> None:
+    c = robotic()
+    before = c.run_ticks(3)
+    with pytest.raises(OutOfWorkspaceError) as refused:
+        c.set_target([10.0, 0.0, 10.0])  # inside the riser's shadow, not in the table
+    assert refused.value.reason == "out of workspace"
+    nearest = refused.value.nearest_ft
+    assert bool(coarse_ik().solve(nearest).ok)
+    assert np.linalg.norm(nearest - [15.0, 0.0, 10.0]) < 1e-6  # the table's inner edge
+    states = [c.run_ticks(1) for _ in range(50)]
+    for state in states:
+        np.testing.assert_array_equal(state.q_commanded, before.q_commanded)
+    assert "nearest reachable point" in (states[-1].rejected or "")
+
+
+def test_when_a_new_target_comes_while_moving_expect_a_replan_without_a_jump() -> None:
+    c = robotic()
+    c.set_target([32.0, 0.0, 6.0])
+    states = [c.run_ticks(1) for _ in range(150)]
+    assert np.abs(states[-1].dq_commanded).max() > 0
+    second = np.array([24.0, 10.0, 14.0])
+    c.set_target(second)
+    states += run_until_arrived(c)
+    assert_smooth(states, c.dt)
+    assert_smooth(states, c.dt, "q_measured")
+    assert np.linalg.norm(states[-1].tcp_commanded_ft - second) < 0.01 * INCH
+
+
+def test_when_the_target_moves_every_tick_expect_smooth_following() -> None:
+    c = robotic()
+    centre = np.array([28.0, 0.0, 12.0])
+    states = []
+    for i in range(300):
+        angle = 2 * math.pi * i / 300
+        c.set_target(centre + 2.0 * np.array([math.cos(angle), 0.0, math.sin(angle)]))
+        states.append(c.run_ticks(1))
+    assert_smooth(states, c.dt)
+    moved = np.linalg.norm(states[-1].tcp_commanded_ft - states[0].tcp_commanded_ft)
+    assert moved > 1.0
+
+
+def test_when_robotic_motion_switches_to_teleop_expect_no_jump() -> None:
+    c = robotic()
+    c.set_target([32.0, -4.0, 6.0])
+    states = [c.run_ticks(1) for _ in range(120)]
+    c.set_mode("teleop")
+    states += [c.run_ticks(1) for _ in range(100)]
+    assert_smooth(states, c.dt)
+    assert not states[-1].dq_commanded.any()
+    assert states[-1].path_ft is None and states[-1].target_ft is None
+
+
+def test_robotic_targets_need_robotic_mode() -> None:
+    c = Controller(MODEL, coarse_ik(), clock=FakeClock())
+    with pytest.raises(ModeError):
+        c.set_target([30.0, 0.0, 10.0])
