@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _ik_tables import scipy_table
+from _ik_tables import holed_table, trained_table
 
 from emma import NonFiniteError, ShapeError, TableIK, default_model
 from emma import _kernels as core_kernels
@@ -18,12 +18,18 @@ INCH = 1.0 / 12.0
 
 @pytest.fixture(scope="module")
 def table() -> Table:
-    return scipy_table()
+    """A trained coarse table with a hole of unreached nodes in its middle."""
+    return holed_table()
 
 
 @pytest.fixture(scope="module")
 def ik(table: Table) -> TableIK:
     return TableIK(MODEL, table)
+
+
+@pytest.fixture(scope="module")
+def full_ik() -> TableIK:
+    return TableIK(MODEL, trained_table())
 
 
 def cylindrical(r: np.ndarray, z: np.ndarray, phi: np.ndarray) -> np.ndarray:
@@ -50,11 +56,13 @@ def largest_joint_step(q: np.ndarray) -> float:
 
 
 def test_raw_ik_returns_the_node_configuration_at_every_reached_node(
-    ik: TableIK, table: Table
+    ik: TableIK, full_ik: TableIK
 ) -> None:
-    result = ik.solve(table.nodes[table.reached], refine=False)
-    np.testing.assert_array_equal(result.q, table.q[table.reached])
-    assert result.ok.all()
+    for solver in (ik, full_ik):
+        table = solver.table
+        result = solver.solve(table.nodes[table.reached], refine=False)
+        np.testing.assert_array_equal(result.q, table.q[table.reached])
+        assert result.ok.all()
 
 
 def test_raw_ik_at_rotated_nodes_turns_only_the_mast(ik: TableIK, table: Table) -> None:
@@ -132,8 +140,11 @@ def test_joint_steps_shrink_with_the_step_along_straight_and_circular_paths(
     t_coarse = np.linspace(0.0, 1.0, 201)
     t_fine = np.linspace(0.0, 1.0, 2001)
     paths = [
-        lambda t: cylindrical(26.0 + 7.0 * t, 9.0 + 14.0 * t, 0.3 + 0.0 * t),
-        lambda t: cylindrical(29.0 + 3.0 * np.cos(6 * t), 15.0 + 7.0 * np.sin(6 * t), 2 * t),
+        lambda t: cylindrical(30.5 + 3.0 * t, 8.5 + 17.0 * t, 0.3 + 0.0 * t),
+        # Round the hole of unreached nodes, three times.
+        lambda t: cylindrical(
+            28.0 + 4.5 * np.cos(6 * np.pi * t), 15.0 + 6.0 * np.sin(6 * np.pi * t), 2 * t
+        ),
     ]
     for path in paths:
         for refine in (False, True):
@@ -148,7 +159,7 @@ def test_joint_steps_shrink_with_the_step_along_straight_and_circular_paths(
 def test_a_closed_tcp_loop_returns_exactly_the_starting_configuration(ik: TableIK) -> None:
     t = np.linspace(0.0, 2 * np.pi, 4001)
     t[-1] = t[0]
-    loop = cylindrical(28.0 + 3.0 * np.cos(t), 14.0 + 6.0 * np.sin(t), 0.5 * np.sin(t))
+    loop = cylindrical(28.0 + 4.5 * np.cos(t), 15.0 + 6.0 * np.sin(t), 0.5 * np.sin(t))
     for _ in range(3):
         result = ik.solve(loop)
         assert result.ok.all()
@@ -163,7 +174,7 @@ def test_out_of_workspace_targets_get_the_nearest_reachable_point(
 ) -> None:
     targets = np.array(
         [
-            [19.0, 0.0, 2.5],  # the unreached low inner corner of the table
+            [27.0, 0.0, 15.0],  # the middle of the hole
             [0.0, -50.0, 14.0],  # beyond the grid, at another azimuth
             [30.0, 0.0, 40.0],  # above the grid
         ]
@@ -228,11 +239,11 @@ def test_bad_input_raises_named_errors(ik: TableIK) -> None:
 
 
 @pytest.fixture(scope="module")
-def volume_table(ik: TableIK) -> Table:
+def volume_table(full_ik: TableIK) -> Table:
     """A small volume table whose nodes are solved by the plane table's IK."""
     axes = (np.arange(24.0, 31.0, 2.0), np.arange(-2.0, 3.0, 2.0), np.arange(10.0, 17.0, 2.0))
     grid = Grid("volume", axes, np.ones((4, 3, 4), dtype=bool), "volume test")
-    result = ik.solve(grid.nodes)
+    result = full_ik.solve(grid.nodes)
     reached = result.ok.copy()
     reached[0, 0, 0] = False  # one unreached corner makes a partial cell
     q10 = np.where(reached[..., None], MODEL.reduce(result.q)[..., :10], 0.0)

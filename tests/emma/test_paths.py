@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from _ik_tables import scipy_table
+from _ik_tables import holed_table
 
 from emma import NonFiniteError, ShapeError, TableIK, default_model
 from emma.model import FIRST_JOINT_OF_INDEPENDENT
@@ -19,7 +19,9 @@ POSITIONING = list(FIRST_JOINT_OF_INDEPENDENT[:10])
 
 @pytest.fixture(scope="module")
 def ik() -> TableIK:
-    return TableIK(MODEL, scipy_table())
+    """IK of a trained coarse table (x 22..34, z 8..26 ft) with a hole of unreached nodes
+    (x 26..28, z 14..16 ft)."""
+    return TableIK(MODEL, holed_table())
 
 
 def at(r: float, z: float, phi_deg: float = 0.0) -> np.ndarray:
@@ -40,7 +42,7 @@ def samples(path, n: int = 2001) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  
 
 
 def test_a_straight_path_is_straight_in_cylindrical_coordinates(ik: TableIK) -> None:
-    a, b = at(30.0, 20.0, 10.0), at(26.0, 12.0, 60.0)
+    a, b = at(33.0, 24.0, 10.0), at(23.0, 20.0, 60.0)
     path = plan_path(ik, start_q(ik, a), b)
     assert not path.routed and path.reaches_target
     s, points, q = samples(path)
@@ -58,7 +60,7 @@ def test_a_straight_path_is_straight_in_cylindrical_coordinates(ik: TableIK) -> 
 
 
 def test_path_configurations_are_continuous_and_start_at_the_arm(ik: TableIK) -> None:
-    a, b = at(31.0, 22.0, -20.0), at(25.0, 9.5, 35.0)
+    a, b = at(31.0, 22.0, -20.0), at(31.5, 9.0, 35.0)
     q0 = start_q(ik, a)
     path = plan_path(ik, q0, b)
     steps = []
@@ -72,10 +74,10 @@ def test_path_configurations_are_continuous_and_start_at_the_arm(ik: TableIK) ->
 def test_a_start_off_the_table_answer_is_blended_out_with_the_tcp_on_the_path(
     ik: TableIK,
 ) -> None:
-    q11 = MODEL.reduce(start_q(ik, at(28.0, 16.0)))
+    q11 = MODEL.reduce(start_q(ik, at(32.0, 16.0)))
     q11[[5, 7, 9]] += (0.08, -0.1, 0.25)  # yaws and wrist moved in teleop
     q0 = MODEL.expand(q11)
-    path = plan_path(ik, q0, at(26.0, 12.0, 15.0))
+    path = plan_path(ik, q0, at(30.5, 10.0, 15.0))
     _, points, q = samples(path)
     np.testing.assert_allclose(q[0], q0, atol=1e-12)
     np.testing.assert_allclose(MODEL.tcp(q), points, atol=0.001 * INCH)
@@ -94,8 +96,8 @@ def test_the_mast_goes_round_instead_of_crossing_180_degrees(ik: TableIK) -> Non
 
 
 def test_a_path_that_would_leave_the_reached_cells_goes_round_them(ik: TableIK) -> None:
-    a, b = at(19.0, 11.0), at(31.0, 3.0)
-    assert not ik.contains(at(25.0, 7.0))  # the straight line crosses this gap
+    a, b = at(23.0, 15.0), at(33.0, 15.0)
+    assert not ik.contains(at(27.0, 15.0))  # the straight line crosses the hole
     path = plan_path(ik, start_q(ik, a), b)
     assert path.routed and path.reaches_target
     _, points, q = samples(path, 4001)
@@ -108,14 +110,14 @@ def test_a_path_that_would_leave_the_reached_cells_goes_round_them(ik: TableIK) 
 
 def test_an_out_of_workspace_target_ends_at_the_nearest_reachable_point(ik: TableIK) -> None:
     target = at(50.0, 14.0, 30.0)
-    path = plan_path(ik, start_q(ik, at(30.0, 14.0)), target)
+    path = plan_path(ik, start_q(ik, at(32.0, 14.0)), target)
     assert not path.reaches_target
     np.testing.assert_allclose(path.end_ft, ik.nearest(target), atol=1e-9)
     np.testing.assert_allclose(path.point_at(path.length_ft), path.end_ft, atol=1e-9)
 
 
 def test_time_scaling_keeps_joints_and_tcp_within_their_limits(ik: TableIK) -> None:
-    path = plan_path(ik, start_q(ik, at(33.0, 24.0, -40.0)), at(20.0, 11.0, 25.0))
+    path = plan_path(ik, start_q(ik, at(33.0, 24.0, -40.0)), at(23.0, 9.0, 25.0))
     timing = time_scale(path, MODEL)
     q = path.q_at(timing.s)[:, POSITIONING]
     velocity, acceleration = joint_rates(q, timing.t)
@@ -133,7 +135,7 @@ def test_time_scaling_keeps_joints_and_tcp_within_their_limits(ik: TableIK) -> N
 
 
 def test_bad_path_input_raises_named_errors(ik: TableIK) -> None:
-    q0 = start_q(ik, at(30.0, 14.0))
+    q0 = start_q(ik, at(32.0, 14.0))
     with pytest.raises(NonFiniteError):
         plan_path(ik, q0, np.array([np.nan, 0.0, 1.0]))
     with pytest.raises(ShapeError):
