@@ -36,6 +36,7 @@ FORMAT = "emma-ik-table"
 FORMAT_VERSION = 1
 SUFFIX = ".npz"
 META_MEMBER = "meta.json"
+TABLE_FILE_MODE = 0o644
 
 
 class Reason(enum.IntEnum):
@@ -321,6 +322,8 @@ def save_table(table: Table, path: str | os.PathLike[str]) -> Path:
                     archive.writestr(f"{name}.npy", buffer.getvalue())
             file.flush()
             os.fsync(file.fileno())
+        # mkstemp makes the file private; a table is an ordinary readable file.
+        os.chmod(temporary, TABLE_FILE_MODE)
         os.replace(temporary, target)
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
