@@ -139,24 +139,6 @@ def keep_moving(station: Any, stop: threading.Event) -> None:
         stop.wait(2.5)
 
 
-def _tables_dir(data: Path) -> Path | None:
-    """None when the repository's default table exists, else a folder with a stand-in."""
-    if (REPO / "tables" / "default.npz").exists():
-        return None
-    import importlib.util
-
-    from emma.table import save_table
-
-    spec = importlib.util.spec_from_file_location("_ik_tables", REPO / "tests/emma/_ik_tables.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    folder = data / "committed"
-    folder.mkdir(parents=True)
-    save_table(module.scipy_table(), folder / "default.npz")
-    return folder
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
@@ -169,11 +151,7 @@ def main() -> None:
     from app.ui import start_ui
 
     data = Path(tempfile.mkdtemp(prefix="emma-bench-ui-"))
-    options: dict[str, Any] = {"data": data, "ui": False}
-    tables = _tables_dir(data)
-    if tables is not None:
-        options["tables_dir"] = tables
-    station = Station(load_settings(**options))
+    station = Station(load_settings(data=data, ui=False))
     station.start()
     ticks = TickRecorder()
     unsubscribe = station.controller.subscribe(ticks)

@@ -262,7 +262,7 @@ class StationScene:
         segments = np.stack([points[:-1], points[1:]], axis=1)
         if self._path is None:
             self._path = self._server.scene.add_line_segments(
-                PATH_NAME, segments, colors=_palette.PATH, thickness=4.0, thickness_units="screen"
+                PATH_NAME, segments, colors=_palette.PATH, thickness=6.0, thickness_units="screen"
             )
         else:
             self._path.points = segments
@@ -300,7 +300,7 @@ class StationScene:
             f"{NODES_ROOT}/reached",
             nodes[reached],
             colors=self._node_colors(),
-            point_size=0.35,
+            point_size=0.2,
             point_shape="circle",
             precision="float32",
         )
@@ -308,7 +308,7 @@ class StationScene:
             f"{NODES_ROOT}/unreached",
             nodes[unreached] if unreached.any() else np.zeros((0, 3), np.float32),
             colors=_palette.UNREACHED,
-            point_size=0.6,
+            point_size=0.4,
             point_shape="diamond",
             precision="float32",
         )

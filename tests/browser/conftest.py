@@ -69,21 +69,6 @@ class StationServer:
         return state
 
 
-def _stand_in_tables(folder: Path) -> Path:
-    """A folder with a `default` table when the repository has none committed yet."""
-    import importlib.util
-
-    from emma.table import save_table
-
-    spec = importlib.util.spec_from_file_location("_ik_tables", REPO / "tests/emma/_ik_tables.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    folder.mkdir(parents=True, exist_ok=True)
-    save_table(module.scipy_table(), folder / "default.npz")
-    return folder
-
-
 @pytest.fixture(scope="module")
 def station_server() -> Iterator[StationServer]:
     if not CHROMIUM.exists():
@@ -91,8 +76,6 @@ def station_server() -> Iterator[StationServer]:
     data = Path(tempfile.mkdtemp(prefix="emma-browser-"))
     api_port, ui_port = _free_port(), _free_port()
     env = {**os.environ, "EMMA_DATA": str(data)}
-    if not (REPO / "tables" / "default.npz").exists():
-        env["EMMA_TABLES_DIR"] = str(_stand_in_tables(data / "committed"))
     log_path = data / "serve.log"
     log = log_path.open("w")
     process = subprocess.Popen(

@@ -48,6 +48,11 @@ def pages(station_server: Any, browser_context: Any) -> dict[str, Any]:
 
 def _shot(page: Any, name: str) -> None:
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    # The panel back at its top, so the status banner is in the picture.
+    page.evaluate(
+        "() => document.querySelectorAll('*')"
+        ".forEach(e => { if (e.scrollTop > 0) e.scrollTop = 0; })"
+    )
     page.screenshot(path=str(SCREENSHOTS / f"{name}.png"))
 
 
@@ -142,8 +147,8 @@ def test_dragging_the_gizmo_in_robotic_mode_moves_the_arm_to_the_target(pages, s
         lambda s: s["at_rest"], timeout_s=30, what="the arm coming to rest"
     )
     tcp0 = _point(start["tcp_ft"])
-    # Down (world -z): the workspace goes on below the home TCP.
-    drag_gizmo_axis(page, "/target", axis=2, gizmo_px=GIZMO_PX, drag_px=-40.0, steps=2)
+    # Up the z arrow (it is square to the view): the path shows below the gizmo.
+    drag_gizmo_axis(page, "/target", axis=2, gizmo_px=GIZMO_PX, drag_px=40.0, steps=2)
     state = station_server.wait_state(
         lambda s: s["target_ft"] is not None, timeout_s=20, what="the gizmo setting a target"
     )
@@ -154,6 +159,7 @@ def test_dragging_the_gizmo_in_robotic_mode_moves_the_arm_to_the_target(pages, s
         lambda s: s["path_length_ft"] is not None, timeout_s=10, what="a path being planned"
     )
     assert moving["target_ft"] is not None
+    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/path']", timeout=20_000)
     _shot(page, "robotic")
     station_server.wait_state(
         lambda s: np.linalg.norm(_point(s["tcp_ft"]) - target) < 0.05 and s["at_rest"],
