@@ -7,8 +7,8 @@ latency. Three phases, each repeated `--repeats` times:
 
 - idle: no requests, no job: the controller's tick time alone;
 - without_job: requests, no job;
-- job_only: no requests while a training job (the default 638-node grid) trains: the
-  job's own effect on the tick (the goal);
+- job_only: no requests while a training job (the default 638-node grid, co-evolution
+  passes enough to outlast the run) trains: the job's own effect on the tick (the goal);
 - with_job: requests while the job trains.
 
 Each figure is the median over the repeats with min and max beside it; `ratios` divide the
@@ -195,13 +195,19 @@ def main() -> None:
     without: list[dict[str, dict[str, float]]] = []
     with_job: list[dict[str, dict[str, float]]] = []
     job_ok = True
+    status = "not started"
     try:
         for _ in range(args.repeats):
             ticks.start()
             time.sleep(3.0)
             idle.append(_percentiles(ticks.stop()))
             without.append(measure(url, ticks, args.requests))
-        spec = {"name": f"bench-{os.getpid()}", "grid": {"kind": "plane", "spacing_ft": 1.0}}
+        # The default grid, with co-evolution passes enough to outlast the measurement.
+        spec = {
+            "name": f"bench-{os.getpid()}",
+            "grid": {"kind": "plane", "spacing_ft": 1.0},
+            "settings": {"coevolution_passes": 10000},
+        }
         with httpx.Client(base_url=url, timeout=30.0) as http:
             job = http.post("/api/v1/training-jobs", json=spec).json()
             # Measure only once the worker trains (past its start-up and imports).
@@ -215,7 +221,8 @@ def main() -> None:
                 time.sleep(3.0)
                 job_idle.append(_percentiles(ticks.stop()))
                 with_job.append(measure(url, ticks, args.requests))
-                job_ok &= http.get(job["links"]["self"]).json()["status"] == "running"
+                status = http.get(job["links"]["self"]).json()["status"]
+                job_ok &= status == "running"
             http.post(job["links"]["cancel"])
     finally:
         stop_moving.set()
@@ -260,6 +267,7 @@ def main() -> None:
                 "with_job": with_summary,
                 "ratios_with_over_without_job": ratios,
                 "job_running_throughout": job_ok,
+                "job_status_at_end": status,
                 "goal": {
                     "tick_p99_ms_at_most": TICK_P99_GOAL_MS,
                     "tick_p99_ms_job_only": tick_p99,
