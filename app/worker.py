@@ -26,8 +26,10 @@ if TYPE_CHECKING:
     from emma.model import Model
 
 
-WORKER_NICENESS = 10
-"""How much lower than the station a worker process is scheduled (POSIX nice increment)."""
+WORKER_NICENESS = 19
+"""How much lower than the station a worker process is scheduled (POSIX nice increment):
+the most, so that on a busy machine the controller thread and the API get the CPU first
+(a nice-19 process weighs about 1.5 % of a nice-0 one on a shared core)."""
 
 
 class _Queue(Protocol):

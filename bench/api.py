@@ -7,8 +7,8 @@ latency. Three phases, each repeated `--repeats` times:
 
 - idle: no requests, no job: the controller's tick time alone;
 - without_job: requests, no job;
-- job_only: no requests while a training job (the default 638-node grid, co-evolution
-  passes enough to outlast the run) trains: the job's own effect on the tick (the goal);
+- job_only: no requests while a training job (the default 638-node grid; another one
+  starts when it finishes) trains: the job's own effect on the tick (the goal);
 - with_job: requests while the job trains.
 
 Each figure is the median over the repeats with min and max beside it; `ratios` divide the
@@ -195,35 +195,42 @@ def main() -> None:
     without: list[dict[str, dict[str, float]]] = []
     with_job: list[dict[str, dict[str, float]]] = []
     job_ok = True
-    status = "not started"
     try:
         for _ in range(args.repeats):
             ticks.start()
             time.sleep(3.0)
             idle.append(_percentiles(ticks.stop()))
             without.append(measure(url, ticks, args.requests))
-        # The default grid, with co-evolution passes enough to outlast the measurement.
-        spec = {
-            "name": f"bench-{os.getpid()}",
-            "grid": {"kind": "plane", "spacing_ft": 1.0},
-            "settings": {"coevolution_passes": 10000},
-        }
-        with httpx.Client(base_url=url, timeout=30.0) as http:
-            job = http.post("/api/v1/training-jobs", json=spec).json()
+        jobs_started = 0
+
+        def running_job(http: httpx.Client, job: dict[str, Any] | None) -> dict[str, Any]:
+            """The job being trained; a new one (the default grid) when the last finished."""
+            nonlocal jobs_started
+            if job is not None and http.get(job["links"]["self"]).json()["status"] == "running":
+                return job
+            jobs_started += 1
+            spec = {"name": f"bench-{os.getpid()}-{jobs_started}", "grid": {"kind": "plane"}}
+            job = dict(http.post("/api/v1/training-jobs", json=spec).json())
             # Measure only once the worker trains (past its start-up and imports).
             deadline = time.monotonic() + 120.0
             while http.get(job["links"]["self"]).json()["progress"] is None:
                 if time.monotonic() > deadline:
                     raise SystemExit("bench/api.py: the training job did not start")
                 time.sleep(0.2)
+            return job
+
+        with httpx.Client(base_url=url, timeout=30.0) as http:
+            job: dict[str, Any] | None = None
             for _ in range(args.repeats):
+                job = running_job(http, job)
                 ticks.start()
                 time.sleep(3.0)
                 job_idle.append(_percentiles(ticks.stop()))
+                job = running_job(http, job)
                 with_job.append(measure(url, ticks, args.requests))
-                status = http.get(job["links"]["self"]).json()["status"]
-                job_ok &= status == "running"
-            http.post(job["links"]["cancel"])
+                job_ok &= http.get(job["links"]["self"]).json()["status"] == "running"
+            if job is not None:
+                http.post(job["links"]["cancel"])
     finally:
         stop_moving.set()
         unsubscribe()
@@ -267,7 +274,7 @@ def main() -> None:
                 "with_job": with_summary,
                 "ratios_with_over_without_job": ratios,
                 "job_running_throughout": job_ok,
-                "job_status_at_end": status,
+                "jobs_started": jobs_started,
                 "goal": {
                     "tick_p99_ms_at_most": TICK_P99_GOAL_MS,
                     "tick_p99_ms_job_only": tick_p99,
