@@ -20,6 +20,7 @@ The goal of the issue: the UI adds under 1 ms to a controller tick.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import platform
 import socket
@@ -173,7 +174,9 @@ def main() -> None:
         for _ in range(args.repeats):
             tick = _ms(record(args.seconds))
             no_ui.append({"tick_p50_ms": tick["p50"], "tick_p99_ms": tick["p99"]})
-        ui = start_ui(station, port=_free_port(), measure=True)
+        # viser prints a banner on stdout; this benchmark's stdout is its JSON.
+        with contextlib.redirect_stdout(sys.stderr):
+            ui = start_ui(station, port=_free_port(), measure=True)
         counter = ViserCounter(ui.port)
         time.sleep(2.0)  # the scene's first, large messages go out here
         assert ui.stats is not None
@@ -201,7 +204,8 @@ def main() -> None:
                 }
             )
         counter.close()
-        ui.stop()
+        with contextlib.redirect_stdout(sys.stderr):
+            ui.stop()
     finally:
         stop_moving.set()
         mover.join(timeout=5.0)

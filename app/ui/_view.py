@@ -71,25 +71,20 @@ def is_warning_limit(text: str) -> bool:
 
 
 def job_view(record_id: str, name: str, status: str, progress: dict | None) -> JobView:
-    """A job's progress in words and as a fraction 0..1, from its record's progress dict.
-
-    The trainer's progress is read by the names it is likely to carry (`fraction`, or a
-    pass count out of a total); anything else shows as an indeterminate bar at 0.
-    """
+    """A job's progress in words and as a fraction 0..1, from its record's progress dict
+    (the trainer's `TrainingProgress` as data: phase, pass_number, nodes_reached of
+    nodes_total). The bar shows the share of nodes reached so far."""
     progress = progress or {}
-    fraction = progress.get("fraction")
-    if fraction is None:
-        done = progress.get("pass", progress.get("passes_done"))
-        total = progress.get("passes", progress.get("total_passes"))
-        if isinstance(done, int | float) and isinstance(total, int | float) and total > 0:
-            fraction = float(done) / float(total)
-    fraction = float(np.clip(float(fraction), 0.0, 1.0)) if fraction is not None else 0.0
-    reached = progress.get("n_reached", progress.get("reached"))
+    reached = progress.get("nodes_reached")
+    total = progress.get("nodes_total")
+    fraction = 0.0
+    if isinstance(reached, int | float) and isinstance(total, int | float) and total > 0:
+        fraction = float(np.clip(float(reached) / float(total), 0.0, 1.0))
     words = [status]
-    if status == "running":
-        words.append(f"{100.0 * fraction:.0f} %")
-    if reached is not None:
-        words.append(f"{reached} nodes reached")
+    if "phase" in progress:
+        words.append(f"{progress['phase']} (pass {progress.get('pass_number', '?')})")
+    if reached is not None and total is not None:
+        words.append(f"{reached} of {total} nodes reached")
     return JobView(id=record_id, name=name, status=status, fraction=fraction, text=", ".join(words))
 
 

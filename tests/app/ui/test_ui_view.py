@@ -1,0 +1,58 @@
+import numpy as np
+import pytest
+
+from app.ui._view import StationView, format_length, format_point, is_warning_limit, job_view
+
+
+def _view(**changes):
+    fields = dict(
+        mode="robotic",
+        q_rad=np.zeros(20),
+        q11_deg=np.zeros(11),
+        tcp_ft=np.zeros(3),
+        target_ft=None,
+        tcp_to_target_ft=None,
+        ik_error_ft=None,
+        speed_scale=1.0,
+        estopped=False,
+        stopped_by=(),
+        limits=(),
+        fault=None,
+        holder=None,
+        table_name="default",
+    )
+    fields.update(changes)
+    return StationView(**fields)
+
+
+def test_arm_is_stopped_by_estop_stop_reasons_or_fault():
+    assert _view().arm_status == "ok"
+    assert _view(estopped=True).arm_status == "stopped"
+    assert _view(stopped_by=("operator lost",)).arm_status == "stopped"
+    assert _view(fault="following error").arm_status == "stopped"
+
+
+def test_tcp_speed_cap_is_not_a_warning_but_joint_limits_are():
+    assert not is_warning_limit("path slowed by TCP speed limit")
+    assert _view(limits=("path slowed by TCP speed limit",)).arm_status == "ok"
+    limited = _view(limits=("path slowed by joint velocity and acceleration limits",))
+    assert limited.arm_status == "limited"
+
+
+def test_job_progress_is_the_share_of_nodes_reached():
+    job = job_view(
+        "abc",
+        "t1",
+        "running",
+        {"phase": "solve", "pass_number": 3, "nodes_reached": 30, "nodes_total": 120},
+    )
+    assert job.fraction == pytest.approx(0.25)
+    assert job.text == "running, solve (pass 3), 30 of 120 nodes reached"
+    assert job_view("abc", "t1", "queued", None).fraction == 0.0
+
+
+def test_read_outs_in_feet_and_inches():
+    assert format_point(np.array([1.0, -2.0, 3.456])) == "(1.00, -2.00, 3.46) ft"
+    assert format_point(None) == "–"
+    assert format_length(0.5) == "0.500 ft (6.00 in)"
+    assert format_length(None) == "–"
