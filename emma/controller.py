@@ -82,9 +82,12 @@ class CommandError(EmmaError, ValueError):
 
 
 class OutOfWorkspaceError(CommandError):
-    """A robotic target outside the table's reached cells; nothing moves.
+    """A robotic target the table IK cannot serve within its tolerance; nothing moves.
 
-    nearest_ft: (3,) the nearest reachable point; reason: the IK's reason code.
+    reason: "out of workspace" (outside the reached cells), another `emma.ik` reason
+    (e.g. "error above tolerance"), or "path error above tolerance" (the path to it
+    passes where the IK is off by more than the tolerance). nearest_ft: (3,) the nearest
+    reachable point (the target itself when the reason is not "out of workspace").
     """
 
     def __init__(self, message: str, *, nearest_ft: np.ndarray, reason: str) -> None:
@@ -231,6 +234,10 @@ class _Mailbox:
                 log.exception("a controller state subscriber raised; it stays subscribed")
 
 
+def _point(p: np.ndarray) -> str:
+    return f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) ft"
+
+
 def _read_only(array: np.ndarray) -> np.ndarray:
     out = np.array(array, dtype=float)
     out.flags.writeable = False
@@ -343,6 +350,10 @@ class Controller:
     def _reject(self, message: str, error: type[EmmaError] = CommandError) -> EmmaError:
         self._rejected = message
         return error(message)
+
+    def _refuse(self, message: str, nearest: np.ndarray, reason: str) -> OutOfWorkspaceError:
+        self._rejected = message
+        return OutOfWorkspaceError(message, nearest_ft=nearest, reason=reason)
 
     def _vector11(self, values: object, name: str, base: np.ndarray) -> np.ndarray:
         """An (11,) array, or a mapping of independent joint names to values over `base`."""
@@ -579,13 +590,14 @@ class Controller:
             if not bool(answer.ok[0]):
                 nearest = np.asarray(answer.nearest_ft[0], dtype=float)
                 reason = str(answer.reason[0])
-                message = (
-                    f"target ({target[0]:.3f}, {target[1]:.3f}, {target[2]:.3f}) ft is refused "
-                    f"({reason}); the nearest reachable point is "
-                    f"({nearest[0]:.3f}, {nearest[1]:.3f}, {nearest[2]:.3f}) ft; nothing moved"
-                )
-                self._rejected = message
-                raise OutOfWorkspaceError(message, nearest_ft=nearest, reason=reason)
+                where = _point(target)
+                if reason == "out of workspace":
+                    why = (
+                        f"is out of the workspace; the nearest reachable point is {_point(nearest)}"
+                    )
+                else:
+                    why = f"is refused by the table IK ({reason}, {answer.error_ft[0] * 12:.2f} in)"
+                raise self._refuse(f"target {where} {why}; nothing moved", nearest, reason)
             try:
                 follower = PathFollower.plan(
                     self._ik,
@@ -600,6 +612,16 @@ class Controller:
             except EmmaError as error:
                 self._rejected = f"no path to the target: {error}"
                 raise
+            path_error = float(getattr(follower.path, "max_error_ft", 0.0))
+            if path_error > self._ik.tolerance_ft:
+                # Never a silent wrong pose: the TCP would leave the path there.
+                raise self._refuse(
+                    f"the path to target {_point(target)} passes where the table IK is "
+                    f"{path_error * 12:.2f} in off (allowed {self._ik.tolerance_ft * 12:.2f} "
+                    "in); nothing moved (a finer table, or another target)",
+                    target,
+                    "path error above tolerance",
+                )
             self._follower = follower
             self._target_ft = target
             self._ik_error_ft = float(answer.error_ft[0])

@@ -241,25 +241,23 @@ class Limiter:
         samples: np.ndarray,
         q11: np.ndarray,
         margins_now: np.ndarray,
-        exact_below: np.ndarray | float | None = None,
+        exact_below: np.ndarray | None = None,
     ) -> np.ndarray:
         """`margins` of configurations `(..., 11)` near `q11`, whose margins are known.
 
-        Self margins are exact. A tank margin is exact where it could matter, else it is
-        the lower bound `margins_now - B`: no point of the arm moves further than
-        B = sum_k reach_k |dq_k| (ft), and the tank clearance cannot fall faster than its
-        points move. It matters where the bound is below `exact_below` `(...)` (default:
-        the top of the slow-down band).
+        Self margins are exact (a compiled loop). A tank margin is exact where it could
+        matter, else the lower bound `margins_now - B`: no point of the arm moves further
+        than B = sum_k reach_k |dq_k| (ft), so the tank clearance cannot fall by more. It
+        matters where the bound is below `exact_below` `(...)` (default: the top of the
+        slow-down band).
         """
         samples = np.asarray(samples, dtype=float)
-        bound = np.abs(samples - q11) @ self._reach
-        lower = margins_now[0] - bound
+        lower = margins_now[0] - np.abs(samples - q11) @ self._reach
         points = self.model.chain_points(samples[..., self._expand])
         out = np.empty((*samples.shape[:-1], 2))
         out[..., 1] = pair_clearances(self.model, points).min(axis=-1) - self._legal[1]
         out[..., 0] = lower
-        threshold = self._band[0] if exact_below is None else exact_below
-        near = lower < threshold
+        near = lower < (self._band[0] if exact_below is None else exact_below)
         if near.any():
             tank = link_tank_clearances(self.model, points[near])[0].min(axis=-1)
             out[near, 0] = tank - self._legal[0]

@@ -9,6 +9,7 @@ accelerations within theirs (commanded and measured), the coupling, clearance >=
 from __future__ import annotations
 
 import numpy as np
+from _controller_tables import coarse_ik
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -102,6 +103,9 @@ def execute(c: Controller, clock: FakeClock, action: tuple[str, object]) -> list
             c.estop("test")
         elif kind == "reset":
             c.reset()
+        elif kind == "target":
+            r, z, phi = value  # type: ignore[misc]
+            c.set_target([r * np.cos(phi), r * np.sin(phi), z])
         elif kind == "scale":
             c.set_speed_scale(float(value))  # type: ignore[arg-type]
         elif kind == "nan":
@@ -143,6 +147,42 @@ def test_random_streams_in_teleop_and_stops_never_exceed_a_limit(
     c = Controller(MODEL, None, clock=clock, initial_q=initial)
     c.set_mode("teleop")
     c.set_joint_targets(LOWER11 + np.asarray(first) * (UPPER11 - LOWER11))
+    states = [c.state]
+    for action, ticks in stream:
+        states += execute(c, clock, action)
+        states += [c.run_ticks(1) for _ in range(ticks)]
+    states += [c.run_ticks(1) for _ in range(10)]
+    check_ticks(states, c.dt)
+
+
+# Mostly in the coarse table's reached cells, sometimes anywhere (refused: no motion).
+inside = st.tuples(st.floats(19.0, 35.0), st.floats(2.0, 18.0), st.floats(-np.pi, np.pi))
+anywhere = st.tuples(st.floats(5.0, 40.0), st.floats(-1.0, 35.0), st.floats(-np.pi, np.pi))
+robotic_actions = st.one_of(
+    st.tuples(st.just("target"), inside),
+    st.tuples(st.just("target"), inside),
+    st.tuples(st.just("target"), anywhere),
+    st.tuples(st.just("mode"), st.sampled_from(MODES)),
+    st.tuples(st.just("targets"), fractions),
+    st.tuples(st.just("nan"), st.sampled_from(["targets", "target"])),
+    st.tuples(st.just("estop"), st.none()),
+    st.tuples(st.just("reset"), st.none()),
+    st.tuples(st.just("scale"), st.floats(0.05, 1.0)),
+)
+
+
+@settings(
+    max_examples=10,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+@given(st.lists(st.tuples(robotic_actions, st.integers(0, 150)), min_size=3, max_size=8))
+def test_random_streams_in_robotic_mode_never_exceed_a_limit(
+    stream: list[tuple[tuple[str, object], int]],
+) -> None:
+    clock = FakeClock()
+    c = Controller(MODEL, coarse_ik(), clock=clock)
+    c.set_mode("robotic")
     states = [c.state]
     for action, ticks in stream:
         states += execute(c, clock, action)

@@ -110,7 +110,7 @@ def test_when_target_is_out_of_the_workspace_expect_refusal_with_the_nearest_poi
 
 def test_when_a_new_target_comes_while_moving_expect_a_replan_without_a_jump() -> None:
     c = robotic()
-    c.set_target([32.0, 0.0, 6.0])
+    c.set_target([32.0, 0.0, 12.0])
     states = [c.run_ticks(1) for _ in range(150)]
     assert np.abs(states[-1].dq_commanded).max() > 0
     second = np.array([24.0, 10.0, 14.0])
@@ -149,3 +149,27 @@ def test_robotic_targets_need_robotic_mode() -> None:
     c = Controller(MODEL, coarse_ik(), clock=FakeClock())
     with pytest.raises(ModeError):
         c.set_target([30.0, 0.0, 10.0])
+
+
+def test_when_the_path_passes_where_the_ik_is_off_expect_refusal_and_no_motion(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import dataclasses
+
+    import emma.paths
+
+    real = emma.paths.plan_path
+
+    def off_by_two_inches(*args: object, **kwargs: object) -> emma.paths.Path:
+        return dataclasses.replace(real(*args, **kwargs), max_error_ft=2.0 * INCH)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(emma.paths, "plan_path", off_by_two_inches)
+    c = robotic()
+    before = c.run_ticks(2)
+    with pytest.raises(OutOfWorkspaceError) as refused:
+        c.set_target([32.0, 0.0, 12.0])
+    assert refused.value.reason == "path error above tolerance"
+    assert "2.00 in off" in str(refused.value)
+    for state in [c.run_ticks(1) for _ in range(20)]:
+        np.testing.assert_array_equal(state.q_commanded, before.q_commanded)
+        assert state.path_ft is None and state.target_ft is None
