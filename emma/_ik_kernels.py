@@ -157,11 +157,16 @@ def interpolate_kernel(coords, cells, wrap_mast, out_q10, out_status):
 
 @jit
 def _solve3(A, b, x):
-    """x <- A^-1 b for a symmetric positive definite 3 x 3 A (explicit adjugate)."""
+    """x <- A^-1 b for a symmetric positive semi-definite 3 x 3 A (explicit adjugate)."""
     c00 = A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]
     c01 = A[1, 2] * A[2, 0] - A[1, 0] * A[2, 2]
     c02 = A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]
     det = A[0, 0] * c00 + A[0, 1] * c01 + A[0, 2] * c02
+    if not det > 0.0:  # no joint left to move (all held at limits): no step
+        x[0] = 0.0
+        x[1] = 0.0
+        x[2] = 0.0
+        return
     c10 = A[0, 2] * A[2, 1] - A[0, 1] * A[2, 2]
     c11 = A[0, 0] * A[2, 2] - A[0, 2] * A[2, 0]
     c12 = A[0, 1] * A[2, 0] - A[0, 0] * A[2, 1]
@@ -238,47 +243,66 @@ def _tcp_jacobian(q10, ops, z_top, independent_of_joint, cos_sin, R, axes, origi
         J[2, i] += axes[k, 0] * dy - axes[k, 1] * dx
 
 
+ACTIVE_SET_TRIES = 4
+"""Re-solves per refinement step after joints that would pass a limit are held at it."""
+
+
 @jit
 def _refine_one(target, q_ref, refine, ops, z_top, scratch, J, A, rhs, y, q):
     """Damped Gauss-Newton projection of the reference q_ref (10,) onto the target (3,).
 
     Each step solves the linearised problem: the configuration nearest q_ref in the metric
     diag(1 / inverse_weight2) whose linearised TCP is the target, damped by `damping`
-    (relative to the trace of J W^-1 J^T), clipped into the limits. A fixed number of steps
-    from q_ref, so the result is a continuous function of target and reference.
-    Writes q (10,); scratch = (cos_sin, R, axes, origins, tcp) and the rest are scratch.
+    (relative to the trace of J W^-1 J^T). A joint that would pass a limit is held at it
+    and the step solved again without it (an active set, rebuilt every step). A fixed
+    number of steps from q_ref, so the result is a continuous function of target and
+    reference (where a joint reaches its limit, both choices give the same answer).
+    Writes q (10,); scratch = (cos_sin, R, axes, origins, tcp, active, q_new).
     """
     free, inverse_weight2, lower, upper, independent_of_joint, iterations, damping = refine
-    cos_sin, R, axes, origins, tcp = scratch
+    cos_sin, R, axes, origins, tcp, active, q_new = scratch
     for i in range(10):
         q[i] = q_ref[i]
     for _ in range(iterations):
         _tcp_jacobian(q, ops, z_top, independent_of_joint, cos_sin, R, axes, origins, tcp, J)
         for i in range(10):
-            if not free[i]:
-                for r in range(3):
-                    J[r, i] = 0.0
-        for r in range(3):
-            s = target[r] - tcp[r]
-            for i in range(10):
-                s += J[r, i] * (q[i] - q_ref[i])
-            rhs[r] = s
-        trace = 0.0
-        for r in range(3):
-            for c in range(3):
-                s = 0.0
+            active[i] = free[i]
+            q_new[i] = q[i]
+        for _try in range(ACTIVE_SET_TRIES):
+            for r in range(3):
+                s = target[r] - tcp[r]
                 for i in range(10):
-                    s += J[r, i] * inverse_weight2[i] * J[c, i]
-                A[r, c] = s
-            trace += A[r, r]
-        mu2 = damping * trace / 3.0 + 1e-300
-        for r in range(3):
-            A[r, r] += mu2
-        _solve3(A, rhs, y)
+                    if active[i]:
+                        s += J[r, i] * (q[i] - q_ref[i])
+                    elif free[i]:
+                        s -= J[r, i] * (q_new[i] - q[i])  # held at a limit this step
+                rhs[r] = s
+            trace = 0.0
+            for r in range(3):
+                for c in range(3):
+                    s = 0.0
+                    for i in range(10):
+                        if active[i]:
+                            s += J[r, i] * inverse_weight2[i] * J[c, i]
+                    A[r, c] = s
+                trace += A[r, r]
+            mu2 = damping * trace / 3.0 + 1e-300
+            for r in range(3):
+                A[r, r] += mu2
+            _solve3(A, rhs, y)
+            passed = False
+            for i in range(10):
+                if active[i]:
+                    step = inverse_weight2[i] * (J[0, i] * y[0] + J[1, i] * y[1] + J[2, i] * y[2])
+                    q_new[i] = q_ref[i] + step
+                    if q_new[i] < lower[i] or q_new[i] > upper[i]:
+                        q_new[i] = min(max(q_new[i], lower[i]), upper[i])
+                        active[i] = False
+                        passed = True
+            if not passed:
+                break
         for i in range(10):
-            if free[i]:
-                step = inverse_weight2[i] * (J[0, i] * y[0] + J[1, i] * y[1] + J[2, i] * y[2])
-                q[i] = min(max(q_ref[i] + step, lower[i]), upper[i])
+            q[i] = q_new[i]
 
 
 @jit
@@ -436,7 +460,15 @@ def solve_kernel(
     centres = np.empty((12, 3))
     cos_sin = np.empty((10, 2))
     R = np.empty((3, 3))
-    scratch = (cos_sin, R, np.empty((ops.shape[0], 3)), np.empty((ops.shape[0], 3)), np.empty(3))
+    scratch = (
+        cos_sin,
+        R,
+        np.empty((ops.shape[0], 3)),
+        np.empty((ops.shape[0], 3)),
+        np.empty(3),
+        np.empty(10, dtype=np.bool_),
+        np.empty(10),
+    )
     outside = 0
     for n in range(targets.shape[0]):
         target = targets[n]

@@ -27,6 +27,7 @@ import numpy as np
 
 from emma import _ik_kernels, _kernels
 from emma._ik_kernels import (
+    ACTIVE_SET_TRIES,
     CHECK_LIMITS,
     CHECK_OK,
     CHECK_SELF,
@@ -326,14 +327,25 @@ def _refine_numpy(
     q = q_ref.copy()
     for _ in range(iterations):
         tcp, J = tcp_and_jacobian(model.arm, model.expand(q))
-        J = J * free
-        rhs = targets - tcp + np.einsum("nri,ni->nr", J, q - q_ref)
-        A = np.einsum("nri,i,nci->nrc", J, inverse_weight2, J)
-        mu2 = damping * np.trace(A, axis1=1, axis2=2) / 3.0 + 1e-300
-        A += mu2[:, None, None] * np.eye(3)
-        y = np.linalg.solve(A, rhs[..., None])[..., 0]
-        step = inverse_weight2 * np.einsum("nri,nr->ni", J, y)
-        q = np.where(free, np.clip(q_ref + step, lower, upper), q_ref)
+        error = targets - tcp
+        active = np.broadcast_to(free, q.shape).copy()
+        q_new = q.copy()
+        for _try in range(ACTIVE_SET_TRIES):
+            held = free & ~active  # joints held at a limit this step
+            rhs = error + np.einsum("nri,ni->nr", J * active[:, None, :], q - q_ref)
+            rhs -= np.einsum("nri,ni->nr", J * held[:, None, :], q_new - q)
+            Ja = J * active[:, None, :]
+            A = np.einsum("nri,i,nci->nrc", Ja, inverse_weight2, Ja)
+            mu2 = damping * np.trace(A, axis1=1, axis2=2) / 3.0 + 1e-300
+            A += mu2[:, None, None] * np.eye(3)
+            y = np.linalg.solve(A, rhs[..., None])[..., 0]
+            proposal = q_ref + inverse_weight2 * np.einsum("nri,nr->ni", Ja, y)
+            q_new = np.where(active, np.clip(proposal, lower, upper), q_new)
+            passed = active & ((proposal < lower) | (proposal > upper))
+            if not passed.any():
+                break
+            active &= ~passed
+        q = q_new
     return q
 
 

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from _ik_tables import holed_table
+from _ik_tables import holed_table, trained_table
 
 from emma import NonFiniteError, ShapeError, TableIK, default_model
 from emma.model import FIRST_JOINT_OF_INDEPENDENT
@@ -83,6 +83,21 @@ def test_a_start_off_the_table_answer_is_blended_out_with_the_tcp_on_the_path(
     np.testing.assert_allclose(MODEL.tcp(q), points, atol=0.001 * INCH)
     table_answer = ik.solve(points[-1]).q
     np.testing.assert_allclose(q[-1], table_answer, atol=1e-12)
+
+
+def test_a_start_outside_the_reached_cells_enters_them_in_joint_space(ik: TableIK) -> None:
+    # A legal configuration whose TCP is in the hole (from the table without the hole).
+    q0 = TableIK(MODEL, trained_table()).solve(at(27.0, 15.0)).q
+    assert not ik.contains(MODEL.tcp(q0))
+    target = at(32.0, 22.0, 20.0)
+    path = plan_path(ik, q0, target)
+    assert path.entry_ft > 0 and path.reaches_target
+    _, points, q = samples(path, 4001)
+    np.testing.assert_allclose(q[0], q0, atol=1e-12)
+    np.testing.assert_allclose(points[-1], target, atol=1e-9)
+    assert np.abs(np.diff(q, axis=0)).max() < 0.01  # no jump where the entry ends
+    after = np.linspace(path.entry_ft, path.length_ft, 500)
+    np.testing.assert_allclose(MODEL.tcp(path.q_at(after)), path.point_at(after), atol=0.001 * INCH)
 
 
 def test_the_mast_goes_round_instead_of_crossing_180_degrees(ik: TableIK) -> None:
