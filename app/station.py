@@ -113,12 +113,13 @@ class Station:
         self.closing.set()
         try:
             if self._started:
+                tick = self.controller.state.tick
                 try:
                     self.controller.set_mode("stopped")
                 except EmmaError:
                     # A browser still holds control: the e-stop is accepted from anyone.
                     self.controller.estop("station shutting down")
-                self.wait_until_at_rest(timeout_s=stop_timeout_s)
+                self.wait_until_at_rest(after_tick=tick, timeout_s=stop_timeout_s)
         finally:
             if self._started:
                 self.controller.stop()
@@ -220,14 +221,18 @@ class Station:
             state = self.controller.state
         return state
 
-    def wait_until_at_rest(self, *, timeout_s: float) -> bool:
-        """Poll until the arm is at rest or `timeout_s` passes; True when at rest."""
+    def wait_until_at_rest(self, *, after_tick: int, timeout_s: float) -> bool:
+        """Poll until a state published after tick `after_tick` shows the arm at rest (a
+        state from before a stop command may show a rest that is over), or `timeout_s`
+        passes; True when at rest."""
         deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if self.is_at_rest():
+        while True:
+            state = self.controller.state
+            if state.tick > after_tick and state.at_rest:
                 return True
+            if time.monotonic() >= deadline:
+                return False
             time.sleep(0.02)
-        return self.is_at_rest()
 
     # ------------------------------------------------------------------ commands (API units)
 
