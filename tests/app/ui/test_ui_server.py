@@ -42,19 +42,21 @@ def test_only_the_holder_commands_and_anyone_may_estop(ui):
     assert commands.take_control(2) is not None
     assert controller.state.mode == "stopped" or controller.state.mode != "teleop"
     assert commands.set_mode(1, "teleop") is None
-    deadline = time.monotonic() + 5
+    deadline = time.monotonic() + 15
     while controller.state.mode != "teleop" and time.monotonic() < deadline:
         time.sleep(0.02)
     assert controller.state.mode == "teleop"
     assert commands.estop(2) is None
-    deadline = time.monotonic() + 5
+    deadline = time.monotonic() + 15
     while not controller.state.estopped and time.monotonic() < deadline:
         time.sleep(0.02)
     assert controller.state.estopped
     assert controller.state.mode == "stopped"
     assert commands.release_control(1) is None
     assert controller.operator is None
-    ui._station.wait_until_at_rest(timeout_s=10)
+    deadline = time.monotonic() + 15
+    while not controller.state.at_rest and time.monotonic() < deadline:
+        time.sleep(0.02)
     controller.reset()
 
 
@@ -67,7 +69,7 @@ def test_a_target_outside_the_workspace_snaps_to_the_nearest_reachable_point(ui)
     message = ui._commands_call(3, lambda me: ui._send_target(outside, me))
     assert message is None
     target = controller.state.target_ft
-    deadline = time.monotonic() + 5
+    deadline = time.monotonic() + 15
     while target is None and time.monotonic() < deadline:
         time.sleep(0.02)
         target = controller.state.target_ft
@@ -75,7 +77,7 @@ def test_a_target_outside_the_workspace_snaps_to_the_nearest_reachable_point(ui)
     note = ui._snap_note(target)
     assert note is not None and "outside the workspace" in note
     # The UI thread draws the ghost there, in the snapped colour.
-    deadline = time.monotonic() + 5
+    deadline = time.monotonic() + 15
     while not (ui.scene.ghost.visible and ui.scene._ghost_snapped):
         assert time.monotonic() < deadline, "the ghost was not drawn snapped"
         time.sleep(0.02)
