@@ -44,10 +44,11 @@ from emma._ik_kernels import (
     STATUS_OUTSIDE,
     STATUS_PARTIAL,
 )
+from emma._kernels import ROT_Z, TRANS_Z
 from emma.clearance import clearance_from_points, self_pairs
 from emma.errors import ConfigurationError, ModelMismatchError, ShapeError
 from emma.kinematics import chain_ops, tcp_and_jacobian
-from emma.model import INDEPENDENT_OF_JOINT, N_JOINTS, N_POSITIONING, Model
+from emma.model import INDEPENDENT_OF_JOINT, N_JOINTS, N_LINKS, N_POINTS, N_POSITIONING, Model
 from emma.table import Table
 from emma.validate import as_array, as_points
 
@@ -376,14 +377,48 @@ def expand_q10(q10: np.ndarray) -> np.ndarray:
     return padded[..., _EXPAND]
 
 
+def _bend_bounds(model: Model) -> np.ndarray:
+    """Per chain point k, a bound (rad) on the angle between links k - 1 and k, from the
+    joint limits: the sum of the largest x and y rotations there (z turns no link axis)."""
+    ops = chain_ops(model.arm).table
+    bounds = np.full(N_POINTS, np.inf)
+    point, bend = 0, 0.0
+    for kind, joint, cos, sin, _ in ops:
+        if int(kind) == TRANS_Z:
+            point += 1
+            if point >= 2:
+                bounds[point - 1] = bend
+            bend = 0.0
+        elif int(kind) != ROT_Z:
+            j = int(joint)
+            if j >= 0:
+                bend += max(abs(float(model.lower[j])), abs(float(model.upper[j])))
+            else:
+                bend += abs(math.atan2(sin, cos))
+    return bounds
+
+
 def _pair_reach2(model: Model) -> np.ndarray:
     """Per checked link pair, the squared centre distance beyond which the two capsules
-    are clear whatever their directions (ft²), then the self clearance (ft): `(P + 1,)`."""
+    are clear whatever their directions (ft²), -1 for pairs that the joint limits keep
+    clear, then the self clearance (ft): `(P + 1,)`.
+
+    Links i and i + 2 are clear when both bends between them stay under 90 deg: along the
+    middle link, link i lies behind its start and link i + 2 beyond its end, so they are at
+    least the middle link's length apart. (The check tests the limits first.)
+    """
     pairs = self_pairs()
     arm = model.arm
-    reach = (0.5 * np.array(arm.link_lengths_ft) + np.array(arm.link_radii_ft))[pairs].sum(axis=1)
-    reach += arm.self_clearance_ft
-    return np.append(reach**2, arm.self_clearance_ft)
+    lengths, radii = np.array(arm.link_lengths_ft), np.array(arm.link_radii_ft)
+    reach = (0.5 * lengths + radii)[pairs].sum(axis=1) + arm.self_clearance_ft
+    reach2 = reach**2
+    bend = _bend_bounds(model)
+    i, j = pairs[:, 0], pairs[:, 1]
+    straight = (j == i + 2) & (bend[np.minimum(i + 1, N_POINTS - 1)] < math.pi / 2)
+    straight &= bend[np.minimum(i + 2, N_POINTS - 1)] < math.pi / 2
+    gap = lengths[np.minimum(i + 1, N_LINKS - 1)] - radii[i] - radii[j]
+    reach2[straight & (gap >= arm.self_clearance_ft)] = -1.0
+    return np.append(reach2, arm.self_clearance_ft)
 
 
 class _Raw(NamedTuple):
@@ -395,6 +430,14 @@ class _Raw(NamedTuple):
     error: np.ndarray  # (N,) ft, of q to the target
     status: np.ndarray  # (N,) STATUS_*
     reason: np.ndarray  # (N,) R_*
+
+    @classmethod
+    def allocate(cls, n: int, refine: bool) -> _Raw:
+        """Outputs for n targets; without refinement q and raw are one array (equal)."""
+        q = np.empty((n, N_JOINTS))
+        raw = np.empty((n, N_JOINTS)) if refine else q
+        int8 = np.int8
+        return cls(q, raw, np.empty((n, 3)), np.empty(n), np.empty(n, int8), np.empty(n, int8))
 
 
 class TableIK:
@@ -646,14 +689,7 @@ class TableIK:
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
             as_points(points)  # raises NonFiniteError with the usual message
         target = points.reshape(1, 3)
-        out = _Raw(
-            np.empty((1, N_JOINTS)),
-            np.empty((1, N_JOINTS)),
-            np.empty((1, 3)),
-            np.empty(1),
-            np.empty(1, dtype=np.int8),
-            np.empty(1, dtype=np.int8),
-        )
+        out = _Raw.allocate(1, refine)
         outside = _ik_kernels.solve_kernel(
             target,
             _NO_MAST,
@@ -692,14 +728,7 @@ class TableIK:
             out = self._run_numpy(p, mast, offset, refine)
             return out, int((out.status == STATUS_OUTSIDE).sum())
         n = len(p)
-        out = _Raw(
-            np.empty((n, N_JOINTS)),
-            np.empty((n, N_JOINTS)),
-            np.empty((n, 3)),
-            np.empty(n),
-            np.empty(n, dtype=np.int8),
-            np.empty(n, dtype=np.int8),
-        )
+        out = _Raw.allocate(n, refine)
         kernel = _ik_kernels.solve_kernel
         if n >= _PARALLEL_FROM:
             kernel = _ik_kernels.solve_kernel_parallel
