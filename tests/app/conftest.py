@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import socket
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -28,17 +27,6 @@ from emma.table import save_table
 from emma.trainer import TrainerSettings, train
 
 COARSE_SPACING_FT = 3.0
-# A small, fast job: 4 x 5 nodes, few co-evolution passes (about 2 s of training).
-SMALL_JOB: dict[str, Any] = {
-    "grid": {"kind": "plane", "x_range_ft": [15, 36], "z_range_ft": [1, 29], "spacing_ft": 7},
-    "settings": {"coevolution_passes": 10},
-}
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @pytest.fixture(scope="session")

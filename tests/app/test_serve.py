@@ -15,12 +15,12 @@ from typing import Any
 
 import httpx
 import pytest
+from _station_helpers import free_port
 
 from app.cli import main
 from app.jobs import JobStore
 from app.settings import Settings
 from app.station import Station
-from tests.app.conftest import free_port
 
 REPO = Path(__file__).resolve().parents[2]
 LONG_JOB = {"name": "long", "grid": {"kind": "plane", "spacing_ft": 3}}

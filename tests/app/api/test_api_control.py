@@ -7,22 +7,10 @@ from typing import Any
 
 import numpy as np
 import pytest
+from _station_helpers import assert_problem
 from fastapi.testclient import TestClient
 
 from app.station import Station
-
-PROBLEM = "application/problem+json"
-
-
-def assert_problem(response: Any, status: int, *words: str) -> dict[str, Any]:
-    assert response.status_code == status, response.text
-    assert response.headers["content-type"] == PROBLEM
-    body = response.json()
-    assert body["status"] == status
-    assert body["type"].startswith("urn:emma:problem:")
-    for word in words:
-        assert word in body["detail"], body["detail"]
-    return body
 
 
 def after_tick(client: TestClient, station: Station) -> dict[str, Any]:

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _station_helpers import assert_problem
 from fastapi.testclient import TestClient
 
 from app.station import Station
-from tests.app.api.test_api_control import assert_problem
 
 
 def test_ik_answers_reachable_points_within_the_tolerance(

@@ -7,15 +7,11 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 import pytest
+from _station_helpers import LONG_JOB, SMALL_JOB, assert_problem
 from fastapi.testclient import TestClient
 
 from app.settings import Settings
 from app.station import Station
-from tests.app.api.test_api_control import assert_problem
-from tests.app.conftest import SMALL_JOB
-
-# Big enough to still be running when a test cancels it (80 nodes, default settings).
-LONG_JOB: dict[str, Any] = {"grid": {"kind": "plane", "spacing_ft": 3}}
 
 
 def events(client: TestClient, url: str) -> Iterator[tuple[str, dict[str, Any]]]:

@@ -5,14 +5,13 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 
 import pytest
+from _station_helpers import SMALL_JOB, assert_problem
 from fastapi.testclient import TestClient
 
 from app.api.main import create_app
 from app.settings import Settings
 from app.station import Station
 from emma.clock import FakeClock
-from tests.app.api.test_api_control import assert_problem
-from tests.app.conftest import SMALL_JOB
 
 KEY = "s3cret-key"
 WRITES = [

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import pytest
+from _station_helpers import assert_problem
 from fastapi.testclient import TestClient
 
 from app.station import Station
-from tests.app.api.test_api_control import assert_problem
 
 
 def test_tables_lists_the_committed_tables(client: TestClient) -> None:
