@@ -371,6 +371,14 @@ _NO_OFFSET = np.empty((0, N_POSITIONING))
 _PARALLEL_FROM = 4 * CHUNK  # batches at least this large are spread over threads
 
 
+def _kernel_input(array: np.ndarray) -> np.ndarray:
+    """The array as the kernels are compiled for: C-contiguous and writable (numba types
+    read-only arrays apart, which would compile every kernel a second time)."""
+    if array.flags.c_contiguous and array.flags.writeable:
+        return array
+    return np.array(array)
+
+
 def expand_q10(q10: np.ndarray) -> np.ndarray:
     """10 positioning joints `(..., 10)` -> 20 joint angles `(..., 20)`, gripper closed."""
     padded = np.concatenate([q10, np.zeros((*q10.shape[:-1], 1))], axis=-1)
@@ -562,7 +570,7 @@ class TableIK:
     def contains_grid(self, coords: np.ndarray) -> np.ndarray:
         """Per grid coordinate `(..., ndim)` (ft): inside the reached cells (bool `(...)`)."""
         coords = as_array(coords, (self.ndim,), "coords")
-        flat = np.ascontiguousarray(coords.reshape(-1, self.ndim))
+        flat = _kernel_input(coords.reshape(-1, self.ndim))
         return (self._interpolate(flat)[1] != STATUS_OUTSIDE).reshape(coords.shape[:-1])
 
     def contains(self, points: np.ndarray) -> np.ndarray:
@@ -572,7 +580,7 @@ class TableIK:
     def nearest_grid(self, coords: np.ndarray) -> np.ndarray:
         """Nearest reachable grid coordinates `(..., ndim)` (the point itself when inside)."""
         coords = as_array(coords, (self.ndim,), "coords")
-        flat = np.ascontiguousarray(coords.reshape(-1, self.ndim))
+        flat = _kernel_input(coords.reshape(-1, self.ndim))
         out = flat.copy()
         outside = self._interpolate(flat)[1] == STATUS_OUTSIDE
         if outside.any():
@@ -626,22 +634,20 @@ class TableIK:
                 return single
         p = as_points(points)
         batch = p.shape[:-1]
-        flat = p.reshape(-1, 3)
-        if not flat.flags.c_contiguous:
-            flat = np.ascontiguousarray(flat)
+        flat = _kernel_input(p.reshape(-1, 3))
         n = flat.shape[0]
         mast_flat = _NO_MAST
         if mast is not None:
             values = as_array(np.asarray(mast, dtype=np.float64)[..., None], (1,), "mast")
             if values.shape[:-1] != batch:
                 raise ShapeError(f"mast must have shape {batch}; got {values.shape[:-1]}")
-            mast_flat = np.ascontiguousarray(values.reshape(n))
+            mast_flat = _kernel_input(values.reshape(n))
         offset = _NO_OFFSET
         if offset_q10 is not None:
             values = as_array(offset_q10, (N_POSITIONING,), "offset_q10")
             if values.shape[:-1] != batch:
                 raise ShapeError(f"offset_q10 must have shape {(*batch, 10)}; got {values.shape}")
-            offset = np.ascontiguousarray(values.reshape(n, N_POSITIONING))
+            offset = _kernel_input(values.reshape(n, N_POSITIONING))
         raw, n_outside = self._run(flat, mast_flat, offset, refine)
         nearest = flat
         if n_outside:
@@ -683,6 +689,7 @@ class TableIK:
             and type(points) is np.ndarray
             and points.shape == (3,)
             and points.dtype == np.float64
+            and points.flags.writeable
         ):
             return None
         x, y, z = points.tolist()
