@@ -1,0 +1,511 @@
+"""Table IK against generic numerical IK, all in this process on the same targets.
+
+Prints one JSON object. Peers:
+
+- `table_raw`, `table_refined`: `emma.TableIK` without and with refinement;
+- `scipy_fixed_seed`: scipy least squares (trust region, bounds = joint limits, analytic
+  Jacobian of the coupled model) over the 10 positioning joints, always from one seed;
+- `scipy_warm`: the same, started from the previous solution along paths and loops;
+- `ikpy`: ikpy on the URDF of `emma.urdf`. ikpy knows no mimic joints, so it gets the free
+  chain (the 18 joints between the base and the TCP; the jaws are off that chain) and may
+  break the stage coupling: the JSON says how often it does.
+
+Figures: single-query latency (p50, p99 of single calls, repeated; machine noise shows as
+the spread between repeats), batch throughput, TCP error at the nodes, at the centres of
+full cells and at random targets in reached cells (median, p99, max in inches, share
+within 1 inch), the largest joint step per 0.1-inch TCP step along random straight paths,
+the joint drift after closed loops, and the share of answers that break the coupling, the
+limits or the clearances. Ratios compare peers measured here, in this run.
+
+    python bench/ik.py [--table tables/default.npz] [--targets 10000] [--paths 100]
+
+Without --table it uses tables/default.npz, or trains a table on the default grid when
+there is none (and says so).
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import math
+import os
+import statistics
+import sys
+import tempfile
+import time
+import warnings
+import xml.etree.ElementTree as ET
+from collections.abc import Callable
+from contextlib import redirect_stderr
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from emma import TableIK, default_model, load_table
+from emma.kinematics import tcp_and_jacobian
+from emma.model import FIRST_JOINT_OF_INDEPENDENT, INDEPENDENT_OF_JOINT, JOINT_NAMES, Model
+from emma.table import Table
+
+INCH = 1.0 / 12.0
+STEP_FT = 0.1 * INCH
+DEFAULT_TABLE = Path(__file__).resolve().parents[1] / "tables" / "default.npz"
+POSITIONING = list(FIRST_JOINT_OF_INDEPENDENT[:10])
+GOALS = {
+    "raw_p99_us": 50.0,
+    "refined_p99_us": 300.0,
+    "raw_batch_per_s": 1_000_000,
+    "refined_error_in": 0.001,
+    "refined_error_share": 0.999,
+}
+
+
+# ------------------------------------------------------------------ peers
+
+
+class ScipyIK:
+    """scipy least squares over the 10 positioning joints of the coupled model."""
+
+    def __init__(self, model: Model, seed_q10: np.ndarray) -> None:
+        self.model = model
+        self.seed_q10 = seed_q10
+        self.lower = model.independent_lower[:10]
+        self.upper = model.independent_upper[:10]
+
+    def solve(self, target: np.ndarray, start_q: np.ndarray | None = None) -> np.ndarray:
+        """q20 (rad) for a world target (3,) ft, from `start_q` (20,) or the fixed seed."""
+        model = self.model
+
+        def residual(q10: np.ndarray) -> np.ndarray:
+            return model.tcp(model.expand(q10)) - target
+
+        def jacobian(q10: np.ndarray) -> np.ndarray:
+            return tcp_and_jacobian(model.arm, model.expand(q10))[1]
+
+        start = self.seed_q10 if start_q is None else start_q[POSITIONING]
+        start = np.clip(start, self.lower, self.upper)
+        fit = least_squares(
+            residual,
+            start,
+            jac=jacobian,
+            bounds=(self.lower, self.upper),
+        )
+        return model.expand(fit.x)
+
+
+class IkpyIK:
+    """ikpy on the exported URDF (feet), free chain of the 18 joints up to the TCP."""
+
+    def __init__(self, model: Model, seed_q: np.ndarray) -> None:
+        import ikpy.chain
+
+        from emma.model import CHAIN_POINT_NAMES
+        from emma.urdf import write_urdf
+
+        self.model = model
+        folder = tempfile.mkdtemp(prefix="emma-bench-")
+        path = write_urdf(model, os.path.join(folder, "emma.urdf"), units="ft")
+        root = ET.parse(path).getroot()
+        parent_of = {
+            j.find("child").get("link"): (j.get("name"), j.find("parent").get("link"))  # type: ignore[union-attr]
+            for j in root.findall("joint")
+        }
+        elements: list[str] = []
+        link = CHAIN_POINT_NAMES[-1]
+        while link in parent_of:
+            joint, parent = parent_of[link]
+            elements += [link, joint]
+            link = parent
+        elements = [link, *elements[::-1]]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            probe = ikpy.chain.Chain.from_urdf_file(str(path), base_elements=elements)
+            active = [lk.joint_type != "fixed" for lk in probe.links]
+            self.chain = ikpy.chain.Chain.from_urdf_file(
+                str(path), base_elements=elements, active_links_mask=active
+            )
+        self.index = [
+            JOINT_NAMES.index(lk.name) if lk.name in JOINT_NAMES else -1 for lk in self.chain.links
+        ]
+        self.n_free = sum(active)
+        self.seed = self.to_chain(seed_q)
+
+    def to_chain(self, q: np.ndarray) -> np.ndarray:
+        return np.array([q[i] if i >= 0 else 0.0 for i in self.index])
+
+    def solve(self, target: np.ndarray, start_q: np.ndarray | None = None) -> np.ndarray:
+        """q20 (rad; jaws 0) for a world target (3,) ft, from `start_q` or the seed."""
+        start = self.seed if start_q is None else self.to_chain(start_q)
+        with warnings.catch_warnings(), redirect_stderr(io.StringIO()):
+            warnings.simplefilter("ignore")
+            angles = self.chain.inverse_kinematics(target, initial_position=start)
+        q = np.zeros(20)
+        for value, i in zip(angles, self.index, strict=True):
+            if i >= 0:
+                q[i] = value
+        return q
+
+
+# ------------------------------------------------------------------ targets
+
+
+def cylindrical(r: np.ndarray, z: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    return np.stack(np.broadcast_arrays(r * np.cos(phi), r * np.sin(phi), z), axis=-1)
+
+
+def random_targets(ik: TableIK, n: int, rng: np.random.Generator) -> np.ndarray:
+    """n random world targets in the reached cells (uniform in r, z and azimuth)."""
+    axes = ik.table.grid.axes
+    found: list[np.ndarray] = []
+    while sum(len(f) for f in found) < n:
+        r = rng.uniform(axes[0][0], axes[0][-1], 4 * n)
+        z = rng.uniform(axes[-1][0], axes[-1][-1], 4 * n)
+        p = cylindrical(r, z, rng.uniform(-math.pi, math.pi, 4 * n))
+        found.append(p[ik.contains(p)])
+    return np.concatenate(found)[:n]
+
+
+def cell_centres(table: Table) -> np.ndarray:
+    """Centres of the cells whose 4 corners are reached (plane table, azimuth 0)."""
+    reached = table.reached
+    full = reached[:-1, :-1] & reached[1:, :-1] & reached[:-1, 1:] & reached[1:, 1:]
+    x, z = table.grid.axes
+    cx, cz = 0.5 * (x[:-1] + x[1:]), 0.5 * (z[:-1] + z[1:])
+    X, Z = np.meshgrid(cx, cz, indexing="ij")
+    return np.stack([X[full], np.zeros(int(full.sum())), Z[full]], axis=-1)
+
+
+def random_paths(
+    ik: TableIK, n: int, length_ft: float, rng: np.random.Generator
+) -> list[np.ndarray]:
+    """n straight paths (r, z, phi linear) of `length_ft`, sampled every 0.1 inch, inside."""
+    paths: list[np.ndarray] = []
+    steps = round(length_ft / STEP_FT)
+    while len(paths) < n:
+        start = random_targets(ik, 1, rng)[0]
+        r0, z0, phi0 = math.hypot(start[0], start[1]), start[2], math.atan2(start[1], start[0])
+        direction = rng.normal(size=3)
+        direction[2] /= r0  # phi in radians: r dphi is feet
+        direction /= math.sqrt(direction[0] ** 2 + direction[1] ** 2 + (r0 * direction[2]) ** 2)
+        t = np.linspace(0.0, length_ft, steps + 1)[:, None]
+        rzphi = np.array([r0, z0, phi0]) + t * direction
+        points = cylindrical(rzphi[:, 0], rzphi[:, 1], rzphi[:, 2])
+        if np.abs(rzphi[:, 2]).max() < math.pi and ik.contains(points).all():
+            paths.append(points)
+    return paths
+
+
+def closed_loop(ik: TableIK, radius_ft: float) -> np.ndarray:
+    """A circle in the (r, z) plane round the middle of the reached region, 0.1-inch steps,
+    whose last point is exactly its first."""
+    nodes = ik.table.nodes[ik.table.reached]
+    centre = nodes[np.argmin(np.linalg.norm(nodes - nodes.mean(axis=0), axis=1))]
+    steps = round(2 * math.pi * radius_ft / STEP_FT)
+    angle = np.linspace(0.0, 2 * math.pi, steps + 1)
+    loop = cylindrical(
+        centre[0] + radius_ft * np.cos(angle), centre[2] + radius_ft * np.sin(angle), 0.2
+    )
+    loop[-1] = loop[0]
+    assert ik.contains(loop).all(), "the loop must lie in the reached cells"
+    return loop
+
+
+# ------------------------------------------------------------------ measures
+
+
+SEAM_DEG = 20.0
+
+
+def corner_spread_deg(ik: TableIK, points: np.ndarray) -> np.ndarray:
+    """Per target: the largest difference (deg) of one joint between the reached corners
+    of its cell (plane tables; 0 for volume tables)."""
+    table = ik.table
+    if table.grid.kind != "plane":
+        return np.zeros(len(points))
+    x, z = table.grid.axes
+    coords = ik.grid_coordinates(points)
+    i = np.clip(np.searchsorted(x, coords[:, 0], side="right") - 1, 0, len(x) - 2)
+    j = np.clip(np.searchsorted(z, coords[:, 1], side="right") - 1, 0, len(z) - 2)
+    corners = [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)]
+    q = np.stack([table.q10[a, b, 1:] for a, b in corners], axis=1)  # (N, 4, 9)
+    reached = np.stack([table.reached[a, b] for a, b in corners], axis=1)
+    high = np.where(reached[..., None], q, -np.inf).max(axis=1)
+    low = np.where(reached[..., None], q, np.inf).min(axis=1)
+    return np.degrees((high - low).max(axis=1))
+
+
+def error_summary(model: Model, q: np.ndarray, targets: np.ndarray) -> dict[str, Any]:
+    error_in = np.linalg.norm(model.tcp(q) - targets, axis=-1) / INCH
+    return {
+        "n": len(error_in),
+        "median_in": float(np.median(error_in)),
+        "p99_in": float(np.percentile(error_in, 99)),
+        "max_in": float(error_in.max()),
+        "within_1in_share": float(np.mean(error_in <= 1.0)),
+        "within_0.001in_share": float(np.mean(error_in <= 0.001)),
+    }
+
+
+def breaks(model: Model, q: np.ndarray) -> dict[str, float]:
+    """Shares of configurations that break the coupling, the limits or the clearances."""
+    coupled = q[:, POSITIONING][:, list(INDEPENDENT_OF_JOINT[:18])]
+    coupling = np.abs(q[:, :18] - coupled).max(axis=1) > 1e-9
+    limits = ~model.within_limits(q)
+    legal = model.is_legal(q)
+    return {
+        "coupling_broken_share": float(coupling.mean()),
+        "limits_broken_share": float(limits.mean()),
+        "not_legal_share": float((~legal).mean()),
+    }
+
+
+def latency_us(
+    solve: Callable[[np.ndarray], Any], targets: np.ndarray, repeats: int
+) -> dict[str, Any]:
+    """p50 and p99 of single calls (us): per repeat over all targets; median of repeats."""
+    p50, p99 = [], []
+    for _ in range(repeats):
+        times = np.empty(len(targets))
+        for k, target in enumerate(targets):
+            start = time.perf_counter()
+            solve(target)
+            times[k] = time.perf_counter() - start
+        p50.append(float(np.percentile(times, 50)) * 1e6)
+        p99.append(float(np.percentile(times, 99)) * 1e6)
+    return {
+        "p50": statistics.median(p50),
+        "p99": statistics.median(p99),
+        "p99_min": min(p99),
+        "p99_max": max(p99),
+        "n": len(targets),
+        "repeats": repeats,
+    }
+
+
+def throughput(
+    solve: Callable[[np.ndarray], Any], targets: np.ndarray, repeats: int
+) -> dict[str, float]:
+    wall, cpu = [], []
+    for _ in range(repeats):
+        start, start_cpu = time.perf_counter(), time.process_time()
+        solve(targets)
+        wall.append(len(targets) / (time.perf_counter() - start))
+        cpu.append(len(targets) / max(time.process_time() - start_cpu, 1e-9))
+    return {
+        "median_per_s": statistics.median(wall),
+        "max_per_s": max(wall),
+        "cpu_median_per_s": statistics.median(cpu),
+    }
+
+
+def path_steps_deg(solutions: list[np.ndarray]) -> dict[str, float]:
+    """Largest joint step (deg) per 0.1-inch TCP step: per path, then over the paths."""
+    largest = np.array([np.degrees(np.abs(np.diff(q, axis=0)).max()) for q in solutions])
+    return {
+        "n_paths": len(largest),
+        "median_deg": float(np.median(largest)),
+        "p90_deg": float(np.percentile(largest, 90)),
+        "max_deg": float(largest.max()),
+    }
+
+
+def along(
+    solve: Callable[[np.ndarray, np.ndarray | None], np.ndarray], points: np.ndarray, warm: bool
+) -> np.ndarray:
+    """Solve every point of a path in order; warm: start each from the previous answer."""
+    out = np.empty((len(points), 20))
+    previous: np.ndarray | None = None
+    for k, point in enumerate(points):
+        out[k] = solve(point, previous if warm else None)
+        previous = out[k]
+    return out
+
+
+# ------------------------------------------------------------------ the run
+
+
+def load(path: Path | None, model: Model) -> tuple[Table, str]:
+    if path is not None:
+        return load_table(path, model), str(path)
+    if DEFAULT_TABLE.exists():
+        return load_table(DEFAULT_TABLE, model), "tables/default.npz"
+    from emma.grid import default_plane_grid
+    from emma.trainer import train
+
+    return train(model, default_plane_grid(), seed=0), "trained in this run (no tables/default.npz)"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--table", type=Path, default=None)
+    parser.add_argument(
+        "--targets", type=int, default=10_000, help="random targets for the table IK"
+    )
+    parser.add_argument("--peer-targets", type=int, default=100, help="random targets for scipy")
+    parser.add_argument("--ikpy-targets", type=int, default=20, help="random targets for ikpy")
+    parser.add_argument("--paths", type=int, default=100)
+    parser.add_argument("--path-ft", type=float, default=0.25, help="length of each random path")
+    parser.add_argument("--loops", type=int, default=10)
+    parser.add_argument("--loop-radius-ft", type=float, default=0.15)
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    started = time.perf_counter()
+    model = default_model()
+    table, table_source = load(args.table, model)
+    ik = TableIK(model, table)
+    rng = np.random.default_rng(args.seed)
+    targets = random_targets(ik, args.targets, rng)
+    nodes = table.nodes[table.reached]
+    centres = cell_centres(table) if table.grid.kind == "plane" else np.empty((0, 3))
+    paths = random_paths(ik, args.paths, args.path_ft, rng)
+    loop = closed_loop(ik, args.loop_radius_ft)
+    loops = np.concatenate([loop[:-1]] * args.loops + [loop[-1:]])
+
+    # The fixed seed of the generic peers: the table's configuration nearest the middle.
+    middle = np.argmin(np.linalg.norm(nodes - nodes.mean(axis=0), axis=1))
+    seed_q = table.q[table.reached][middle]
+    scipy_ik = ScipyIK(model, seed_q[POSITIONING])
+    ikpy_ik = IkpyIK(model, seed_q)
+
+    raw = lambda p: ik.solve(p, refine=False)  # noqa: E731
+    refined = lambda p: ik.solve(p)  # noqa: E731
+    refined(targets[:20000])  # compile and warm up outside the timing
+    raw(targets[:20000])
+    results: dict[str, Any] = {}
+
+    # Latency: single calls on the same targets (the table's on many, the peers' on fewer).
+    single = targets[: min(2000, len(targets))]
+    few, fewer = targets[: args.peer_targets], targets[: args.ikpy_targets]
+    latency = {
+        "table_raw": latency_us(raw, single, args.repeats),
+        "table_refined": latency_us(refined, single, args.repeats),
+        "scipy_fixed_seed": latency_us(scipy_ik.solve, few[:30], 1),
+        "ikpy": latency_us(ikpy_ik.solve, fewer[:8], 1),
+    }
+    batch = np.concatenate([targets] * max(1, 200_000 // len(targets)))
+    results["latency_us"] = latency
+    results["batch_throughput"] = {
+        "n": len(batch),
+        "table_raw": throughput(raw, batch, args.repeats),
+        "table_refined": throughput(refined, batch, args.repeats),
+        "scipy_fixed_seed_per_s": 1e6 / latency["scipy_fixed_seed"]["p50"],
+        "ikpy_per_s": 1e6 / latency["ikpy"]["p50"],
+    }
+
+    # Accuracy: nodes, cell centres, random targets.
+    q_scipy = np.array([scipy_ik.solve(p) for p in few])
+    q_ikpy = np.array([ikpy_ik.solve(p) for p in fewer])
+    accuracy: dict[str, Any] = {}
+    for name, points in (("nodes", nodes), ("cell_centres", centres), ("random", targets)):
+        if not len(points):
+            continue
+        accuracy[name] = {
+            "table_raw": error_summary(model, raw(points).q, points),
+            "table_refined": error_summary(model, refined(points).q, points),
+        }
+    # Cells across a seam of the table (corners more than 20 deg apart in some joint): no
+    # interpolation between two IK branches is near the target; the others separately.
+    seam = corner_spread_deg(ik, targets) > SEAM_DEG
+    accuracy["random"]["seam_share"] = float(seam.mean())
+    accuracy["random"]["table_refined_off_seams"] = error_summary(
+        model, refined(targets[~seam]).q, targets[~seam]
+    )
+    accuracy["random"]["scipy_fixed_seed"] = error_summary(model, q_scipy, few)
+    accuracy["random"]["ikpy"] = error_summary(model, q_ikpy, fewer)
+    results["tcp_error"] = accuracy
+    results["breaks"] = {
+        "table_raw": breaks(model, raw(targets).q),
+        "table_refined": breaks(model, refined(targets).q),
+        "scipy_fixed_seed": breaks(model, q_scipy),
+        "ikpy": breaks(model, q_ikpy),
+        "ikpy_free_joints": ikpy_ik.n_free,
+    }
+
+    # Continuity: the largest joint step per 0.1-inch TCP step along the random paths.
+    q_paths_refined = [refined(p).q for p in paths]
+    q_paths_warm = [along(scipy_ik.solve, p, True) for p in paths]
+    steps = {
+        "step_in": 0.1,
+        "path_ft": args.path_ft,
+        "table_raw": path_steps_deg([raw(p).q for p in paths]),
+        "table_refined": path_steps_deg(q_paths_refined),
+        "scipy_warm": path_steps_deg(q_paths_warm),
+        "scipy_fixed_seed": path_steps_deg([along(scipy_ik.solve, p, False) for p in paths[:10]]),
+        "ikpy_warm": path_steps_deg([along(ikpy_ik.solve, p[::6], True) for p in paths[:3]]),
+    }
+    steps["scipy_fixed_seed"]["note"] = "first 10 paths"
+    steps["ikpy_warm"]["note"] = "0.6-inch steps (every 6th point) on 3 paths: ikpy is slow"
+    results["joint_step_per_tcp_step"] = steps
+    largest = lambda qs: np.array([np.abs(np.diff(q, axis=0)).max() for q in qs])  # noqa: E731
+    smaller_on = float(np.mean(largest(q_paths_refined) < largest(q_paths_warm)))
+
+    # Drift: the same closed loop run `loops` times; the change of the configuration.
+    loop_table = refined(loops).q
+    loop_scipy = along(scipy_ik.solve, loops, True)
+    per_loop = len(loop) - 1
+    results["drift_after_loops"] = {
+        "loops": args.loops,
+        "steps_per_loop": per_loop,
+        "loop_radius_ft": args.loop_radius_ft,
+        "table_refined_deg": float(np.degrees(np.abs(loop_table[-1] - loop_table[0]).max())),
+        "table_raw_deg": float(np.degrees(np.abs(raw(loops).q[-1] - raw(loops).q[0]).max())),
+        "scipy_warm_deg": float(np.degrees(np.abs(loop_scipy[-1] - loop_scipy[0]).max())),
+        "scipy_warm_after_each_loop_deg": [
+            float(np.degrees(np.abs(loop_scipy[k * per_loop] - loop_scipy[0]).max()))
+            for k in range(1, args.loops + 1)
+        ],
+    }
+
+    table_step = steps["table_refined"]["max_deg"]
+    results["ratios"] = {
+        "scipy_latency_over_refined_p50": latency["scipy_fixed_seed"]["p50"]
+        / latency["table_refined"]["p50"],
+        "ikpy_latency_over_refined_p50": latency["ikpy"]["p50"] / latency["table_refined"]["p50"],
+        "scipy_warm_step_over_refined_max": steps["scipy_warm"]["max_deg"] / table_step,
+        "refined_step_smaller_on_share_of_paths": smaller_on,
+    }
+    random_refined = accuracy["random"]["table_refined"]
+    results["goals"] = {
+        "raw_p99_under_50_us": latency["table_raw"]["p99"] < GOALS["raw_p99_us"],
+        "refined_p99_under_300_us": latency["table_refined"]["p99"] < GOALS["refined_p99_us"],
+        "raw_batch_at_least_1e6_per_s": results["batch_throughput"]["table_raw"]["median_per_s"]
+        >= GOALS["raw_batch_per_s"],
+        "refined_error_under_0.001in_for_99.9pct": random_refined["within_0.001in_share"]
+        >= GOALS["refined_error_share"],
+        "drift_exactly_zero": results["drift_after_loops"]["table_refined_deg"] == 0.0,
+        "every_step_smaller_than_warm_peer": smaller_on == 1.0
+        and steps["table_refined"]["max_deg"] < steps["scipy_warm"]["max_deg"],
+    }
+    results["setup"] = {
+        "table": table_source,
+        "grid": table.grid.describe(),
+        "n_reached": int(table.reached.sum()),
+        "numba": ik.uses_kernels,
+        "load_average": list(os.getloadavg()),
+        "cpu_count": os.cpu_count(),
+        "seconds": time.perf_counter() - started,
+        "command": "python bench/ik.py " + " ".join(sys.argv[1:] if argv is None else argv),
+    }
+    print(json.dumps(_rounded(results), indent=2))
+    return 0
+
+
+def _rounded(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_rounded(v) for v in value]
+    if isinstance(value, float | np.floating):
+        return float(f"{float(value):.4g}")
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+if __name__ == "__main__":
+    sys.exit(main())
