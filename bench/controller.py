@@ -3,15 +3,17 @@
 Prints one JSON object:
 
 - `tick_ms`: computing time of one tick (`Controller.step`: request, limiter, plant, state)
-  in robotic mode while the target moves every tick (a 3 ft circle, re-planned on every
-  update), p50 and p99 per repeat and their medians across repeats (the machine may be
-  shared: the median of the repeats is the figure); `replan_ms` the same for `set_target`
-  (the re-plan runs in the caller's thread); `static_tick_ms` while following one path,
-  `teleop_tick_ms` while slewing in teleop. Goal: p99 under 2 ms at 50 Hz (90 % of the
-  period free).
-- `targets`: 20 random reachable targets one after the other from rest: time to arrive
-  (simulated seconds) and TCP path length (ft) each, their totals, planned path lengths,
-  the largest distance of the TCP from the planned path and the final error (inches).
+  in robotic mode while the target moves every tick (a vertical 3 ft circle, one turn per
+  10 s, re-planned on every update): p50 and p99 per repeat and their medians across
+  repeats (the machine may be shared: the median of the repeats is the figure);
+  `replan_ms` the same for `set_target` (the re-plan runs in the caller's thread);
+  `static_tick_ms` while following one path, `teleop_tick_ms` while slewing in teleop.
+  Goal: p99 under 2 ms at 50 Hz (90 % of the period free).
+- `targets`: 20 random reachable targets (any azimuth) one after the other from rest: time
+  to arrive (simulated seconds) and TCP path length (ft) each, their totals, planned path
+  lengths, the largest distance of the TCP from the planned path and the final error
+  (inches); `refused` counts targets the controller refused because the path passes
+  where the table IK is off by more than its tolerance (drawn again).
 - `limits`: the largest |velocity| and |acceleration| of any joint over every tick as a
   fraction of its limit (commanded and measured), the largest TCP speed (ft/s).
 
@@ -95,15 +97,18 @@ def moving_target(ik: TableIK, model: Model, ticks: int) -> tuple[list[float], l
     how many of the updates the controller refused."""
     c = Controller(model, ik, clock=FakeClock())
     c.set_mode("robotic")
-    centre = np.array([27.0, 0.0, 12.0])
-    first = centre + np.array([3.0, 0.0, 0.0])
+    # A vertical circle at azimuth 30 deg, clear of the floor and the walls.
+    radial = np.array([math.cos(math.radians(30.0)), math.sin(math.radians(30.0)), 0.0])
+    up = np.array([0.0, 0.0, 1.0])
+    centre = 27.0 * radial + 18.0 * up
+    first = centre + 3.0 * radial
     c.set_target(first)
     while c.state.path_ft is not None or c.state.tick == 0 or c.state.dq_commanded.any():
         c.run_ticks(1)  # get onto the circle first
     ticks_s, replans_s, refused = [], [], 0
     for i in range(ticks):
         angle = 2.0 * math.pi * i / 500.0  # one turn per 10 s: the TCP keeps up
-        target = centre + 3.0 * np.array([math.cos(angle), 0.0, math.sin(angle)])
+        target = centre + 3.0 * (math.cos(angle) * radial + math.sin(angle) * up)
         started = time.perf_counter()
         try:
             c.set_target(target)

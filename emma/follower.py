@@ -300,34 +300,18 @@ class PathFollower:
         notes: tuple[str, ...] = ()
         if profile < min(cap, end) and desired == profile:
             notes = ("path slowed by joint velocity and acceleration limits",)
-        # Mostly at or below the wish, a few above it: where the path bends, a joint may
-        # not be able to slow down as fast as the wish asks, only to go on.
+        # The wish first, alone: most ticks it passes. Else candidates mostly below it and
+        # a few above: where the path bends, a joint may not slow down as fast as the wish
+        # asks, only go on.
         below = np.linspace(desired, min(desired, lowest), _CANDIDATES - 3)
         above = np.linspace(desired, max(desired, min(highest, cap)), 4)[1:]
-        speeds = np.concatenate([below, above])
-        s_next = np.minimum(s + speeds * dt, L)
-
-        # Extend the look-ahead in the same IK query.
-        last = float(self._s[-1])
-        reach = min(L, s + self._look_ft)
-        new = np.arange(last + self._spacing, reach + self._spacing, self._spacing)
-        new = np.unique(np.minimum(new[:_MAX_NEW_SAMPLES], L))
-        new = new[new > last]
-        q_all = np.asarray(self.path.q_at(np.concatenate([s_next, new])))
-        self._add(new, q_all[len(s_next) :])
-
-        V = np.empty((len(speeds), N_INDEPENDENT))
-        V[:, :N_POSITIONING] = (q_all[: len(s_next), _POSITIONING] - q11[:N_POSITIONING]) / dt
-        gripper = float(dq11[-1])
-        step = float(limiter.acceleration_limits[-1]) * dt
-        V[:, -1] = math.copysign(max(abs(gripper) - step, 0.0), gripper)
-        codes = limiter.check(q11, dq11, V, margins_now)
-        # The TCP is the path's only where the IK is exact: hold its speed as well.
-        tcp = limiter.model.tcp(np.concatenate([q11[None], q11 + V * dt])[:, _EXPAND])
-        tcp_speed = np.linalg.norm(tcp[1:] - tcp[0], axis=-1) / dt
-        codes = np.where((codes == 0) & (tcp_speed > cap * (1 + 1e-9)), len(CHECK_WORDS), codes)
+        for speeds in (below[:1], np.concatenate([below, above])):
+            s_next = np.minimum(s + speeds * dt, L)
+            V, codes = self._candidates(s_next, q11, dq11, cap, margins_now)
+            if codes[0] == 0:
+                break
         ok = codes == 0
-        n_below = len(below)
+        n_below = min(len(below), len(speeds))
         if ok[:n_below].any():
             i = int(np.argmax(ok[:n_below]))
             if i > 0:
@@ -342,6 +326,39 @@ class PathFollower:
             s_next[i] = L  # arrival, not a rounding error short of it
         self._pending = (float(s_next[i]), bool(ok.any()), np.array(q11, dtype=float))
         return V[i], notes
+
+    def _candidates(
+        self,
+        s_next: np.ndarray,
+        q11: np.ndarray,
+        dq11: np.ndarray,
+        cap: float,
+        margins_now: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Joint velocities `(K, 11)` that land on the path at `s_next` `(K,)` next tick and
+        the limiter's codes for them (`len(CHECK_WORDS)`: over the TCP speed `cap`). The
+        look-ahead samples ride along in the same IK query."""
+        limiter = self.limiter
+        dt = limiter.dt
+        L = self.length_ft
+        last = float(self._s[-1])
+        reach = min(L, self.progress_ft + self._look_ft)
+        new = np.arange(last + self._spacing, reach + self._spacing, self._spacing)
+        new = np.unique(np.minimum(new[:_MAX_NEW_SAMPLES], L))
+        new = new[new > last]
+        q_all = np.asarray(self.path.q_at(np.concatenate([s_next, new])))
+        self._add(new, q_all[len(s_next) :])
+        V = np.empty((len(s_next), N_INDEPENDENT))
+        V[:, :N_POSITIONING] = (q_all[: len(s_next), _POSITIONING] - q11[:N_POSITIONING]) / dt
+        gripper = float(dq11[-1])
+        step = float(limiter.acceleration_limits[-1]) * dt
+        V[:, -1] = math.copysign(max(abs(gripper) - step, 0.0), gripper)
+        codes = limiter.check(q11, dq11, V, margins_now)
+        # The TCP is the path's only where the IK is exact: hold its speed as well.
+        tcp = limiter.model.tcp(np.concatenate([q11[None], q11 + V * dt])[:, _EXPAND])
+        tcp_speed = np.linalg.norm(tcp[1:] - tcp[0], axis=-1) / dt
+        too_fast = (codes == 0) & (tcp_speed > cap * (1 + 1e-9))
+        return V, np.where(too_fast, len(CHECK_WORDS), codes)
 
     def advance(self, q11: np.ndarray) -> None:
         """Commit the progress of the tick whose request the limiter has applied.
