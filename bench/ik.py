@@ -108,8 +108,11 @@ class IkpyIK:
         folder = tempfile.mkdtemp(prefix="emma-bench-")
         path = write_urdf(model, os.path.join(folder, "emma.urdf"), units="ft")
         root = ET.parse(path).getroot()
-        parent_of = {
-            j.find("child").get("link"): (j.get("name"), j.find("parent").get("link"))  # type: ignore[union-attr]
+        parent_of: dict[str, tuple[str, str]] = {
+            str(j.find("child").get("link")): (  # type: ignore[union-attr]
+                str(j.get("name")),
+                str(j.find("parent").get("link")),  # type: ignore[union-attr]
+            )
             for j in root.findall("joint")
         }
         elements: list[str] = []
@@ -151,7 +154,7 @@ class IkpyIK:
 # ------------------------------------------------------------------ targets
 
 
-def cylindrical(r: np.ndarray, z: np.ndarray, phi: np.ndarray) -> np.ndarray:
+def cylindrical(r: np.ndarray, z: np.ndarray, phi: np.ndarray | float) -> np.ndarray:
     return np.stack(np.broadcast_arrays(r * np.cos(phi), r * np.sin(phi), z), axis=-1)
 
 
