@@ -11,6 +11,8 @@ import threading
 import time
 from typing import Protocol
 
+from emma.errors import ConfigurationError
+
 
 class Clock(Protocol):
     """A source of monotonic time in seconds, and a way to wait for a moment of it."""
@@ -53,7 +55,7 @@ class FakeClock:
     def advance(self, dt: float) -> float:
         """Move time forward by `dt` seconds (>= 0); returns the new time."""
         if not dt >= 0:
-            raise ValueError(f"a clock only moves forward; got dt = {dt} s")
+            raise ConfigurationError(f"a clock only moves forward; got dt = {dt} s")
         with self._lock:
             self._t += dt
             return self._t

@@ -38,7 +38,7 @@ import numpy as np
 
 from emma.clearance import link_tank_clearances, pair_clearances
 from emma.clock import Clock, RealClock
-from emma.errors import EmmaError, NonFiniteError, ShapeError
+from emma.errors import ConfigurationError, EmmaError, NonFiniteError, ShapeError
 from emma.follower import PathFollower
 from emma.limiter import Limiter, LimiterSettings, stopping_speed
 from emma.model import (
@@ -128,7 +128,9 @@ class ControllerSettings:
             self.following_error_rad,
         )
         if not all(math.isfinite(v) and v > 0 for v in positive):
-            raise CommandError("controller speeds, time-outs and thresholds must be > 0")
+            raise ConfigurationError(
+                "controller speeds, time-outs and following error must be finite and > 0"
+            )
 
 
 @dataclass(frozen=True, eq=False)
@@ -269,7 +271,7 @@ class Controller:
         initial_q: np.ndarray | None = None,
     ) -> None:
         if not (math.isfinite(rate_hz) and rate_hz > 0):
-            raise CommandError(f"rate_hz must be a positive number; got {rate_hz}")
+            raise ConfigurationError(f"rate_hz must be a positive number; got {rate_hz}")
         self.model = model
         self.settings = settings if settings is not None else ControllerSettings()
         self.rate_hz = float(rate_hz)

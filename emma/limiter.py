@@ -32,6 +32,7 @@ import numpy as np
 
 from emma._kernels import jit
 from emma.clearance import link_tank_clearances, pair_clearances
+from emma.errors import ConfigurationError
 from emma.model import (
     INDEPENDENT_JOINT_NAMES,
     INDEPENDENT_OF_JOINT,
@@ -88,9 +89,9 @@ class LimiterSettings:
             self.self_approach_ft_s,
         )
         if not all(math.isfinite(v) and v > 0 for v in values):
-            raise ValueError("clearance slow-down bands and approach speeds must be > 0")
+            raise ConfigurationError("clearance slow-down bands and approach speeds must be > 0")
         if not (math.isfinite(self.at_limit_rad) and self.at_limit_rad >= 0):
-            raise ValueError("at_limit_rad must be a finite number >= 0")
+            raise ConfigurationError("at_limit_rad must be a finite number >= 0")
 
 
 class Limited(NamedTuple):
@@ -211,7 +212,7 @@ class Limiter:
 
     def __init__(self, model: Model, dt: float, settings: LimiterSettings | None = None) -> None:
         if not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive number of seconds; got {dt}")
+            raise ConfigurationError(f"dt must be a positive number of seconds; got {dt}")
         self.model = model
         self.dt = float(dt)
         self.settings = settings if settings is not None else LimiterSettings()

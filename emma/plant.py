@@ -15,6 +15,7 @@ from typing import Protocol
 
 import numpy as np
 
+from emma.errors import ConfigurationError
 from emma.model import JOINT_NAMES, N_JOINTS
 from emma.validate import as_angles
 
@@ -36,7 +37,7 @@ class SimulatedPlant:
 
     def __init__(self, q: np.ndarray, *, lag_s: float = 0.05) -> None:
         if not (math.isfinite(lag_s) and lag_s >= 0):
-            raise ValueError(f"lag_s must be a finite number >= 0 s; got {lag_s}")
+            raise ConfigurationError(f"lag_s must be a finite number >= 0 s; got {lag_s}")
         self.lag_s = float(lag_s)
         self._q = as_angles(q, (N_JOINTS,)).astype(float).copy()
         self._stalled = np.zeros(N_JOINTS, dtype=bool)
