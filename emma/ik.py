@@ -11,9 +11,15 @@ for the nearest reachable point instead, with `ok` False.
 Refinement (on by default) takes a fixed number of damped Gauss-Newton steps that project
 the raw configuration onto the target: each step finds the configuration nearest the raw
 one (joint metric weighted by the velocity limits, so slow joints move least) whose
-linearised TCP is the target, clipped into the joint limits. The result is a continuous,
-single-valued function of the target: a closed TCP path gives a closed joint path.
-For a plane table the mast stays at phi and the other 9 positioning joints are refined.
+linearised TCP is the target; a joint that would pass a limit is held at it and the step
+solved again without it. The result is a continuous, single-valued function of the target:
+a closed TCP path gives a closed joint path. For a plane table the mast stays at phi and
+the other 9 positioning joints are refined. Every answer is checked: TCP error, joint
+limits, tank and self clearance (SPEC section 3).
+
+The work runs in one numba kernel per batch (`emma._ik_kernels`; split over threads for
+large batches) with a numpy version of each step when numba is off; a single float64
+target takes a short path through Python (about 20 us raw).
 """
 
 from __future__ import annotations
