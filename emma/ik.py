@@ -153,6 +153,7 @@ class _Cells:
     node_q10: np.ndarray  # (nodes, 10)
     segments: np.ndarray  # (S, 2, d) boundary pieces for the nearest point (grid coords)
     boxes: np.ndarray  # (B, 2, d) lower, upper corners of full cells (volume tables)
+    spread: np.ndarray  # (cells,) largest joint range over a cell's reached corners (rad)
 
 
 def _c_strides(shape: tuple[int, ...]) -> np.ndarray:
@@ -183,6 +184,11 @@ def _build_cells(table: Table) -> _Cells:
         axes[a, : axis.size] = axis
     coordinates = grid.coordinates.reshape(-1, d)
     segments, boxes = _boundary(d, coordinates, base_node, corner_reached)
+    corner_q = table.q10.reshape(-1, N_POSITIONING)[base_node]  # (cells, 2^d, 10)
+    corner_q = corner_q[..., 1:] if grid.kind == "plane" else corner_q  # mast = azimuth
+    high = np.where(corner_reached[..., None], corner_q, -np.inf).max(axis=1)
+    low = np.where(corner_reached[..., None], corner_q, np.inf).min(axis=1)
+    spread = np.where(corner_reached.any(axis=1), (high - low).max(axis=1), 0.0)
     cells = _Cells(
         axes=axes,
         axis_len=np.array(shape, dtype=np.int64),
@@ -194,6 +200,7 @@ def _build_cells(table: Table) -> _Cells:
         node_q10=np.ascontiguousarray(table.q10.reshape(-1, N_POSITIONING)),
         segments=segments,
         boxes=boxes,
+        spread=spread,
     )
     for value in vars(cells).values():
         value.flags.writeable = False
@@ -582,6 +589,31 @@ class TableIK:
     def contains(self, points: np.ndarray) -> np.ndarray:
         """Per world point `(..., 3)`: inside the reached cells (bool `(...)`)."""
         return self.contains_grid(self.grid_coordinates(points))
+
+    def cell_index(self, coords: np.ndarray) -> np.ndarray:
+        """Flat index `(...)` of the cell holding each grid coordinate `(..., ndim)` (ft);
+        points beyond the grid get the nearest cell."""
+        coords = as_array(coords, (self.ndim,), "coords")
+        cells = self._cells
+        index = np.zeros(coords.shape[:-1], dtype=np.int64)
+        for a in range(self.ndim):
+            length = int(cells.axis_len[a])
+            axis = cells.axes[a, :length]
+            c = np.clip(np.searchsorted(axis, coords[..., a], side="right") - 1, 0, length - 2)
+            index += c * cells.strides[a, 0]
+        return index
+
+    def cell_spread(self, coords: np.ndarray) -> np.ndarray:
+        """Per grid coordinate `(..., ndim)`: the largest range of one joint (rad) over the
+        reached corners of its cell (the mast left out for a plane table). A large spread
+        marks a seam of the table, where neighbours take different arm shapes and their
+        interpolation is far from any target."""
+        return np.asarray(self._cells.spread[self.cell_index(coords)])
+
+    @property
+    def cell_spreads(self) -> np.ndarray:
+        """`cell_spread` of every cell `(cells,)` (rad), by flat cell index, read-only."""
+        return self._cells.spread
 
     def nearest_grid(self, coords: np.ndarray) -> np.ndarray:
         """Nearest reachable grid coordinates `(..., ndim)` (the point itself when inside)."""

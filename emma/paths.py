@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -145,39 +146,79 @@ class Path:
 # ------------------------------------------------------------------ planning
 
 
-def _segment_inside(ik: TableIK, a: np.ndarray, b: np.ndarray, step: float) -> bool:
-    """Whether the straight segment a -> b (grid coordinates) stays in the reached cells.
+class _Rules(NamedTuple):
+    """Where a path may run: in the reached cells, and off the table's seams.
 
-    For a volume table the segment is the one the path runs: straight in (r, z, phi).
+    step: sampling of segment checks (ft, grid coordinates); seam_rad: the largest joint
+    range over a cell's corners that the path may cross (cells beyond it interpolate
+    between different arm shapes); exempt: cells a path cannot avoid (its ends' cells).
     """
-    n = max(2, math.ceil(float(np.linalg.norm(b - a)) / step) + 1)
-    t = np.linspace(0.0, 1.0, n)[:, None]
-    if ik.is_plane:
-        return bool(ik.contains_grid(a + t * (b - a)).all())
-    ca, cb = to_cylindrical(a), to_cylindrical(b)
-    cb[2] = ca[2] + math.remainder(cb[2] - ca[2], 2.0 * math.pi)
-    return bool(ik.contains(from_cylindrical(ca + t * (cb - ca))).all())
+
+    ik: TableIK
+    step: float
+    seam_rad: float
+    exempt: frozenset[int]
+
+    def usable(self, coords: np.ndarray) -> np.ndarray:
+        """Per grid coordinate `(n, d)`: inside the reached cells and off the seams."""
+        ik = self.ik
+        inside = ik.contains_grid(coords)
+        if not math.isfinite(self.seam_rad):
+            return inside
+        cells = ik.cell_index(coords)
+        smooth = ik.cell_spreads[cells] <= self.seam_rad
+        for cell in self.exempt:
+            smooth |= cells == cell
+        return np.asarray(inside & smooth)
+
+    def segment(self, a: np.ndarray, b: np.ndarray, *, seams: bool = True) -> bool:
+        """Whether the straight segment a -> b (grid coordinates) is usable; for a volume
+        table the segment is the one the path runs: straight in (r, z, phi)."""
+        ik = self.ik
+        n = max(2, math.ceil(float(np.linalg.norm(b - a)) / self.step) + 1)
+        t = np.linspace(0.0, 1.0, n)[:, None]
+        if ik.is_plane:
+            samples = a + t * (b - a)
+        else:
+            ca, cb = to_cylindrical(a), to_cylindrical(b)
+            cb[2] = ca[2] + math.remainder(cb[2] - ca[2], 2.0 * math.pi)
+            samples = ik.grid_coordinates(from_cylindrical(ca + t * (cb - ca)))
+        if seams:
+            return bool(self.usable(samples).all())
+        return bool(ik.contains_grid(samples).all())
 
 
-def _grid_graph(ik: TableIK) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _grid_graph(rules: _Rules) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Edges between the reached corners of every cell: (pairs (E, 2), lengths (E,),
     node coordinates (nodes, d)). The hull of a cell's reached corners is convex, so
-    each such edge stays in the reached cells."""
+    each such edge stays in the reached cells. Off the seams: an edge of the grid only
+    when its two nodes' joints are within seam_rad, a diagonal only in a cell whose
+    corners are."""
+    ik = rules.ik
     grid = ik.table.grid
     d = grid.ndim
     coordinates = grid.coordinates.reshape(-1, d)
     reached = ik.table.reached.reshape(-1)
+    q10 = ik.table.q10.reshape(-1, N_POSITIONING)
+    joints = slice(1, None) if ik.is_plane else slice(None)
     node_index = np.arange(grid.size).reshape(grid.shape)
     lo = node_index[tuple(slice(0, -1) for _ in range(d))].reshape(-1)
     strides = np.array([math.prod(grid.shape[a + 1 :]) for a in range(d)])
-    corners = np.array([[(k >> a) & 1 for a in range(d)] for k in range(2**d)]) @ strides
-    cell_nodes = lo[:, None] + corners[None, :]  # (cells, 2^d)
+    unit = np.array([[(k >> a) & 1 for a in range(d)] for k in range(2**d)])
+    cell_nodes = lo[:, None] + (unit @ strides)[None, :]  # (cells, 2^d)
+    smooth_cell = (
+        ik.cell_spread(coordinates[lo] + 0.5 * np.array(grid.spacing_ft)) <= rules.seam_rad
+    )
     pairs = []
     for i in range(2**d):
         for j in range(i + 1, 2**d):
             a, b = cell_nodes[:, i], cell_nodes[:, j]
-            both = reached[a] & reached[b]
-            pairs.append(np.stack([a[both], b[both]], axis=1))
+            keep = reached[a] & reached[b]
+            if np.abs(unit[i] - unit[j]).sum() == 1:  # an edge of the grid
+                keep &= np.abs(q10[a, joints] - q10[b, joints]).max(axis=1) <= rules.seam_rad
+            else:
+                keep &= smooth_cell
+            pairs.append(np.stack([a[keep], b[keep]], axis=1))
     edges = np.unique(np.concatenate(pairs), axis=0)
     lengths = np.linalg.norm(coordinates[edges[:, 1]] - coordinates[edges[:, 0]], axis=1)
     return edges, lengths, coordinates
@@ -198,14 +239,15 @@ def _cell_corners(ik: TableIK, c: np.ndarray) -> np.ndarray:
     return np.array(corners, dtype=np.int64)
 
 
-def _route(ik: TableIK, start: np.ndarray, end: np.ndarray) -> tuple[np.ndarray, bool]:
+def _route(rules: _Rules, start: np.ndarray, end: np.ndarray) -> tuple[np.ndarray, bool]:
     """Grid-coordinate corners `(K, d)` of a path from start to end through reached cells.
 
     Both ends must be inside. Returns (corners, found); when no route exists (the reached
     region is in pieces) the route ends at the reached node nearest `end` that `start`
     can reach, and found is False.
     """
-    edges, lengths, coordinates = _grid_graph(ik)
+    edges, lengths, coordinates = _grid_graph(rules)
+    ik = rules.ik
     n = len(coordinates)
     source, sink = n, n + 1
     extra_pairs, extra_lengths = [], []
@@ -231,17 +273,36 @@ def _route(ik: TableIK, start: np.ndarray, end: np.ndarray) -> tuple[np.ndarray,
     return points[chain[::-1]], found
 
 
-def _pull_string(ik: TableIK, corners: np.ndarray, step: float) -> np.ndarray:
-    """Drop every corner whose neighbours see each other inside the reached cells."""
+def _pull_string(rules: _Rules, corners: np.ndarray) -> np.ndarray:
+    """Cut corners: from each kept corner, go straight to the last of the following ones
+    that it sees along usable cells (the route's own edges are usable)."""
     kept = [0]
     i = 0
     while i < len(corners) - 1:
-        j = len(corners) - 1
-        while j > i + 1 and not _segment_inside(ik, corners[i], corners[j], step):
-            j -= 1
+        j = i + 1
+        while j + 1 < len(corners) and rules.segment(corners[i], corners[j + 1]):
+            j += 1
         kept.append(j)
         i = j
     return corners[kept]
+
+
+def _plan_corners(
+    rules: _Rules, start: np.ndarray, end: np.ndarray
+) -> tuple[np.ndarray, bool, bool]:
+    """Grid-coordinate corners from start to end (both inside): straight when usable,
+    else the shortest usable route, else the shortest route through reached cells.
+    Returns (corners, routed, found)."""
+    if rules.segment(start, end):
+        return np.stack([start, end]), False, True
+    route, found = _route(rules, start, end)
+    if not found and math.isfinite(rules.seam_rad):
+        # No way round the seams: cross them (the path's max_error_ft tells).
+        rules = rules._replace(seam_rad=math.inf)
+        if rules.segment(start, end):
+            return np.stack([start, end]), False, True
+        route, found = _route(rules, start, end)
+    return _pull_string(rules, route), True, found
 
 
 def _arc_table(knots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -275,13 +336,16 @@ def plan_path(
     *,
     waypoint_spacing_ft: float = 0.25,
     blend_ft: float = 2.0,
+    seam_deg: float = 20.0,
 ) -> Path:
     """Plan a path from configuration `start_q` `(20,)` (rad) to the world target `(3,)` (ft).
 
     Straight in (r, z, phi) when that stays in the reached cells, else routed through
     them; to the nearest reachable point when the target is out of the workspace.
     waypoint_spacing_ft: spacing of the waypoint samples; blend_ft: distance over which a
-    start configuration other than the table's answer is blended out.
+    start configuration other than the table's answer is blended out; seam_deg: cells
+    whose corners differ by more than this in one joint (a seam between arm shapes, where
+    interpolation is far off) are avoided when a way round exists (inf: never).
     Raises `ShapeError` / `NonFiniteError` for bad input.
     """
     q0 = as_angles(start_q, (N_JOINTS,), "start_q")
@@ -301,14 +365,10 @@ def plan_path(
     entry_ft = float(np.linalg.norm(entry_c - start_c))
     end_c = ik.nearest_grid(ik.grid_coordinates(target))
     reaches = bool(np.allclose(end_c, ik.grid_coordinates(target), atol=1e-9, rtol=0.0))
-
-    corners = np.stack([entry_c, end_c])
-    routed = False
-    if not _segment_inside(ik, entry_c, end_c, grid_step):
-        route, found = _route(ik, entry_c, end_c)
-        corners = _pull_string(ik, route, grid_step)
-        routed = True
-        reaches = reaches and found
+    ends = ik.cell_index(np.stack([entry_c, end_c]))
+    rules = _Rules(ik, grid_step, math.radians(seam_deg), frozenset(int(c) for c in ends))
+    corners, routed, found = _plan_corners(rules, entry_c, end_c)
+    reaches = reaches and found
     if entry_ft > 0:
         corners = np.concatenate([start_c[None], corners])
 

@@ -54,6 +54,27 @@ HOLE_X_FT = (26.0, 28.0)
 HOLE_Z_FT = (14.0, 16.0)
 
 
+def with_seam(
+    table: Table, x_ft: tuple[float, float], z_ft: tuple[float, float], turn_deg: float
+) -> Table:
+    """The table with the wrist pitch of the nodes in x_ft x z_ft turned by turn_deg: their
+    cells with the other nodes then interpolate between far-apart shapes, like a seam."""
+    x, z = table.grid.axes
+    X, Z = np.meshgrid(x, z, indexing="ij")
+    band = _between(X, x_ft) & _between(Z, z_ft) & table.reached
+    q10 = table.q10.copy()
+    q10[band, 9] += np.radians(turn_deg)
+    return Table(
+        grid=table.grid,
+        q10=q10,
+        reached=table.reached,
+        error_ft=table.error_ft,
+        penalty=neighbour_penalty(table.grid, q10, table.reached),
+        reason=table.reason,
+        meta=table.meta,
+    )
+
+
 def _between(values: np.ndarray, bounds: tuple[float, float]) -> np.ndarray:
     """values within the closed range `bounds`."""
     return np.asarray((values >= bounds[0]) & (values <= bounds[1]))

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from _ik_tables import holed_table, trained_table
+from _ik_tables import holed_table, trained_table, with_seam
 
 from emma import NonFiniteError, ShapeError, TableIK, default_model
 from emma.model import FIRST_JOINT_OF_INDEPENDENT
@@ -121,6 +121,27 @@ def test_a_path_that_would_leave_the_reached_cells_goes_round_them(ik: TableIK) 
     np.testing.assert_allclose(MODEL.tcp(q), points, atol=0.001 * INCH)
     straight = np.linalg.norm(b - a)
     assert straight < path.length_ft < 2.0 * straight  # shortest route, corners cut
+
+
+def test_a_path_goes_round_a_seam_of_the_table_when_it_can() -> None:
+    # Nodes x 26..28 ft, z 8..18 ft in another (false) wrist shape: the cells round them
+    # interpolate between two shapes (corners 40 deg apart), a seam.
+    seamed = TableIK(MODEL, with_seam(trained_table(), (26.0, 28.0), (8.0, 18.0), 40.0))
+    a, b = at(23.0, 12.0), at(32.0, 12.0)
+    q0 = seamed.solve(a).q
+
+    def wrist_step_deg(path) -> float:  # type: ignore[no-untyped-def]
+        q = path.q_at(np.arange(0.0, path.length_ft, 0.01))
+        return float(np.degrees(np.abs(np.diff(q[:, 17])).max()))
+
+    straight = plan_path(seamed, q0, b, seam_deg=math.inf)
+    assert not straight.routed
+    path = plan_path(seamed, q0, b)
+    assert path.routed and path.reaches_target
+    _, points, _ = samples(path)
+    assert points[:, 2].max() >= 20.0 - 1e-9  # over the seam, which ends at z 18 ft
+    assert path.max_error_ft < 0.001 * INCH
+    assert wrist_step_deg(path) < 0.1 * wrist_step_deg(straight)
 
 
 def test_an_out_of_workspace_target_ends_at_the_nearest_reachable_point(ik: TableIK) -> None:
