@@ -13,9 +13,11 @@ Prints one JSON object. Peers:
 Figures: single-query latency (p50, p99 of single calls, repeated; machine noise shows as
 the spread between repeats), batch throughput, TCP error at the nodes, at the centres of
 full cells and at random targets in reached cells (median, p99, max in inches, share
-within 1 inch), the largest joint step per 0.1-inch TCP step along random straight paths,
-the joint drift after closed loops, and the share of answers that break the coupling, the
-limits or the clearances. Ratios compare peers measured here, in this run.
+within 1 inch; also off the table's seams, cells whose corners differ by more than 20 deg
+in a joint), the largest joint step per 0.1-inch TCP step along random straight paths,
+the joint drift after closed loops, the share of answers that break the coupling, the
+limits or the clearances, and paths planned by `emma.paths.plan_path` between random
+targets (time, largest TCP error). Ratios compare peers measured here, in this run.
 
     python bench/ik.py [--table tables/default.npz] [--targets 10000] [--paths 100]
 
@@ -222,21 +224,33 @@ SEAM_DEG = 20.0
 
 
 def corner_spread_deg(ik: TableIK, points: np.ndarray) -> np.ndarray:
-    """Per target: the largest difference (deg) of one joint between the reached corners
-    of its cell (plane tables; 0 for volume tables)."""
-    table = ik.table
-    if table.grid.kind != "plane":
-        return np.zeros(len(points))
-    x, z = table.grid.axes
-    coords = ik.grid_coordinates(points)
-    i = np.clip(np.searchsorted(x, coords[:, 0], side="right") - 1, 0, len(x) - 2)
-    j = np.clip(np.searchsorted(z, coords[:, 1], side="right") - 1, 0, len(z) - 2)
-    corners = [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)]
-    q = np.stack([table.q10[a, b, 1:] for a, b in corners], axis=1)  # (N, 4, 9)
-    reached = np.stack([table.reached[a, b] for a, b in corners], axis=1)
-    high = np.where(reached[..., None], q, -np.inf).max(axis=1)
-    low = np.where(reached[..., None], q, np.inf).min(axis=1)
-    return np.degrees((high - low).max(axis=1))
+    """Per target: the largest range of one joint (deg) over its cell's reached corners."""
+    return np.degrees(ik.cell_spread(ik.grid_coordinates(points)))
+
+
+def planned_paths(ik: TableIK, n: int, rng: np.random.Generator) -> dict[str, Any]:
+    """plan_path between random pairs of targets in the reached cells."""
+    from emma.paths import plan_path
+
+    ends = random_targets(ik, 2 * n, rng).reshape(n, 2, 3)
+    starts = ik.solve(ends[:, 0]).q
+    times, errors, routed = [], [], []
+    for q0, target in zip(starts, ends[:, 1], strict=True):
+        start = time.perf_counter()
+        path = plan_path(ik, q0, target)
+        times.append(time.perf_counter() - start)
+        errors.append(path.max_error_ft / INCH)
+        routed.append(path.routed)
+    error = np.array(errors)
+    return {
+        "n": n,
+        "plan_ms_p50": 1e3 * float(np.median(times)),
+        "plan_ms_max": 1e3 * max(times),
+        "routed_share": float(np.mean(routed)),
+        "max_error_in_median": float(np.median(error)),
+        "max_error_in_max": float(error.max()),
+        "within_0.001in_share": float(np.mean(error <= 0.001)),
+    }
 
 
 def error_summary(model: Model, q: np.ndarray, targets: np.ndarray) -> dict[str, Any]:
@@ -352,6 +366,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ikpy-targets", type=int, default=20, help="random targets for ikpy")
     parser.add_argument("--paths", type=int, default=100)
     parser.add_argument("--path-ft", type=float, default=0.25, help="length of each random path")
+    parser.add_argument("--planned", type=int, default=50, help="paths planned by plan_path")
     parser.add_argument("--loops", type=int, default=10)
     parser.add_argument("--loop-radius-ft", type=float, default=0.15)
     parser.add_argument("--repeats", type=int, default=5)
@@ -446,6 +461,8 @@ def main(argv: list[str] | None = None) -> int:
     results["joint_step_per_tcp_step"] = steps
     largest = lambda qs: np.array([np.abs(np.diff(q, axis=0)).max() for q in qs])  # noqa: E731
     smaller_on = float(np.mean(largest(q_paths_refined) < largest(q_paths_warm)))
+
+    results["planned_paths"] = planned_paths(ik, args.planned, rng)
 
     # Drift: the same closed loop run `loops` times; the change of the configuration.
     loop_table = refined(loops).q
