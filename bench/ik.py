@@ -411,6 +411,7 @@ def main(argv: list[str] | None = None) -> int:
         "n": len(batch),
         "table_raw": throughput(raw, batch, args.repeats),
         "table_refined": throughput(refined, batch, args.repeats),
+        "table_interpolation_only": throughput(ik.interpolate, batch, args.repeats),
         "scipy_fixed_seed_per_s": 1e6 / latency["scipy_fixed_seed"]["p50"],
         "ikpy_per_s": 1e6 / latency["ikpy"]["p50"],
     }

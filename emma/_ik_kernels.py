@@ -107,7 +107,8 @@ def _interpolate_one(coord, cells, wrap_mast, cell_index, u, weights, out_q10):
     pattern = pattern_of[cell]
     if pattern == 0:
         return STATUS_OUTSIDE
-    for k in range(directions.shape[0]):
+    full = pattern == (1 << n_corners) - 1
+    for k in range(0 if full else directions.shape[0]):  # a full cell holds its square
         s = 0.0
         for a in range(d):
             s += directions[k, a] * u[a]
@@ -139,7 +140,7 @@ def _interpolate_one(coord, cells, wrap_mast, cell_index, u, weights, out_q10):
             out_q10[j] += w * value
     if wrap_mast:
         out_q10[0] = _wrap(out_q10[0])
-    return STATUS_FULL if pattern == (1 << n_corners) - 1 else STATUS_PARTIAL
+    return STATUS_FULL if full else STATUS_PARTIAL
 
 
 @jit

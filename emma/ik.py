@@ -442,6 +442,15 @@ def _pair_reach2(model: Model) -> np.ndarray:
     return np.append(reach2, arm.self_clearance_ft)
 
 
+def _checked_pairs(model: Model) -> tuple[np.ndarray, np.ndarray]:
+    """The link pairs the kernel checks `(P, 2)` and their `_pair_reach2` `(P + 1,)`:
+    those that the joint limits keep clear are left out."""
+    reach2 = _pair_reach2(model)
+    kept = reach2[:-1] >= 0
+    pairs = np.ascontiguousarray(self_pairs()[kept])
+    return np.append(reach2[:-1][kept], reach2[-1]), pairs
+
+
 class _Raw(NamedTuple):
     """What the solve kernel (or its numpy version) writes for a flat batch of N targets."""
 
@@ -524,8 +533,7 @@ class TableIK:
             np.array(arm.link_radii_ft),
             np.array([tank.radius_ft, tank.dome_center_z_ft, tank.dome_radius_ft]),
             float(arm.tank_clearance_ft),
-            _pair_reach2(model),
-            np.ascontiguousarray(self_pairs()),
+            *_checked_pairs(model),
         )
         c = self._cells
         self._cell_args = (
@@ -629,6 +637,19 @@ class TableIK:
         """Nearest reachable world point `(..., 3)` to each point (itself when inside)."""
         p = as_points(points)
         return self._world(p, self.nearest_grid(self.grid_coordinates(p)))
+
+    def interpolate(self, points: np.ndarray) -> np.ndarray:
+        """The bare table interpolation `(..., 20)` rad for world points `(..., 3)` (ft):
+        no refinement, no checks, NaN where a point is outside the reached cells. For
+        previews and bulk use; `solve` is the checked answer."""
+        p = as_points(points)
+        flat = _kernel_input(p.reshape(-1, 3))
+        q10, status = self._interpolate(self._coords(flat))
+        if self._plane:
+            q10[:, 0] = np.arctan2(flat[:, 1], flat[:, 0])
+        q = expand_q10(q10)
+        q[status == STATUS_OUTSIDE] = np.nan
+        return q.reshape(*p.shape[:-1], N_JOINTS)
 
     def _world(self, p: np.ndarray, coords: np.ndarray) -> np.ndarray:
         """Grid coordinates back to world points, keeping the azimuth of `p` (plane)."""

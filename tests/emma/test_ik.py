@@ -92,6 +92,13 @@ def test_refinement_can_be_switched_off_and_keeps_the_raw_answer(ik: TableIK) ->
     assert float(np.median(raw.error_ft)) > 100 * float(np.median(refined.error_ft))
 
 
+def test_bare_interpolation_is_the_raw_answer_and_nan_outside(ik: TableIK) -> None:
+    targets = np.concatenate([random_targets(ik, 50, seed=5), [[27.0, 0.0, 15.0]]])
+    q = ik.interpolate(targets)
+    np.testing.assert_allclose(q[:-1], ik.solve(targets[:-1], refine=False).q, atol=1e-15)
+    assert np.isnan(q[-1]).all()
+
+
 def test_answers_keep_the_coupling_the_limits_and_the_mast_azimuth(ik: TableIK) -> None:
     targets = random_targets(ik, 500, seed=2)
     result = ik.solve(targets)
