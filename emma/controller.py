@@ -40,7 +40,7 @@ from emma.clearance import link_tank_clearances, pair_clearances
 from emma.clock import Clock, RealClock
 from emma.errors import ConfigurationError, EmmaError, NonFiniteError, ShapeError
 from emma.follower import PathFollower
-from emma.limiter import Limiter, LimiterSettings, stopping_speed
+from emma.limiter import Limiter, LimiterSettings, slew_velocity
 from emma.model import (
     INDEPENDENT_JOINT_NAMES,
     INDEPENDENT_OF_JOINT,
@@ -700,6 +700,14 @@ class Controller:
                 self._follower.advance(limited.q11)
                 if self._follower.arrived and not self._dq11.any():
                     self._follower = None  # arrived: hold there, the target stays shown
+                elif self._follower.stalled:
+                    where = self._follower.progress_ft
+                    self._rejected = (
+                        f"path given up {where:.2f} ft along its "
+                        f"{self._follower.length_ft:.2f} ft: the limits hold the arm there "
+                        "(set another target)"
+                    )
+                    self._follower = None
             q_commanded = self._expand(self._q11)
             previous = self._q_measured
             self._q_measured = np.asarray(self._plant.update(q_commanded, self.dt), dtype=float)
@@ -738,7 +746,15 @@ class Controller:
                 v = self._jog.copy()
                 ratio = float(np.max(np.abs(v) / self._speed_limits()))
                 return (v / ratio if ratio > 1.0 else v), ()
-            return self._slew(self._joint_targets), ()
+            limiter = self._limiter
+            v = slew_velocity(
+                self._q11,
+                self._joint_targets,
+                self._speed_limits(),
+                limiter.acceleration_limits,
+                self.dt,
+            )
+            return v, ()
         if self._follower is None:
             return zero, ()
         assert self._margins is not None
@@ -746,20 +762,6 @@ class Controller:
 
     def _speed_limits(self) -> np.ndarray:
         return self._limiter.velocity_limits * self._speed_scale
-
-    def _slew(self, target: np.ndarray) -> np.ndarray:
-        """Velocity (11,) along the straight joint-space line to `target`: the fastest that
-        the scaled velocity limits allow and that can still stop on the target."""
-        error = target - self._q11
-        distance = float(np.linalg.norm(error))
-        if distance == 0.0:
-            return np.zeros(N_INDEPENDENT)
-        u = np.abs(error) / distance
-        moving = u > 0
-        speed = float(np.min(self._speed_limits()[moving] / u[moving]))
-        accel = float(np.min(self._limiter.acceleration_limits[moving] / u[moving]))
-        speed = min(speed, float(stopping_speed(distance, accel, self.dt)))
-        return error / distance * speed
 
     def _stop_reasons(self, now: float) -> tuple[str, ...]:
         reasons = []

@@ -6,9 +6,10 @@ speed scale, its acceleration, a speed profile that slows down in time for corne
 end) down to braking, turns each into the joint velocity that lands on `path.q_at(s)`, and
 keeps the fastest one that the limiter would pass unchanged (`Limiter.check`) and that keeps
 the TCP within its speed limit. So a joint limit slows the progress along the path and the
-TCP stays on it. When nothing passes (a sharp re-plan while moving) it asks for the
-slowest candidate and lets the limiter decide; the progress then follows where the arm's
-motion projects onto the path, so the arm rejoins the path instead of chasing a point.
+TCP stays on it. When nothing passes (a re-plan the joints cannot turn into at once, or a
+jump of the table IK between arm shapes) it slews in joint space, within the limits, to
+the nearest point ahead on the path and goes on from there; it never stands still short
+of the end (a creep speed), and gives the path up when the limits hold the arm for 5 s.
 
 The profile looks ahead: the path is sampled one full-speed tick apart, a little further
 than the arm needs to stop, and extended as it moves (the samples ride along with the
@@ -27,7 +28,7 @@ import numpy as np
 
 from emma._kernels import jit
 from emma.kinematics import tcp_and_jacobian
-from emma.limiter import CHECK_WORDS, Limiter, stopping_speed
+from emma.limiter import CHECK_WORDS, Limiter, slew_velocity, stopping_speed
 from emma.model import (
     FIRST_JOINT_OF_INDEPENDENT,
     INDEPENDENT_OF_JOINT,
@@ -46,6 +47,10 @@ _MAX_NEW_SAMPLES = 16
 """Samples added per tick at most (the look-ahead catches up over a few ticks)."""
 _CANDIDATES = 12
 """Progress values tried per tick (one batched IK query and limiter check)."""
+_CREEP_FT_S = 0.01
+"""Slowest progress the follower asks for short of the end of the path (ft/s)."""
+_STALL_S = 5.0
+"""No progress for this long short of the end: the follower gives the path up."""
 _PROFILE_MARGIN = 0.9
 """Fraction of the limit-derived speed the profile uses."""
 _POSITIONING = list(FIRST_JOINT_OF_INDEPENDENT[:N_POSITIONING])
@@ -172,7 +177,9 @@ class PathFollower:
         self.preview_ft = preview
         self.progress_ft = 0.0
         self.sdot_ft_s = max(0.0, float(sdot_ft_s))
-        self._pending: tuple[float, bool, np.ndarray] | None = None
+        self._pending: float | None = None  # progress once the limiter has applied it
+        self._bridge: tuple[float, np.ndarray] | None = None  # (s, q11) to slew to
+        self._still_s = 0.0
         self._v_max = limiter.velocity_limits[:N_POSITIONING]
         self._a_max = limiter.acceleration_limits[:N_POSITIONING]
         self._spacing = min(_MAX_SPACING_FT, self.tcp_speed_ft_s * limiter.dt)
@@ -281,6 +288,12 @@ class PathFollower:
     # ------------------------------------------------------------------ per tick
 
     @property
+    def stalled(self) -> bool:
+        """Short of the end and no progress for `_STALL_S` seconds: the limits hold the
+        arm where it is (give the path up)."""
+        return self._still_s >= _STALL_S
+
+    @property
     def arrived(self) -> bool:
         """At the end of the path and at rest along it."""
         return self.progress_ft >= self.length_ft and self.sdot_ft_s == 0.0
@@ -292,11 +305,24 @@ class PathFollower:
         limiter = self.limiter
         dt = limiter.dt
         L = self.length_ft
+        if self._bridge is not None:
+            s_target, q_target = self._bridge
+            if np.max(np.abs(q11 - q_target)) < 1e-12 and np.max(np.abs(dq11)) < 1e-9:
+                self.progress_ft, self._bridge = s_target, None  # landed on the path
+            else:
+                self._pending = self.progress_ft
+                v = slew_velocity(
+                    q11, q_target, limiter.velocity_limits, limiter.acceleration_limits, dt
+                )
+                return v, ("path follower: the limiter holds the arm off the path; rejoining",)
         s, sdot = self.progress_ft, self.sdot_ft_s
         profile, lowest, highest, _ = self._profile_at(s, sdot)
         cap = self.tcp_speed_ft_s * speed_scale
         end = float(stopping_speed(L - s, self._a_path, dt))
-        desired = max(0.0, min(cap, sdot + self.tcp_acceleration_ft_s2 * dt, profile, end))
+        # Never slower than a creep short of the end: where the table IK jumps between arm
+        # shapes the profile falls to zero, and a creep lets the limiter bridge the jump.
+        wish = min(cap, sdot + self.tcp_acceleration_ft_s2 * dt, profile)
+        desired = max(0.0, min(max(wish, min(_CREEP_FT_S, cap)), end))
         notes: tuple[str, ...] = ()
         if profile < min(cap, end) and desired == profile:
             notes = ("path slowed by joint velocity and acceleration limits",)
@@ -310,7 +336,8 @@ class PathFollower:
             V, codes = self._candidates(s_next, q11, dq11, cap, margins_now)
             if codes[0] == 0:
                 break
-        ok = codes == 0
+        # Standing still is no way along the path unless the wish is to stand still.
+        ok = (codes == 0) & ((speeds > 0) | (desired == 0.0))
         n_below = min(len(below), len(speeds))
         if ok[:n_below].any():
             i = int(np.argmax(ok[:n_below]))
@@ -320,11 +347,25 @@ class PathFollower:
             i = int(np.argmax(ok))
             notes = (*notes, f"path kept faster by {_word(int(codes[0]))}")
         else:
-            i = n_below - 1
-            notes = (*notes, f"path follower: {_word(int(codes[i]))} holds the arm off the path")
+            # Nothing keeps to the path (a jump of the table IK between arm shapes, or a
+            # re-plan the joints cannot turn into at once): slew in joint space, within the
+            # limits, to the nearest point ahead on the path, and go on from there.
+            moving = np.flatnonzero(speeds[:n_below] > 0)
+            i = int(moving[-1]) if moving.size else n_below - 1
+            s_target = float(L if L - s_next[i] < 1e-9 else s_next[i])
+            q_target = np.array(q11, dtype=float)
+            q_target[:N_POSITIONING] = q11[:N_POSITIONING] + V[i, :N_POSITIONING] * dt
+            self._bridge = (s_target, q_target)
+            self._pending = s
+            self.sdot_ft_s = 0.0
+            v = slew_velocity(
+                q11, q_target, limiter.velocity_limits, limiter.acceleration_limits, dt
+            )
+            word = _word(int(codes[i]))
+            return v, (*notes, f"path follower: {word} holds the arm off the path; rejoining")
         if L - s_next[i] < 1e-9:
             s_next[i] = L  # arrival, not a rounding error short of it
-        self._pending = (float(s_next[i]), bool(ok.any()), np.array(q11, dtype=float))
+        self._pending = float(s_next[i])
         return V[i], notes
 
     def _candidates(
@@ -361,21 +402,12 @@ class PathFollower:
         return V, np.where(too_fast, len(CHECK_WORDS), codes)
 
     def advance(self, q11: np.ndarray) -> None:
-        """Commit the progress of the tick whose request the limiter has applied.
-
-        When the limiter had to change the request, the progress is where the arm's motion
-        projects onto the path, so that the arm rejoins it instead of chasing a point ahead.
-        """
+        """Commit the progress of the tick whose request the limiter has applied."""
         if self._pending is None:
             return
-        s_next, exact, q_before = self._pending
-        self._pending = None
         s = self.progress_ft
-        if not exact:
-            tangent = self._profile_at(s, self.sdot_ft_s)[3]
-            norm2 = float(tangent @ tangent)
-            moved = (np.asarray(q11) - q_before)[:N_POSITIONING]
-            ds = float(moved @ tangent) / norm2 if norm2 > 0 else 0.0
-            s_next = min(max(s + ds, s), s_next, self.length_ft)
+        s_next = self._pending
+        self._pending = None
         self.progress_ft = s_next
         self.sdot_ft_s = (s_next - s) / self.limiter.dt
+        self._still_s = 0.0 if s_next > s or self.arrived else self._still_s + self.limiter.dt

@@ -193,6 +193,24 @@ def _candidates_kernel(
         codes[k] = code
 
 
+def slew_velocity(
+    q: np.ndarray, target: np.ndarray, v_max: np.ndarray, a_max: np.ndarray, dt: float
+) -> np.ndarray:
+    """Velocity `(J,)` along the straight joint-space line from `q` to `target`: the fastest
+    that the velocity limits `v_max` allow and from which the acceleration limits `a_max`
+    can still stop exactly on the target (`stopping_speed` along the line)."""
+    error = np.asarray(target, dtype=float) - q
+    distance = float(np.linalg.norm(error))
+    if distance == 0.0:
+        return np.zeros_like(error)
+    u = np.abs(error) / distance
+    moving = u > 0
+    speed = float(np.min(v_max[moving] / u[moving]))
+    accel = float(np.min(a_max[moving] / u[moving]))
+    speed = min(speed, float(stopping_speed(distance, accel, dt)))
+    return error / distance * speed
+
+
 def reach_ft_per_rad(model: Model) -> np.ndarray:
     """For each independent joint `(11,)`: how far (ft) a point of the arm can move per rad
     of it, at most: the length of the chain after each joint it drives, summed."""
