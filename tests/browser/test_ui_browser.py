@@ -2,7 +2,8 @@
 
 The checks run in order on one server and one browser (software WebGL makes every step
 cost seconds): connect, controls, control, teleop, a watcher tab, robotic, e-stop, and the
-operator's tab closing. Screenshots go to static/screenshots/.
+operator's tab closing. Screenshots go to tests/browser/screenshots/ (not tracked; the
+README shows a copy in static/screenshots/).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from emma import INDEPENDENT_JOINT_NAMES, default_model
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
-SCREENSHOTS = Path(__file__).resolve().parents[2] / "static" / "screenshots"
+SCREENSHOTS = Path(__file__).resolve().parent / "screenshots"
 GIZMO_PX = 110.0
 
 
