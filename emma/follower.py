@@ -311,9 +311,7 @@ class PathFollower:
                 self.progress_ft, self._bridge = s_target, None  # landed on the path
             else:
                 self._pending = self.progress_ft
-                v = slew_velocity(
-                    q11, q_target, limiter.velocity_limits, limiter.acceleration_limits, dt
-                )
+                v = self._slew(q11, q_target, self.tcp_speed_ft_s * speed_scale)
                 return v, ("path follower: the limiter holds the arm off the path; rejoining",)
         s, sdot = self.progress_ft, self.sdot_ft_s
         profile, lowest, highest, _ = self._profile_at(s, sdot)
@@ -358,15 +356,24 @@ class PathFollower:
             self._bridge = (s_target, q_target)
             self._pending = s
             self.sdot_ft_s = 0.0
-            v = slew_velocity(
-                q11, q_target, limiter.velocity_limits, limiter.acceleration_limits, dt
-            )
+            v = self._slew(q11, q_target, cap)
             word = _word(int(codes[i]))
             return v, (*notes, f"path follower: {word} holds the arm off the path; rejoining")
         if L - s_next[i] < 1e-9:
             s_next[i] = L  # arrival, not a rounding error short of it
         self._pending = float(s_next[i])
         return V[i], notes
+
+    def _slew(self, q11: np.ndarray, q_target: np.ndarray, cap: float) -> np.ndarray:
+        """Joint-space slew (11,) rad/s to `q_target`, slowed so that the TCP keeps within
+        `cap` ft/s (its velocity from the Jacobian)."""
+        limiter = self.limiter
+        v = slew_velocity(
+            q11, q_target, limiter.velocity_limits, limiter.acceleration_limits, limiter.dt
+        )
+        _, jacobian = tcp_and_jacobian(limiter.model.arm, q11[_EXPAND])
+        speed = float(np.linalg.norm(jacobian @ v[:N_POSITIONING]))
+        return v * (cap / speed) if speed > cap else v
 
     def _candidates(
         self,

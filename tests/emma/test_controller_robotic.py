@@ -173,3 +173,45 @@ def test_when_the_path_passes_where_the_ik_is_off_expect_refusal_and_no_motion(
     for state in [c.run_ticks(1) for _ in range(20)]:
         np.testing.assert_array_equal(state.q_commanded, before.q_commanded)
         assert state.path_ft is None and state.target_ft is None
+
+
+class _JumpingPath:
+    """A real planned path whose configurations jump (wrist roll +0.5 deg, stage 2 pitch
+    +0.05 deg) half way along: what a table IK does where neighbouring cells take different
+    arm shapes."""
+
+    def __init__(self, path) -> None:  # type: ignore[no-untyped-def]
+        self._path = path
+        self.at = 0.5 * path.length_ft
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._path, name)
+
+    def q_at(self, s):  # type: ignore[no-untyped-def]
+        q = np.array(self._path.q_at(s))
+        jump = np.asarray(s) > self.at
+        q[..., 16] += np.where(jump, math.radians(0.5), 0.0)
+        q[..., 2] += np.where(jump, math.radians(0.05), 0.0)
+        return q
+
+
+def test_when_the_ik_jumps_along_the_path_expect_a_limited_slew_across_and_arrival(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import emma.paths
+
+    real = emma.paths.plan_path
+    monkeypatch.setattr(emma.paths, "plan_path", lambda *a, **k: _JumpingPath(real(*a, **k)))
+    c = robotic()
+    c.set_target([32.0, 0.0, 12.0])
+    path = c._follower.path  # type: ignore[union-attr]
+    states = run_until_arrived(c)
+    assert_smooth(states, c.dt)
+    assert_smooth(states, c.dt, "q_measured")
+    assert any("rejoining" in w for s in states for w in s.limits)
+    tcp = np.array([s.tcp_commanded_ft for s in states])
+    speed = np.linalg.norm(np.diff(tcp, axis=0), axis=1) / c.dt
+    assert speed.max() <= 0.75 * 1.01  # the slew across keeps the TCP speed limit, too
+    end = path.q_at(path.length_ft)  # the jumped configuration at the end
+    np.testing.assert_allclose(states[-1].q_commanded, end, atol=1e-9)
+    assert states[-1].rejected is None
