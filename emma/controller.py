@@ -700,14 +700,13 @@ class Controller:
                 self._follower.advance(limited.q11)
                 if self._follower.arrived and not self._dq11.any():
                     self._follower = None  # arrived: hold there, the target stays shown
-                elif self._follower.stalled:
+                elif self._follower.failure is not None or self._follower.stalled:
                     where = self._follower.progress_ft
-                    self._rejected = (
+                    self._rejected = self._follower.failure or (
                         f"path given up {where:.2f} ft along its "
-                        f"{self._follower.length_ft:.2f} ft: the limits hold the arm there "
-                        "(set another target)"
+                        f"{self._follower.length_ft:.2f} ft: the limits hold the arm there"
                     )
-                    self._follower = None
+                    self._follower = None  # robotic mode holds: set another target
             q_commanded = self._expand(self._q11)
             previous = self._q_measured
             self._q_measured = np.asarray(self._plant.update(q_commanded, self.dt), dtype=float)

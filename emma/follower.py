@@ -66,11 +66,13 @@ def _window_profile(
     dt: float,
     margin: float,
     stop_at_end: bool,
+    blocked: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The speed profile over samples `s` `(n,)` ft (n >= 3) of a path `q` `(n, J)` rad.
 
     Returns sdot² `(n,)`: the largest at each sample from which the arm can slow down in
-    time for every later sample's bound (and to rest at the last when `stop_at_end`), with
+    time for every later sample's bound (zero where `blocked` `(n,)`, and at the last when
+    `stop_at_end`), with
     every joint within `margin` of its limits; and dq/ds, d²q/ds² `(n, J)`.
 
     Bounds per sample: velocity |q'| sdot <= v; a change of slope met within one tick,
@@ -122,7 +124,7 @@ def _window_profile(
                 gap = b[j] - b[k]
                 if gap > 0.0:
                     best = min(best, (width[j] + width[k]) / gap)
-        x_max[i] = best
+        x_max[i] = 0.0 if blocked[i] else best
     x = np.empty(n)
     x[n - 1] = 0.0 if stop_at_end else x_max[n - 1]
     for i in range(n - 2, -1, -1):
@@ -144,8 +146,14 @@ def _window_profile(
     return x, tangent, curvature
 
 
+_TCP_SPEED = len(CHECK_WORDS)
+_IK_OFF = len(CHECK_WORDS) + 1
+
+
 def _word(code: int) -> str:
-    return CHECK_WORDS[code] if code < len(CHECK_WORDS) else "TCP speed limit"
+    if code < len(CHECK_WORDS):
+        return CHECK_WORDS[code]
+    return "TCP speed limit" if code == _TCP_SPEED else "table IK off the path"
 
 
 class PathFollower:
@@ -165,8 +173,11 @@ class PathFollower:
         tcp_acceleration_ft_s2: float,
         sdot_ft_s: float = 0.0,
         ik_error_ft: float | None = None,
+        tolerance_ft: float = 1.0 / 12.0,
     ) -> None:
         self.path = path
+        self.tolerance_ft = float(tolerance_ft)
+        self.failure: str | None = None
         self.limiter = limiter
         self.length_ft = float(path.length_ft)
         self.tcp_speed_ft_s = float(tcp_speed_ft_s)
@@ -190,6 +201,7 @@ class PathFollower:
         ahead = np.unique(np.append(np.arange(0.0, reach, self._spacing), reach))
         self._s = np.empty(0)
         self._q = np.empty((0, N_POSITIONING))
+        self._off = np.empty(0, dtype=bool)
         self._add(ahead, None)
 
     @classmethod
@@ -227,6 +239,7 @@ class PathFollower:
             tcp_acceleration_ft_s2=tcp_acceleration_ft_s2,
             sdot_ft_s=sdot,
             ik_error_ft=ik_error_ft,
+            tolerance_ft=ik.tolerance_ft,
         )
 
     # ------------------------------------------------------------------ the profile
@@ -248,9 +261,12 @@ class PathFollower:
         """Append samples at positions `s` (increasing, beyond the last), IK'd if not given."""
         if s.size == 0:
             return
-        q = np.asarray(self.path.q_at(s) if q20 is None else q20)[:, _POSITIONING]
+        q20 = np.asarray(self.path.q_at(s) if q20 is None else q20)
+        # Where the table IK misses the path, the profile stops the arm short of it.
+        error = np.linalg.norm(self.limiter.model.tcp(q20) - self.path.point_at(s), axis=-1)
         self._s = np.concatenate([self._s, s])
-        self._q = np.concatenate([self._q, q])
+        self._q = np.concatenate([self._q, q20[:, _POSITIONING]])
+        self._off = np.concatenate([self._off, error > self.tolerance_ft])
 
     def _profile_at(self, position: float, sdot: float) -> tuple[float, float, float, np.ndarray]:
         """At `position` (ft), for the present speed `sdot`: the profile speed (ft/s), the
@@ -269,6 +285,7 @@ class PathFollower:
             self.limiter.dt,
             _PROFILE_MARGIN,
             bool(s[-1] >= self.length_ft),
+            self._off[lo:],
         )
         first = k - lo
         # sdot² is linear in s at a constant path acceleration: interpolate between samples.
@@ -334,6 +351,8 @@ class PathFollower:
             V, codes = self._candidates(s_next, q11, dq11, cap, margins_now)
             if codes[0] == 0:
                 break
+        if codes[0] == _IK_OFF:
+            return self._fail(s, q11, s_next[0]), ()
         # Standing still is no way along the path unless the wish is to stand still.
         ok = (codes == 0) & ((speeds > 0) | (desired == 0.0))
         n_below = min(len(below), len(speeds))
@@ -350,6 +369,8 @@ class PathFollower:
             # limits, to the nearest point ahead on the path, and go on from there.
             moving = np.flatnonzero(speeds[:n_below] > 0)
             i = int(moving[-1]) if moving.size else n_below - 1
+            if codes[i] == _IK_OFF:
+                return self._fail(s, q11, s_next[i]), ()
             s_target = float(L if L - s_next[i] < 1e-9 else s_next[i])
             q_target = np.array(q11, dtype=float)
             q_target[:N_POSITIONING] = q11[:N_POSITIONING] + V[i, :N_POSITIONING] * dt
@@ -363,6 +384,15 @@ class PathFollower:
             s_next[i] = L  # arrival, not a rounding error short of it
         self._pending = float(s_next[i])
         return V[i], notes
+
+    def _fail(self, s: float, q11: np.ndarray, at: float) -> np.ndarray:
+        """Give the path up where the table IK misses it: say so, ask for a stop."""
+        self.failure = (
+            f"path given up {s:.2f} ft along its {self.length_ft:.2f} ft: the table IK "
+            f"misses the path by more than {self.tolerance_ft * 12:.2f} in at {at:.2f} ft"
+        )
+        self._pending = s
+        return np.zeros(N_INDEPENDENT)
 
     def _slew(self, q11: np.ndarray, q_target: np.ndarray, cap: float) -> np.ndarray:
         """Joint-space slew (11,) rad/s to `q_target`, slowed so that the TCP keeps within
@@ -406,7 +436,9 @@ class PathFollower:
         tcp = limiter.model.tcp(np.concatenate([q11[None], q11 + V * dt])[:, _EXPAND])
         tcp_speed = np.linalg.norm(tcp[1:] - tcp[0], axis=-1) / dt
         too_fast = (codes == 0) & (tcp_speed > cap * (1 + 1e-9))
-        return V, np.where(too_fast, len(CHECK_WORDS), codes)
+        codes = np.where(too_fast, _TCP_SPEED, codes)
+        missed = np.linalg.norm(tcp[1:] - self.path.point_at(s_next), axis=-1)
+        return V, np.where(missed > self.tolerance_ft, _IK_OFF, codes)
 
     def advance(self, q11: np.ndarray) -> None:
         """Commit the progress of the tick whose request the limiter has applied."""

@@ -215,3 +215,31 @@ def test_when_the_ik_jumps_along_the_path_expect_a_limited_slew_across_and_arriv
     end = path.q_at(path.length_ft)  # the jumped configuration at the end
     np.testing.assert_allclose(states[-1].q_commanded, end, atol=1e-9)
     assert states[-1].rejected is None
+
+
+class _MissingPath(_JumpingPath):
+    """A real path whose configurations miss it (stage 1 pitch +3 deg, a 1.7 ft miss)
+    beyond half way: what a table IK does where its refinement fails."""
+
+    def q_at(self, s):  # type: ignore[no-untyped-def]
+        q = np.array(self._path.q_at(s))
+        q[..., 1] += np.where(np.asarray(s) > self.at, math.radians(3.0), 0.0)
+        return q
+
+
+def test_when_the_ik_misses_the_path_ahead_expect_a_stop_short_of_it_and_the_reason(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import emma.paths
+
+    real = emma.paths.plan_path
+    monkeypatch.setattr(emma.paths, "plan_path", lambda *a, **k: _MissingPath(real(*a, **k)))
+    c = robotic()
+    c.set_target([32.0, 0.0, 12.0])
+    path = c._follower.path  # type: ignore[union-attr]
+    states = run_until_arrived(c)
+    assert_smooth(states, c.dt)
+    assert "table IK misses the path" in (states[-1].rejected or "")
+    assert states[-1].path_ft is None and not states[-1].dq_commanded.any()
+    tcp = np.array([s.tcp_commanded_ft for s in states])
+    assert off_path_ft(path._path, tcp[::3]).max() < INCH  # it never followed the miss
