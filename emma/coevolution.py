@@ -17,7 +17,10 @@ The paper's strategies, as rules for keeping a mutation of the (1+1)-ES:
 
 Our addition, ``smooth``: each node moves towards the mean of its neighbours in the null
 space of its TCP Jacobian, with a damped-least-squares correction that keeps the TCP on
-the node; a move is kept when it lowers the node's squared neighbour distances.
+the node; a move is kept when it lowers the node's squared neighbour distances. Before and
+between smoothing passes, `twin_pass` offers every node its exact symmetric twins
+(`emma.symmetry`: the wrist flip, the mirror in the node's plane), which no small move can
+reach, and keeps the one closest to its neighbours.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ import numpy as np
 
 from emma.es import Accept, Batch, dls_step
 from emma.profiles import Evaluation
+from emma.symmetry import PLANE_JOINTS, twins
 
 Strategy = Literal["penalty_strict", "penalty_relaxed", "both"]
 STRATEGIES: tuple[Strategy, ...] = ("penalty_strict", "penalty_relaxed", "both")
@@ -40,18 +44,56 @@ class Neighbourhood:
     """Neighbours of the batch's nodes and which nodes are members.
 
     neighbours: `(N, K)` batch indices, -1 where there is none. colour: `(N,)` 0/1.
-    members: `(N,)` bool, the nodes whose configurations count.
+    members: `(N,)` bool, the nodes whose configurations count. step_bound_rad and
+    excess_weight shape the smoothing's energy: a joint difference to a neighbour beyond
+    the bound costs `excess_weight` times its excess squared on top of its square, so the
+    smoothing works hardest on the largest steps (0: the plain sum of squares).
+    plane_weight: each node's out-of-plane joints (`emma.symmetry.PLANE_JOINTS`: the yaws
+    and the wrist roll) cost this much times their square, so the arm stays in its plane
+    where nothing needs it out of it, and the roll, free where the wrist is straight,
+    does not wander.
     """
 
-    def __init__(self, neighbours: np.ndarray, colour: np.ndarray, members: np.ndarray) -> None:
+    def __init__(
+        self,
+        neighbours: np.ndarray,
+        colour: np.ndarray,
+        members: np.ndarray,
+        *,
+        step_bound_rad: float = np.inf,
+        excess_weight: float = 0.0,
+        plane_weight: float = 0.0,
+    ) -> None:
         self.neighbours = neighbours
         self.colour = colour
         self.members = members.copy()
+        self.step_bound_rad = step_bound_rad
+        self.excess_weight = excess_weight
+        self.plane_weight = plane_weight
+        self.linked = np.ones(neighbours.shape, dtype=bool)
 
     def valid(self, index: np.ndarray) -> np.ndarray:
         """`(n, K)` bool: neighbour slot k of node index[i] is a member."""
         nb = self.neighbours[index]
         return (nb >= 0) & self.members[np.maximum(nb, 0)]
+
+    def coupled(self, index: np.ndarray) -> np.ndarray:
+        """`(n, K)` bool: the member neighbours that the smoothing energy counts (not across
+        a seam, see `cut_seams`)."""
+        return self.valid(index) & self.linked[index]
+
+    def cut_seams(self, batch: Batch, region: np.ndarray, seam_rad: float) -> int:
+        """Stop coupling neighbours of different regions (`region` `(N,)`: the walk that
+        seeded each node, -1 for none) whose configurations differ by more than `seam_rad`
+        in some joint: they lie on different branches of solutions, and pulling them
+        together would only bend their regions. Returns the edges cut (each once)."""
+        index = np.arange(batch.size)
+        d = np.abs(self.differences(batch, index, batch.q)).max(axis=-1)
+        other = region[np.maximum(self.neighbours, 0)]
+        apart = (other != region[:, None]) | (region[:, None] < 0)
+        seam = self.valid(index) & apart & (d > seam_rad)
+        self.linked = ~seam
+        return int(seam.sum()) // 2
 
     def differences(self, batch: Batch, index: np.ndarray, q: np.ndarray) -> np.ndarray:
         """q of the neighbours minus `q` `(n, 10)`: `(n, K, 10)` (rad)."""
@@ -63,10 +105,41 @@ class Neighbourhood:
         d = np.linalg.norm(self.differences(batch, index, q), axis=-1)
         return np.where(self.valid(index), d, 0.0).sum(axis=1)
 
+    def _excess(self, d: np.ndarray) -> np.ndarray:
+        return np.maximum(np.abs(d) - self.step_bound_rad, 0.0)
+
     def energy(self, batch: Batch, index: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """Sum of squared joint-space distances (rad²) to the member neighbours `(n,)`."""
+        """Smoothing energy `(n,)` (rad²) of `q` at nodes `index`: squared joint
+        differences to the member neighbours, plus the weighted squared excess."""
         d = self.differences(batch, index, q)
-        return np.where(self.valid(index), np.einsum("nkj,nkj->nk", d, d), 0.0).sum(axis=1)
+        cost = d * d
+        if self.excess_weight > 0.0:
+            cost = cost + self.excess_weight * self._excess(d) ** 2
+        energy = np.where(self.coupled(index), cost.sum(axis=-1), 0.0).sum(axis=1)
+        if self.plane_weight > 0.0:
+            energy = energy + self.plane_weight * (q[:, PLANE_JOINTS] ** 2).sum(axis=-1)
+        return energy
+
+    def pull(self, batch: Batch, index: np.ndarray, valid: np.ndarray) -> np.ndarray:
+        """Where the energy pulls nodes `index` `(n, 10)` (rad): the offset to the weighted
+        mean of their member neighbours, each joint difference weighted by the energy's
+        curvature there (1, plus `excess_weight` times the excess fraction beyond the
+        bound), as in iteratively reweighted least squares; for the plain energy, the
+        offset to the mean; the plane term pulls the out-of-plane joints towards 0. valid:
+        `(n, K)` their member neighbours (at least one each)."""
+        q = batch.q[index]
+        d = self.differences(batch, index, q)
+        weight = np.broadcast_to(valid[..., None], d.shape).astype(np.float64)
+        if self.excess_weight > 0.0:
+            fraction = self._excess(d) / np.maximum(np.abs(d), 1e-12)
+            weight = weight * (1.0 + self.excess_weight * fraction)
+        pulled = (weight * d).sum(axis=1)
+        total = weight.sum(axis=1)
+        if self.plane_weight > 0.0:
+            # The plane term is one more "neighbour" at 0 for the out-of-plane joints.
+            pulled[:, PLANE_JOINTS] -= self.plane_weight * q[:, PLANE_JOINTS]
+            total[:, PLANE_JOINTS] += self.plane_weight
+        return pulled / total
 
     def total_energy(self, batch: Batch) -> float:
         """Sum of `energy` over the members (rad²)."""
@@ -116,21 +189,21 @@ def smooth_pass(
         index = np.flatnonzero(hood.members & (hood.colour == colour))
         if index.size == 0:
             continue
-        valid = hood.valid(index)
+        valid = hood.coupled(index)
         index, valid = index[valid.any(axis=1)], valid[valid.any(axis=1)]
         if index.size == 0:
             continue
         q = batch.q[index]
-        d = hood.differences(batch, index, q)
-        mean_offset = (d * valid[..., None]).sum(axis=1) / valid.sum(axis=1, keepdims=True)
-        bias = step_fraction[index, None] * mean_offset
+        bias = step_fraction[index, None] * hood.pull(batch, index, valid)
         trial = batch.clip(q + dls_step(batch, index, damping, bias, clearance=True))
         result = batch.evaluate(trial, index)
         # Members keep the hard constraints, so their fitness is distance + soft cost.
         soft = batch.fitness[index] - batch.distance_ft[index]
         before = hood.energy(batch, index, q) + soft
         after = hood.energy(batch, index, trial) + result.soft_ft
-        keep = result.hard_ok & (result.distance_ft <= keep_within_ft) & (after < before)
+        # A node the polish left farther than the allowance may stay as far, not farther.
+        within = result.distance_ft <= np.maximum(keep_within_ft, batch.distance_ft[index])
+        keep = result.hard_ok & within & (after < before)
         batch.commit(index, trial, result, keep)
         step_fraction[index] = np.where(
             keep,
@@ -139,3 +212,47 @@ def smooth_pass(
         )
         kept_total += int(keep.sum())
     return kept_total
+
+
+def twin_pass(
+    batch: Batch,
+    hood: Neighbourhood,
+    plane_rad: np.ndarray,
+    *,
+    with_mirror: bool,
+    keep_within_ft: float,
+) -> int:
+    """One checkerboard pass of the symmetry moves; returns the number of nodes that moved.
+
+    Each member node with member neighbours takes, of itself and its twins
+    (`emma.symmetry.twins`), the one with the lowest squared neighbour distances plus soft
+    cost, among those that keep the hard constraints and stay within `keep_within_ft` of
+    the target (or no farther than the node is). plane_rad: `(N,)` the azimuth of each
+    node's plane (rad); with_mirror: offer the mirror twins (only when it keeps legality).
+    """
+    moved = 0
+    for colour in (0, 1):
+        index = np.flatnonzero(hood.members & (hood.colour == colour))
+        index = index[hood.coupled(index).any(axis=1)]
+        if index.size == 0:
+            continue
+        candidates = batch.clip(twins(batch.q[index], plane_rad[index], with_mirror=with_mirror))
+        n, k = candidates.shape[:2]
+        flat = candidates.reshape(n * k, -1)
+        rows = np.repeat(index, k)
+        result = batch.evaluate(flat, rows)
+        energy = hood.energy(batch, rows, flat) + result.soft_ft
+        bound = np.maximum(batch.distance_ft[rows], keep_within_ft)
+        allowed = result.hard_ok & (result.distance_ft <= bound)
+        allowed[::k] = True  # the node itself always stays possible
+        score = np.where(allowed, energy, np.inf).reshape(n, k)
+        score[:, 0] = hood.energy(batch, index, batch.q[index]) + (
+            batch.fitness[index] - batch.distance_ft[index]
+        )
+        best = np.argmin(score, axis=1)
+        change = best > 0
+        chosen = np.arange(n) * k + best
+        picked = Evaluation(*(np.asarray(v)[chosen] for v in result))
+        batch.commit(index, flat[chosen], picked, change)
+        moved += int(change.sum())
+    return moved

@@ -404,3 +404,35 @@ def polish(
         keep = chosen.fitness < batch.fitness[active]
         batch.commit(active, trials[np.arange(n), best], chosen, keep)
         active = active[keep]
+
+
+def continuation(
+    batch: Batch,
+    index: np.ndarray,
+    start_q: np.ndarray,
+    start_ft: np.ndarray,
+    steps: int,
+    iterations: int,
+    damping: float,
+    *,
+    stop_margin_rad: float = 0.0,
+) -> Batch:
+    """Carry configurations `start_q` `(n, 10)`, which reach `start_ft` `(n, 3)`, to the
+    targets of nodes `index` `(n,)` in `steps` equal moves of the target, polishing at
+    each (no posture pull, so each stays close to where it came from).
+
+    Returns a batch of the `n` results (targets: those of `index`), counted in `batch`'s
+    counters. A jump of a whole grid step can leave the polish's basin where the arm is
+    near its limits; short moves keep it on the same branch of solutions.
+    """
+    end_ft = batch.targets[index]
+    moved = Batch(
+        batch.model, batch.profile, start_ft, batch.free, start_q, counters=batch.counters
+    )
+    everyone = np.arange(moved.size)
+    for k in range(1, steps + 1):
+        moved.targets = start_ft + (end_ft - start_ft) * (k / steps)
+        result = moved.evaluate(moved.q, everyone)
+        moved.commit(everyone, moved.q.copy(), result, np.ones(moved.size, dtype=bool))
+        polish(moved, everyone, iterations, damping, stop_margin_rad=stop_margin_rad)
+    return moved

@@ -29,12 +29,13 @@ from typing import Any, Literal
 
 import numpy as np
 
-from emma.coevolution import STRATEGIES, Neighbourhood, penalty_rule, smooth_pass
+from emma.coevolution import STRATEGIES, Neighbourhood, penalty_rule, smooth_pass, twin_pass
 from emma.errors import CancelledError, ConfigurationError
 from emma.es import (
     Batch,
     StrategyParameters,
     adopt_best,
+    continuation,
     es_pass,
     polish,
     random_configurations,
@@ -43,6 +44,7 @@ from emma.grid import Grid
 from emma.model import N_POSITIONING, Model
 from emma.profiles import Profile, evaluate, expand10, get_profile
 from emma.reachability import second_opinion
+from emma.symmetry import mirror_preserves_legality
 from emma.table import Reason, Table, model_meta, neighbour_penalty
 
 Seeding = Literal["walk", "neighbour", "random"]
@@ -84,7 +86,9 @@ class TrainerSettings:
     damping (ft/rad) its parameters.
     coevolution: the strategy; coevolution_passes: its passes (for "alternating", rounds
     of one penalty and one distance pass); relaxed_distance_ft: how far a relaxed penalty
-    move may take a node from its target.
+    move may take a node from its target. step_bound_deg, step_excess_weight: the smoothing
+    weighs a joint step to a neighbour beyond the bound this much more (per its excess);
+    plane_weight: its pull of the yaws and the wrist roll towards the plane (0 = none).
     reachability: try unreached nodes by least squares; reachability_restarts: random
     starts per node. random_tries: draws to find a legal random start.
     """
@@ -104,6 +108,9 @@ class TrainerSettings:
     damping: float = 0.5
     coevolution: Coevolution = "smooth"
     coevolution_passes: int = 200
+    step_bound_deg: float = 5.0
+    step_excess_weight: float = 20.0
+    plane_weight: float = 0.1
     relaxed_distance_ft: float = 0.5 / 12.0
     reachability: bool = True
     reachability_restarts: int = 4
@@ -136,6 +143,9 @@ class TrainerSettings:
         _check_range("converged_ft", self.converged_ft, 0.0, 1.0, " ft")
         _check_range("damping", self.damping, 1e-3, 100.0, " ft/rad")
         _check_range("relaxed_distance_ft", self.relaxed_distance_ft, 0.0, 10.0, " ft")
+        _check_range("step_bound_deg", self.step_bound_deg, 0.0, 180.0, " deg")
+        _check_range("step_excess_weight", self.step_excess_weight, 0.0, 1000.0)
+        _check_range("plane_weight", self.plane_weight, 0.0, 100.0)
         _check_choice("seeding", self.seeding, SEEDINGS)
         _check_choice("coevolution", self.coevolution, COEVOLUTIONS)
         for name in ("polish", "reachability"):
@@ -224,9 +234,22 @@ CancelCallback = Callable[[], bool]
 ANCHOR_STARTS = 16
 ANCHOR_CANDIDATES = 9
 ANCHOR_PASSES = 3
-MAX_WALKS = 4
+MAX_WALKS = 5
+CONTINUATION_STEPS = 4
+BRANCH_ROUNDS = 4
+BRANCH_STEP_DEG = 10.0  # the joint step the branch moves count edges over
+SEAM_DEG = 30.0  # a joint step this large after the twin moves: different branches
 SMOOTH_WINDOW = 5  # passes over which smoothing must still lower the energy by 0.1 %
 POSTURE_GAIN = 0.2
+
+
+def _steps_over(
+    q: np.ndarray, neighbours: np.ndarray, valid: np.ndarray, at: np.ndarray, bound_rad: float
+) -> np.ndarray:
+    """How many neighbours `(n, K)` (where `valid`) configurations `at` `(n, 10)` differ
+    from by more than `bound_rad` in some joint, mast excluded: `(n,)` (float)."""
+    step = np.abs(q[neighbours] - at[:, None, :])[..., 1:].max(axis=-1)
+    return ((step > bound_rad) & valid).sum(axis=1).astype(np.float64)
 
 
 class _Run:
@@ -266,12 +289,20 @@ class _Run:
         q0[:, 0] = self.mast
         self.batch = Batch(model, profile, targets, self.free, q0)
         self.hood = Neighbourhood(
-            neighbours, grid.colour.reshape(-1)[self.nodes], np.zeros(len(self.nodes), bool)
+            neighbours,
+            grid.colour.reshape(-1)[self.nodes],
+            np.zeros(len(self.nodes), bool),
+            step_bound_rad=math.radians(settings.step_bound_deg),
+            excess_weight=settings.step_excess_weight,
+            plane_weight=settings.plane_weight,
         )
         self.reason = np.full(len(self.nodes), Reason.OUT_OF_REACH, dtype=np.int8)
         self.proven = np.zeros(len(self.nodes), dtype=bool)
         self.extra_evaluations = 0
         self.reverted = 0
+        self.seams = 0
+        self.branch_moves = 0
+        self.region = np.full(len(self.nodes), -1, dtype=np.int64)
 
     # ------------------------------------------------------------------ reporting
 
@@ -320,17 +351,24 @@ class _Run:
     # ------------------------------------------------------------------ phases
 
     def polish(
-        self, index: np.ndarray, batch: Batch | None = None, *, posture: bool = True
+        self,
+        index: np.ndarray,
+        batch: Batch | None = None,
+        *,
+        posture: bool = True,
+        off_stops: bool = True,
     ) -> None:
-        """The damped-least-squares polish (when on); `posture` pulls towards mid-range in
-        the null space (for seeding; not after co-evolution, which would undo it)."""
+        """The damped-least-squares polish (when on). In the null space, `posture` pulls
+        towards mid-range (for anchors: not when growing from a neighbour, which should be
+        followed) and `off_stops` pushes off the joint stops (not after co-evolution, which
+        it would undo: then only the TCP is polished)."""
         if self.settings.polish and index.size:
             polish(
                 batch or self.batch,
                 index,
                 self.settings.polish_iterations,
                 self.settings.damping,
-                stop_margin_rad=self._margin_rad(),
+                stop_margin_rad=self._margin_rad() if off_stops else 0.0,
                 posture_gain=POSTURE_GAIN if posture else 0.0,
             )
 
@@ -391,29 +429,92 @@ class _Run:
         return pending[np.array(chosen)]
 
     def grow(self) -> None:
-        """Grow the solved regions into their unreached neighbours, one layer at a time,
-        each node starting from its best reached neighbour (all regions at once)."""
+        """Grow the solved regions into their unreached neighbours, one layer at a time
+        (continuation: each node starts from its best reached neighbour and is polished
+        onto its target without a posture pull, so it stays on that neighbour's branch;
+        a node the polish misses is carried from each reached neighbour in short moves)."""
         fresh = self.reached()
         while fresh.any():
             before = self.reached()
             nb = self.hood.neighbours
             near_fresh = ((nb >= 0) & fresh[np.maximum(nb, 0)]).any(axis=1)
-            self.polish(self.seed_from_neighbours(np.flatnonzero(~before & near_fresh)))
+            front = np.flatnonzero(~before & near_fresh)
+            self.polish(self.seed_from_neighbours(front), posture=False)
+            missed = front[~self.reached()[front]]
+            if missed.size and self.settings.polish:
+                self.carry_from_neighbours(missed)
             fresh = self.reached() & ~before
 
+    def carry_from_neighbours(self, index: np.ndarray) -> None:
+        """Continuation onto nodes `index` from every reached neighbour of each; a node
+        takes, of the results that reach it, the one closest to its reached neighbours."""
+        reached = self.reached()
+        nb = self.hood.neighbours[index]
+        moved, rows, cols = self.carry(index, (nb >= 0) & reached[np.maximum(nb, 0)])
+        members = Neighbourhood(self.hood.neighbours, self.hood.colour, reached)
+        closeness = members.energy(self.batch, index[rows], moved.q)
+        score = np.where(moved.reached(self.tolerance), closeness, np.inf)
+        self.adopt(index, moved, rows, cols, score, np.full(index.size, np.inf))
+
+    def carry(self, index: np.ndarray, sources: np.ndarray) -> tuple[Batch, np.ndarray, np.ndarray]:
+        """Continuation onto nodes `index` `(n,)` from their neighbours where `sources`
+        `(n, K)`: the results (a batch, one per source) and their (row, slot) in `sources`."""
+        rows, cols = np.nonzero(sources)
+        origin = self.hood.neighbours[index[rows], cols]
+        s = self.settings
+        moved = continuation(
+            self.batch,
+            index[rows],
+            self.batch.q[origin],
+            self.batch.targets[origin],
+            CONTINUATION_STEPS,
+            s.polish_iterations,
+            s.damping,
+            stop_margin_rad=self._margin_rad(),
+        )
+        return moved, rows, cols
+
+    def adopt(
+        self,
+        index: np.ndarray,
+        moved: Batch,
+        rows: np.ndarray,
+        cols: np.ndarray,
+        score: np.ndarray,
+        current: np.ndarray,
+    ) -> np.ndarray:
+        """Each node `index[i]` takes its lowest-`score` result of `carry` (rows, cols),
+        when that is below `current[i]` (inf: not at all). Returns the slots taken `(n,)`
+        (-1 where a node kept its configuration)."""
+        table = np.full((index.size, self.hood.neighbours.shape[1]), np.inf)
+        table[rows, cols] = score
+        lookup = np.full(table.shape, -1)
+        lookup[rows, cols] = np.arange(rows.size)
+        best = np.argmin(table, axis=1)
+        take = table[np.arange(index.size), best] < current
+        chosen = lookup[np.flatnonzero(take), best[take]]
+        taken = index[take]
+        if taken.size:
+            result = self.batch.evaluate(moved.q[chosen], taken)
+            self.batch.commit(taken, moved.q[chosen], result, np.ones(taken.size, dtype=bool))
+            self.batch.kept[taken] = 0
+        return np.where(take, best, -1)
+
     def walk(self) -> None:
-        """Walk seeding: solve anchors spread over the grid, grow their regions together
-        through the grid; then new anchors among the nodes still unreached."""
+        """Walk seeding: solve one anchor near the middle of the grid and grow its region
+        through the grid (one branch of solutions for all it reaches); then anchors spread
+        over the nodes still unreached, grown together."""
         self.batch.forget(np.arange(self.batch.size))
         tried = np.zeros(self.batch.size, dtype=bool)
-        for _ in range(MAX_WALKS):
+        for walk in range(MAX_WALKS):
             pending = np.flatnonzero(~self.reached() & ~tried)
             if pending.size == 0:
                 break
-            candidates = self.spread(pending, ANCHOR_CANDIDATES)
+            candidates = self.spread(pending, 1 if walk == 0 else ANCHOR_CANDIDATES)
             tried[candidates] = True
             if self.solve_anchors(candidates):
                 self.grow()
+            self.region[(self.region < 0) & self.reached()] = walk
             self.report("seed")
         unseeded = np.flatnonzero(~np.isfinite(self.batch.fitness))
         if unseeded.size:
@@ -510,23 +611,14 @@ class _Run:
         snapshot = self.batch.q.copy()
         phase = f"coevolution:{s.coevolution}"
         if s.coevolution == "smooth":
-            fraction = np.full(self.batch.size, 0.5)
-            history = [self.hood.total_energy(self.batch)]
-            for _ in range(s.coevolution_passes):
-                kept = smooth_pass(
-                    self.batch,
-                    self.hood,
-                    fraction,
-                    damping=s.damping,
-                    keep_within_ft=0.5 * self.tolerance,
-                )
-                history.append(self.hood.total_energy(self.batch))
-                self.report(phase)
-                window = history[-SMOOTH_WINDOW - 1 :]
-                if kept == 0 or (
-                    len(window) > SMOOTH_WINDOW and window[0] - window[-1] < 1e-3 * window[0]
-                ):
+            self.twins()
+            self.seams = self.hood.cut_seams(self.batch, self.region, math.radians(SEAM_DEG))
+            self.smooth(phase)
+            for _ in range(BRANCH_ROUNDS):
+                if self.switch_branches() == 0:
                     break
+                self.seams = self.hood.cut_seams(self.batch, self.region, math.radians(SEAM_DEG))
+                self.smooth(phase)
         else:
             strategy = "penalty_relaxed" if s.coevolution == "alternating" else s.coevolution
             assert strategy in STRATEGIES
@@ -541,6 +633,62 @@ class _Run:
                     self.distance_pass()
                 self.report(phase)
         self._restore_lost(snapshot)
+
+    def smooth(self, phase: str) -> None:
+        """Smoothing passes (with the twin moves) until the energy stalls."""
+        s = self.settings
+        fraction = np.full(self.batch.size, 0.5)
+        history = [self.hood.total_energy(self.batch)]
+        for _ in range(s.coevolution_passes):
+            kept = self.twins() + smooth_pass(
+                self.batch,
+                self.hood,
+                fraction,
+                damping=s.damping,
+                keep_within_ft=0.5 * self.tolerance,
+            )
+            history.append(self.hood.total_energy(self.batch))
+            self.report(phase)
+            window = history[-SMOOTH_WINDOW - 1 :]
+            if kept == 0 or (
+                len(window) > SMOOTH_WINDOW and window[0] - window[-1] < 1e-3 * window[0]
+            ):
+                break
+
+    def switch_branches(self) -> int:
+        """Branch moves across the seams, in checkerboard order: a node next to a node of
+        another region (another walk's branch) is carried onto its target from that
+        neighbour (continuation); it takes the result, and that region, when this leaves
+        fewer of its edges with a joint step over `BRANCH_STEP_DEG`. Returns the moves."""
+        goal = math.radians(BRANCH_STEP_DEG)
+        switched = 0
+        for colour in (0, 1):
+            index = np.flatnonzero(self.hood.members & (self.hood.colour == colour))
+            nb = np.maximum(self.hood.neighbours[index], 0)
+            valid = self.hood.valid(index)
+            other = valid & (self.region[nb] != self.region[index, None])
+            if not other.any():
+                continue
+            moved, rows, cols = self.carry(index, other)
+            over = _steps_over(self.batch.q, nb[rows], valid[rows], moved.q, goal)
+            score = np.where(moved.reached(self.tolerance), over, np.inf)
+            now = _steps_over(self.batch.q, nb, valid, self.batch.q[index], goal)
+            slot = self.adopt(index, moved, rows, cols, score, now)
+            taken = slot >= 0
+            self.region[index[taken]] = self.region[nb[taken, slot[taken]]]
+            switched += int(taken.sum())
+        self.branch_moves += switched
+        return switched
+
+    def twins(self) -> int:
+        """Offer every member node its exact symmetric twins (`emma.symmetry`)."""
+        return twin_pass(
+            self.batch,
+            self.hood,
+            self.mast,
+            with_mirror=mirror_preserves_legality(self.model),
+            keep_within_ft=0.5 * self.tolerance,
+        )
 
     def distance_pass(self) -> None:
         """One (1+1)-ES distance pass over the members that are not converged."""
@@ -559,7 +707,7 @@ class _Run:
     def finish(self) -> Table:
         """The last polish and the table, checked with the model's own FK and legality."""
         if self.settings.polish:
-            self.polish(np.flatnonzero(self.reached()), posture=False)
+            self.polish(np.flatnonzero(self.reached()), posture=False, off_stops=False)
             self.report("polish")
         grid, model = self.grid, self.model
         q10 = np.zeros((grid.size, N_POSITIONING))
@@ -589,6 +737,8 @@ class _Run:
                 "reachability_evaluations": self.extra_evaluations,
                 "passes": self.pass_number,
                 "coevolution_reverted": self.reverted,
+                "seam_edges": self.seams,
+                "branch_moves": self.branch_moves,
             },
             "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
         }

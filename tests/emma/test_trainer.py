@@ -127,16 +127,47 @@ def test_every_named_schedule_runs(schedule) -> None:
     assert table.reached.sum() >= 8
 
 
-def test_coevolution_lowers_the_neighbour_steps() -> None:
-    grid = plane_grid((21, 33), (8, 20), 2.0)
-    alone = train(MODEL, grid, settings=TrainerSettings.preset("independent"), seed=4)
-    together = train(MODEL, grid, settings=TrainerSettings(), seed=4)
+@pytest.fixture(scope="module")
+def two_ft() -> Table:
+    """A 2-ft grid of the middle of the cross-section, default schedule."""
+    return train(MODEL, plane_grid((21, 33), (8, 20), 2.0), settings=TrainerSettings(), seed=4)
 
-    def mean_step(table: Table) -> float:
-        return float(neighbour_step_deg(table.grid, table.q10, table.reached)[table.reached].mean())
 
-    assert together.reached.sum() >= alone.reached.sum()
-    assert mean_step(together) < 0.5 * mean_step(alone)
+def steps_deg(table: Table) -> np.ndarray:
+    """Per node: the largest joint step to a reached neighbour (deg, mast excluded)."""
+    return neighbour_step_deg(table.grid, table.q10, table.reached)[table.reached]
+
+
+def test_coevolution_lowers_the_neighbour_steps(two_ft: Table) -> None:
+    alone = train(MODEL, two_ft.grid, settings=TrainerSettings.preset("independent"), seed=4)
+    assert two_ft.reached.sum() >= alone.reached.sum()
+    assert steps_deg(two_ft).mean() < 0.5 * steps_deg(alone).mean()
+
+
+def test_coevolution_leaves_no_neighbour_step_over_10_degrees_on_a_coarse_grid(
+    two_ft: Table,
+) -> None:
+    assert two_ft.reached.sum() >= 40
+    assert steps_deg(two_ft).max() <= 10.0
+
+
+def test_coarse_table_steps_over_10_degrees_only_at_the_hook_seam_near_the_floor(
+    coarse,
+) -> None:
+    """Near the floor close to the mast only a hook (stage 4 bent back, inward) reaches
+    the nodes, higher up only a curl (bent outward): the two families of solutions are
+    apart by more than 10 degrees (bench/branches.py), so the table has a seam there and
+    nowhere else."""
+    table, _, _ = coarse
+    pairs = table.grid.neighbour_pairs
+    q10 = table.q10.reshape(-1, 10)
+    both = table.reached.reshape(-1)[pairs].all(axis=1)
+    step = np.degrees(np.abs(q10[pairs[:, 0], 1:] - q10[pairs[:, 1], 1:]).max(axis=1))
+    lower_end_z = table.nodes.reshape(-1, 3)[pairs, 2].min(axis=1)
+    over = both & (step > 10.0)
+    assert over.any()
+    assert (lower_end_z[over] <= 7.0).all()
+    assert table.meta["counters"]["seam_edges"] >= 1
 
 
 def test_cancel_stops_between_passes_with_a_named_error() -> None:
@@ -172,6 +203,10 @@ def test_settings_are_validated_with_the_allowed_range() -> None:
         TrainerSettings(seeding="magic")  # type: ignore[arg-type]
     with pytest.raises(ConfigurationError, match="whole number"):
         TrainerSettings(sweeps_per_pass=2.5)  # type: ignore[arg-type]
+    with pytest.raises(ConfigurationError, match=r"step_bound_deg must be in 0 \.\. 180 deg"):
+        TrainerSettings(step_bound_deg=-1.0)
+    with pytest.raises(ConfigurationError, match="plane_weight must be in"):
+        TrainerSettings(plane_weight=1e6)
     with pytest.raises(ConfigurationError, match="unknown trainer settings"):
         TrainerSettings.from_dict({"sigma": 3})
     with pytest.raises(ConfigurationError, match="unknown schedule"):
