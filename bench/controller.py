@@ -12,8 +12,10 @@ Prints one JSON object:
 - `targets`: 20 random reachable targets (any azimuth) one after the other from rest: time
   to arrive (simulated seconds) and TCP path length (ft) each, their totals, planned path
   lengths, the largest distance of the TCP from the planned path and the final error
-  (inches); `refused` counts targets the controller refused because the path passes
-  where the table IK is off by more than its tolerance (drawn again).
+  (inches); `arrived` those within 0.01 inch of their target, `given_up` the reasons of
+  paths the controller gave up (the table IK misses the path somewhere: it stops short);
+  `refused` counts targets refused at once because the path passes where the table IK is
+  off by more than its tolerance (drawn again).
 - `limits`: the largest |velocity| and |acceleration| of any joint over every tick as a
   fraction of its limit (commanded and measured), the largest TCP speed (ft/s).
 
@@ -187,6 +189,8 @@ def reach_targets(ik: TableIK, model: Model, count: int, seed: int) -> dict[str,
                 "off_path_in": round(off_path_ft(path, tcp[::4]) / INCH, 4),
                 "measured_off_path_in": round(off_path_ft(path, measured[::4]) / INCH, 4),
                 "final_error_in": float(np.linalg.norm(mine[-1].tcp_commanded_ft - target) / INCH),
+                "arrived": bool(np.linalg.norm(mine[-1].tcp_commanded_ft - target) < 0.01 * INCH),
+                "given_up": mine[-1].rejected,
                 "off_path_ticks": sum(
                     1 for s in mine if any("off the path" in w for w in s.limits)
                 ),
@@ -205,9 +209,15 @@ def reach_targets(ik: TableIK, model: Model, count: int, seed: int) -> dict[str,
     v_cmd, a_cmd = fractions(q)
     v_meas, a_meas = fractions(qm)
     tcp = np.array([s.tcp_commanded_ft for s in states])
+    arrived = [e for e in each if e["arrived"]]
     return {
         "count": len(each),
+        "arrived": len(arrived),
+        "given_up": [e["given_up"] for e in each if e["given_up"]],
         "refused": refused,
+        "arrived_time_s": round(sum(e["time_s"] for e in arrived), 2),
+        "arrived_tcp_path_ft": round(sum(e["tcp_path_ft"] for e in arrived), 3),
+        "max_final_error_arrived_in": max((e["final_error_in"] for e in arrived), default=None),
         "total_time_s": round(sum(e["time_s"] for e in each), 2),
         "total_tcp_path_ft": round(sum(e["tcp_path_ft"] for e in each), 3),
         "total_planned_ft": round(sum(e["planned_ft"] for e in each), 3),
