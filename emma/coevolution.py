@@ -17,10 +17,12 @@ The paper's strategies, as rules for keeping a mutation of the (1+1)-ES:
 
 Our addition, ``smooth``: each node moves towards the mean of its neighbours in the null
 space of its TCP Jacobian, with a damped-least-squares correction that keeps the TCP on
-the node; a move is kept when it lowers the node's squared neighbour distances. Before and
-between smoothing passes, `twin_pass` offers every node its exact symmetric twins
-(`emma.symmetry`: the wrist flip, the mirror in the node's plane), which no small move can
-reach, and keeps the one closest to its neighbours.
+the node; a move is kept when it lowers the node's smoothing energy (`Neighbourhood`: the
+squared joint steps to its neighbours, steps beyond a bound weighed more, the out-of-plane
+joints pulled towards 0; edges across a seam left out). Before and between smoothing
+passes, `twin_pass` offers every node its exact symmetric twins (`emma.symmetry`: the
+wrist flip, the mirror in the node's plane), which no small move can reach, and keeps the
+one closest to its neighbours.
 """
 
 from __future__ import annotations

@@ -2,17 +2,25 @@
 
 `train(model, grid, profile=..., settings=..., seed=...)` returns a `Table`. A run is:
 
-1. seeding: ``walk`` (ours: solve one node near the middle from many random starts, then
-   walk the grid outward, each node starting from its solved neighbours and polished onto
-   its target), ``neighbour`` (the paper: random legal starts, and at every pass an
-   unreached node may take a reached neighbour's solution) or ``random``;
+1. seeding: ``walk`` (ours: solve one anchor near the middle of the grid from many random
+   starts and grow its region through the grid by continuation, each node starting from a
+   solved neighbour and polished onto its target without a posture pull, or carried there
+   in short moves of the target, so that all it reaches lie on one branch of solutions;
+   then anchors spread over the nodes still unreached), ``neighbour`` (the paper: random
+   legal starts, and at every pass an unreached node may take a reached neighbour's
+   solution) or ``random``;
 2. solve passes of the (1+1)-ES (`emma.es`) on the nodes not yet converged, each followed
    by a damped-least-squares polish when ``polish`` is on (ours);
 3. reachability (ours): nodes still unreached are tried by least squares from random
    starts (`emma.reachability`); only if that fails too are they marked unreachable;
 4. co-evolution (`emma.coevolution`): ``alternating`` (the paper), ``penalty_strict``,
-   ``penalty_relaxed``, ``both``, ``smooth`` (ours) or ``none``;
-5. a final polish (ours) and the table, checked with the model's own FK and legality.
+   ``penalty_relaxed``, ``both``, ``smooth`` (ours) or ``none``. ``smooth`` also offers
+   every node its exact symmetric twins (`emma.symmetry`), leaves uncoupled the seams
+   between regions of different walks (another branch: pulling them together would bend
+   both), moves nodes across a seam when that leaves fewer joint steps over 10 deg, and
+   pulls the yaws and the wrist roll towards the plane;
+5. a final polish of the TCP (ours) and the table, checked with the model's own FK and
+   legality.
 
 All nodes advance together in each numpy call; the mast stays 0 on plane tables. The same
 model, grid, profile, settings and seed give the same arrays, bit for bit.
