@@ -2,9 +2,9 @@
 
 Every field can be set by an environment variable `EMMA_<FIELD>` (for example `EMMA_API_KEY`,
 `EMMA_HOST`, `EMMA_PORT`, `EMMA_UI_PORT`, `EMMA_TABLE`, `EMMA_DATA`,
-`EMMA_MAX_RUNNING_JOBS`, `EMMA_MAX_GRID_NODES`); keyword arguments win over the environment,
-so tests and `emma serve` flags override both. Nothing is built at import time: call
-`load_settings()` (or `Settings(...)`) where the app starts.
+`EMMA_MAX_RUNNING_JOBS`, `EMMA_MAX_GRID_NODES`, `EMMA_OPERATOR_TIMEOUT_S`); keyword
+arguments win over the environment, so tests and `emma serve` flags override both. Nothing
+is built at import time: call `load_settings()` (or `Settings(...)`) where the app starts.
 """
 
 from __future__ import annotations
@@ -51,6 +51,15 @@ class Settings(BaseSettings):
         default=COMMITTED_TABLES_DIR, description="Folder of the committed (read-only) tables."
     )
     rate_hz: float = Field(default=50.0, gt=0.0, le=1000.0, description="Controller rate.")
+    operator_timeout_s: float = Field(
+        default=1.0,
+        ge=0.2,
+        le=10.0,
+        description=(
+            "The controlling browser's page silent this long (it stopped answering the UI's "
+            "probe, or closed): controlled stop."
+        ),
+    )
     max_running_jobs: int = Field(
         default=1, ge=1, le=64, description="Training jobs that run at once; others queue."
     )

@@ -26,7 +26,7 @@ import numpy as np
 from app.errors import NotStoppedError, OperatorHoldsControlError
 from app.jobs import JobRunner
 from app.tables import TableRegistry
-from emma.controller import CommandError, Controller, ControllerState
+from emma.controller import CommandError, Controller, ControllerSettings, ControllerState
 from emma.errors import EmmaError, JointLimitError
 from emma.ik import TableIK
 from emma.model import INDEPENDENT_JOINT_NAMES
@@ -76,7 +76,11 @@ class Station:
         self._listeners: list[TableListener] = []
         self._active = self._load_active(settings.table)
         self.controller = Controller(
-            self.model, self._active.ik, clock=clock, rate_hz=settings.rate_hz
+            self.model,
+            self._active.ik,
+            clock=clock,
+            rate_hz=settings.rate_hz,
+            settings=ControllerSettings(operator_timeout_s=settings.operator_timeout_s),
         )
         self.jobs = JobRunner(settings, model=self.model, tables=self.tables)
         self._started = False

@@ -25,7 +25,8 @@ LIMITED: Rgb = (245, 190, 0)
 
 GHOST: Rgb = (120, 200, 255)
 GHOST_SNAPPED: Rgb = (255, 120, 200)
-PATH: Rgb = (0, 220, 255)
+PATH: Rgb = (235, 0, 170)
+"""The planned path: magenta, a hue no stage, node, gizmo axis or tank part uses."""
 UNREACHED: Rgb = (220, 30, 30)
 TANK_WALL: Rgb = (170, 180, 190)
 TANK_FLOOR: Rgb = (120, 110, 95)

@@ -13,13 +13,16 @@ from typing import Any, Protocol
 import numpy as np
 import viser
 
-from app.ui._view import MODES, Mode, StationView, format_length, format_point
+from app.ui._view import MODES, JobView, Mode, StationView, format_length, format_point
 from emma.model import INDEPENDENT_JOINT_NAMES, Model
 
 ESTOP_LABEL = "E-STOP"
 RESET_LABEL = "Reset e-stop"
 TAKE_LABEL = "Take control"
+ASK_LABEL = "Ask for control"
+WITHDRAW_LABEL = "Withdraw request"
 RELEASE_LABEL = "Release control"
+DECLINE_LABEL = "Decline request"
 MODE_LABEL = "Mode"
 SPEED_LABEL = "Speed scale"
 NODE_COLOR_LABEL = "Colour nodes by"
@@ -27,6 +30,12 @@ SHOW_NODES_LABEL = "Show grid nodes"
 TABLE_PICK_LABEL = "Table"
 ACTIVATE_LABEL = "Activate table"
 TRAIN_LABEL = "Start training"
+CANCEL_JOB_PREFIX = "Cancel job "
+
+
+def cancel_job_label(name: str) -> str:
+    """The label of the cancel button of the job that trains table `name`."""
+    return f"{CANCEL_JOB_PREFIX}{name}"
 
 
 class Commands(Protocol):
@@ -36,7 +45,9 @@ class Commands(Protocol):
     """
 
     def take_control(self, client_id: int) -> str | None: ...
+    def withdraw_request(self, client_id: int) -> str | None: ...
     def release_control(self, client_id: int) -> str | None: ...
+    def decline_requests(self, client_id: int) -> str | None: ...
     def set_mode(self, client_id: int, mode: Mode) -> str | None: ...
     def estop(self, client_id: int) -> str | None: ...
     def reset(self, client_id: int) -> str | None: ...
@@ -44,6 +55,7 @@ class Commands(Protocol):
     def set_joint_target(self, client_id: int, joint: int, angle_deg: float) -> str | None: ...
     def activate_table(self, client_id: int, name: str) -> str | None: ...
     def start_training(self, client_id: int, spec: dict[str, Any]) -> str | None: ...
+    def cancel_job(self, client_id: int, job_id: str) -> str | None: ...
     def set_node_view(self, *, visible: bool, coloring: str) -> None: ...
 
 
@@ -52,12 +64,33 @@ def joint_label(index: int) -> str:
     return f"{INDEPENDENT_JOINT_NAMES[index]} (deg)"
 
 
-class OperatorPanel:
-    """The GUI of one browser. `refresh(view)` redraws it; only changes are sent."""
+class _JobRow:
+    """One job in the training panel: its words, and while it is active a progress bar and
+    a cancel button."""
 
-    def __init__(self, client: viser.ClientHandle, model: Model, commands: Commands) -> None:
+    def __init__(self, text: Any, bar: Any | None, cancel: Any | None) -> None:
+        self.text = text
+        self.bar = bar
+        self.cancel = cancel
+
+    def remove(self) -> None:
+        for handle in (self.text, self.bar, self.cancel):
+            if handle is not None:
+                handle.remove()
+
+
+class OperatorPanel:
+    """The GUI of one browser. `refresh(view)` redraws it; only changes are sent.
+
+    me: the operator id of this browser (how the controller and the view name it).
+    """
+
+    def __init__(
+        self, client: viser.ClientHandle, model: Model, commands: Commands, *, me: str
+    ) -> None:
         self._client = client
         self._commands = commands
+        self.me = me
         self._is_holder = False
         self._last_mode: Mode | None = None
         gui = client.gui
@@ -66,7 +99,9 @@ class OperatorPanel:
         with gui.add_folder("Control", order=1):
             self.control_text = gui.add_markdown("")
             self.take = gui.add_button(TAKE_LABEL, icon=viser.Icon.HAND_STOP)
+            self.withdraw = gui.add_button(WITHDRAW_LABEL, visible=False)
             self.release = gui.add_button(RELEASE_LABEL, visible=False)
+            self.decline = gui.add_button(DECLINE_LABEL, visible=False)
             self.estop = gui.add_button(
                 ESTOP_LABEL, color="red", icon=viser.Icon.ALERT_OCTAGON, hint="Latched stop"
             )
@@ -111,10 +146,13 @@ class OperatorPanel:
             self.train_seed = gui.add_number("Seed", initial_value=0, min=0, step=1)
             self.train = gui.add_button(TRAIN_LABEL, disabled=True)
             self.jobs_text = gui.add_markdown("")
-            self._job_bars: dict[str, Any] = {}
+        self.job_rows: dict[str, _JobRow] = {}
+        self._job_order = 0.0
 
         self.take.on_click(self._clicked(lambda c: commands.take_control(c)))
+        self.withdraw.on_click(self._clicked(lambda c: commands.withdraw_request(c)))
         self.release.on_click(self._clicked(lambda c: commands.release_control(c)))
+        self.decline.on_click(self._clicked(lambda c: commands.decline_requests(c)))
         self.estop.on_click(self._clicked(lambda c: commands.estop(c)))
         self.reset.on_click(self._clicked(lambda c: commands.reset(c)))
         self.activate.on_click(
@@ -132,6 +170,10 @@ class OperatorPanel:
         """Tell this browser why something was not done (a notification)."""
         if message:
             self._client.add_notification("Not done", message, color="red", auto_close_seconds=6.0)
+
+    def tell(self, title: str, message: str) -> None:
+        """Tell this browser something that happened to it (a notification)."""
+        self._client.add_notification(title, message, color="blue", auto_close_seconds=10.0)
 
     def _clicked(self, action: Callable[[int], str | None]) -> Callable[[viser.GuiEvent], None]:
         def callback(event: viser.GuiEvent) -> None:
@@ -172,23 +214,18 @@ class OperatorPanel:
 
     # ------------------------------------------------------------------ drawing
 
-    def refresh(self, view: StationView, *, is_holder: bool) -> None:
-        """Draw `view`; `is_holder`: this browser holds control (its controls are live)."""
+    def refresh(self, view: StationView) -> None:
+        """Draw `view`; this browser's controls are live while it holds control."""
+        is_holder = view.holder == self.me
         self._is_holder = is_holder
         self.status.content = _status_html(view, is_holder=is_holder)
-        if is_holder:
-            control = "**You hold control.** Other browsers watch."
-        elif view.holder is None:
-            control = "Nobody holds control: take it to command the arm."
-        else:
-            control = (
-                f"**Watching.** Browser `{view.holder}` holds control; it must release it "
-                "(or disconnect) before you can take it. The e-stop works from here."
-            )
-        self.control_text.content = control
-        self.take.visible = not is_holder
-        self.take.disabled = view.holder is not None and not is_holder
+        self.control_text.content = control_markdown(view, self.me)
+        asked = self.me in view.asking
+        self.take.visible = not is_holder and not asked
+        self.take.label = TAKE_LABEL if view.holder is None else ASK_LABEL
+        self.withdraw.visible = asked and not is_holder
         self.release.visible = is_holder
+        self.decline.visible = is_holder and bool(view.asking)
         live = is_holder
         self.mode.disabled = not live
         self.speed.disabled = not live
@@ -218,20 +255,72 @@ class OperatorPanel:
         self._draw_jobs(view)
 
     def _draw_jobs(self, view: StationView) -> None:
-        ids = {job.id for job in view.jobs}
-        for job_id in list(self._job_bars):
-            if job_id not in ids:
-                self._job_bars.pop(job_id).remove()
-        lines = []
+        # The list (and a cancel) is seen by every browser; only the holder's cancel works.
+        listed = {job.id: job for job in view.jobs}
+        for job_id in list(self.job_rows):
+            if job_id not in listed:
+                self.job_rows.pop(job_id).remove()
         for job in view.jobs:
-            lines.append(f"- `{job.name}`: {job.text}")
-            bar = self._job_bars.get(job.id)
-            if bar is None:
-                with self._training:
-                    bar = self._client.gui.add_progress_bar(0.0, animated=True)
-                self._job_bars[job.id] = bar
-            _assign(bar, round(100.0 * job.fraction, 1))
-        self.jobs_text.content = "\n".join(lines) if lines else "No job running."
+            row = self.job_rows.get(job.id)
+            if row is None:
+                row = self.job_rows[job.id] = self._add_job_row(job)
+            row.text.content = f"`{job.name}`: {job.text}"
+            if not job.active:
+                for handle in (row.bar, row.cancel):
+                    if handle is not None:
+                        handle.remove()
+                row.bar = row.cancel = None
+                continue
+            if row.bar is not None:
+                _assign(row.bar, round(100.0 * job.fraction, 1))
+            if row.cancel is not None:
+                row.cancel.disabled = not (self._is_holder and job.cancellable)
+        self.jobs_text.content = "" if view.jobs else "No training job."
+
+    def _add_job_row(self, job: JobView) -> _JobRow:
+        # Newer jobs above older ones: each row takes orders below the previous one's.
+        self._job_order -= 1.0
+        base = 1.0e6 + 3.0 * self._job_order
+        gui = self._client.gui
+        with self._training:
+            text = gui.add_markdown("", order=base)
+            if not job.active:
+                return _JobRow(text, None, None)
+            bar = gui.add_progress_bar(0.0, animated=True, order=base + 1.0)
+            cancel = gui.add_button(
+                cancel_job_label(job.name),
+                color="red",
+                disabled=True,
+                order=base + 2.0,
+                hint="Stop this training job (through the station's job runner)",
+            )
+        job_id = job.id
+        cancel.on_click(self._clicked(lambda c: self._commands.cancel_job(c, job_id)))
+        return _JobRow(text, bar, cancel)
+
+
+def control_markdown(view: StationView, me: str) -> str:
+    """Who holds control and who asks for it, as this browser (`me`) reads it."""
+    if view.holder == me:
+        if view.asking:
+            names = ", ".join(f"`{who}`" for who in view.asking)
+            return (
+                f"**You hold control.** **{names} asks for control:** *Release control* "
+                f"hands it to `{view.asking[0]}`; *Decline request* keeps it."
+            )
+        return "**You hold control.** Other browsers watch."
+    if view.holder is None:
+        return "Nobody holds control: take it to command the arm."
+    if me in view.asking:
+        return (
+            f"**Watching.** You asked `{view.holder}` for control: it passes to you when "
+            "that browser releases it; it frees itself if that browser disconnects or "
+            "goes silent. The e-stop works from here."
+        )
+    return (
+        f"**Watching.** Browser `{view.holder}` holds control: ask for it (it must release "
+        "it to you), or take it once that browser disconnects. The e-stop works from here."
+    )
 
 
 def _assign(handle: Any, value: Any) -> None:

@@ -23,6 +23,8 @@ NodeColoring = Literal["error", "penalty"]
 
 POSE_TOLERANCE_RAD = 1e-5
 """Joint motion below this (0.0006 deg) is not sent to the browsers."""
+PATH_PX = 9.0
+"""Width of the planned path on screen (pixels): reads at every zoom, beside the gizmo."""
 
 ARM_ROOT = "/arm"
 GHOST_ROOT = "/ghost"
@@ -148,9 +150,19 @@ class StationScene:
         self._model = model
         scene = server.scene
         scene.set_up_direction("+z")
-        # Lights without shadow maps: a shadow pass per light per frame is what makes the
-        # page slow on machines without a GPU (software WebGL).
+        # Lights without shadow maps and without viser's default environment map (image-based
+        # lighting): a shadow pass per light and the environment's per-pixel lookups are
+        # what make a frame slow on machines without a GPU (software WebGL draws the scene
+        # in about a third of the time without them). A hemisphere light fills in instead.
         scene.configure_default_lights(enabled=True, cast_shadow=False)
+        scene.configure_environment_map(None)
+        scene.add_light_hemisphere(
+            "/lights/fill",
+            sky_color=(255, 255, 255),
+            ground_color=_palette.TANK_FLOOR,
+            intensity=1.6,
+            position=(0.0, 0.0, 1.0),
+        )
         self._add_tank(scene)
         self.arm = ArmView(scene, model, root=ARM_ROOT)
         self.ghost = ArmView(scene, model, root=GHOST_ROOT, opacity=0.3, color=_palette.GHOST)
@@ -262,7 +274,11 @@ class StationScene:
         segments = np.stack([points[:-1], points[1:]], axis=1)
         if self._path is None:
             self._path = self._server.scene.add_line_segments(
-                PATH_NAME, segments, colors=_palette.PATH, thickness=6.0, thickness_units="screen"
+                PATH_NAME,
+                segments,
+                colors=_palette.PATH,
+                thickness=PATH_PX,
+                thickness_units="screen",
             )
         else:
             self._path.points = segments

@@ -19,7 +19,9 @@ import numpy as np
 import viser
 
 from app.ui import _view
+from app.ui._control import ControlRequests
 from app.ui._panel import OperatorPanel
+from app.ui._probe import LivenessProbe, ProbeTarget, viser_round_trip
 from app.ui._scene import StationScene
 from app.ui._view import Mode, StationView
 from emma.model import FIRST_JOINT_OF_INDEPENDENT, INDEPENDENT_JOINT_NAMES
@@ -34,8 +36,12 @@ GIZMO_PX = 110.0
 """Size of the target gizmo on screen (pixels): the same at every zoom."""
 LIMITED_HOLD_S = 0.5
 """The arm stays painted "limited" this long after the last limited tick (no flicker)."""
-HEARTBEAT_S = 0.2
-"""How often the UI tells the controller that the operator's browser is still connected."""
+PROBE_PERIOD_S = 0.25
+"""How often the holder's page is asked for a round trip (each answer is a heartbeat)."""
+PROBE_SYNC_S = 0.1
+"""How often the UI checks which page to probe, and sends the at-rest heartbeat."""
+REST_BEFORE_UNPROBED_S = 0.5
+"""The arm rests this long (no path, no jog) before the holder's page is no longer probed."""
 
 
 def operator_id(client_id: int) -> str:
@@ -53,6 +59,10 @@ class _Session:
     dragging: bool = False
     gizmo_live: bool | None = None
 
+    @property
+    def me(self) -> str:
+        return operator_id(self.client.client_id)
+
 
 @dataclass
 class UiStats:
@@ -60,11 +70,13 @@ class UiStats:
 
     update_s: list[float] = field(default_factory=list)
     handoff_s: list[float] = field(default_factory=list)
+    probe_rtt_s: list[float] = field(default_factory=list)
     updates: int = 0
 
     def clear(self) -> None:
         self.update_s.clear()
         self.handoff_s.clear()
+        self.probe_rtt_s.clear()
         self.updates = 0
 
 
@@ -89,10 +101,15 @@ class StationUi:
         self.stats = UiStats() if measure else None
         self._lock = threading.RLock()
         self._sessions: dict[int, _Session] = {}
+        self.requests = ControlRequests(self._controller)
+        self._probe: LivenessProbe | None = None
+        self._probed: str | None = None
+        self._rest_since: float | None = None
         self._wake = threading.Event()
         self._stopping = threading.Event()
         self._dirty_table = True
         self._dirty_jobs = True
+        self._panels_due = True
         self._jobs: tuple[_view.JobView, ...] = ()
         self._ghost_key: tuple[float, ...] | None = None
         self._ghost_q: np.ndarray | None = None
@@ -118,8 +135,8 @@ class StationUi:
         self._latest: ControllerState = self._controller.state
         self._thread = threading.Thread(target=self._run, name="emma-ui", daemon=True)
         self._thread.start()
-        # Its own thread, so a slow scene update never starves the operator's heartbeat.
-        self._beat = threading.Thread(target=self._beat_loop, name="emma-ui-beat", daemon=True)
+        # Its own thread, so a slow scene update never delays the operator's watchdog.
+        self._beat = threading.Thread(target=self._probe_loop, name="emma-ui-probe", daemon=True)
         self._beat.start()
 
     @property
@@ -136,6 +153,7 @@ class StationUi:
             unsubscribe()
         self._thread.join(timeout=5.0)
         self._beat.join(timeout=5.0)
+        self._probe_page(None)
         with self._lock:
             for client_id in list(self._sessions):
                 self._release(client_id)
@@ -161,7 +179,8 @@ class StationUi:
         self._wake.set()
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
-        panel = OperatorPanel(client, self._model, _Commands(self))
+        me = operator_id(client.client_id)
+        panel = OperatorPanel(client, self._model, _Commands(self), me=me)
         start = np.asarray(self._target_or_tcp(self._latest), dtype=float)
         gizmo = client.scene.add_transform_controls(
             TARGET_NAME,
@@ -174,17 +193,22 @@ class StationUi:
         )
         session = _Session(client=client, panel=panel, gizmo=gizmo)
         gizmo.on_update(lambda event: self._on_gizmo(session, event))
+        # Drawn once before the UI thread knows the session (one thread per panel).
+        self._refresh_panel(session, self._build_view(self._latest))
         with self._lock:
             self._sessions[client.client_id] = session
-        self._refresh_panel(session, self._build_view(self._latest))
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
+        me = operator_id(client.client_id)
         with self._lock:
             self._sessions.pop(client.client_id, None)
-            # The heartbeats stop with the session; the controller's watchdog brings the
-            # arm to a controlled stop and frees control.
-            if self._holder() == operator_id(client.client_id):
-                self._controller.operator_disconnected(operator_id(client.client_id))
+            self.requests.forget(me)
+            # The holder's page is gone: a controlled stop now, and control frees itself
+            # (requests addressed to this holder lapse with it).
+            if self._holder() == me:
+                self._controller.operator_disconnected(me)
+        if self._probed == me:
+            self._probe_page(None)
 
     def _on_gizmo(self, session: _Session, event: viser.TransformControlsEvent) -> None:
         if event.client is None:
@@ -233,22 +257,69 @@ class StationUi:
             try:
                 last_update = time.monotonic()
                 self._update_scene(state)
-                if time.monotonic() - last_panel >= self._panel_period_s:
+                if self._panels_due or time.monotonic() - last_panel >= self._panel_period_s:
+                    self._panels_due = False
                     last_panel = time.monotonic()
                     self._refresh_panels(state)
             except Exception as error:  # the UI must outlive one bad update
                 print(f"emma ui: update failed: {type(error).__name__}: {error}")
 
-    def _beat_loop(self) -> None:
-        while not self._stopping.wait(HEARTBEAT_S):
-            self._heartbeat()
+    def _probe_loop(self) -> None:
+        # While the arm moves (or may move without a new command: a path, a jog stream),
+        # the holder's page is probed and only its answers are heartbeats: a page that
+        # stops answering (frozen, or too slow to draw a frame) lets the controller's
+        # watchdog stop the arm after operator_timeout_s. At rest nothing moves until the
+        # page commands (a command is a heartbeat too), so a connected page counts as
+        # alive: the probe's round trips cost the page a frame each, and a page drawn by
+        # software (no GPU) would otherwise draw all the time.
+        while not self._stopping.wait(PROBE_SYNC_S):
+            holder = self._holder()
+            connected = holder is not None and self._session_of(holder) is not None
+            want = holder if connected and self._motion_possible() else None
+            if want != self._probed:
+                self._probe_page(want)
+            if connected and want is None and holder is not None:
+                self._controller.operator_heartbeat(holder)
 
-    def _heartbeat(self) -> None:
-        holder = self._holder()
+    def _motion_possible(self) -> bool:
+        """Whether the arm moves or may move without a new command (with a short hold
+        after it comes to rest, so that probing does not flap)."""
+        state = self._latest
+        if not state.at_rest or state.path_ft is not None or state.jog is not None:
+            self._rest_since = None
+            return True
+        now = time.monotonic()
+        if self._rest_since is None:
+            self._rest_since = now
+        return now - self._rest_since < REST_BEFORE_UNPROBED_S
+
+    def _probe_page(self, me: str | None) -> None:
+        """Probe the page of browser `me` (stop probing the previous one), or none."""
         with self._lock:
-            connected = {operator_id(c) for c in self._sessions}
-        if holder is not None and holder in connected:
-            self._controller.operator_heartbeat(holder)
+            if self._probe is not None:
+                self._probe.stop()
+                self._probe = None
+            self._probed = None
+            session = next((s for s in self._sessions.values() if s.me == me), None)
+            if me is None or session is None:
+                return
+            round_trip: ProbeTarget | None = viser_round_trip(session.client)
+            if round_trip is None:  # a viser without the round trip: connected counts
+                round_trip = _connected_round_trip
+            self._probed = me
+            # A probe is lost when the controller's watchdog would give up on the page anyway.
+            timeout_s = self._controller.settings.operator_timeout_s
+            self._probe = LivenessProbe(
+                round_trip,
+                on_answer=lambda rtt_s: self._on_probe_answer(me, rtt_s),
+                period_s=min(PROBE_PERIOD_S, timeout_s / 4.0),
+                timeout_s=timeout_s,
+            )
+
+    def _on_probe_answer(self, me: str, rtt_s: float) -> None:
+        self._controller.operator_heartbeat(me)
+        if self.stats is not None:
+            self.stats.probe_rtt_s.append(rtt_s)
 
     def _update_scene(self, state: ControllerState) -> None:
         start = time.perf_counter()
@@ -329,17 +400,24 @@ class StationUi:
             self._refresh_panel(session, view)
 
     def _refresh_panel(self, session: _Session, view: StationView) -> None:
-        client_id = session.client.client_id
-        session.panel.refresh(view, is_holder=view.holder == operator_id(client_id))
+        session.panel.refresh(view)
 
     def _build_view(self, state: ControllerState) -> StationView:
         if self._dirty_jobs:
             self._dirty_jobs = False
             records = self._station.jobs.records(limit=20)
-            self._jobs = tuple(
-                _view.job_view(r.id, r.name, r.status, r.progress)
-                for r in records
-                if r.status in ("queued", "running")
+            self._jobs = _view.panel_jobs(
+                [
+                    _view.job_view(
+                        r.id,
+                        r.name,
+                        r.status,
+                        r.progress,
+                        cancel_requested=r.cancel_requested,
+                        error=r.error,
+                    )
+                    for r in records
+                ]
             )
         names = tuple(entry.name for entry in self._station.tables.entries())
         return view_from_state(
@@ -349,6 +427,7 @@ class StationUi:
             table_names=names,
             jobs=self._jobs,
             workspace_note=self._snap_note(state.target_ft),
+            asking=self.requests.asking(),
         )
 
     # ------------------------------------------------------------------ operator rule
@@ -358,6 +437,15 @@ class StationUi:
 
     def _release(self, client_id: int) -> None:
         self._controller.release_operator(operator_id(client_id))
+
+    def _session_of(self, me: str) -> _Session | None:
+        with self._lock:
+            return next((s for s in self._sessions.values() if s.me == me), None)
+
+    def _changed_hands(self) -> None:
+        # Redraw every panel at once (not at the next refresh): who may command has changed.
+        self._panels_due = True
+        self._wake.set()
 
     def _commands_call(self, client_id: int, action: Callable[[str], object]) -> str | None:
         """Run `action(operator id)` for browser `client_id` if it holds control; else, or
@@ -387,17 +475,47 @@ class _Commands:
         self._controller = ui._controller
 
     def take_control(self, client_id: int) -> str | None:
-        holder = self._ui._holder()
+        """Take free control, or ask the holder (whose panel then shows the request)."""
         me = operator_id(client_id)
-        if holder == me:
-            return None
-        if not self._controller.claim_operator(me):
-            return f"Browser {self._ui._holder()} holds control; it must release it first."
+        message = self._ui.requests.take(me)
+        holder = self._ui._holder()
+        if message is None and holder not in (None, me):
+            session = self._ui._session_of(holder)
+            if session is not None:
+                session.panel.tell(
+                    f"{me} asks for control",
+                    "Release control to hand it over, or decline the request.",
+                )
+        self._ui._changed_hands()
+        return message
+
+    def withdraw_request(self, client_id: int) -> str | None:
+        self._ui.requests.withdraw(operator_id(client_id))
+        self._ui._changed_hands()
         return None
 
     def release_control(self, client_id: int) -> str | None:
-        self._ui._release(client_id)
+        """Let go of control; the oldest browser that asked for it takes over."""
+        me = operator_id(client_id)
+        handover = self._ui.requests.release(me)
+        if handover.to is not None:
+            session = self._ui._session_of(handover.to)
+            if session is not None:
+                session.panel.tell("You hold control", f"{me} handed control to you.")
+        self._ui._changed_hands()
         return None
+
+    def decline_requests(self, client_id: int) -> str | None:
+        me = operator_id(client_id)
+        asking = self._ui.requests.asking()
+        message = self._ui.requests.decline(me)
+        if message is None:
+            for requester in asking:
+                session = self._ui._session_of(requester)
+                if session is not None:
+                    session.panel.tell("Request declined", f"{me} keeps control.")
+        self._ui._changed_hands()
+        return message
 
     def set_mode(self, client_id: int, mode: Mode) -> str | None:
         return self._ui._commands_call(
@@ -431,9 +549,19 @@ class _Commands:
     def start_training(self, client_id: int, spec: dict[str, Any]) -> str | None:
         return self._ui._commands_call(client_id, lambda me: self._ui._station.jobs.submit(spec))
 
+    def cancel_job(self, client_id: int, job_id: str) -> str | None:
+        # The REST API's runner and rules: queued -> cancelled at once, running -> the
+        # trainer's cancel poll, finished -> refused with the reason.
+        return self._ui._commands_call(client_id, lambda me: self._ui._station.jobs.cancel(job_id))
+
     def set_node_view(self, *, visible: bool, coloring: str) -> None:
         self._ui.scene.set_nodes_visible(visible)
         self._ui.scene.set_node_coloring("penalty" if coloring == "penalty" else "error")
+
+
+def _connected_round_trip(*, timeout_s: float) -> None:
+    """The round trip of a viser without one: a connected page always answers (its
+    disconnect still stops the arm at once, through `operator_disconnected`)."""
 
 
 # ---------------------------------------------------------------------- state adapters
@@ -477,6 +605,7 @@ def view_from_state(
     table_names: tuple[str, ...] = (),
     jobs: tuple[_view.JobView, ...] = (),
     workspace_note: str | None = None,
+    asking: tuple[str, ...] = (),
 ) -> StationView:
     """The controller state in the UI's words and units."""
     mode: Mode = state.mode
@@ -507,6 +636,7 @@ def view_from_state(
         table_name=table_name,
         table_names=table_names,
         jobs=jobs,
+        asking=asking,
     )
 
 

@@ -15,15 +15,26 @@ Mode = Literal["robotic", "teleop", "stopped"]
 MODES: tuple[Mode, ...] = ("robotic", "teleop", "stopped")
 
 
+ACTIVE_JOB_STATUSES: tuple[str, ...] = ("queued", "running")
+RECENT_FINISHED_JOBS = 3
+"""The training panel also lists this many of the newest finished jobs, with their outcome."""
+
+
 @dataclass(frozen=True)
 class JobView:
-    """One queued or running training job: its id, table name, status and progress."""
+    """One training job as the panel lists it: id, table name, status, progress, and
+    whether a cancel can still be asked for (queued or running, not asked yet)."""
 
     id: str
     name: str
     status: str
     fraction: float
     text: str
+    cancellable: bool = False
+
+    @property
+    def active(self) -> bool:
+        return self.status in ACTIVE_JOB_STATUSES
 
 
 @dataclass(frozen=True)
@@ -50,6 +61,8 @@ class StationView:
     table_name: str
     table_names: tuple[str, ...] = ()
     jobs: tuple[JobView, ...] = field(default_factory=tuple)
+    asking: tuple[str, ...] = ()
+    """Operator ids of the browsers that ask the holder for control, oldest first."""
 
     @property
     def arm_status(self) -> Literal["ok", "limited", "stopped"]:
@@ -70,22 +83,53 @@ def is_warning_limit(text: str) -> bool:
     return not any(nominal in text for nominal in NOMINAL_LIMITS)
 
 
-def job_view(record_id: str, name: str, status: str, progress: dict | None) -> JobView:
-    """A job's progress in words and as a fraction 0..1, from its record's progress dict
-    (the trainer's `TrainingProgress` as data: phase, pass_number, nodes_reached of
-    nodes_total). The bar shows the share of nodes reached so far."""
+def job_view(
+    record_id: str,
+    name: str,
+    status: str,
+    progress: dict | None,
+    *,
+    cancel_requested: bool = False,
+    error: str | None = None,
+) -> JobView:
+    """A job's status and progress in words and as a fraction 0..1, from its record (the
+    progress dict is the trainer's `TrainingProgress` as data: phase, pass_number,
+    nodes_reached of nodes_total). The bar shows the share of nodes reached so far.
+
+    A running job whose cancel was asked for reads "cancelling" until the runner records
+    it cancelled; a finished one says how it ended (with the error of a failed one).
+    """
     progress = progress or {}
     reached = progress.get("nodes_reached")
     total = progress.get("nodes_total")
     fraction = 0.0
     if isinstance(reached, int | float) and isinstance(total, int | float) and total > 0:
         fraction = float(np.clip(float(reached) / float(total), 0.0, 1.0))
-    words = [status]
-    if "phase" in progress:
+    active = status in ACTIVE_JOB_STATUSES
+    cancelling = active and cancel_requested
+    words = ["cancelling" if cancelling else status]
+    if error and status in ("failed", "interrupted"):
+        words[0] = f"{status} ({error})"
+    if "phase" in progress and active:
         words.append(f"{progress['phase']} (pass {progress.get('pass_number', '?')})")
     if reached is not None and total is not None:
         words.append(f"{reached} of {total} nodes reached")
-    return JobView(id=record_id, name=name, status=status, fraction=fraction, text=", ".join(words))
+    return JobView(
+        id=record_id,
+        name=name,
+        status=status,
+        fraction=fraction,
+        text=", ".join(words),
+        cancellable=active and not cancel_requested,
+    )
+
+
+def panel_jobs(jobs: list[JobView]) -> tuple[JobView, ...]:
+    """The jobs the training panel lists, from the newest first: every queued or running
+    one, then the `RECENT_FINISHED_JOBS` newest finished ones (so a cancel shows its end)."""
+    active = [job for job in jobs if job.active]
+    finished = [job for job in jobs if not job.active][:RECENT_FINISHED_JOBS]
+    return (*active, *finished)
 
 
 def format_point(point_ft: np.ndarray | None) -> str:

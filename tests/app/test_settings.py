@@ -78,3 +78,5 @@ def test_bad_values_are_refused_with_the_field_name() -> None:
         Settings(port=70000)
     with pytest.raises(ValidationError, match="max_running_jobs"):
         Settings(max_running_jobs=0)
+    with pytest.raises(ValidationError, match="operator_timeout_s"):
+        Settings(operator_timeout_s=0.05)

@@ -59,3 +59,14 @@ def test_close_stops_the_arm_even_while_a_browser_holds_control(
     station.close()
     assert station.controller.state.at_rest
     assert station.controller.state.mode == "stopped"
+
+
+def test_the_operator_timeout_setting_reaches_the_controllers_watchdog(
+    make_settings: Callable[..., Settings],
+) -> None:
+    station = Station(make_settings(operator_timeout_s=3.5))
+    try:
+        assert station.controller.settings.operator_timeout_s == 3.5
+    finally:
+        station.close()
+    assert Settings().operator_timeout_s == 1.0  # SPEC: the operator's 1 s watchdog

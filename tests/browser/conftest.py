@@ -75,7 +75,11 @@ def station_server() -> Iterator[StationServer]:
         pytest.skip("Chromium is not installed (apt-get install chromium)")
     data = Path(tempfile.mkdtemp(prefix="emma-browser-"))
     api_port, ui_port = _free_port(), _free_port()
-    env = {**os.environ, "EMMA_DATA": str(data)}
+    # Software WebGL stalls the page's main thread for over a second when the scene changes
+    # (seen: 1.2 s as robotic mode starts), and the page's liveness probe then goes silent:
+    # the station's default 1 s would stop the arm mid-check. The watchdog's own timing is
+    # tested with a fake clock (tests/emma/test_controller.py, tests/app/ui).
+    env = {**os.environ, "EMMA_DATA": str(data), "EMMA_OPERATOR_TIMEOUT_S": "5"}
     log_path = data / "serve.log"
     log = log_path.open("w")
     process = subprocess.Popen(

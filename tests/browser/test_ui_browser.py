@@ -132,7 +132,12 @@ def test_a_second_tab_watches_and_cannot_command(pages, station_server, browser_
     watcher.get_by_text("Watching.").wait_for(timeout=20_000)
     assert is_disabled(watcher, "Mode")
     assert slider_info(watcher, "stage1_pitch (deg)")["disabled"]
-    assert button(watcher, "Take control").is_disabled()
+    assert not button(watcher, "Take control").is_visible()
+    # Asking for control is a request: the holder's panel shows it, control stays there.
+    button(watcher, "Ask for control").click()
+    watcher.get_by_text("You asked").wait_for(timeout=20_000)
+    pages["operator"].get_by_text("asks for control:").wait_for(timeout=20_000)
+    assert is_disabled(watcher, "Mode")
     # The REST API is refused too while a browser holds control.
     response = station_server.http.put("/api/v1/mode", json={"mode": "stopped"})
     assert response.status_code == 409
@@ -208,6 +213,7 @@ def test_closing_the_operators_tab_releases_control_with_the_arm_stopped(pages, 
     )
     assert state["mode"] == "stopped"
     watcher = pages["watcher"]
+    # The request was the closed tab's to answer: control is free, not handed over.
     watcher.get_by_text("Nobody holds control").wait_for(timeout=20_000)
-    assert not button(watcher, "Take control").is_disabled()
+    assert button(watcher, "Take control").is_enabled()
     assert math.isfinite(state["tcp_ft"]["x_ft"])

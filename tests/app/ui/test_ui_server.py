@@ -1,9 +1,12 @@
-"""The UI's rules without a browser: one operator, the e-stop from anyone, snapping."""
+"""The UI's rules without a browser: one operator with requests, the e-stop from anyone,
+the probe of the holder's page, snapping, and training jobs cancelled through the station."""
 
 import contextlib
 import io
 import socket
+import threading
 import time
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -11,13 +14,39 @@ import pytest
 from app.settings import load_settings
 from app.station import Station
 from app.ui import start_ui
-from app.ui._server import _Commands, operator_id
+from app.ui._server import _Commands, _Session, operator_id
 
 
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
+
+
+def _wait(predicate, what: str, timeout_s: float = 15.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        assert time.monotonic() < deadline, f"{what} did not happen within {timeout_s} s"
+        time.sleep(0.02)
+
+
+class _FakePage:
+    """Stands for a connected browser: a viser-like client whose page answers the probe's
+    round trip (`local_storage.get_item`) while `alive`, and a panel that draws nothing."""
+
+    def __init__(self, client_id: int) -> None:
+        self.alive = threading.Event()
+        self.alive.set()
+        self.client = SimpleNamespace(
+            client_id=client_id, local_storage=SimpleNamespace(get_item=self._get_item)
+        )
+        self.panel = SimpleNamespace(refresh=lambda view: None, tell=lambda *a: None)
+        self.gizmo = SimpleNamespace(position=np.zeros(3))
+
+    def _get_item(self, key: str, timeout: float | None = None) -> str | None:
+        if not self.alive.wait(timeout) or not self.alive.is_set():
+            raise TimeoutError("the page did not answer")
+        return None
 
 
 @pytest.fixture(scope="module")
@@ -32,54 +61,152 @@ def ui(tmp_path_factory):
     station.close()
 
 
-def test_only_the_holder_commands_and_anyone_may_estop(ui):
+@pytest.fixture
+def connect(ui):
+    """connect(client_id) -> a `_FakePage` the UI knows as a connected browser (the UI
+    probes it while it holds control, so its control lasts past the 1 s watchdog)."""
+    added: list[int] = []
+
+    def connect(client_id: int) -> _FakePage:
+        page = _FakePage(client_id)
+        session = _Session(client=page.client, panel=page.panel, gizmo=page.gizmo)  # type: ignore[arg-type]
+        with ui._lock:
+            ui._sessions[client_id] = session
+        added.append(client_id)
+        return page
+
+    yield connect
+    with ui._lock:
+        for client_id in added:
+            ui._sessions.pop(client_id, None)
+
+
+@pytest.fixture
+def commands(ui):
+    yield _Commands(ui)
+    # Each test leaves the station stopped, at rest, with nobody holding control.
     controller = ui._controller
-    commands = _Commands(ui)
+    holder = controller.operator
+    if holder is not None:
+        ui.requests.decline(holder)
+        controller.set_mode("stopped", client_id=holder)
+        controller.release_operator(holder)
+    _wait(lambda: controller.state.at_rest, "the arm at rest")
+    if controller.state.estopped:
+        controller.reset()
+
+
+def test_only_the_holder_commands_and_anyone_may_estop(ui, commands, connect):
+    controller = ui._controller
+    connect(1)
     assert commands.take_control(1) is None
     assert controller.operator == operator_id(1)
     refused = commands.set_mode(2, "teleop")
     assert refused is not None and "holds control" in refused
-    assert commands.take_control(2) is not None
-    assert controller.state.mode == "stopped" or controller.state.mode != "teleop"
     assert commands.set_mode(1, "teleop") is None
-    deadline = time.monotonic() + 15
-    while controller.state.mode != "teleop" and time.monotonic() < deadline:
-        time.sleep(0.02)
-    assert controller.state.mode == "teleop"
+    _wait(lambda: controller.state.mode == "teleop", "teleop mode")
     assert commands.estop(2) is None
-    deadline = time.monotonic() + 15
-    while not controller.state.estopped and time.monotonic() < deadline:
-        time.sleep(0.02)
-    assert controller.state.estopped
+    _wait(lambda: controller.state.estopped, "the e-stop")
     assert controller.state.mode == "stopped"
     assert commands.release_control(1) is None
     assert controller.operator is None
-    deadline = time.monotonic() + 15
-    while not controller.state.at_rest and time.monotonic() < deadline:
-        time.sleep(0.02)
-    controller.reset()
 
 
-def test_a_target_outside_the_workspace_snaps_to_the_nearest_reachable_point(ui):
+def test_a_watcher_asks_the_holder_who_hands_control_over(ui, commands, connect):
     controller = ui._controller
-    commands = _Commands(ui)
+    connect(1)
+    connect(2)
+    assert commands.take_control(1) is None
+    # Browser 2 asks: browser 1 keeps control until it releases.
+    assert commands.take_control(2) is None
+    assert controller.operator == operator_id(1)
+    assert ui.requests.asking() == (operator_id(2),)
+    view = ui._build_view(controller.state)
+    assert view.asking == (operator_id(2),) and view.holder == operator_id(1)
+    assert "holds control" in (commands.set_mode(2, "teleop") or "")
+    assert commands.release_control(1) is None
+    assert controller.operator == operator_id(2)
+    assert commands.set_mode(2, "teleop") is None
+    assert "holds control" in (commands.set_mode(1, "stopped") or "")
+
+
+def test_the_holder_declines_a_request(ui, commands):
+    controller = ui._controller
+    commands.take_control(1)
+    commands.take_control(2)
+    assert commands.decline_requests(2) is not None
+    assert commands.decline_requests(1) is None
+    assert ui.requests.asking() == ()
+    assert commands.release_control(1) is None
+    assert controller.operator is None
+
+
+def test_the_holders_page_is_probed_and_its_silence_stops_the_arm(ui, commands, connect):
+    controller = ui._controller
+    page = connect(90)
+    assert commands.take_control(90) is None
+    assert commands.set_mode(90, "teleop") is None
+    _wait(lambda: controller.state.mode == "teleop", "teleop mode")
+    # At rest the connected page is not probed: nothing moves until it commands.
+    time.sleep(0.8)
+    assert ui._probed is None and controller.operator == operator_id(90)
+    # A long move of the mast (10 deg/s): while the arm moves, the page is probed.
+    mast_deg = float(np.degrees(controller.state.joint_targets[0]))
+    goal_deg = mast_deg + 60.0 if mast_deg < 100.0 else mast_deg - 60.0
+    assert commands.set_joint_target(90, 0, goal_deg) is None
+    _wait(lambda: ui._probed == operator_id(90), "the probe of the holder's page")
+    time.sleep(1.5)  # longer than the watchdog: the page's answers keep control
+    assert controller.operator == operator_id(90)
+    assert controller.state.mode == "teleop" and not controller.state.at_rest
+    page.alive.clear()  # the tab freezes, its websocket still open
+    _wait(lambda: controller.operator is None, "the watchdog", timeout_s=5.0)
+    state = controller.state
+    assert state.mode == "stopped"
+    assert any(f"{operator_id(90)} silent" in reason for reason in state.stop_reasons)
+    _wait(lambda: ui._probed is None, "the probe's end")
+
+
+def test_a_target_outside_the_workspace_snaps_to_the_nearest_reachable_point(ui, commands, connect):
+    controller = ui._controller
+    connect(3)
     assert commands.take_control(3) is None
     assert commands.set_mode(3, "robotic") is None
     outside = np.array([24.5, 0.0, 30.0])  # above the table, just over the TCP
     message = ui._commands_call(3, lambda me: ui._send_target(outside, me))
     assert message is None
+    _wait(lambda: controller.state.target_ft is not None, "a target")
     target = controller.state.target_ft
-    deadline = time.monotonic() + 15
-    while target is None and time.monotonic() < deadline:
-        time.sleep(0.02)
-        target = controller.state.target_ft
     assert target is not None and not np.allclose(target, outside)
     note = ui._snap_note(target)
     assert note is not None and "outside the workspace" in note
     # The UI thread draws the ghost there, in the snapped colour.
-    deadline = time.monotonic() + 15
-    while not (ui.scene.ghost.visible and ui.scene._ghost_snapped):
-        assert time.monotonic() < deadline, "the ghost was not drawn snapped"
-        time.sleep(0.02)
-    commands.set_mode(3, "stopped")
-    commands.release_control(3)
+    _wait(lambda: ui.scene.ghost.visible and ui.scene._ghost_snapped, "the snapped ghost")
+
+
+LONG_JOB = {"grid": {"kind": "plane", "spacing_ft": 3}}
+
+
+def test_training_jobs_are_cancelled_through_the_station(ui, commands, connect):
+    jobs = ui._station.jobs
+    connect(4)
+    assert commands.take_control(4) is None
+    assert commands.start_training(5, {"name": "ui-refused", **LONG_JOB}) is not None
+    assert commands.start_training(4, {"name": "ui-running", **LONG_JOB}) is None
+    assert commands.start_training(4, {"name": "ui-queued", **LONG_JOB}) is None
+    by_name = {r.name: r for r in jobs.records()}
+    running, queued = by_name["ui-running"], by_name["ui-queued"]
+    # A watcher's cancel is refused; the holder's goes to the same runner as the API.
+    assert "holds control" in (commands.cancel_job(5, queued.id) or "")
+    assert commands.cancel_job(4, queued.id) is None
+    assert jobs.get(queued.id).status == "cancelled"
+    assert commands.cancel_job(4, running.id) is None
+    assert jobs.get(running.id).cancel_requested
+    _wait(lambda: jobs.get(running.id).status == "cancelled", "the running job's end", 60.0)
+    # The panel lists both with how they ended; a finished job has no cancel.
+    ui._dirty_jobs = True
+    listed = {job.name: job for job in ui._build_view(ui._controller.state).jobs}
+    assert listed["ui-queued"].text.startswith("cancelled")
+    assert listed["ui-running"].text.startswith("cancelled")
+    assert not listed["ui-running"].cancellable
+    refused = commands.cancel_job(4, "no-such-job")
+    assert refused is not None

@@ -1,7 +1,14 @@
 import numpy as np
 import pytest
 
-from app.ui._view import StationView, format_length, format_point, is_warning_limit, job_view
+from app.ui._view import (
+    StationView,
+    format_length,
+    format_point,
+    is_warning_limit,
+    job_view,
+    panel_jobs,
+)
 
 
 def _view(**changes):
@@ -56,3 +63,18 @@ def test_read_outs_in_feet_and_inches():
     assert format_point(None) == "–"
     assert format_length(0.5) == "0.500 ft (6.00 in)"
     assert format_length(None) == "–"
+
+
+def test_a_job_whose_cancel_was_asked_reads_cancelling_until_it_ends():
+    running = job_view("a", "t1", "running", None, cancel_requested=True)
+    assert running.text == "cancelling" and not running.cancellable and running.active
+    assert job_view("a", "t1", "queued", None).cancellable
+    failed = job_view("a", "t1", "failed", None, error="worker died")
+    assert failed.text == "failed (worker died)" and not failed.cancellable
+
+
+def test_the_panel_lists_active_jobs_then_the_newest_finished_ones():
+    finished = [job_view(str(i), f"f{i}", "succeeded", None) for i in range(5)]
+    active = job_view("r", "r", "running", None)
+    listed = panel_jobs([finished[0], active, *finished[1:]])
+    assert [job.id for job in listed] == ["r", "0", "1", "2"]
