@@ -461,7 +461,10 @@ def main(argv: list[str] | None = None) -> int:
     steps["ikpy_warm"]["note"] = "0.6-inch steps (every 6th point) on 3 paths: ikpy is slow"
     results["joint_step_per_tcp_step"] = steps
     largest = lambda qs: np.array([np.abs(np.diff(q, axis=0)).max() for q in qs])  # noqa: E731
-    smaller_on = float(np.mean(largest(q_paths_refined) < largest(q_paths_warm)))
+    largest_refined, largest_warm = largest(q_paths_refined), largest(q_paths_warm)
+    smaller_on = float(np.mean(largest_refined < largest_warm))
+    # Per path, our largest step over the warm peer's: where it is not smaller, by how much.
+    step_ratio = largest_refined / np.maximum(largest_warm, 1e-300)
 
     results["planned_paths"] = planned_paths(ik, args.planned, rng)
 
@@ -489,6 +492,11 @@ def main(argv: list[str] | None = None) -> int:
         "ikpy_latency_over_refined_p50": latency["ikpy"]["p50"] / latency["table_refined"]["p50"],
         "scipy_warm_step_over_refined_max": steps["scipy_warm"]["max_deg"] / table_step,
         "refined_step_smaller_on_share_of_paths": smaller_on,
+        "refined_over_warm_largest_step_per_path": {
+            "median": float(np.median(step_ratio)),
+            "p90": float(np.percentile(step_ratio, 90)),
+            "max": float(step_ratio.max()),
+        },
     }
     random_refined = accuracy["random"]["table_refined"]
     results["goals"] = {

@@ -15,12 +15,24 @@ corners; a point `u` (local coordinates in [0, 1]^d) lies in it when `a . u <= h
 for every direction `a` of {-1, 0, 1}^d (the facet normals of every hull of cube corners in
 up to 3-D are among them; `h` is the support function of the reached corners).
 
+Seams. A cell whose reached corners differ by more than the seam bound in some joint
+(corners on different branches of solutions: no configuration between them reaches the
+targets in between) is a *seam cell*. There the point takes the branch of its *anchor*, the
+corner of largest interpolation weight, and interpolates only the corners within the bound
+of the anchor (`branch[cell, anchor]`, a pattern of corners), with the weights renormalised
+over them. Within a branch's part of the cell the map stays continuous; on a face it shares
+with another cell both choose from the face's own corners alike (the anchor and its mask
+depend only on them there), so the only discontinuity is the switch of anchor inside a seam
+cell. Refinement then starts far from the target more often: it takes more steps there.
+
 Argument bundles (tuples, built once by `emma.ik.TableIK`):
 cells = (axes (d, L) ft padded, axis_len (d,), strides (d, 2) cell and node strides,
 corner_offsets (2^d,), pattern (cells,), hull_h (patterns, D), directions (D, d),
-node_q10 (nodes, 10) rad);
+node_q10 (nodes, 10) rad, seam (cells,) bool, branch (cells, 2^d) corner patterns);
 refine = (free (10,) bool, inverse_weight2 (10,), lower (10,), upper (10,) rad,
-independent_of_joint (20,), iterations, damping);
+independent_of_joint (20,), iterations, damping, point_required (13,) ft: the tank
+distance each chain point keeps (-inf: not held), tank (wall radius, dome centre z, dome
+radius) ft, extra_iterations, retry_ft);
 check = (ops (K, 5), z_top ft, lower (20,), upper (20,) rad, radii (12,) ft, tank (wall
 radius, dome centre z, dome radius) ft, tank clearance ft, pair_reach2 (P + 1,): per link
 pair the squared centre distance beyond which it is clear (ft²), then the self clearance
@@ -53,13 +65,14 @@ try:
 except ImportError:  # pragma: no cover - numba is a dependency; this is the fallback
     prange = range  # type: ignore[misc]
 
-STATUS_FULL, STATUS_PARTIAL, STATUS_OUTSIDE = 0, 1, 2
-"""Where a point lies: a cell with all corners reached, a partial cell, or neither."""
+STATUS_FULL, STATUS_PARTIAL, STATUS_OUTSIDE, STATUS_SEAM = 0, 1, 2, 3
+"""Where a point lies: a cell with all corners reached, a partial cell, neither, or a seam
+cell (interpolated over the corners of one branch)."""
 
 CHECK_OK, CHECK_LIMITS, CHECK_TANK, CHECK_SELF = 0, 1, 2, 3
 """Why a configuration is not legal (0: it is)."""
 
-R_OK, R_OUT, R_ILLEGAL, R_REFINE_ILLEGAL, R_PARTIAL, R_TOLERANCE = range(6)
+R_OK, R_OUT, R_ILLEGAL, R_REFINE_ILLEGAL, R_PARTIAL, R_TOLERANCE, R_SEAM = range(7)
 """Reason codes of an IK answer (the strings are `emma.ik.REASONS`, in this order)."""
 
 EPS = 1e-9
@@ -73,12 +86,16 @@ def _wrap(angle):
 
 
 @jit
-def _interpolate_one(coord, cells, wrap_mast, cell_index, u, weights, out_q10):
-    """Raw q10 of one point from grid coordinates `coord` (d,); returns its STATUS_*.
+def _interpolate_one(coord, cells, wrap_mast, skip, cell_index, u, weights, out_q10):
+    """Raw q10 of one point from grid coordinates `coord` (d,); returns its STATUS_* and
+    the pattern of the corners it interpolated.
 
-    cell_index (d,), u (d,), weights (2^d,) are scratch; out_q10 (10,) is 0 when outside.
+    skip: a pattern of corners a seam cell's answer may not use (0: none; the branches
+    already tried); when it leaves none, the pattern returned is 0. cell_index (d,), u (d,),
+    weights (2^d,) are scratch; out_q10 (10,) is 0 when outside.
     """
-    axes, axis_len, strides, corner_offsets, pattern_of, hull_h, directions, node_q10 = cells
+    axes, axis_len, strides, corner_offsets, pattern_of, hull_h, directions, node_q10 = cells[:8]
+    seam_of, branch = cells[8], cells[9]
     d = axes.shape[0]
     n_corners = corner_offsets.shape[0]
     for j in range(10):
@@ -96,7 +113,7 @@ def _interpolate_one(coord, cells, wrap_mast, cell_index, u, weights, out_q10):
                 hi = mid - 1
         t = (x - axes[a, lo]) / (axes[a, lo + 1] - axes[a, lo])
         if not (t >= -EPS and t <= 1.0 + EPS):
-            return STATUS_OUTSIDE
+            return STATUS_OUTSIDE, 0
         cell_index[a] = lo
         u[a] = min(max(t, 0.0), 1.0)
     cell = 0
@@ -106,14 +123,14 @@ def _interpolate_one(coord, cells, wrap_mast, cell_index, u, weights, out_q10):
         base += cell_index[a] * strides[a, 1]
     pattern = pattern_of[cell]
     if pattern == 0:
-        return STATUS_OUTSIDE
+        return STATUS_OUTSIDE, 0
     full = pattern == (1 << n_corners) - 1
     for k in range(0 if full else directions.shape[0]):  # a full cell holds its square
         s = 0.0
         for a in range(d):
             s += directions[k, a] * u[a]
         if s > hull_h[pattern, k] + EPS:
-            return STATUS_OUTSIDE
+            return STATUS_OUTSIDE, 0
     total = 0.0
     first = -1
     for k in range(n_corners):
@@ -126,6 +143,28 @@ def _interpolate_one(coord, cells, wrap_mast, cell_index, u, weights, out_q10):
             total += w
             if first < 0:
                 first = k
+    seam = seam_of[cell]
+    used = pattern
+    if seam:
+        # One branch: the corners near the (not skipped) corner of largest weight.
+        anchor = -1
+        for k in range(n_corners):
+            usable = (pattern >> k) & 1 and not (skip >> k) & 1
+            if usable and (anchor < 0 or weights[k] > weights[anchor]):
+                anchor = k
+        if anchor < 0:
+            return STATUS_SEAM, 0
+        used = branch[cell, anchor] & ~skip
+        total = 0.0
+        first = -1
+        for k in range(n_corners):
+            if not (used >> k) & 1:
+                weights[k] = 0.0
+            total += weights[k]
+            if first < 0 and (used >> k) & 1:
+                first = k
+        if not total > 0.0:  # a branch with no weight here gives no answer
+            return STATUS_SEAM, 0
     mast_ref = node_q10[base + corner_offsets[first], 0]
     for k in range(n_corners):
         w = weights[k] / total
@@ -140,7 +179,9 @@ def _interpolate_one(coord, cells, wrap_mast, cell_index, u, weights, out_q10):
             out_q10[j] += w * value
     if wrap_mast:
         out_q10[0] = _wrap(out_q10[0])
-    return STATUS_FULL if full else STATUS_PARTIAL
+    if seam:
+        return STATUS_SEAM, used
+    return (STATUS_FULL if full else STATUS_PARTIAL), used
 
 
 @jit
@@ -152,31 +193,8 @@ def interpolate_kernel(coords, cells, wrap_mast, out_q10, out_status):
     weights = np.empty(cells[3].shape[0])
     for n in range(coords.shape[0]):
         out_status[n] = _interpolate_one(
-            coords[n], cells, wrap_mast, cell_index, u, weights, out_q10[n]
-        )
-
-
-@jit
-def _solve3(A, b, x):
-    """x <- A^-1 b for a symmetric positive semi-definite 3 x 3 A (explicit adjugate)."""
-    c00 = A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]
-    c01 = A[1, 2] * A[2, 0] - A[1, 0] * A[2, 2]
-    c02 = A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]
-    det = A[0, 0] * c00 + A[0, 1] * c01 + A[0, 2] * c02
-    if not det > 0.0:  # no joint left to move (all held at limits): no step
-        x[0] = 0.0
-        x[1] = 0.0
-        x[2] = 0.0
-        return
-    c10 = A[0, 2] * A[2, 1] - A[0, 1] * A[2, 2]
-    c11 = A[0, 0] * A[2, 2] - A[0, 2] * A[2, 0]
-    c12 = A[0, 1] * A[2, 0] - A[0, 0] * A[2, 1]
-    c20 = A[0, 1] * A[1, 2] - A[0, 2] * A[1, 1]
-    c21 = A[0, 2] * A[1, 0] - A[0, 0] * A[1, 2]
-    c22 = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
-    x[0] = (c00 * b[0] + c10 * b[1] + c20 * b[2]) / det
-    x[1] = (c01 * b[0] + c11 * b[1] + c21 * b[2]) / det
-    x[2] = (c02 * b[0] + c12 * b[1] + c22 * b[2]) / det
+            coords[n], cells, wrap_mast, 0, cell_index, u, weights, out_q10[n]
+        )[0]
 
 
 @jit
@@ -187,13 +205,99 @@ def _expand(q10, independent_of_joint, q20):
         q20[0, j] = q10[i] if i < 10 else 0.0
 
 
+ACTIVE_SET_TRIES = 6
+"""Re-solves per refinement step after joints that would pass a limit are held at it or
+chain points that would come too near the tank are held at their distance."""
+
+CLEARANCE_ROWS = 3
+"""Chain points a refinement step can hold at their tank distance at once."""
+
+CLEARANCE_BAND_FT = 1.0
+"""Chain points nearer than this to their tank distance are watched by a refinement step."""
+
+PIVOT_SHARE = 1e-3
+"""A chain point's row whose Cholesky pivot is below this share of its diagonal (the joints
+left can hardly serve it beside the rows before) is left out of the step."""
+
+MAX_STEP_RAD = 0.25
+"""Largest change of a joint in one refinement step (rad): a longer step is shortened, all
+joints alike (a trust region where the start is far from the target)."""
+
+CONVERGED_FT = 1e-10
+"""TCP error at which the extra refinement steps stop (ft)."""
+
+M_ROWS = 3 + CLEARANCE_ROWS
+"""Rows of a refinement step at most: the TCP's 3, then the chain points held."""
+
+
 @jit
-def _tcp_jacobian(q10, ops, z_top, independent_of_joint, cos_sin, R, axes, origins, tcp, J):
-    """TCP (3,) ft and d TCP / d q10 (3, 10) ft/rad of the 20 angles that q10 drives.
+def _refine_scratch(n_ops):
+    """The scratch arrays of `_refine_one` for a chain of n_ops operations (see there)."""
+    return (
+        np.empty((10, 2)),  # cos_sin
+        np.empty((3, 3)),  # R
+        np.empty((n_ops, 6)),  # frames
+        np.empty((13, 3)),  # points
+        np.empty((M_ROWS + 13, 10)),  # C
+        np.empty((M_ROWS, M_ROWS)),  # A
+        np.empty((4, 13)),  # values
+        np.empty(10),  # q_new
+        np.empty(CLEARANCE_ROWS, dtype=np.int64),  # rows
+        np.empty((2, 13), dtype=np.bool_),  # flags
+    )
+
+
+@jit
+def _solve_rows(A, values, flags, m):
+    """y = values[2, :m] <- the solution of A[:m, :m] y = values[1, :m] for a symmetric
+    positive definite A, by Cholesky in row order (in place: A's lower triangle becomes the
+    factor). A row after the first 3 whose pivot is below PIVOT_SHARE of its diagonal is
+    left out (flags[1, r] False, y[r] = 0), as is any row with no positive pivot."""
+    kept = flags[1]
+    for r in range(m):
+        kept[r] = True
+        diagonal = A[r, r]
+        for c in range(r + 1):
+            if not kept[c]:
+                A[r, c] = 0.0
+                continue
+            s = A[r, c]
+            for k in range(c):
+                s -= A[r, k] * A[c, k]
+            if c < r:
+                A[r, c] = s / A[c, c]
+            elif s > 0.0 and (r < 3 or s > PIVOT_SHARE * diagonal):
+                A[r, r] = math.sqrt(s)
+            else:
+                kept[r] = False
+                for k in range(r + 1):
+                    A[r, k] = 0.0
+    for r in range(m):  # L z = rhs
+        if not kept[r]:
+            values[2, r] = 0.0
+            continue
+        s = values[1, r]
+        for k in range(r):
+            s -= A[r, k] * values[2, k]
+        values[2, r] = s / A[r, r]
+    for r in range(m - 1, -1, -1):  # L^T y = z
+        if not kept[r]:
+            continue
+        s = values[2, r]
+        for k in range(r + 1, m):
+            s -= A[k, r] * values[2, k]
+        values[2, r] = s / A[r, r]
+
+
+@jit
+def _walk(q10, ops, z_top, independent_of_joint, cos_sin, R, frames, points, J):
+    """Chain points (13, 3) ft and d TCP / d q10 into J[:3] (3, 10) ft/rad of the 20 angles
+    that q10 drives; per joint operation k its world axis and origin in frames[k] (6,),
+    for the Jacobians of other chain points.
 
     The walk of `emma._kernels.jacobian_kernel` with one cosine and sine per positioning
     joint, summing the columns of coupled joints (a coupled input moves all its joints).
-    cos_sin (10, 2), R (3, 3), axes and origins (K, 3) are scratch.
+    cos_sin (10, 2) and R (3, 3) are scratch.
     """
     for i in range(10):
         cos_sin[i, 0] = math.cos(q10[i])
@@ -205,6 +309,10 @@ def _tcp_jacobian(q10, ops, z_top, independent_of_joint, cos_sin, R, axes, origi
     px = 0.0
     py = 0.0
     pz = z_top
+    points[0, 0] = px
+    points[0, 1] = py
+    points[0, 2] = pz
+    link = 0
     for k in range(ops.shape[0]):
         kind = int(ops[k, OP_KIND])
         if kind == TRANS_Z:
@@ -212,6 +320,10 @@ def _tcp_jacobian(q10, ops, z_top, independent_of_joint, cos_sin, R, axes, origi
             px += length * R[0, 2]
             py += length * R[1, 2]
             pz += length * R[2, 2]
+            link += 1
+            points[link, 0] = px
+            points[link, 1] = py
+            points[link, 2] = pz
             continue
         j = int(ops[k, OP_JOINT])
         if j < 0:
@@ -220,15 +332,14 @@ def _tcp_jacobian(q10, ops, z_top, independent_of_joint, cos_sin, R, axes, origi
         i = independent_of_joint[j]
         # Rotating about local axis `kind` leaves that column of R unchanged.
         for a in range(3):
-            axes[k, a] = R[a, kind]
-        origins[k, 0] = px
-        origins[k, 1] = py
-        origins[k, 2] = pz
+            frames[k, a] = R[a, kind]
+        frames[k, 3] = px
+        frames[k, 4] = py
+        frames[k, 5] = pz
         _rotate(R, kind, cos_sin[i, 0], cos_sin[i, 1])
-    tcp[0] = px
-    tcp[1] = py
-    tcp[2] = pz
-    J[:, :] = 0.0
+    for r in range(3):
+        for i in range(10):
+            J[r, i] = 0.0
     for k in range(ops.shape[0]):
         j = int(ops[k, OP_JOINT])
         if int(ops[k, OP_KIND]) == TRANS_Z or j < 0:
@@ -236,74 +347,164 @@ def _tcp_jacobian(q10, ops, z_top, independent_of_joint, cos_sin, R, axes, origi
         i = independent_of_joint[j]
         if i >= 10:
             continue
-        dx = px - origins[k, 0]
-        dy = py - origins[k, 1]
-        dz = pz - origins[k, 2]
-        J[0, i] += axes[k, 1] * dz - axes[k, 2] * dy
-        J[1, i] += axes[k, 2] * dx - axes[k, 0] * dz
-        J[2, i] += axes[k, 0] * dy - axes[k, 1] * dx
-
-
-ACTIVE_SET_TRIES = 4
-"""Re-solves per refinement step after joints that would pass a limit are held at it."""
+        dx = px - frames[k, 3]
+        dy = py - frames[k, 4]
+        dz = pz - frames[k, 5]
+        J[0, i] += frames[k, 1] * dz - frames[k, 2] * dy
+        J[1, i] += frames[k, 2] * dx - frames[k, 0] * dz
+        J[2, i] += frames[k, 0] * dy - frames[k, 1] * dx
 
 
 @jit
-def _refine_one(target, q_ref, refine, ops, z_top, scratch, J, A, rhs, y, q):
-    """Damped Gauss-Newton projection of the reference q_ref (10,) onto the target (3,).
+def _tank_normal(x, y, z, radius, dome_center_z, dome_radius):
+    """Distance (ft) of the point (x, y, z) to the nearest of floor, wall and dome
+    (positive inside) and its gradient (nx, ny, nz): the unit direction away from it."""
+    radial = math.sqrt(x * x + y * y)
+    dz = z - dome_center_z
+    rho = math.sqrt(radial * radial + dz * dz)
+    distance, nx, ny, nz = z, 0.0, 0.0, 1.0
+    wall = radius - radial
+    if wall < distance and radial > 0.0:
+        distance, nx, ny, nz = wall, -x / radial, -y / radial, 0.0
+    dome = dome_radius - rho
+    if dome < distance and rho > 0.0:
+        distance, nx, ny, nz = dome, -x / rho, -y / rho, -dz / rho
+    return distance, nx, ny, nz
+
+
+@jit
+def _refine_one(target, q_ref, q_start, iterations, stop_ft, refine, ops, z_top, work, q):
+    """Damped Gauss-Newton projection of the reference q_ref (10,) onto the target (3,),
+    from q_start (10,), in `iterations` steps (fewer when the TCP error reaches stop_ft;
+    0 for none: all steps). Writes q (10,).
 
     Each step solves the linearised problem: the configuration nearest q_ref in the metric
     diag(1 / inverse_weight2) whose linearised TCP is the target, damped by `damping`
-    (relative to the trace of J W^-1 J^T). A joint that would pass a limit is held at it
-    and the step solved again without it (an active set, rebuilt every step). A fixed
-    number of steps from q_ref, so the result is a continuous function of target and
-    reference (where a joint reaches its limit, both choices give the same answer).
-    Writes q (10,); scratch = (cos_sin, R, axes, origins, tcp, active, q_new).
+    (relative to the trace of J W^-1 J^T). A joint that would pass a limit is held at it,
+    and a chain point that would come nearer the tank than `point_required` is held at that
+    distance (a linearised row, at most CLEARANCE_ROWS of them), and the step solved again
+    (an active set, rebuilt every step). A step that would turn a joint by more than
+    MAX_STEP_RAD is shortened. A fixed number of steps from q_ref, so the result is a
+    continuous function of target and reference (where a joint reaches its limit, or a
+    point its distance, both choices give the same answer).
+
+    work = `refine_scratch`: cos_sin (10, 2), R (3, 3), frames (K, 6) axis and origin of
+    each joint operation, points (13, 3), C (M_ROWS + 13, 10) the step's rows (TCP, points
+    held) then each chain point's distance gradient at M_ROWS + point, A (M_ROWS, M_ROWS),
+    values (4, 13): the rows' wanted changes, right-hand sides and solution, and each
+    point's wanted distance change (inf: not watched), q_new (10,), rows (CLEARANCE_ROWS,)
+    the points held, flags (2, 13): joints free this step, rows kept by the solve.
     """
-    free, inverse_weight2, lower, upper, independent_of_joint, iterations, damping = refine
-    cos_sin, R, axes, origins, tcp, active, q_new = scratch
+    free, inverse_weight2, lower, upper, independent_of_joint = refine[:5]
+    damping, point_required, tank, point_op = refine[6], refine[7], refine[8], refine[11]
+    cos_sin, R, frames, points, C, A, values, q_new, rows, flags = work
+    active = flags[0]
     for i in range(10):
-        q[i] = q_ref[i]
+        q[i] = q_start[i]
     for _ in range(iterations):
-        _tcp_jacobian(q, ops, z_top, independent_of_joint, cos_sin, R, axes, origins, tcp, J)
+        _walk(q, ops, z_top, independent_of_joint, cos_sin, R, frames, points, C)
+        error2 = 0.0
+        for r in range(3):
+            values[0, r] = target[r] - points[12, r]
+            error2 += values[0, r] ** 2
+        if stop_ft > 0.0 and error2 <= stop_ft * stop_ft:
+            break
+        # Chain points near their tank distance: their gradient, for rows the step may need.
+        watched = False
+        for k in range(13):
+            values[3, k] = math.inf
+            if point_required[k] == -math.inf:
+                continue
+            distance, nx, ny, nz = _tank_normal(
+                points[k, 0], points[k, 1], points[k, 2], tank[0], tank[1], tank[2]
+            )
+            if distance - point_required[k] >= CLEARANCE_BAND_FT:
+                continue
+            watched = True
+            values[3, k] = point_required[k] - distance
+            g = M_ROWS + k
+            for i in range(10):
+                C[g, i] = 0.0
+            for o in range(point_op[k]):
+                j = int(ops[o, OP_JOINT])
+                if int(ops[o, OP_KIND]) == TRANS_Z or j < 0 or independent_of_joint[j] >= 10:
+                    continue
+                dx = points[k, 0] - frames[o, 3]
+                dy = points[k, 1] - frames[o, 4]
+                dz = points[k, 2] - frames[o, 5]
+                # n . (axis x (p - origin))
+                C[g, independent_of_joint[j]] += (
+                    nx * (frames[o, 1] * dz - frames[o, 2] * dy)
+                    + ny * (frames[o, 2] * dx - frames[o, 0] * dz)
+                    + nz * (frames[o, 0] * dy - frames[o, 1] * dx)
+                )
+        n_rows = 0
         for i in range(10):
             active[i] = free[i]
             q_new[i] = q[i]
         for _try in range(ACTIVE_SET_TRIES):
-            for r in range(3):
-                s = target[r] - tcp[r]
+            m = 3 + n_rows
+            for r in range(m):
+                s = values[0, r]
                 for i in range(10):
                     if active[i]:
-                        s += J[r, i] * (q[i] - q_ref[i])
+                        s += C[r, i] * (q[i] - q_ref[i])
                     elif free[i]:
-                        s -= J[r, i] * (q_new[i] - q[i])  # held at a limit this step
-                rhs[r] = s
+                        s -= C[r, i] * (q_new[i] - q[i])  # held at a limit this step
+                values[1, r] = s
             trace = 0.0
-            for r in range(3):
-                for c in range(3):
+            for r in range(m):
+                for c in range(r + 1):
                     s = 0.0
                     for i in range(10):
                         if active[i]:
-                            s += J[r, i] * inverse_weight2[i] * J[c, i]
+                            s += C[r, i] * inverse_weight2[i] * C[c, i]
                     A[r, c] = s
-                trace += A[r, r]
+                    A[c, r] = s
+                if r < 3:
+                    trace += A[r, r]
             mu2 = damping * trace / 3.0 + 1e-300
-            for r in range(3):
+            for r in range(m):
                 A[r, r] += mu2
-            _solve3(A, rhs, y)
+            _solve_rows(A, values, flags, m)
             passed = False
             for i in range(10):
                 if active[i]:
-                    step = inverse_weight2[i] * (J[0, i] * y[0] + J[1, i] * y[1] + J[2, i] * y[2])
-                    q_new[i] = q_ref[i] + step
+                    step = 0.0
+                    for r in range(m):
+                        step += C[r, i] * values[2, r]
+                    q_new[i] = q_ref[i] + inverse_weight2[i] * step
                     if q_new[i] < lower[i] or q_new[i] > upper[i]:
                         q_new[i] = min(max(q_new[i], lower[i]), upper[i])
                         active[i] = False
                         passed = True
-            if not passed:
+            added = False
+            for k in range(13 if watched else 0):
+                if values[3, k] == math.inf or n_rows == CLEARANCE_ROWS:
+                    continue
+                held = False
+                for r in range(n_rows):
+                    held = held or rows[r] == k
+                if held:
+                    continue
+                change = 0.0  # the linearised change of the point's distance
+                for i in range(10):
+                    change += C[M_ROWS + k, i] * (q_new[i] - q[i])
+                if change < values[3, k]:
+                    rows[n_rows] = k
+                    values[0, 3 + n_rows] = values[3, k]
+                    for i in range(10):
+                        C[3 + n_rows, i] = C[M_ROWS + k, i]
+                    n_rows += 1
+                    added = True
+            if not (passed or added):
                 break
+        largest = 0.0
         for i in range(10):
-            q[i] = q_new[i]
+            largest = max(largest, abs(q_new[i] - q[i]))
+        scale = MAX_STEP_RAD / largest if largest > MAX_STEP_RAD else 1.0
+        for i in range(10):
+            q[i] = q_new[i] if scale == 1.0 else q[i] + scale * (q_new[i] - q[i])
 
 
 @jit
@@ -411,6 +612,8 @@ def reason_code(status, code, raw_code, error, tolerance, refine_on):
     if code != CHECK_OK:
         return R_REFINE_ILLEGAL if refine_on and raw_code == CHECK_OK else R_ILLEGAL
     if error > tolerance:
+        if status == STATUS_SEAM:
+            return R_SEAM
         return R_PARTIAL if status == STATUS_PARTIAL else R_TOLERANCE
     return R_OK
 
@@ -446,30 +649,22 @@ def solve_kernel(
     ops = check[0]
     z_top = check[1]
     independent_of_joint = refine[4]
+    iterations, extra_iterations, retry_ft = refine[5], refine[9], refine[10]
     coord = np.empty(d)
     cell_index = np.empty(d, dtype=np.int64)
     u = np.empty(d)
     weights = np.empty(n_corners)
     raw10 = np.empty(10)
     q10 = np.empty(10)
+    alt10 = np.empty(10)
+    candidate = np.empty(10)
+    more = np.empty(10)
     q20 = np.zeros((1, 20))
-    J = np.empty((3, 10))
-    A = np.empty((3, 3))
-    rhs = np.empty(3)
-    y = np.empty(3)
     points = np.empty((13, 3))
     centres = np.empty((12, 3))
     cos_sin = np.empty((10, 2))
     R = np.empty((3, 3))
-    scratch = (
-        cos_sin,
-        R,
-        np.empty((ops.shape[0], 3)),
-        np.empty((ops.shape[0], 3)),
-        np.empty(3),
-        np.empty(10, dtype=np.bool_),
-        np.empty(10),
-    )
+    work = _refine_scratch(ops.shape[0])
     outside = 0
     for n in range(targets.shape[0]):
         target = targets[n]
@@ -479,7 +674,7 @@ def solve_kernel(
         else:
             for a in range(d):
                 coord[a] = target[a]
-        status = _interpolate_one(coord, cells, not plane, cell_index, u, weights, raw10)
+        status, used = _interpolate_one(coord, cells, not plane, 0, cell_index, u, weights, raw10)
         out_status[n] = status
         if status == STATUS_OUTSIDE:
             outside += 1
@@ -489,34 +684,94 @@ def solve_kernel(
             out_error[n] = math.inf
             out_reason[n] = R_OUT
             continue
-        if plane:
-            raw10[0] = mast[n] if mast.shape[0] else math.atan2(target[1], target[0])
-        if offset.shape[0]:
-            for j in range(10):
-                raw10[j] += offset[n, j]
-        if refine_on:
-            _refine_one(target, raw10, refine, ops, z_top, scratch, J, A, rhs, y, q10)
-        else:
+        _place(raw10, target, n, plane, mast, offset)
+        if not refine_on:
             q10[:] = raw10
-        _expand(raw10, independent_of_joint, q20)
-        out_raw[n, :] = q20[0]
+            _expand(q10, independent_of_joint, q20)
+            code = _check_one(q10, q20, check, independent_of_joint, cos_sin, R, points, centres)
+            error = _distance(points[12], target)
+            tcp_x, tcp_y, tcp_z = points[12, 0], points[12, 1], points[12, 2]
+        tried = used
+        attempt = 0
+        while refine_on:
+            # Attempt 0 refines the interpolation; in a seam cell whose branch gives no
+            # legal, converged answer, each further attempt the next branch of the cell.
+            source = raw10
+            if attempt > 0:
+                used = _interpolate_one(
+                    coord, cells, not plane, tried, cell_index, u, weights, alt10
+                )[1]
+                if used == 0:
+                    break
+                tried |= used
+                _place(alt10, target, n, plane, mast, offset)
+                source = alt10
+            _refine_one(
+                target, source, source, iterations, 0.0, refine, ops, z_top, work, candidate
+            )
+            _expand(candidate, independent_of_joint, q20)
+            c_code = _check_one(
+                candidate, q20, check, independent_of_joint, cos_sin, R, points, centres
+            )
+            c_error = _distance(points[12], target)
+            if c_error > retry_ft and extra_iterations > 0:
+                # Still far from the target (a start far from it: a seam cell's branch, a
+                # partial cell's lone corner): more steps, until converged or the cap.
+                _refine_one(
+                    target, source, candidate, extra_iterations, CONVERGED_FT, refine, ops,
+                    z_top, work, more,
+                )  # fmt: skip
+                candidate[:] = more
+                _expand(candidate, independent_of_joint, q20)
+                c_code = _check_one(
+                    candidate, q20, check, independent_of_joint, cos_sin, R, points, centres
+                )
+                c_error = _distance(points[12], target)
+            good = c_code == CHECK_OK and c_error <= retry_ft
+            if attempt == 0 or good:
+                q10[:] = candidate
+                if attempt > 0:
+                    raw10[:] = alt10
+                code, error = c_code, c_error
+                tcp_x, tcp_y, tcp_z = points[12, 0], points[12, 1], points[12, 2]
+            if good or status != STATUS_SEAM:
+                break
+            attempt += 1
         _expand(q10, independent_of_joint, q20)
         out_q[n, :] = q20[0]
-        code = _check_one(q10, q20, check, independent_of_joint, cos_sin, R, points, centres)
-        error = 0.0
-        for r in range(3):
-            out_tcp[n, r] = points[12, r]
-            error += (points[12, r] - target[r]) ** 2
-        error = math.sqrt(error)
+        out_tcp[n, 0] = tcp_x
+        out_tcp[n, 1] = tcp_y
+        out_tcp[n, 2] = tcp_z
         out_error[n] = error
+        _expand(raw10, independent_of_joint, q20)
+        out_raw[n, :] = q20[0]
         raw_code = CHECK_OK
         if code != CHECK_OK and refine_on:
-            _expand(raw10, independent_of_joint, q20)
             raw_code = _check_one(
                 raw10, q20, check, independent_of_joint, cos_sin, R, points, centres
             )
         out_reason[n] = reason_code(status, code, raw_code, error, tolerance, refine_on)
     return outside
+
+
+@jit
+def _place(raw10, target, n, plane, mast, offset):
+    """A raw q10 (10,) for target n: a plane table's mast at the target's azimuth (or
+    mast[n]), the offset added (see `solve_kernel`)."""
+    if plane:
+        raw10[0] = mast[n] if mast.shape[0] else math.atan2(target[1], target[0])
+    if offset.shape[0]:
+        for j in range(10):
+            raw10[j] += offset[n, j]
+
+
+@jit
+def _distance(p, target):
+    """Distance (ft) between two points (3,)."""
+    s = 0.0
+    for r in range(3):
+        s += (p[r] - target[r]) ** 2
+    return math.sqrt(s)
 
 
 def _parallel(function: Callable[..., Any]) -> Callable[..., Any]:

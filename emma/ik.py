@@ -8,14 +8,30 @@ corners of a partial cell). The reached region is the union, over cells, of the 
 hull of their reached corners; a target outside it is "out of workspace" and is answered
 for the nearest reachable point instead, with `ok` False.
 
+Seam cells. Where the table's neighbours lie on different branches of solutions (corners
+more than `seam_deg`, 30 deg, apart in some joint; by the floor near the mast the default
+table has such cells that no table can avoid, see bench/branches.py), the interpolation of
+the corners is far from every target. There a target takes the branch of its cell's
+corner of largest weight and interpolates only the corners of that branch (those within
+`seam_deg` of it), like a partial cell: `seam` and `partial` say so, and `cell_note` reads
+"seam cell: one branch". The map stays continuous within each branch's part of the cell and
+across cell edges; it jumps only where the branch switches inside a seam cell, so paths
+should not cross seam cells (`emma.paths` goes round them when it can).
+
 Refinement (on by default) takes a fixed number of damped Gauss-Newton steps that project
 the raw configuration onto the target: each step finds the configuration nearest the raw
 one (joint metric weighted by the velocity limits, so slow joints move least) whose
-linearised TCP is the target; a joint that would pass a limit is held at it and the step
-solved again without it. The result is a continuous, single-valued function of the target:
-a closed TCP path gives a closed joint path. For a plane table the mast stays at phi and
-the other 9 positioning joints are refined. Every answer is checked: TCP error, joint
-limits, tank and self clearance (SPEC section 3).
+linearised TCP is the target; a joint that would pass a limit is held at it, a chain point
+that would come nearer the tank (floor, wall, dome) than the table's nodes keep (the legal
+clearance and the trainer's margin, `emma.es.CLEARANCE_MARGIN_FT`) is held at that
+distance, and the step solved again. The result is a continuous, single-valued function of
+the target: a closed TCP path gives a closed joint path. Where the fixed steps leave the TCP
+more than `retry_ft` (1e-7 ft) from the target (a start far from it: a seam cell's branch),
+up to `extra_iterations` more steps follow until it is within 1e-10 ft; the answer then
+differs from the fixed steps' by less than their error, so the map stays continuous to
+that order. For a plane table the mast stays at phi and the other 9 positioning joints are
+refined. Every answer is checked: TCP error, joint limits, tank and self clearance (SPEC
+section 3).
 
 The work runs in one numba kernel per batch (`emma._ik_kernels`; split over threads for
 large batches) with a numpy version of each step when numba is off; a single float64
@@ -39,20 +55,28 @@ from emma._ik_kernels import (
     CHECK_SELF,
     CHECK_TANK,
     CHUNK,
+    CLEARANCE_BAND_FT,
+    CLEARANCE_ROWS,
+    CONVERGED_FT,
     EPS,
+    MAX_STEP_RAD,
+    PIVOT_SHARE,
     R_ILLEGAL,
     R_OK,
     R_OUT,
     R_PARTIAL,
     R_REFINE_ILLEGAL,
+    R_SEAM,
     R_TOLERANCE,
     STATUS_FULL,
     STATUS_OUTSIDE,
     STATUS_PARTIAL,
+    STATUS_SEAM,
 )
-from emma._kernels import ROT_Z, TRANS_Z
+from emma._kernels import OP_KIND, ROT_X, ROT_Y, ROT_Z, TRANS_Z
 from emma.clearance import clearance_from_points, self_pairs
 from emma.errors import ConfigurationError, ModelMismatchError, ShapeError
+from emma.es import CLEARANCE_MARGIN_FT
 from emma.kinematics import chain_ops, tcp_and_jacobian
 from emma.model import INDEPENDENT_OF_JOINT, N_JOINTS, N_LINKS, N_POINTS, N_POSITIONING, Model
 from emma.table import Table
@@ -68,9 +92,27 @@ PARTIAL_CELL = "partial cell"
 """Reason: a cell with unreached corners gave a configuration beyond the tolerance."""
 ABOVE_TOLERANCE = "error above tolerance"
 """Reason: the TCP error is beyond the tolerance."""
+SEAM_CELL = "seam cell: one branch"
+"""Reason: a seam cell, interpolated over one branch's corners, gave a configuration beyond
+the tolerance; also the `cell_note` of every target in a seam cell."""
 
-REASONS = ("", OUT_OF_WORKSPACE, NOT_LEGAL, REFINEMENT_NOT_LEGAL, PARTIAL_CELL, ABOVE_TOLERANCE)
+REASONS = (
+    "",
+    OUT_OF_WORKSPACE,
+    NOT_LEGAL,
+    REFINEMENT_NOT_LEGAL,
+    PARTIAL_CELL,
+    ABOVE_TOLERANCE,
+    SEAM_CELL,
+)
 """Every reason string `IKResult.reason` can hold ("" when ok), indexed by the R_* codes."""
+
+CELL_NOTES = ("", PARTIAL_CELL, OUT_OF_WORKSPACE, SEAM_CELL)
+"""`IKResult.cell_note` by STATUS_*: how the target's cell was interpolated."""
+
+SEAM_DEG = 30.0
+"""Corners of a cell further apart than this in one joint lie on different branches (deg;
+`emma.trainer` takes a step this large for a seam between branches too)."""
 
 DEFAULT_TOLERANCE_FT = 1.0 / 12.0
 
@@ -84,8 +126,8 @@ class IKResult:
     nearest_ft: `(..., 3)` nearest reachable point (the target itself when reachable).
     raw_q: `(..., 20)` the interpolated configuration. refined: whether `q` is refined.
     code: `(...)` int8 index into `REASONS`; status: `(...)` int8 where the target lies
-    (`emma._ik_kernels` STATUS_FULL, STATUS_PARTIAL, STATUS_OUTSIDE). `ok`, `reason` and
-    `partial` read them.
+    (`emma._ik_kernels` STATUS_FULL, STATUS_PARTIAL, STATUS_OUTSIDE, STATUS_SEAM). `ok`,
+    `reason`, `partial`, `seam` and `cell_note` read them.
     """
 
     q: np.ndarray
@@ -108,8 +150,21 @@ class IKResult:
 
     @property
     def partial(self) -> np.ndarray:
-        """`(...)` bool: the target lies in a cell with unreached corners (reached part)."""
-        return np.asarray(self.status == STATUS_PARTIAL)
+        """`(...)` bool: the answer interpolates only some of its cell's corners: a cell
+        with unreached corners (its reached part) or a seam cell (one branch's corners)."""
+        return np.asarray((self.status == STATUS_PARTIAL) | (self.status == STATUS_SEAM))
+
+    @property
+    def seam(self) -> np.ndarray:
+        """`(...)` bool: the target lies in a seam cell, where the table's answer switches
+        between branches of solutions (a path crossing it jumps)."""
+        return np.asarray(self.status == STATUS_SEAM)
+
+    @property
+    def cell_note(self) -> np.ndarray:
+        """`(...)` str: "" (a full cell of one branch), "partial cell", "seam cell: one
+        branch" or "out of workspace"; says why `partial` is set even where `ok` is."""
+        return np.asarray(_CELL_NOTE_ARRAY[self.status])
 
 
 # ------------------------------------------------------------------ cell geometry
@@ -154,13 +209,15 @@ class _Cells:
     segments: np.ndarray  # (S, 2, d) boundary pieces for the nearest point (grid coords)
     boxes: np.ndarray  # (B, 2, d) lower, upper corners of full cells (volume tables)
     spread: np.ndarray  # (cells,) largest joint range over a cell's reached corners (rad)
+    seam: np.ndarray  # (cells,) bool: spread beyond the seam bound
+    branch: np.ndarray  # (cells, 2^d) per corner, the pattern of reached corners near it
 
 
 def _c_strides(shape: tuple[int, ...]) -> np.ndarray:
     return np.array([math.prod(shape[a + 1 :]) for a in range(len(shape))], dtype=np.int64)
 
 
-def _build_cells(table: Table) -> _Cells:
+def _build_cells(table: Table, seam_rad: float) -> _Cells:
     grid = table.grid
     shape = grid.shape
     d = grid.ndim
@@ -186,9 +243,17 @@ def _build_cells(table: Table) -> _Cells:
     segments, boxes = _boundary(d, coordinates, base_node, corner_reached)
     corner_q = table.q10.reshape(-1, N_POSITIONING)[base_node]  # (cells, 2^d, 10)
     corner_q = corner_q[..., 1:] if grid.kind == "plane" else corner_q  # mast = azimuth
-    high = np.where(corner_reached[..., None], corner_q, -np.inf).max(axis=1)
-    low = np.where(corner_reached[..., None], corner_q, np.inf).min(axis=1)
-    spread = np.where(corner_reached.any(axis=1), (high - low).max(axis=1), 0.0)
+    # Largest difference of one joint between two reached corners (rad; a volume table's
+    # mast the short way round), per pair of corners and over the cell.
+    difference = corner_q[:, :, None, :] - corner_q[:, None, :, :]
+    if grid.kind != "plane":
+        difference[..., 0] = _wrap(difference[..., 0])
+    pair_reached = corner_reached[:, None, :] & corner_reached[:, :, None]
+    apart = np.where(pair_reached, np.abs(difference).max(axis=-1), 0.0)
+    spread = apart.max(axis=(1, 2))
+    # Per corner k of a cell, the reached corners within seam_rad of it: its branch.
+    near = (apart <= seam_rad) & pair_reached
+    branch = (near.astype(np.int64) << np.arange(2**d)).sum(axis=2)
     cells = _Cells(
         axes=axes,
         axis_len=np.array(shape, dtype=np.int64),
@@ -201,6 +266,8 @@ def _build_cells(table: Table) -> _Cells:
         segments=segments,
         boxes=boxes,
         spread=spread,
+        seam=spread > seam_rad,
+        branch=branch,
     )
     for value in vars(cells).values():
         value.flags.writeable = False
@@ -286,9 +353,11 @@ def _nearest_in_grid(cells: _Cells, coords: np.ndarray) -> np.ndarray:
 
 
 def _interpolate_numpy(
-    cells: _Cells, coords: np.ndarray, wrap_mast: bool
-) -> tuple[np.ndarray, np.ndarray]:
-    """Numpy version of `_ik_kernels.interpolate_kernel`: (q10 (N, 10), status (N,))."""
+    cells: _Cells, coords: np.ndarray, wrap_mast: bool, skip: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Numpy version of `_ik_kernels.interpolate_kernel` (and `_interpolate_one`'s skip:
+    `(N,)` corner patterns a seam cell's answer may not use): (q10 (N, 10), status (N,),
+    the pattern of corners interpolated (N,), 0 when none is left)."""
     n, d = coords.shape
     index = np.empty((n, d), dtype=np.int64)
     u = np.empty((n, d))
@@ -307,10 +376,21 @@ def _interpolate_numpy(
     inside &= pattern != 0
     inside &= np.all(u @ cells.directions.T <= cells.hull_h[pattern] + EPS, axis=1)
     unit = _corner_unit(d)
+    bits = np.arange(2**d)
     weights = np.prod(np.where(unit[None] > 0, u[:, None, :], 1.0 - u[:, None, :]), axis=2)
-    corner_reached = (pattern[:, None] >> np.arange(2**d)) & 1
+    weights = weights * ((pattern[:, None] >> bits) & 1)
+    # A seam cell: only the branch of the corner of largest weight (the first of equals)
+    # among the reached corners not skipped.
+    skip = np.zeros(n, dtype=np.int64) if skip is None else skip
+    seam = inside & cells.seam[cell]
+    candidate = (((pattern & ~skip)[:, None] >> bits) & 1).astype(bool)
+    anchor = np.argmax(np.where(candidate, weights, -1.0), axis=1)
+    used = np.where(seam, cells.branch[cell, anchor] & ~skip, pattern)
+    used = np.where(candidate.any(axis=1), used, 0)
+    corner_reached = (used[:, None] >> bits) & 1
     weights = weights * corner_reached
     total = weights.sum(axis=1, keepdims=True)
+    used = np.where(total[:, 0] > 0, used, 0)
     weights = weights / np.where(total > 0, total, 1.0)
     corner_q = cells.node_q10[base[:, None] + cells.corner_offsets[None, :]]  # (N, 2^d, 10)
     if wrap_mast:
@@ -323,9 +403,10 @@ def _interpolate_numpy(
         q10[:, 0] = _wrap(q10[:, 0])
     full = (1 << 2**d) - 1
     status = np.where(pattern == full, STATUS_FULL, STATUS_PARTIAL)
+    status = np.where(seam, STATUS_SEAM, status)
     status = np.where(inside, status, STATUS_OUTSIDE).astype(np.int8)
     q10[~inside] = 0.0
-    return q10, status
+    return q10, status, np.where(inside, used, 0)
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
@@ -334,33 +415,167 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
 
 
 def _refine_numpy(
-    model: Model, targets: np.ndarray, q_ref: np.ndarray, refine: tuple[Any, ...]
+    model: Model,
+    targets: np.ndarray,
+    q_ref: np.ndarray,
+    refine: tuple[Any, ...],
+    q_start: np.ndarray | None = None,
+    iterations: int | None = None,
+    stop_ft: float = 0.0,
 ) -> np.ndarray:
-    """Numpy version of `_ik_kernels._refine_one` over a batch: refined q10 `(N, 10)`."""
-    free, inverse_weight2, lower, upper, _, iterations, damping = refine
-    q = q_ref.copy()
-    for _ in range(iterations):
-        tcp, J = tcp_and_jacobian(model.arm, model.expand(q))
-        error = targets - tcp
-        active = np.broadcast_to(free, q.shape).copy()
-        q_new = q.copy()
+    """Numpy version of `_ik_kernels._refine_one` over a batch: refined q10 `(N, 10)`.
+
+    From q_start (default q_ref), `iterations` steps (default the refine bundle's), fewer
+    for a target whose TCP error reaches stop_ft (0: all steps).
+    """
+    free, inverse_weight2, lower, upper, _, fixed, damping, point_required, tank = refine[:9]
+    steps = fixed if iterations is None else iterations
+    q = (q_ref if q_start is None else q_start).copy()
+    watched = np.flatnonzero(point_required > -np.inf)  # chain points held off the tank
+    required = point_required[watched]
+    going = np.arange(len(q))
+    n_rows = 3 + CLEARANCE_ROWS
+    for _ in range(steps):
+        tcp, J = tcp_and_jacobian(model.arm, model.expand(q[going]))
+        error = targets[going] - tcp
+        if stop_ft > 0:
+            keep = np.einsum("nr,nr->n", error, error) > stop_ft**2
+            going, tcp, J, error = going[keep], tcp[keep], J[keep], error[keep]
+        if not len(going):
+            break
+        qg, ref = q[going], q_ref[going]
+        n = len(going)
+        distance, normal = _tank_normal_numpy(
+            model.chain_points(model.expand(qg))[:, watched], tank
+        )
+        near = distance - required < CLEARANCE_BAND_FT  # (n, P)
+        gap = required - distance
+        G = np.zeros((n, len(watched), N_POSITIONING))
+        some = np.flatnonzero(near.any(axis=1))
+        if len(some):
+            point_jacobians = _chain_jacobians_numpy(model, qg[some])[:, watched]
+            G[some] = np.einsum("npr,npri->npi", normal[some], point_jacobians)
+        C = np.zeros((n, n_rows, N_POSITIONING))  # TCP rows, then the points held
+        C[:, :3] = J
+        b = np.zeros((n, n_rows))
+        b[:, :3] = error
+        held_points = np.zeros((n, len(watched)), dtype=bool)
+        count = np.zeros(n, dtype=np.int64)
+        active = np.broadcast_to(free, qg.shape).copy()
+        q_new = qg.copy()
         for _try in range(ACTIVE_SET_TRIES):
             held = free & ~active  # joints held at a limit this step
-            rhs = error + np.einsum("nri,ni->nr", J * active[:, None, :], q - q_ref)
-            rhs -= np.einsum("nri,ni->nr", J * held[:, None, :], q_new - q)
-            Ja = J * active[:, None, :]
-            A = np.einsum("nri,i,nci->nrc", Ja, inverse_weight2, Ja)
-            mu2 = damping * np.trace(A, axis1=1, axis2=2) / 3.0 + 1e-300
-            A += mu2[:, None, None] * np.eye(3)
-            y = np.linalg.solve(A, rhs[..., None])[..., 0]
-            proposal = q_ref + inverse_weight2 * np.einsum("nri,nr->ni", Ja, y)
+            Ca = C * active[:, None, :]
+            rhs = b + np.einsum("nri,ni->nr", Ca, qg - ref)
+            rhs -= np.einsum("nri,ni->nr", C * held[:, None, :], q_new - qg)
+            A = np.einsum("nri,i,nci->nrc", Ca, inverse_weight2, Ca)
+            mu2 = damping * np.trace(A[:, :3, :3], axis1=1, axis2=2) / 3.0 + 1e-300
+            A += mu2[:, None, None] * np.eye(n_rows)
+            y = _solve_rows_numpy(A, rhs)
+            proposal = ref + inverse_weight2 * np.einsum("nri,nr->ni", Ca, y)
             q_new = np.where(active, np.clip(proposal, lower, upper), q_new)
             passed = active & ((proposal < lower) | (proposal > upper))
-            if not passed.any():
-                break
             active &= ~passed
-        q = q_new
+            # Points the step would bring too near the tank join, in order, while rows last.
+            change = np.einsum("npi,ni->np", G, q_new - qg)
+            violated = near & ~held_points & (change < gap)
+            rank = count[:, None] + np.cumsum(violated, axis=1) - 1
+            take = violated & (rank < CLEARANCE_ROWS)
+            sample, point = np.nonzero(take)
+            C[sample, 3 + rank[sample, point]] = G[sample, point]
+            b[sample, 3 + rank[sample, point]] = gap[sample, point]
+            held_points |= take
+            count += take.sum(axis=1)
+            if not (passed.any() or take.any()):
+                break
+        largest = np.abs(q_new - qg).max(axis=1)
+        scale = np.where(largest > MAX_STEP_RAD, MAX_STEP_RAD / np.maximum(largest, 1e-300), 1.0)
+        q[going] = np.where(scale[:, None] == 1.0, q_new, qg + scale[:, None] * (q_new - qg))
     return q
+
+
+def _solve_rows_numpy(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Numpy version of `_ik_kernels._solve_rows` over a batch: A `(n, m, m)`, b `(n, m)`."""
+    n, m = b.shape
+    L = np.zeros_like(A)
+    kept = np.ones((n, m), dtype=bool)
+    for r in range(m):
+        for c in range(r + 1):
+            s = A[:, r, c] - np.einsum("nk,nk->n", L[:, r, :c], L[:, c, :c])
+            if c < r:
+                L[:, r, c] = np.where(kept[:, c], s / np.where(kept[:, c], L[:, c, c], 1.0), 0.0)
+            else:
+                good = (s > 0.0) & ((r < 3) | (s > PIVOT_SHARE * A[:, r, r]))
+                kept[:, r] = good
+                L[:, r, r] = np.sqrt(np.where(good, s, 1.0))
+                L[~good, r, : r + 1] = 0.0
+    x = np.zeros((n, m))
+    diagonal = np.where(kept, np.einsum("nii->ni", L), 1.0)
+    for r in range(m):
+        s = b[:, r] - np.einsum("nk,nk->n", L[:, r, :r], x[:, :r])
+        x[:, r] = np.where(kept[:, r], s / diagonal[:, r], 0.0)
+    for r in range(m - 1, -1, -1):
+        s = x[:, r] - np.einsum("nk,nk->n", L[:, r + 1 :, r], x[:, r + 1 :])
+        x[:, r] = np.where(kept[:, r], s / diagonal[:, r], 0.0)
+    return x
+
+
+def _tank_normal_numpy(points: np.ndarray, tank: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Numpy version of `_ik_kernels._tank_normal` for points `(..., 3)`: distances `(...)`
+    (ft) to the nearest of floor, wall and dome and the unit directions away from it."""
+    radial = np.hypot(points[..., 0], points[..., 1])
+    dz = points[..., 2] - tank[1]
+    rho = np.hypot(radial, dz)
+    distances = np.stack([points[..., 2], tank[0] - radial, tank[2] - rho], axis=-1)
+    distances[..., 1] = np.where(radial > 0, distances[..., 1], np.inf)
+    distances[..., 2] = np.where(rho > 0, distances[..., 2], np.inf)
+    nearest = np.argmin(distances, axis=-1)
+    safe_radial, safe_rho = np.where(radial > 0, radial, 1.0), np.where(rho > 0, rho, 1.0)
+    floor = np.broadcast_to([0.0, 0.0, 1.0], points.shape)
+    wall = np.stack([-points[..., 0], -points[..., 1], 0.0 * radial], -1) / safe_radial[..., None]
+    dome = -np.stack([points[..., 0], points[..., 1], dz], -1) / safe_rho[..., None]
+    normal = np.choose(nearest[..., None], [floor, wall, dome])
+    return np.take_along_axis(distances, nearest[..., None], -1)[..., 0], normal
+
+
+def _chain_jacobians_numpy(model: Model, q10: np.ndarray) -> np.ndarray:
+    """d (chain point) / d q10 `(N, 13, 3, 10)` (ft/rad) for configurations q10 `(N, 10)`:
+    the numpy walk of `_ik_kernels._walk` and `_point_jacobian`."""
+    ops = chain_ops(model.arm)
+    n = len(q10)
+    R = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+    p = np.zeros((n, 3))
+    p[:, 2] = ops.z_top
+    jac = np.zeros((n, N_POINTS, 3, N_POSITIONING))
+    joints: list[tuple[int, np.ndarray, np.ndarray]] = []  # (input, axis, origin)
+    cos, sin = np.cos(q10), np.sin(q10)
+    point = 0
+    for kind_f, joint_f, c_f, s_f, length in ops.table:
+        kind, joint = int(kind_f), int(joint_f)
+        if kind == TRANS_Z:
+            p = p + length * R[:, :, 2]
+            point += 1
+            for i, axis, origin in joints:
+                jac[:, point, :, i] += np.cross(axis, p - origin)
+            continue
+        c: np.ndarray | float = c_f
+        s: np.ndarray | float = s_f
+        if joint >= 0:
+            i = int(_INDEPENDENT_OF_JOINT[joint])
+            if i >= N_POSITIONING:
+                continue  # the jaws turn no chain link
+            joints.append((i, R[:, :, kind].copy(), p.copy()))
+            c, s = cos[:, i], sin[:, i]
+        a, b = _MIXED[kind]
+        column_a = R[:, :, a].copy()
+        R[:, :, a] = (c * column_a.T + s * R[:, :, b].T).T
+        R[:, :, b] = (c * R[:, :, b].T - s * column_a.T).T
+    return jac
+
+
+# The two columns that a right-multiplied rotation about local x, y or z mixes (cyclic):
+# R · Rot(angle) turns column a into c a + s b and column b into c b - s a.
+_MIXED = {ROT_X: (1, 2), ROT_Y: (2, 0), ROT_Z: (0, 1)}
 
 
 def _check_numpy(model: Model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -379,6 +594,7 @@ def _check_numpy(model: Model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 _EXPAND = np.array([min(i, N_POSITIONING) for i in INDEPENDENT_OF_JOINT], dtype=np.int64)
 _INDEPENDENT_OF_JOINT = np.array(INDEPENDENT_OF_JOINT, dtype=np.int64)
 _REASON_ARRAY = np.array(REASONS)
+_CELL_NOTE_ARRAY = np.array(CELL_NOTES)
 _NO_MAST = np.empty(0)
 _NO_OFFSET = np.empty((0, N_POSITIONING))
 _PARALLEL_FROM = 4 * CHUNK  # batches at least this large are spread over threads
@@ -451,6 +667,27 @@ def _checked_pairs(model: Model) -> tuple[np.ndarray, np.ndarray]:
     return np.append(reach2[:-1][kept], reach2[-1]), pairs
 
 
+def _point_required(model: Model) -> np.ndarray:
+    """Per chain point, the tank distance refinement keeps it at `(13,)` (ft): the legal
+    clearance plus the trainer's margin plus the largest radius of the links that end
+    there; -inf (not held) for point 0, in the riser, and for the TCP, which the target
+    places."""
+    arm = model.arm
+    radii = np.array(arm.link_radii_ft)
+    required = np.full(N_POINTS, -np.inf)
+    for point in range(1, N_POINTS - 1):
+        links = [link for link in (point - 1, point) if 1 <= link < N_LINKS]
+        required[point] = arm.tank_clearance_ft + CLEARANCE_MARGIN_FT + radii[links].max()
+    return required
+
+
+def _point_ops(ops: np.ndarray) -> np.ndarray:
+    """Per chain point, the index of the operation that ends its link `(13,)` (0 for the
+    actuation package): the operations before it move the point."""
+    ends = np.flatnonzero(ops[:, OP_KIND] == TRANS_Z)
+    return np.concatenate([[0], ends]).astype(np.int64)
+
+
 class _Raw(NamedTuple):
     """What the solve kernel (or its numpy version) writes for a flat batch of N targets."""
 
@@ -475,6 +712,10 @@ class TableIK:
 
     tolerance_ft: TCP error allowed for `ok` (default: the table's tolerance, else 1 inch).
     iterations, damping: refinement steps and their relative damping.
+    extra_iterations, retry_ft: steps added (at most) where the fixed ones leave the TCP
+    more than retry_ft (ft) from the target; they stop within 1e-10 ft.
+    seam_deg: cell corners further apart than this in one joint are on different branches
+    (the cell is a seam cell; inf: never).
     use_kernels: force the numba kernels on or off (default: on when numba runs).
     """
 
@@ -486,6 +727,9 @@ class TableIK:
         tolerance_ft: float | None = None,
         iterations: int = 5,
         damping: float = 1e-9,
+        extra_iterations: int = 25,
+        retry_ft: float = 1e-7,
+        seam_deg: float = SEAM_DEG,
         use_kernels: bool | None = None,
     ) -> None:
         if table.model_hash and table.model_hash != model.hash:
@@ -497,8 +741,15 @@ class TableIK:
             tolerance_ft = float(table.meta.get("tolerance_ft", DEFAULT_TOLERANCE_FT))
         if not (math.isfinite(tolerance_ft) and tolerance_ft > 0):
             raise ConfigurationError(f"tolerance_ft must be positive; got {tolerance_ft}")
-        if iterations < 0:
-            raise ConfigurationError(f"iterations must be >= 0; got {iterations}")
+        if iterations < 0 or extra_iterations < 0:
+            raise ConfigurationError(
+                f"iterations and extra_iterations must be >= 0; got {iterations}, "
+                f"{extra_iterations}"
+            )
+        if not retry_ft > 0:
+            raise ConfigurationError(f"retry_ft must be positive; got {retry_ft}")
+        if not seam_deg > 0:
+            raise ConfigurationError(f"seam_deg must be positive (inf: no seams); got {seam_deg}")
         if not table.reached.any():
             raise ConfigurationError("the table has no reached node: nothing is reachable")
         use = _kernels.AVAILABLE if use_kernels is None else bool(use_kernels)
@@ -508,12 +759,14 @@ class TableIK:
         self._table = table
         self._tolerance_ft = float(tolerance_ft)
         self._plane = table.grid.kind == "plane"
-        self._cells = _build_cells(table)
+        self._seam_deg = float(seam_deg)
+        self._cells = _build_cells(table, math.radians(seam_deg))
         self._kernels = use
         # Obstacles need the golden-section search of emma.clearance: the numpy check.
         self._numpy_check = not use or bool(model.tank.obstacles)
         free = np.ones(N_POSITIONING, dtype=bool)
         free[0] = not self._plane  # a plane table's mast is the target's azimuth
+        ops = chain_ops(model.arm)
         self._refine_args = (
             free,
             np.ascontiguousarray(model.independent_velocity_limits[:N_POSITIONING] ** 2),
@@ -522,8 +775,14 @@ class TableIK:
             _INDEPENDENT_OF_JOINT,
             int(iterations),
             float(damping),
+            _point_required(model),
+            np.array(
+                [model.tank.radius_ft, model.tank.dome_center_z_ft, model.tank.dome_radius_ft]
+            ),
+            int(extra_iterations),
+            float(retry_ft),
+            _point_ops(ops.table),
         )
-        ops = chain_ops(model.arm)
         arm, tank = model.arm, model.tank
         self._check_args = (
             ops.table,
@@ -545,6 +804,8 @@ class TableIK:
             c.hull_h,
             c.directions,
             c.node_q10,
+            c.seam,
+            c.branch,
         )
 
     # ---------------------------------------------------------------- properties
@@ -623,6 +884,21 @@ class TableIK:
         """`cell_spread` of every cell `(cells,)` (rad), by flat cell index, read-only."""
         return self._cells.spread
 
+    @property
+    def seam_deg(self) -> float:
+        """Corners further apart than this in one joint lie on different branches (deg)."""
+        return self._seam_deg
+
+    @property
+    def seam_cells(self) -> np.ndarray:
+        """Per cell `(cells,)` by flat cell index: a seam cell (its corners lie on more than
+        one branch: `cell_spread` beyond `seam_deg`), read-only."""
+        return self._cells.seam
+
+    def in_seam_cell(self, coords: np.ndarray) -> np.ndarray:
+        """Per grid coordinate `(..., ndim)` (ft): its cell is a seam cell (bool `(...)`)."""
+        return np.asarray(self._cells.seam[self.cell_index(coords)])
+
     def nearest_grid(self, coords: np.ndarray) -> np.ndarray:
         """Nearest reachable grid coordinates `(..., ndim)` (the point itself when inside)."""
         coords = as_array(coords, (self.ndim,), "coords")
@@ -662,7 +938,7 @@ class TableIK:
     def _interpolate(self, coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Raw q10 `(N, 10)` and status `(N,)` for grid coordinates `(N, ndim)`."""
         if not self._kernels:
-            return _interpolate_numpy(self._cells, coords, not self._plane)
+            return _interpolate_numpy(self._cells, coords, not self._plane)[:2]
         q10 = np.empty((len(coords), N_POSITIONING))
         status = np.empty(len(coords), dtype=np.int8)
         _ik_kernels.interpolate_kernel(coords, self._cell_args, not self._plane, q10, status)
@@ -812,23 +1088,76 @@ class TableIK:
         )
         return out, int(outside)
 
-    def _run_numpy(self, p: np.ndarray, mast: np.ndarray, offset: np.ndarray, refine: bool) -> _Raw:
-        """Numpy version of `_ik_kernels.solve_kernel`."""
-        raw10, status = self._interpolate(self._coords(p))
+    def _place_numpy(
+        self, raw10: np.ndarray, p: np.ndarray, mast: np.ndarray, offset: np.ndarray
+    ) -> np.ndarray:
+        """Numpy version of `_ik_kernels._place` over a batch."""
         if self._plane:
             raw10[:, 0] = mast if len(mast) else np.arctan2(p[:, 1], p[:, 0])
-        if len(offset):
-            raw10 = raw10 + offset
-        inside = status != STATUS_OUTSIDE
-        raw10[~inside] = 0.0
+        return raw10 + offset if len(offset) else raw10
+
+    def _answer_numpy(
+        self, p: np.ndarray, raw10: np.ndarray, inside: np.ndarray, refine: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Numpy version of `_ik_kernels._answer` over a batch: q10, tcp, code, error."""
         q10 = raw10
         if refine:
             q10 = np.zeros_like(raw10)
             q10[inside] = _refine_numpy(self._model, p[inside], raw10[inside], self._refine_args)
+        tcp, code = _check_numpy(self._model, expand_q10(q10))
+        error = np.linalg.norm(tcp - p, axis=-1)
+        extra, retry_ft = self._refine_args[9:11]
+        retry = np.flatnonzero(inside & (error > retry_ft) & bool(refine and extra))
+        if len(retry):
+            q10[retry] = _refine_numpy(
+                self._model,
+                p[retry],
+                raw10[retry],
+                self._refine_args,
+                q_start=q10[retry],
+                iterations=extra,
+                stop_ft=CONVERGED_FT,
+            )
+            tcp[retry], code[retry] = _check_numpy(self._model, expand_q10(q10[retry]))
+            error[retry] = np.linalg.norm(tcp[retry] - p[retry], axis=-1)
+        return q10, tcp, code, error
+
+    def _run_numpy(self, p: np.ndarray, mast: np.ndarray, offset: np.ndarray, refine: bool) -> _Raw:
+        """Numpy version of `_ik_kernels.solve_kernel`."""
+        coords = self._coords(p)
+        raw10, status, used = _interpolate_numpy(self._cells, coords, not self._plane)
+        raw10 = self._place_numpy(raw10, p, mast, offset)
+        inside = status != STATUS_OUTSIDE
+        raw10[~inside] = 0.0
+        q10, tcp, code, error = self._answer_numpy(p, raw10, inside, refine)
+        retry_ft = self._refine_args[10]
+        pending = refine & (status == STATUS_SEAM) & ~((code == CHECK_OK) & (error <= retry_ft))
+        tried = used
+        while pending.any():
+            # See solve_kernel: the next branch of a seam cell where one gave no answer.
+            index = np.flatnonzero(pending)
+            alt10, _, alt_used = _interpolate_numpy(
+                self._cells, coords[index], not self._plane, tried[index]
+            )
+            left = alt_used != 0
+            index, alt10, alt_used = index[left], alt10[left], alt_used[left]
+            tried[index] |= alt_used
+            alt10 = self._place_numpy(
+                alt10,
+                p[index],
+                mast[index] if len(mast) else mast,
+                offset[index] if len(offset) else offset,
+            )
+            alt = self._answer_numpy(p[index], alt10, np.ones(len(index), dtype=bool), refine)
+            good = (alt[2] == CHECK_OK) & (alt[3] <= retry_ft)
+            taken = index[good]
+            raw10[taken] = alt10[good]
+            for whole, part in zip((q10, tcp, code, error), alt, strict=True):
+                whole[taken] = part[good]
+            pending[:] = False
+            pending[index[~good]] = True
         q = expand_q10(q10)
         raw_q = expand_q10(raw10)
-        tcp, code = _check_numpy(self._model, q)
-        error = np.linalg.norm(tcp - p, axis=-1)
         raw_code = np.zeros_like(code)
         illegal = code != CHECK_OK
         if refine and illegal.any():
@@ -836,6 +1165,7 @@ class TableIK:
         reason = np.full(len(p), R_OK, dtype=np.int8)
         reason[error > self._tolerance_ft] = R_TOLERANCE
         reason[(error > self._tolerance_ft) & (status == STATUS_PARTIAL)] = R_PARTIAL
+        reason[(error > self._tolerance_ft) & (status == STATUS_SEAM)] = R_SEAM
         reason[illegal] = np.where(
             refine & (raw_code[illegal] == CHECK_OK), R_REFINE_ILLEGAL, R_ILLEGAL
         )

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _ik_tables import holed_table, trained_table
+from _ik_tables import holed_table, trained_table, with_seam
 
 from emma import NonFiniteError, ShapeError, TableIK, default_model
 from emma import _kernels as core_kernels
 from emma.grid import Grid
-from emma.ik import OUT_OF_WORKSPACE, REASONS
+from emma.ik import OUT_OF_WORKSPACE, REASONS, SEAM_CELL
+from emma.model import FIRST_JOINT_OF_INDEPENDENT
 from emma.table import Reason, Table, model_meta, neighbour_penalty
 
 MODEL = default_model()
@@ -279,3 +280,80 @@ def test_volume_tables_interpolate_trilinearly(volume_table: Table) -> None:
     far = ik.solve(np.array([24.0, -2.0, 10.0]))  # the unreached corner itself
     assert str(far.reason) == OUT_OF_WORKSPACE
     assert ik.contains(far.nearest_ft)
+
+
+# ------------------------------------------------------------------ seam cells
+
+SEAM_X_FT = (26.0, 28.0)
+SEAM_Z_FT = (8.0, 18.0)
+
+
+@pytest.fixture(scope="module")
+def seamed() -> TableIK:
+    """The trained table with a 40-degree seam: the cells x 24..26 and 28..30 ft, z 8..18
+    ft have corners on two branches (wrist pitch 40 deg apart)."""
+    return TableIK(MODEL, with_seam(trained_table(), SEAM_X_FT, SEAM_Z_FT, 40.0))
+
+
+def _positioning(q20: np.ndarray) -> np.ndarray:
+    """The 9 positioning joints after the mast, from a 20-vector (rad)."""
+    return q20[list(FIRST_JOINT_OF_INDEPENDENT[1:10])]
+
+
+def _node_q9(ik: TableIK, x_ft: float, z_ft: float) -> np.ndarray:
+    x, z = ik.table.grid.axes
+    return ik.table.q10[int(np.argmin(abs(x - x_ft))), int(np.argmin(abs(z - z_ft))), 1:]
+
+
+def test_a_seam_cell_interpolates_only_the_branch_of_its_heaviest_corner(
+    seamed: TableIK,
+) -> None:
+    # Cell x 24..26, z 10..12: the x = 26 corners were turned, the x = 24 ones not.
+    for x_ft, branch_x_ft in ((25.8, 26.0), (24.2, 24.0)):
+        result = seamed.solve(np.array([x_ft, 0.0, 11.0]), refine=False)
+        assert bool(result.seam) and bool(result.partial)
+        assert str(result.cell_note) == SEAM_CELL
+        # Half way up the cell: the mean of the branch's two corners, not of all four.
+        expected = 0.5 * (_node_q9(seamed, branch_x_ft, 10.0) + _node_q9(seamed, branch_x_ft, 12.0))
+        np.testing.assert_allclose(_positioning(result.raw_q), expected, atol=1e-12)
+    plain = seamed.solve(np.array([32.5, 0.0, 11.0]))
+    assert not bool(plain.seam) and str(plain.cell_note) == ""
+
+
+def test_refined_answers_in_seam_cells_are_exact_and_legal(seamed: TableIK) -> None:
+    rng = np.random.default_rng(7)
+    r = rng.uniform(24.0, 26.0, 300)
+    z = rng.uniform(8.0, 18.0, 300)
+    targets = cylindrical(r, z, rng.uniform(-np.pi, np.pi, 300))
+    result = seamed.solve(targets)
+    assert result.seam.all()
+    assert result.ok.all(), set(result.reason[~result.ok])
+    assert float(result.error_ft.max()) < 1e-3 * INCH
+    assert MODEL.is_legal(result.q).all()
+
+
+def test_a_path_inside_one_branch_of_a_seam_cell_is_continuous(seamed: TableIK) -> None:
+    # Along z at x = 25.8 ft the heaviest corner stays on the x = 26 branch.
+    for n in (201, 2001):
+        path = cylindrical(np.full(n, 25.8), np.linspace(8.2, 17.8, n), np.zeros(n))
+        steps = [largest_joint_step(seamed.solve(path, refine).q) for refine in (False, True)]
+        if n == 201:
+            coarse = steps
+    assert all(fine < 0.2 * c for fine, c in zip(steps, coarse, strict=True))
+
+
+@pytest.mark.skipif(not core_kernels.AVAILABLE, reason="numba is off")
+def test_numba_kernels_and_numpy_agree_in_seam_cells() -> None:
+    table = with_seam(trained_table(), SEAM_X_FT, SEAM_Z_FT, 40.0)
+    rng = np.random.default_rng(5)
+    targets = cylindrical(
+        rng.uniform(22.0, 34.0, 2000), rng.uniform(8.0, 26.0, 2000), rng.uniform(-3, 3, 2000)
+    )
+    fast = TableIK(MODEL, table, use_kernels=True)
+    slow = TableIK(MODEL, table, use_kernels=False)
+    for refine in (False, True):
+        a, b = fast.solve(targets, refine), slow.solve(targets, refine)
+        assert a.seam.any()
+        np.testing.assert_array_equal(a.reason, b.reason)
+        np.testing.assert_array_equal(a.status, b.status)
+        np.testing.assert_allclose(a.q, b.q, atol=1e-10)
