@@ -5,9 +5,9 @@ import socket
 from types import SimpleNamespace
 from typing import Any
 
-import numpy as np
 import pytest
 import viser
+from _views import make_view
 
 from app.ui._panel import (
     ASK_LABEL,
@@ -60,24 +60,7 @@ def _panel(server, client_id: int) -> tuple[OperatorPanel, RecordingCommands, An
 
 
 def _view(**changes: Any) -> StationView:
-    fields: dict[str, Any] = dict(
-        mode="stopped",
-        q_rad=np.zeros(20),
-        q11_deg=np.zeros(11),
-        tcp_ft=np.zeros(3),
-        target_ft=None,
-        tcp_to_target_ft=None,
-        ik_error_ft=None,
-        speed_scale=1.0,
-        estopped=False,
-        stopped_by=(),
-        limits=(),
-        fault=None,
-        holder=None,
-        table_name="default",
-    )
-    fields.update(changes)
-    return StationView(**fields)
+    return make_view(**changes)
 
 
 def _click(handle: Any, client: Any) -> None:

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
+from _views import make_view
 
 from app.ui._view import (
-    StationView,
     format_length,
     format_point,
     is_warning_limit,
@@ -12,24 +12,7 @@ from app.ui._view import (
 
 
 def _view(**changes):
-    fields = dict(
-        mode="robotic",
-        q_rad=np.zeros(20),
-        q11_deg=np.zeros(11),
-        tcp_ft=np.zeros(3),
-        target_ft=None,
-        tcp_to_target_ft=None,
-        ik_error_ft=None,
-        speed_scale=1.0,
-        estopped=False,
-        stopped_by=(),
-        limits=(),
-        fault=None,
-        holder=None,
-        table_name="default",
-    )
-    fields.update(changes)
-    return StationView(**fields)
+    return make_view(**{"mode": "robotic", **changes})
 
 
 def test_arm_is_stopped_by_estop_stop_reasons_or_fault():
