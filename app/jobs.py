@@ -1,6 +1,6 @@
 """Training jobs: records in SQLite, training in worker processes, progress and cancel.
 
-Policy (documented in docs/ARCHITECTURE.md, "Station"):
+Policy (documented in README.md, section "Architecture", "Station"):
 
 - At most `settings.max_running_jobs` jobs train at once (default 1), each in its own
   spawned process; further jobs wait in a FIFO queue of at most `settings.max_queued_jobs`;
