@@ -295,48 +295,12 @@ def _walk(q10, ops, z_top, independent_of_joint, cos_sin, R, frames, points, J):
     that q10 drives; per joint operation k its world axis and origin in frames[k] (6,),
     for the Jacobians of other chain points.
 
-    The walk of `emma._kernels.jacobian_kernel` with one cosine and sine per positioning
-    joint, summing the columns of coupled joints (a coupled input moves all its joints).
-    cos_sin (10, 2) and R (3, 3) are scratch.
+    The walk of `emma._kernels.jacobian_kernel` (`_chain_points`), summing the columns of
+    coupled joints (a coupled input moves all its joints). cos_sin (10, 2) and R (3, 3)
+    are scratch.
     """
-    for i in range(10):
-        cos_sin[i, 0] = math.cos(q10[i])
-        cos_sin[i, 1] = math.sin(q10[i])
-    R[:, :] = 0.0
-    R[0, 0] = 1.0
-    R[1, 1] = 1.0
-    R[2, 2] = 1.0
-    px = 0.0
-    py = 0.0
-    pz = z_top
-    points[0, 0] = px
-    points[0, 1] = py
-    points[0, 2] = pz
-    link = 0
-    for k in range(ops.shape[0]):
-        kind = int(ops[k, OP_KIND])
-        if kind == TRANS_Z:
-            length = ops[k, OP_LENGTH]
-            px += length * R[0, 2]
-            py += length * R[1, 2]
-            pz += length * R[2, 2]
-            link += 1
-            points[link, 0] = px
-            points[link, 1] = py
-            points[link, 2] = pz
-            continue
-        j = int(ops[k, OP_JOINT])
-        if j < 0:
-            _rotate(R, kind, ops[k, OP_COS], ops[k, OP_SIN])
-            continue
-        i = independent_of_joint[j]
-        # Rotating about local axis `kind` leaves that column of R unchanged.
-        for a in range(3):
-            frames[k, a] = R[a, kind]
-        frames[k, 3] = px
-        frames[k, 4] = py
-        frames[k, 5] = pz
-        _rotate(R, kind, cos_sin[i, 0], cos_sin[i, 1])
+    _chain_points(q10, ops, z_top, independent_of_joint, cos_sin, R, points, frames)
+    px, py, pz = points[12, 0], points[12, 1], points[12, 2]
     for r in range(3):
         for i in range(10):
             J[r, i] = 0.0
@@ -517,15 +481,15 @@ def _tank_distance(p, radius, dome_center_z, dome_radius):
 
 
 @jit
-def _chain_points(q10, check, independent_of_joint, cos_sin, R, points):
-    """The 13 chain points (13, 3) ft of the 20 angles that q10 (10,) drives.
+def _chain_points(q10, ops, z_top, independent_of_joint, cos_sin, R, points, frames):
+    """The 13 chain points (13, 3) ft of the 20 angles that q10 (10,) drives; per joint
+    operation k its world axis and origin in frames[k] (6,) (n_ops, 6).
 
     The walk of `emma._kernels.frames_kernel`, with one cosine and sine per positioning
     joint instead of one per joint: the coupled joints share their angle, so 10 pairs
     serve the 18 rotations (the FK is most of the cost of a raw query). cos_sin (10, 2)
     and R (3, 3) are scratch.
     """
-    ops, z_top = check[0], check[1]
     for i in range(10):
         cos_sin[i, 0] = math.cos(q10[i])
         cos_sin[i, 1] = math.sin(q10[i])
@@ -555,20 +519,26 @@ def _chain_points(q10, check, independent_of_joint, cos_sin, R, points):
         j = int(ops[k, OP_JOINT])
         if j < 0:
             _rotate(R, kind, ops[k, OP_COS], ops[k, OP_SIN])
-        else:
-            i = independent_of_joint[j]
-            _rotate(R, kind, cos_sin[i, 0], cos_sin[i, 1])
+            continue
+        i = independent_of_joint[j]
+        # Rotating about local axis `kind` leaves that column of R unchanged.
+        for a in range(3):
+            frames[k, a] = R[a, kind]
+        frames[k, 3] = px
+        frames[k, 4] = py
+        frames[k, 5] = pz
+        _rotate(R, kind, cos_sin[i, 0], cos_sin[i, 1])
 
 
 @jit
-def _check_one(q10, q20, check, independent_of_joint, cos_sin, R, points, centres):
+def _check_one(q10, q20, check, independent_of_joint, cos_sin, R, points, centres, frames):
     """Legality (SPEC section 3) of q10 (10,) whose 20 angles are q20 (1, 20); CHECK_*.
 
-    Writes the chain points (13, 3). Obstacles are not handled here (`emma.ik` uses the
-    numpy check when the tank has any).
+    Writes the chain points (13, 3) and the joint frames (n_ops, 6) (`_chain_points`).
+    Obstacles are not handled here (`emma.ik` uses the numpy check when the tank has any).
     """
     lower, upper, radii, tank, tank_clearance, pair_reach2, pairs = check[2:]
-    _chain_points(q10, check, independent_of_joint, cos_sin, R, points)
+    _chain_points(q10, check[0], check[1], independent_of_joint, cos_sin, R, points, frames)
     for j in range(20):
         if q20[0, j] < lower[j] - 1e-12 or q20[0, j] > upper[j] + 1e-12:
             return CHECK_LIMITS
@@ -665,6 +635,7 @@ def solve_kernel(
     cos_sin = np.empty((10, 2))
     R = np.empty((3, 3))
     work = _refine_scratch(ops.shape[0])
+    frames = work[2]
     outside = 0
     for n in range(targets.shape[0]):
         target = targets[n]
@@ -688,7 +659,9 @@ def solve_kernel(
         if not refine_on:
             q10[:] = raw10
             _expand(q10, independent_of_joint, q20)
-            code = _check_one(q10, q20, check, independent_of_joint, cos_sin, R, points, centres)
+            code = _check_one(
+                q10, q20, check, independent_of_joint, cos_sin, R, points, centres, frames
+            )
             error = _distance(points[12], target)
             tcp_x, tcp_y, tcp_z = points[12, 0], points[12, 1], points[12, 2]
         tried = used
@@ -711,7 +684,7 @@ def solve_kernel(
             )
             _expand(candidate, independent_of_joint, q20)
             c_code = _check_one(
-                candidate, q20, check, independent_of_joint, cos_sin, R, points, centres
+                candidate, q20, check, independent_of_joint, cos_sin, R, points, centres, frames
             )
             c_error = _distance(points[12], target)
             if c_error > retry_ft and extra_iterations > 0:
@@ -724,7 +697,7 @@ def solve_kernel(
                 candidate[:] = more
                 _expand(candidate, independent_of_joint, q20)
                 c_code = _check_one(
-                    candidate, q20, check, independent_of_joint, cos_sin, R, points, centres
+                    candidate, q20, check, independent_of_joint, cos_sin, R, points, centres, frames
                 )
                 c_error = _distance(points[12], target)
             good = c_code == CHECK_OK and c_error <= retry_ft
@@ -748,7 +721,7 @@ def solve_kernel(
         raw_code = CHECK_OK
         if code != CHECK_OK and refine_on:
             raw_code = _check_one(
-                raw10, q20, check, independent_of_joint, cos_sin, R, points, centres
+                raw10, q20, check, independent_of_joint, cos_sin, R, points, centres, frames
             )
         out_reason[n] = reason_code(status, code, raw_code, error, tolerance, refine_on)
     return outside
