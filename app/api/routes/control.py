@@ -7,6 +7,8 @@ the arm at any time. A command answers the first state published after it (the n
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from fastapi import APIRouter
 
 from app.api.convert import state_out
@@ -21,6 +23,13 @@ motion = APIRouter(
 )
 
 
+def _command(station: StationDep, command: Callable[[], object]) -> StateOut:
+    """Run `command` and answer the first state published after it."""
+    tick = station.controller.state.tick
+    command()
+    return state_out(station, after_tick=tick)
+
+
 @router.get("/state", summary="The controller's latest state")
 def get_state(station: StationDep) -> StateOut:
     return state_out(station)
@@ -28,30 +37,22 @@ def get_state(station: StationDep) -> StateOut:
 
 @motion.put("/mode", summary="Switch mode: robotic, teleop or stopped")
 def put_mode(station: StationDep, body: ModeIn) -> StateOut:
-    tick = station.controller.state.tick
-    station.set_mode(body.mode)
-    return state_out(station, after_tick=tick)
+    return _command(station, lambda: station.set_mode(body.mode))
 
 
 @motion.put("/target", summary="Set the TCP target (robotic mode moves there)")
 def put_target(station: StationDep, body: TargetIn) -> StateOut:
-    tick = station.controller.state.tick
-    station.set_target_ft((body.x_ft, body.y_ft, body.z_ft))
-    return state_out(station, after_tick=tick)
+    return _command(station, lambda: station.set_target_ft((body.x_ft, body.y_ft, body.z_ft)))
 
 
 @motion.put("/joints", summary="Set joint targets by name, degrees (teleop)")
 def put_joints(station: StationDep, body: JointsIn) -> StateOut:
-    tick = station.controller.state.tick
-    station.set_joint_targets_deg(body.angles_deg)
-    return state_out(station, after_tick=tick)
+    return _command(station, lambda: station.set_joint_targets_deg(body.angles_deg))
 
 
 @motion.put("/speed", summary="Set the speed scale (0..1 of the limits)")
 def put_speed(station: StationDep, body: SpeedIn) -> StateOut:
-    tick = station.controller.state.tick
-    station.controller.set_speed_scale(body.speed_scale)
-    return state_out(station, after_tick=tick)
+    return _command(station, lambda: station.controller.set_speed_scale(body.speed_scale))
 
 
 @router.post(
@@ -59,16 +60,12 @@ def put_speed(station: StationDep, body: SpeedIn) -> StateOut:
     summary="Software e-stop: decelerate and hold (latched). No key needed, never refused",
 )
 def post_estop(station: StationDep) -> StateOut:
-    tick = station.controller.state.tick
-    station.controller.estop(reason="REST API")
-    return state_out(station, after_tick=tick)
+    return _command(station, lambda: station.controller.estop(reason="REST API"))
 
 
 @motion.post("/reset", summary="Clear the e-stop and faults (does not restart motion)")
 def post_reset(station: StationDep) -> StateOut:
-    tick = station.controller.state.tick
-    station.controller.reset()
-    return state_out(station, after_tick=tick)
+    return _command(station, lambda: station.controller.reset())
 
 
 router.include_router(motion)
