@@ -342,7 +342,10 @@ class Controller:
     def _require_unlatched(self, action: str) -> None:
         if self._estop is not None or self._fault is not None:
             why = "the e-stop is latched" if self._estop is not None else f"fault: {self._fault}"
-            raise ModeError(f"{action} is refused: {why}; reset first (POST /estop/reset)")
+            raise ModeError(
+                f"{action} is refused: {why}; reset first (the panel's Reset stop, or "
+                "POST /api/v1/reset)"
+            )
 
     def _require_mode(self, mode: Mode, action: str) -> None:
         self._require_unlatched(action)

@@ -14,10 +14,11 @@ import numpy as np
 import viser
 
 from app.ui._view import MODES, JobView, Mode, StationView, format_length, format_point
+from emma.grid import DEFAULT_PLANE_X_FT, DEFAULT_PLANE_Z_FT
 from emma.model import INDEPENDENT_JOINT_NAMES, Model
 
 ESTOP_LABEL = "E-STOP"
-RESET_LABEL = "Reset e-stop"
+RESET_LABEL = "Reset stop"
 TAKE_LABEL = "Take control"
 ASK_LABEL = "Ask for control"
 WITHDRAW_LABEL = "Withdraw request"
@@ -205,7 +206,9 @@ class OperatorPanel:
         spacing = float(self.train_spacing.value)
         grid: dict[str, Any] = {"kind": self.train_kind.value, "spacing_ft": spacing}
         if self.train_kind.value == "plane":
-            grid.update({"x_range_ft": [4.0, 32.0], "z_range_ft": [2.0, 26.0]})
+            # The default table's section of the tank, at the panel's spacing.
+            grid["x_range_ft"] = list(DEFAULT_PLANE_X_FT)
+            grid["z_range_ft"] = list(DEFAULT_PLANE_Z_FT)
         return {
             "name": self.train_name.value.strip(),
             "grid": grid,
@@ -229,7 +232,9 @@ class OperatorPanel:
         live = is_holder
         self.mode.disabled = not live
         self.speed.disabled = not live
-        self.reset.disabled = not (live and view.estopped)
+        # A latched e-stop or a fault (following error) is cleared here; motion then waits
+        # for the next command.
+        self.reset.disabled = not (live and (view.estopped or view.fault is not None))
         _assign(self.mode, view.mode)
         _assign(self.speed, float(round(view.speed_scale, 2)))
         teleop = view.mode == "teleop"

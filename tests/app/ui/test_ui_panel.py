@@ -151,3 +151,18 @@ def test_control_words_for_each_side():
     assert "You asked" in control_markdown(view, "browser-3")
     assert "ask for it" in control_markdown(view, "browser-4")
     assert "Nobody holds control" in control_markdown(_view(), "browser-4")
+
+
+def test_reset_clears_an_estop_or_a_fault_for_the_holder_only(server):
+    holder, commands, client = _panel(server, 1)
+    watcher, _, _ = _panel(server, 2)
+    holder.refresh(_view(holder="browser-1"))
+    assert holder.reset.disabled  # nothing to reset
+    for latched in (dict(estopped=True), dict(fault="following error on stage1_pitch")):
+        view = _view(holder="browser-1", **latched)
+        holder.refresh(view)
+        watcher.refresh(view)
+        assert not holder.reset.disabled, latched
+        assert watcher.reset.disabled, latched
+    _click(holder.reset, client)
+    assert commands.calls == [("reset", (1,))]
