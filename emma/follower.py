@@ -253,7 +253,8 @@ class PathFollower:
         if waypoints_q is not None and waypoints_s is not None and len(waypoints_s) > 2:
             q10 = np.asarray(waypoints_q)[:, _POSITIONING]
             slope = np.abs(np.diff(q10, axis=0) / np.diff(waypoints_s)[:, None])
-            with np.errstate(divide="ignore", invalid="ignore"):
+            # A joint that hardly moves along the path limits nothing: its ratio is inf.
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
                 brake = float(np.nanmin(self._a_max / slope))
         return float(min(self.tcp_acceleration_ft_s2, max(0.5 * brake, 0.05)))
 

@@ -206,6 +206,37 @@ def test_estop_button_stops_the_arm_and_the_state_says_so(pages, station_server)
     _shot(page, "estop")
 
 
+def test_a_frozen_operator_page_stops_the_moving_arm(pages, station_server):
+    page = pages["operator"]
+    button(page, "Reset stop").click()
+    station_server.wait_state(lambda s: not s["estop"], timeout_s=10, what="the e-stop reset")
+    select(page, "Mode", "teleop")
+    station_server.wait_state(lambda s: s["mode"] == "teleop", timeout_s=10, what="teleop mode")
+    start_deg = station_server.state()["joint_targets_deg"]["mast_roll"]
+    type_slider(page, "mast_roll (deg)", round(start_deg + (60.0 if start_deg < 0 else -60.0), 1))
+    station_server.wait_state(
+        lambda s: max(abs(v) for v in s["measured_velocities_deg_s"]) > 0.05,
+        timeout_s=20,
+        what="the arm moving in teleop",
+    )
+    # The page's main thread hangs (a stuck script): its websocket stays open, but it no
+    # longer answers the UI's probe, so the watchdog stops the arm (the server's operator
+    # timeout is 5 s here, see conftest.py).
+    frozen_at = time.monotonic()
+    page.evaluate(
+        "() => { setTimeout(() => { const t = Date.now(); "
+        "while (Date.now() - t < 12000) {} }, 0); }"
+    )
+    stopped = station_server.wait_state(
+        lambda s: s["mode"] == "stopped", timeout_s=30, what="the stop of a frozen page"
+    )
+    assert any("silent" in reason for reason in stopped["stop_reasons"]), stopped["stop_reasons"]
+    assert time.monotonic() - frozen_at >= 4.0  # not before the operator timeout
+    station_server.wait_state(lambda s: s["at_rest"], timeout_s=30, what="the arm at rest")
+    # The page comes back, and says who holds control now.
+    page.get_by_text("Nobody holds control").wait_for(timeout=40_000)
+
+
 def test_closing_the_operators_tab_releases_control_with_the_arm_stopped(pages, station_server):
     pages["operator"].close()
     state = station_server.wait_state(
