@@ -42,6 +42,7 @@ from app.errors import (
     TableNameTakenError,
     UnknownJobError,
 )
+from app.listeners import Listeners
 from app.tables import TableRegistry, check_table_name
 from app.worker import grid_from_spec, planned_node_count, run_training_job
 
@@ -249,7 +250,7 @@ class JobRunner:
         self._context = multiprocessing.get_context("spawn")
         self._lock = threading.RLock()
         self._workers: dict[str, _Worker] = {}
-        self._listeners: list[JobListener] = []
+        self._listeners: Listeners[JobRecord] = Listeners("job")
         self._closed = False
         self.interrupted_at_start = self.store.mark_interrupted(
             "the server stopped while this job was queued or running"
@@ -268,15 +269,7 @@ class JobRunner:
 
     def subscribe(self, listener: JobListener) -> Callable[[], None]:
         """Call `listener(record)` on every change of any job (from runner threads)."""
-        with self._lock:
-            self._listeners.append(listener)
-
-        def unsubscribe() -> None:
-            with self._lock:
-                if listener in self._listeners:
-                    self._listeners.remove(listener)
-
-        return unsubscribe
+        return self._listeners.subscribe(listener)
 
     # ------------------------------------------------------------------ commands
 
@@ -419,12 +412,7 @@ class JobRunner:
         ]
 
     def _notify(self, record: JobRecord) -> None:
-        with self._lock:
-            listeners = list(self._listeners)
-        for listener in listeners:
-            # A listener's bug must not stop the runner.
-            with contextlib.suppress(Exception):
-                listener(record)
+        self._listeners.notify(record)
 
     def _dispatch(self) -> None:
         """Start queued jobs, oldest first, while slots are free."""

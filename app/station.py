@@ -25,6 +25,7 @@ import numpy as np
 
 from app.errors import NotStoppedError, OperatorHoldsControlError
 from app.jobs import JobRunner
+from app.listeners import Listeners
 from app.tables import TableRegistry
 from emma.controller import CommandError, Controller, ControllerSettings, ControllerState
 from emma.errors import EmmaError, JointLimitError
@@ -73,7 +74,7 @@ class Station:
             self.model, committed_dir=settings.tables_dir, trained_dir=settings.data_tables_dir
         )
         self._lock = threading.RLock()
-        self._listeners: list[TableListener] = []
+        self._listeners: Listeners[ActiveTable] = Listeners("table activation")
         self._active = self._load_active(settings.table)
         self.controller = Controller(
             self.model,
@@ -157,22 +158,12 @@ class Station:
             self.require_stopped("activating a table")
             self.controller.set_ik(active.ik)
             self._active = active
-            listeners = list(self._listeners)
-        for listener in listeners:
-            listener(active)
+        self._listeners.notify(active)
         return active
 
     def subscribe_table(self, listener: TableListener) -> Callable[[], None]:
         """Call `listener(active)` after each table activation; returns `unsubscribe`."""
-        with self._lock:
-            self._listeners.append(listener)
-
-        def unsubscribe() -> None:
-            with self._lock:
-                if listener in self._listeners:
-                    self._listeners.remove(listener)
-
-        return unsubscribe
+        return self._listeners.subscribe(listener)
 
     def _load_active(self, name: str) -> ActiveTable:
         table = self.tables.load(name)
