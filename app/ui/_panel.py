@@ -335,9 +335,9 @@ def _assign(handle: Any, value: Any) -> None:
 
 def _status_html(view: StationView, *, is_holder: bool) -> str:
     if view.estopped:
-        color, text = "#c62828", "E-STOP LATCHED: press Reset, then choose a mode"
+        color, text = "#c62828", f"E-STOP LATCHED: press {RESET_LABEL}, then choose a mode"
     elif view.fault:
-        color, text = "#c62828", f"FAULT: {view.fault}"
+        color, text = "#c62828", f"FAULT: {view.fault}; press {RESET_LABEL} once at rest"
     elif view.stopped_by:
         color, text = "#c62828", "STOPPED: " + "; ".join(view.stopped_by)
     elif view.limits:
