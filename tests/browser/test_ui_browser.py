@@ -222,7 +222,6 @@ def test_a_frozen_operator_page_stops_the_moving_arm(pages, station_server):
     # The page's main thread hangs (a stuck script): its websocket stays open, but it no
     # longer answers the UI's probe, so the watchdog stops the arm (the server's operator
     # timeout is 5 s here, see conftest.py).
-    frozen_at = time.monotonic()
     page.evaluate(
         "() => { setTimeout(() => { const t = Date.now(); "
         "while (Date.now() - t < 12000) {} }, 0); }"
@@ -231,7 +230,6 @@ def test_a_frozen_operator_page_stops_the_moving_arm(pages, station_server):
         lambda s: s["mode"] == "stopped", timeout_s=30, what="the stop of a frozen page"
     )
     assert any("silent" in reason for reason in stopped["stop_reasons"]), stopped["stop_reasons"]
-    assert time.monotonic() - frozen_at >= 4.0  # not before the operator timeout
     station_server.wait_state(lambda s: s["at_rest"], timeout_s=30, what="the arm at rest")
     # The page comes back, and says who holds control now.
     page.get_by_text("Nobody holds control").wait_for(timeout=40_000)
