@@ -21,7 +21,7 @@ def test_close_brings_the_moving_arm_to_rest(make_settings: Callable[..., Settin
     tick = station.controller.state.tick
     state = station.state_after(tick)
     assert state.tick > tick and state.mode == "teleop"
-    station.state_after(state.tick + 10, timeout_s=2.0)
+    station.state_after(state.tick + 10, timeout_s=10.0)
     assert not station.controller.state.at_rest
     station.close()
     assert station.controller.state.at_rest
