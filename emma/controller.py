@@ -20,8 +20,19 @@ send `operator_heartbeat` at least every `operator_timeout_s`, or the arm makes 
 stop. While a browser holds control, motion commands must carry its id (`client_id`); others
 get `ControlHeldError` (the API's 409). The e-stop is accepted from anyone.
 
-All public methods are thread-safe: commands and the tick take one lock; a subscriber's
-callback runs on its own thread and only ever sees the latest state.
+What never waits: `estop` takes no lock (it leaves a request that the next tick latches
+before anything else), and the tick never plans. A robotic target is solved and its path
+planned on the caller's thread, outside the lock; the plan is installed only if nothing
+came in between (an e-stop, a mode change, a newer target, a reset or a stop of any kind
+make it stale: it is dropped, and the caller gets `StalePlanError`). The other commands take
+the lock for a few microseconds. A subscriber's callback runs on its own thread and only
+ever sees the latest state.
+
+Tick health: each state carries the period achieved since the previous tick, the count of
+late ticks (a period above `late_tick_s`, logged) and of missed ones (skipped, never caught
+up in a burst), and the worst tick computing time since start. `link_heartbeat` is the
+station's side of a process boundary: with `link_timeout_s` set, a link silent that long
+while the arm may move makes a controlled stop.
 """
 
 from __future__ import annotations
@@ -30,6 +41,7 @@ import logging
 import math
 import threading
 import time
+from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
@@ -41,6 +53,7 @@ from emma.clock import Clock, RealClock
 from emma.errors import ConfigurationError, EmmaError, NonFiniteError, ShapeError
 from emma.follower import PathFollower
 from emma.limiter import Limiter, LimiterSettings, slew_velocity
+from emma.mailbox import Mailbox
 from emma.model import (
     INDEPENDENT_JOINT_NAMES,
     INDEPENDENT_OF_JOINT,
@@ -77,6 +90,11 @@ class ModeError(EmmaError):
     outside teleop or a mode change while the e-stop is latched (the API answers 409)."""
 
 
+class StalePlanError(ModeError):
+    """A robotic target whose plan was overtaken while it was computed (an e-stop, a stop, a
+    mode change or a newer target came in): the plan is dropped and nothing moves for it."""
+
+
 class CommandError(EmmaError, ValueError):
     """A command with a value outside what is allowed (the API answers 422)."""
 
@@ -95,6 +113,14 @@ class OutOfWorkspaceError(CommandError):
         self.nearest_ft = np.asarray(nearest_ft, dtype=float).copy()
         self.reason = reason
 
+    def __reduce__(self) -> tuple[object, ...]:
+        # Keyword-only fields: pickled by hand, so the error crosses a process boundary.
+        return (_out_of_workspace, (str(self), self.nearest_ft, self.reason))
+
+
+def _out_of_workspace(message: str, nearest_ft: np.ndarray, reason: str) -> OutOfWorkspaceError:
+    return OutOfWorkspaceError(message, nearest_ft=nearest_ft, reason=reason)
+
 
 # ---------------------------------------------------------------------- settings and state
 
@@ -109,6 +135,10 @@ class ControllerSettings:
     operator_timeout_s: the controlling browser silent this long: controlled stop.
     following_error_rad: commanded minus measured beyond this on any joint: fault.
     plant_lag_s: time constant of the default simulated plant.
+    link_timeout_s: with a value, `link_heartbeat` must come at least this often while the
+      arm may move, or it makes a controlled stop (None: no link is watched).
+    late_tick_s: a tick whose period since the previous one exceeds this is late (counted,
+      logged).
     """
 
     tcp_speed_ft_s: float = 0.75
@@ -117,6 +147,8 @@ class ControllerSettings:
     operator_timeout_s: float = 1.0
     following_error_rad: float = math.radians(5.0)
     plant_lag_s: float = 0.05
+    link_timeout_s: float | None = None
+    late_tick_s: float = 0.030
     limiter: LimiterSettings = field(default_factory=LimiterSettings)
 
     def __post_init__(self) -> None:
@@ -126,10 +158,13 @@ class ControllerSettings:
             self.jog_timeout_s,
             self.operator_timeout_s,
             self.following_error_rad,
+            self.late_tick_s,
+            *(() if self.link_timeout_s is None else (self.link_timeout_s,)),
         )
         if not all(math.isfinite(v) and v > 0 for v in positive):
             raise ConfigurationError(
-                "controller speeds, time-outs and following error must be finite and > 0"
+                "controller speeds, time-outs, tick thresholds and following error must be "
+                "finite and > 0"
             )
 
 
@@ -151,6 +186,10 @@ class ControllerState:
     path_ft: (M, 3) the path being followed, or None; path_length_ft, path_progress_ft.
     rejected: the last refused command and why, or None.
     tick_duration_s: computing time of this tick (s, machine time, for monitoring).
+    tick_period_s: clock time since the previous tick (s; `1 / rate_hz` when on time).
+    late_ticks, missed_ticks: since start, ticks later than `late_tick_s` and tick slots
+      skipped because the loop was late.
+    worst_tick_s, worst_period_s: since start, the longest tick computing time and period.
     """
 
     tick: int
@@ -181,6 +220,18 @@ class ControllerState:
     following_error_rad: float
     rejected: str | None
     tick_duration_s: float
+    tick_period_s: float = 0.0
+    late_ticks: int = 0
+    missed_ticks: int = 0
+    worst_tick_s: float = 0.0
+    worst_period_s: float = 0.0
+
+    def __setstate__(self, values: dict[str, object]) -> None:
+        # Unpickled arrays come back writable: a state stays read-only across processes.
+        for value in values.values():
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False
+        self.__dict__.update(values)
 
     @property
     def at_rest(self) -> bool:
@@ -192,48 +243,6 @@ def home_q(model: Model) -> np.ndarray:
     """The home configuration `(20,)` rad (`HOME_Q11_DEG`), clamped into the model's limits."""
     q11 = np.clip(np.radians(HOME_Q11_DEG), model.independent_lower, model.independent_upper)
     return q11[list(INDEPENDENT_OF_JOINT)]
-
-
-# ---------------------------------------------------------------------- subscribers
-
-
-class _Mailbox:
-    """A subscriber's latest-value slot and the thread that hands it the states."""
-
-    def __init__(self, callback: Callable[[ControllerState], object]) -> None:
-        self._callback = callback
-        self._condition = threading.Condition()
-        self._pending: ControllerState | None = None
-        self._closed = False
-        self._thread = threading.Thread(target=self._run, name="emma-state", daemon=True)
-        self._thread.start()
-
-    def put(self, state: ControllerState) -> None:
-        with self._condition:
-            self._pending = state
-            self._condition.notify()
-
-    def close(self) -> None:
-        with self._condition:
-            self._closed = True
-            self._condition.notify()
-        if threading.current_thread() is not self._thread:
-            self._thread.join(timeout=1.0)
-
-    def _run(self) -> None:
-        while True:
-            with self._condition:
-                while self._pending is None and not self._closed:
-                    self._condition.wait()
-                if self._closed:
-                    return
-                state, self._pending = self._pending, None
-            if state is None:
-                continue
-            try:
-                self._callback(state)
-            except Exception:
-                log.exception("a controller state subscriber raised; it stays subscribed")
 
 
 def _point(p: np.ndarray) -> str:
@@ -257,6 +266,8 @@ class Controller:
     rate_hz: tick rate (default 50 Hz); dt = 1 / rate_hz is used for every tick.
     plant: the drives (default `SimulatedPlant` with `settings.plant_lag_s`).
     settings: speeds, time-outs, limiter settings. initial_q: (20,) rad start (default home).
+    estop_reason: start with the e-stop latched for this reason (a restart after a loss).
+    planner: plans a robotic target (default `PathFollower.plan`; tests slow it down).
     """
 
     def __init__(
@@ -269,6 +280,8 @@ class Controller:
         plant: Plant | None = None,
         settings: ControllerSettings | None = None,
         initial_q: np.ndarray | None = None,
+        estop_reason: str | None = None,
+        planner: Callable[..., PathFollower] | None = None,
     ) -> None:
         if not (math.isfinite(rate_hz) and rate_hz > 0):
             raise ConfigurationError(f"rate_hz must be a positive number; got {rate_hz}")
@@ -300,16 +313,29 @@ class Controller:
         self._target_ft: np.ndarray | None = None
         self._ik_error_ft: float | None = None
         self._follower: PathFollower | None = None
-        self._estop: str | None = None
+        self._planner = planner if planner is not None else PathFollower.plan
+        # Bumped by everything that makes a plan in progress stale (see `set_target`).
+        self._epoch = 0
+        # E-stop requests: appended without a lock, latched by the next tick.
+        self._estop_requests: deque[str] = deque()
+        self._estop: str | None = estop_reason
         self._fault: str | None = None
         self._stop_note: str | None = None
         self._rejected: str | None = None
         self._operator: str | None = None
         self._operator_seen = 0.0
+        self._link_seen = self._clock.now()
+        self._link_note: str | None = None  # a link loss that `step` must act on
         self._tick = 0
         self._last_tick_time = self._clock.now() - self.dt
+        self._previous_tick_start: float | None = None
+        self._late_ticks = 0
+        self._missed_ticks = 0
+        self._worst_tick_s = 0.0
+        self._worst_period_s = 0.0
+        self._last_late_log = -math.inf
 
-        self._mailboxes: list[_Mailbox] = []
+        self._mailboxes: list[Mailbox[ControllerState]] = []
         self._thread: threading.Thread | None = None
         self._halt = threading.Event()
         self._state = self._build_state(self._clock.now(), (), np.zeros(N_JOINTS), 0.0)
@@ -340,8 +366,9 @@ class Controller:
             self._operator_seen = self._clock.now()
 
     def _require_unlatched(self, action: str) -> None:
-        if self._estop is not None or self._fault is not None:
-            why = "the e-stop is latched" if self._estop is not None else f"fault: {self._fault}"
+        estopped = self._estop is not None or bool(self._estop_requests)
+        if estopped or self._fault is not None:
+            why = "the e-stop is latched" if estopped else f"fault: {self._fault}"
             raise ModeError(
                 f"{action} is refused: {why}; reset first (the panel's Reset stop, or "
                 "POST /api/v1/reset)"
@@ -400,7 +427,9 @@ class Controller:
             if self._thread is not None and self._thread.is_alive():
                 return
             self._halt.clear()
-            self._thread = threading.Thread(target=self._run, name="emma-controller", daemon=True)
+            self._thread = threading.Thread(
+                target=self.run, args=(self._halt,), name="emma-controller", daemon=True
+            )
             self._thread.start()
 
     def stop(self, timeout_s: float = 2.0) -> None:
@@ -419,14 +448,30 @@ class Controller:
         """True while the loop thread runs."""
         return self._thread is not None and self._thread.is_alive()
 
-    def _run(self) -> None:
+    def run(
+        self,
+        halt: threading.Event,
+        *,
+        before_tick: Callable[[], object] | None = None,
+        after_tick: Callable[[ControllerState], object] | None = None,
+    ) -> None:
+        """The fixed-rate loop, in the calling thread, until `halt` is set.
+
+        before_tick: called at each tick's time, before the tick (a process host reads its
+        e-stop and heartbeat inputs there). after_tick: called with each published state.
+        A tick that raises latches a fault and the loop goes on holding the arm.
+        """
         failures = 0
-        while not self._halt.is_set():
+        while not halt.is_set():
             self._clock.sleep_until(self._last_tick_time + self.dt)
-            if self._halt.is_set():
+            if halt.is_set():
                 break
             try:
-                self.step()
+                if before_tick is not None:
+                    before_tick()
+                state = self.step()
+                if after_tick is not None:
+                    after_tick(state)
                 failures = 0
             except Exception as error:  # the loop must keep holding the arm
                 failures += 1
@@ -434,6 +479,7 @@ class Controller:
                 with self._lock:
                     self._fault = self._fault or f"internal error: {error}"
                     self._mode = "stopped"
+                    self._epoch += 1
                     self._last_tick_time = self._clock.now()
                 if failures > 10:
                     log.error("controller stopped after repeated failures")
@@ -463,7 +509,7 @@ class Controller:
     def subscribe(self, callback: Callable[[ControllerState], object]) -> Callable[[], None]:
         """Call `callback(state)` with published states on its own thread; returns
         `unsubscribe`. A slow callback skips states, it never holds up the loop."""
-        mailbox = _Mailbox(callback)
+        mailbox: Mailbox[ControllerState] = Mailbox(callback)
         with self._lock:
             self._mailboxes.append(mailbox)
         mailbox.put(self._state)
@@ -497,37 +543,55 @@ class Controller:
             self._operator_seen = self._clock.now()
             return True
 
-    def release_operator(self, client_id: str) -> None:
+    def release_operator(self, client_id: str) -> int:
         """Give control back (no stop: position targets persist). Ignored from non-holders."""
         with self._lock:
             if self._operator == client_id:
                 self._operator = None
+            return self._tick
 
-    def operator_heartbeat(self, client_id: str) -> None:
+    def operator_heartbeat(self, client_id: str) -> int:
         """The holder's browser is alive; from others it is ignored."""
         with self._lock:
             if self._operator == client_id:
                 self._operator_seen = self._clock.now()
+            return self._tick
 
-    def operator_disconnected(self, client_id: str) -> None:
+    def operator_disconnected(self, client_id: str) -> int:
         """The holder's browser is gone: controlled stop and control released."""
         with self._lock:
             if self._operator == client_id:
                 self._operator_lost(f"operator lost: {client_id} disconnected")
+            return self._tick
 
     def _operator_lost(self, reason: str) -> None:
         self._operator = None
+        self._controlled_stop(reason)
+
+    def _controlled_stop(self, reason: str) -> None:
         if self._mode != "stopped":
             self._enter_mode("stopped")
             self._stop_note = reason
 
+    # ------------------------------------------------------------------ the link
+
+    def link_heartbeat(self) -> None:
+        """The station on the other side of a process boundary is alive (no lock taken)."""
+        self._link_seen = self._clock.now()
+
+    def link_lost(self, reason: str) -> None:
+        """The station is known to be gone: the next tick makes a controlled stop and
+        releases control (no lock taken)."""
+        self._link_note = reason
+
     # ------------------------------------------------------------------ commands
 
-    def set_mode(self, mode: str, *, client_id: str | None = None) -> None:
+    def set_mode(self, mode: str, *, client_id: str | None = None) -> int:
         """Switch to "robotic", "teleop" or "stopped" without a jump.
 
         The new mode starts from the commanded state: teleop targets the point where the
         present motion would stop, robotic holds until a target is set, stopped brakes.
+        Returns the tick after which it holds (as every command does).
         """
         if mode not in MODES:
             raise CommandError(f"mode must be one of {', '.join(MODES)}; got {mode!r}")
@@ -537,8 +601,10 @@ class Controller:
                 self._require_unlatched(f"mode {mode!r}")
             if mode != self._mode:
                 self._enter_mode(mode)
+            return self._tick
 
     def _enter_mode(self, mode: Mode) -> None:
+        self._epoch += 1  # a plan in progress is stale now
         self._mode = mode
         self._stop_note = None
         self._jog = None
@@ -547,7 +613,7 @@ class Controller:
         self._ik_error_ft = None
         self._joint_targets = self._stop_point()
 
-    def set_joint_targets(self, q11: object, *, client_id: str | None = None) -> None:
+    def set_joint_targets(self, q11: object, *, client_id: str | None = None) -> int:
         """Teleop targets for the 11 independent joints (rad): an (11,) array, or a mapping
         of joint names to angles (the others keep their targets). Clamped into the limits;
         they persist until changed. NaN or infinity: `NonFiniteError`, nothing changes."""
@@ -559,8 +625,9 @@ class Controller:
             self._joint_targets = np.clip(targets, self._limiter.lower, self._limiter.upper)
             self._jog = None
             self._rejected = None
+            return self._tick
 
-    def jog(self, dq11: object, *, client_id: str | None = None) -> None:
+    def jog(self, dq11: object, *, client_id: str | None = None) -> int:
         """Teleop jog: velocities of the 11 independent joints (rad/s; an (11,) array or a
         mapping of names). Each call refreshes the stream; with no update for
         `jog_timeout_s` the arm decelerates and holds."""
@@ -570,11 +637,18 @@ class Controller:
             self._jog = self._vector11(dq11, "jog velocities", np.zeros(N_INDEPENDENT))
             self._jog_time = self._clock.now()
             self._rejected = None
+            return self._tick
 
-    def set_target(self, target_ft: object, *, client_id: str | None = None) -> None:
+    def set_target(self, target_ft: object, *, client_id: str | None = None) -> int:
         """Robotic target point (ft, world). Plans a path from the commanded state (no jump)
         and follows it. Out of the workspace: `OutOfWorkspaceError` with the nearest
-        reachable point, and the arm goes on as before."""
+        reachable point, and the arm goes on as before.
+
+        The IK and the plan run here, on the caller's thread, with no lock held: the tick
+        and the e-stop never wait for them. The plan is installed only if nothing made it
+        stale meanwhile (an e-stop, any stop, a mode change, a reset, a newer target):
+        otherwise `StalePlanError`, and the arm goes on with what it was doing.
+        """
         try:
             target = np.array(target_ft, dtype=float).reshape(-1)
         except (TypeError, ValueError) as error:
@@ -591,48 +665,65 @@ class Controller:
                 )
             if self._ik is None:
                 raise self._reject("robotic targets need an IK table; none is active", ModeError)
-            answer = self._ik.solve(target[None])
-            if not bool(answer.ok[0]):
-                nearest = np.asarray(answer.nearest_ft[0], dtype=float)
-                reason = str(answer.reason[0])
-                where = _point(target)
-                if reason == "out of workspace":
-                    why = (
-                        f"is out of the workspace; the nearest reachable point is {_point(nearest)}"
-                    )
-                else:
-                    why = f"is refused by the table IK ({reason}, {answer.error_ft[0] * 12:.2f} in)"
-                raise self._refuse(f"target {where} {why}; nothing moved", nearest, reason)
-            try:
-                follower = PathFollower.plan(
-                    self._ik,
-                    self._limiter,
-                    q11=self._q11,
-                    dq11=self._dq11,
-                    target_ft=target,
-                    tcp_speed_ft_s=self.settings.tcp_speed_ft_s,
-                    tcp_acceleration_ft_s2=self.settings.tcp_acceleration_ft_s2,
-                    ik_error_ft=float(answer.error_ft[0]),
+            # A newer target makes every plan still in progress stale.
+            self._epoch += 1
+            epoch, ik = self._epoch, self._ik
+            q11, dq11 = self._q11.copy(), self._dq11.copy()
+        follower, answer_error = self._plan(ik, target, q11, dq11)
+        with self._lock:
+            if self._epoch != epoch:
+                raise StalePlanError(
+                    f"target {_point(target)} dropped: a stop, a mode change or a newer "
+                    "target came in while its path was planned; nothing moved for it"
                 )
-            except EmmaError as error:
-                self._rejected = f"no path to the target: {error}"
-                raise
-            path_error = float(getattr(follower.path, "max_error_ft", 0.0))
-            if path_error > self._ik.tolerance_ft:
-                # Never a silent wrong pose: the TCP would leave the path there.
-                raise self._refuse(
-                    f"the path to target {_point(target)} passes where the table IK is "
-                    f"{path_error * 12:.2f} in off (allowed {self._ik.tolerance_ft * 12:.2f} "
-                    "in); nothing moved (a finer table, or another target)",
-                    target,
-                    "path error above tolerance",
-                )
+            self._epoch += 1
             self._follower = follower
             self._target_ft = target
-            self._ik_error_ft = float(answer.error_ft[0])
+            self._ik_error_ft = answer_error
             self._rejected = None
+            return self._tick
 
-    def set_speed_scale(self, scale: float, *, client_id: str | None = None) -> None:
+    def _plan(
+        self, ik: TableIK, target: np.ndarray, q11: np.ndarray, dq11: np.ndarray
+    ) -> tuple[PathFollower, float]:
+        """Solve and plan a robotic target (no lock held); refusals are recorded."""
+        answer = ik.solve(target[None])
+        if not bool(answer.ok[0]):
+            nearest = np.asarray(answer.nearest_ft[0], dtype=float)
+            reason = str(answer.reason[0])
+            where = _point(target)
+            if reason == "out of workspace":
+                why = f"is out of the workspace; the nearest reachable point is {_point(nearest)}"
+            else:
+                why = f"is refused by the table IK ({reason}, {answer.error_ft[0] * 12:.2f} in)"
+            raise self._refuse(f"target {where} {why}; nothing moved", nearest, reason)
+        try:
+            follower = self._planner(
+                ik,
+                self._limiter,
+                q11=q11,
+                dq11=dq11,
+                target_ft=target,
+                tcp_speed_ft_s=self.settings.tcp_speed_ft_s,
+                tcp_acceleration_ft_s2=self.settings.tcp_acceleration_ft_s2,
+                ik_error_ft=float(answer.error_ft[0]),
+            )
+        except EmmaError as error:
+            self._rejected = f"no path to the target: {error}"
+            raise
+        path_error = float(getattr(follower.path, "max_error_ft", 0.0))
+        if path_error > ik.tolerance_ft:
+            # Never a silent wrong pose: the TCP would leave the path there.
+            raise self._refuse(
+                f"the path to target {_point(target)} passes where the table IK is "
+                f"{path_error * 12:.2f} in off (allowed {ik.tolerance_ft * 12:.2f} "
+                "in); nothing moved (a finer table, or another target)",
+                target,
+                "path error above tolerance",
+            )
+        return follower, float(answer.error_ft[0])
+
+    def set_speed_scale(self, scale: float, *, client_id: str | None = None) -> int:
         """The operator's speed scale, 0 < scale <= 1: multiplies the TCP speed limit
         (robotic) and the joint speeds (teleop, jog)."""
         with self._lock:
@@ -641,22 +732,28 @@ class Controller:
             if not (math.isfinite(scale) and 0.0 < scale <= 1.0):
                 raise self._reject(f"speed scale must be in (0, 1]; got {scale}")
             self._speed_scale = scale
+            return self._tick
 
-    def estop(self, reason: str = "operator", *, client_id: str | None = None) -> None:
+    def estop(self, reason: str = "operator", *, client_id: str | None = None) -> int:
         """Latched software e-stop, accepted from anyone: decelerate at the acceleration
-        limits, then hold until `reset`."""
-        with self._lock:
-            who = f" by {client_id}" if client_id else ""
-            self._estop = f"e-stop ({reason}){who}"
-            if self._mode != "stopped":
-                self._enter_mode("stopped")
+        limits, then hold until `reset`.
 
-    def reset(self, *, client_id: str | None = None) -> None:
+        Takes no lock and waits for nothing: the request is latched by the next tick, before
+        anything else it does. Returns the tick after which it was asked (the first state
+        that shows it comes later: `ControllerState.estopped`).
+        """
+        who = f" by {client_id}" if client_id else ""
+        self._estop_requests.append(f"e-stop ({reason}){who}")
+        return self._tick
+
+    def reset(self, *, client_id: str | None = None) -> int:
         """Clear a latched e-stop or fault once the arm is at rest. Motion does not restart
         (the mode stays "stopped"); targets are re-seeded at where the arm is. After a fault
         the commanded angles are re-seeded at the measured ones."""
         with self._lock:
             self._require_control(client_id)
+            if self._estop_requests:
+                raise ModeError("an e-stop is being latched; reset once the arm is at rest")
             if self._dq11.any():
                 raise ModeError("the arm is still stopping; reset once it is at rest")
             if self._fault is not None:
@@ -664,19 +761,23 @@ class Controller:
                     self._reduce(self._q_measured), self._limiter.lower, self._limiter.upper
                 )
                 self._margins = None
+            self._epoch += 1
             self._estop = None
             self._fault = None
             self._stop_note = None
             self._joint_targets = self._q11.copy()
             self._target_ft = None
             self._follower = None
+            return self._tick
 
-    def set_ik(self, ik: TableIK | None) -> None:
+    def set_ik(self, ik: TableIK | None) -> int:
         """Use another IK table (only when stopped and at rest)."""
         with self._lock:
             if self._mode != "stopped" or self._dq11.any():
                 raise ModeError("the IK table can change only when the arm is stopped at rest")
+            self._epoch += 1
             self._ik = ik
+            return self._tick
 
     # ------------------------------------------------------------------ one tick
 
@@ -687,12 +788,16 @@ class Controller:
             now = self._clock.now()
             self._last_tick_time = now
             self._tick += 1
-            if (
-                self._operator is not None
-                and now - self._operator_seen > self.settings.operator_timeout_s
-            ):
-                silent = now - self._operator_seen
-                self._operator_lost(f"operator lost: {self._operator} silent for {silent:.2f} s")
+            # First of all: an e-stop asked for since the last tick.
+            while self._estop_requests:
+                reason = self._estop_requests.popleft()
+                if self._estop is None:
+                    self._estop = reason
+                if self._mode != "stopped":
+                    self._enter_mode("stopped")
+                self._epoch += 1
+            period = self._tick_health(now)
+            self._watch_links(now)
             if self._margins is None:
                 self._margins = self._limiter.margins(self._q11)
             request, notes = self._request(now)
@@ -724,17 +829,58 @@ class Controller:
                 )
                 if self._mode != "stopped":
                     self._enter_mode("stopped")
+            self._worst_tick_s = max(self._worst_tick_s, time.perf_counter() - started)
             state = self._build_state(
                 now,
                 (*notes, *limited.limits),
                 dq_measured,
                 float(error[worst]),
                 started=started,
+                period=period,
             )
             self._state = state
             for mailbox in self._mailboxes:
                 mailbox.put(state)
         return state
+
+    def _tick_health(self, now: float) -> float:
+        """The period since the previous tick; counts late and missed ticks."""
+        previous, self._previous_tick_start = self._previous_tick_start, now
+        if previous is None:
+            return self.dt
+        period = now - previous
+        self._worst_period_s = max(self._worst_period_s, period)
+        self._missed_ticks += max(0, round(period / self.dt) - 1)
+        if period > self.settings.late_tick_s:
+            self._late_ticks += 1
+            if now - self._last_late_log >= 1.0:  # counted every time, logged once a second
+                self._last_late_log = now
+                log.warning(
+                    "late controller tick %d: %.1f ms since the previous one (late above "
+                    "%.0f ms; %d late so far)",
+                    self._tick,
+                    period * 1e3,
+                    self.settings.late_tick_s * 1e3,
+                    self._late_ticks,
+                )
+        return period
+
+    def _watch_links(self, now: float) -> None:
+        """The operator's and the station's watchdogs: a controlled stop when silent."""
+        if (
+            self._operator is not None
+            and now - self._operator_seen > self.settings.operator_timeout_s
+        ):
+            silent = now - self._operator_seen
+            self._operator_lost(f"operator lost: {self._operator} silent for {silent:.2f} s")
+        note, self._link_note = self._link_note, None
+        timeout = self.settings.link_timeout_s
+        if note is None and timeout is not None and now - self._link_seen > timeout:
+            if self._mode != "stopped":
+                note = f"link lost: the station was silent for {now - self._link_seen:.2f} s"
+        if note is not None:
+            self._operator = None  # the holder's browser spoke through the station
+            self._controlled_stop(note)
 
     def _request(self, now: float) -> tuple[np.ndarray, tuple[str, ...]]:
         """The velocity (11,) rad/s the mode asks for, and notes for the state."""
@@ -791,6 +937,7 @@ class Controller:
         following_error: float,
         *,
         started: float | None = None,
+        period: float = 0.0,
     ) -> ControllerState:
         q_commanded = self._expand(self._q11)
         both = self.model.chain_points(np.stack([self._q_measured, q_commanded]))
@@ -828,6 +975,11 @@ class Controller:
             following_error_rad=following_error,
             rejected=self._rejected,
             tick_duration_s=0.0 if started is None else time.perf_counter() - started,
+            tick_period_s=period,
+            late_ticks=self._late_ticks,
+            missed_ticks=self._missed_ticks,
+            worst_tick_s=self._worst_tick_s,
+            worst_period_s=self._worst_period_s,
         )
 
 
@@ -842,5 +994,6 @@ __all__ = [
     "Mode",
     "ModeError",
     "OutOfWorkspaceError",
+    "StalePlanError",
     "home_q",
 ]
