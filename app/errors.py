@@ -122,3 +122,12 @@ class DataFolderInUseError(StationError):
     status = 409
     slug = "data-folder-in-use"
     title = "Data folder in use"
+
+
+class ControllerUnavailableError(StationError):
+    """A command while the controller process is starting, lost or restarting."""
+
+    status = 503
+    slug = "controller-unavailable"
+    title = "Controller unavailable"
+    headers: ClassVar[dict[str, str]] = {"Retry-After": "1"}

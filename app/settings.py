@@ -60,6 +60,30 @@ class Settings(BaseSettings):
             "probe, or closed): controlled stop."
         ),
     )
+    link_timeout_s: float = Field(
+        default=0.5,
+        ge=0.1,
+        le=10.0,
+        description=(
+            "The station silent this long (no heartbeat to the controller process) while "
+            "the arm may move: the controller makes a controlled stop."
+        ),
+    )
+    late_tick_ms: float = Field(
+        default=30.0,
+        gt=0.0,
+        le=1000.0,
+        description="A controller tick this long after the previous one is late (counted, logged).",
+    )
+    plan_delay_s: float = Field(
+        default=0.0,
+        ge=0.0,
+        le=10.0,
+        description=(
+            "Tests and benchmarks only: an artificial delay of every robotic plan in the "
+            "controller process (shows that a slow plan holds up neither ticks nor stops)."
+        ),
+    )
     max_running_jobs: int = Field(
         default=1, ge=1, le=64, description="Training jobs that run at once; others queue."
     )

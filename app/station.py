@@ -1,10 +1,16 @@
 """The station: the one set of live objects that the viser UI and the REST API both drive.
 
-    station = Station(load_settings())     # loads the active table, builds IK + controller
-    station.start()                        # controller thread (and the job runner)
+    station = Station(load_settings())     # loads the active table; nothing runs yet
+    station.start()                        # spawns the controller process, warms kernels
+    station.wait_ready(120.0)              # both tiers' kernels compiled, the loop ticks
     station.controller.set_mode("teleop")  # the UI and the API call the same objects
     station.activate_table("coarse")       # NotStoppedError unless stopped and at rest
-    station.close()                        # arm to a stop, jobs cancelled, thread joined
+    station.close()                        # arm to a stop, jobs cancelled, process ended
+
+The controller runs in its own process (`app.control.ProcessController`): nothing this
+process does (requests, JSON, the UI, jobs) can delay a tick. Tests that step a
+`FakeClock` pass `clock=`: the controller then runs in this process
+(`app.control.ThreadController`) and the test drives it.
 
 The station holds no robot logic: motion, limits and stops are the controller's, IK the
 table's, training the trainer's. It owns the wiring and the station's rules (which table is
@@ -13,21 +19,22 @@ active, when it may change, who may command motion).
 
 from __future__ import annotations
 
+import logging
 import math
 import sys
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
+from app.control.port import ControllerHealth, ControllerPort
 from app.errors import NotStoppedError, OperatorHoldsControlError
 from app.jobs import JobRunner
 from app.listeners import Listeners
-from app.tables import TableRegistry
-from emma.controller import CommandError, Controller, ControllerSettings, ControllerState
+from app.tables import ActiveTable, TableRegistry
+from emma.controller import CommandError, ControllerSettings, ControllerState
 from emma.errors import EmmaError, JointLimitError
 from emma.ik import TableIK
 from emma.model import INDEPENDENT_JOINT_NAMES
@@ -36,31 +43,26 @@ if TYPE_CHECKING:
     from app.settings import Settings
     from emma.clock import Clock
     from emma.model import Model
-    from emma.table import Table
 
+log = logging.getLogger(__name__)
 
 SWITCH_INTERVAL_S = 0.0005
 """The interpreter's thread switch interval while a station runs (see `Station.start`)."""
 
-
-@dataclass(frozen=True)
-class ActiveTable:
-    """The table the controller's IK uses now: its name, the loaded table and its IK."""
-
-    name: str
-    table: Table
-    ik: TableIK
-
+StationStatus = Literal["starting", "ready", "degraded", "stopping"]
 
 TableListener = Callable[[ActiveTable], None]
 
+__all__ = ["ActiveTable", "Station", "StationStatus"]
+
 
 class Station:
-    """Model, controller, tables and jobs of one station process.
+    """Model, controller, tables and jobs of one station.
 
     settings: the station's settings (ports are not used here, only by `emma serve`).
     model: the robot and tank (default: `emma.default_model()`).
-    clock: the controller's clock (default: the real clock; tests pass a FakeClock).
+    clock: with a clock (tests: a FakeClock), the controller runs in this process on it and
+      is stepped by the caller; without, in its own process on the real clock.
     """
 
     def __init__(
@@ -76,16 +78,41 @@ class Station:
         self._lock = threading.RLock()
         self._listeners: Listeners[ActiveTable] = Listeners("table activation")
         self._active = self._load_active(settings.table)
-        self.controller = Controller(
-            self.model,
-            self._active.ik,
-            clock=clock,
-            rate_hz=settings.rate_hz,
-            settings=ControllerSettings(operator_timeout_s=settings.operator_timeout_s),
+        controller_settings = ControllerSettings(
+            operator_timeout_s=settings.operator_timeout_s,
+            link_timeout_s=None if clock is not None else settings.link_timeout_s,
+            late_tick_s=settings.late_tick_ms / 1000.0,
         )
+        self.controller: ControllerPort
+        if clock is not None:
+            from app.control.local import ThreadController
+
+            self.controller = ThreadController(
+                self.model,
+                self._active.ik,
+                clock=clock,
+                rate_hz=settings.rate_hz,
+                settings=controller_settings,
+            )
+        else:
+            from app.control.client import ProcessController
+
+            self.controller = ProcessController(
+                self.model,
+                table=self._active,
+                data=settings.data,
+                settings=controller_settings,
+                rate_hz=settings.rate_hz,
+                plan_delay_s=settings.plan_delay_s,
+            )
         self.jobs = JobRunner(settings, model=self.model, tables=self.tables)
         self._started = False
         self._closed = False
+        self._web_ready = threading.Event()
+        if clock is not None:
+            self._web_ready.set()  # a stepped controller: the test compiles as it goes
+        self.warm_up_s: float | None = None
+        """How long this process took to compile or load its kernels (None until done)."""
         self.ui_url: str | None = None
         """The viser UI's address, set by whoever starts the UI (`emma serve`)."""
         self.closing = threading.Event()
@@ -94,37 +121,74 @@ class Station:
     # ------------------------------------------------------------------ life cycle
 
     def start(self) -> None:
-        """Start the controller thread. Idempotent."""
+        """Start the controller and warm this process's kernels, both in the background
+        (`wait_ready`, `status`). Idempotent."""
         with self._lock:
-            if not self._started:
-                # The controller thread shares the GIL with the API's and the UI's threads;
-                # Python hands the GIL over every switch interval (5 ms by default), which
-                # would bound a tick's wait at 5 ms. 0.5 ms keeps the tick near its own cost.
-                sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL_S))
-                self.controller.start()
-                self._started = True
+            if self._started:
+                return
+            # The API's and the UI's threads share one GIL; Python hands it over every
+            # switch interval (5 ms by default): 0.5 ms keeps short requests short.
+            sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL_S))
+            self.controller.start()
+            self._started = True
+        if not self._web_ready.is_set():
+            threading.Thread(target=self._warm_up, name="emma-warm-up", daemon=True).start()
+
+    def _warm_up(self) -> None:
+        from emma.warmup import warm_up
+
+        try:
+            self.warm_up_s = warm_up(self.model, self.active_table.ik, large_batches=True).seconds
+        except Exception:  # a failed warm-up costs speed, never the station
+            log.exception("kernel warm-up of the web tier failed")
+        self._web_ready.set()
+
+    def wait_ready(self, timeout_s: float) -> bool:
+        """Wait until the controller ticks and this process's kernels are compiled."""
+        deadline = time.monotonic() + timeout_s
+        if not self.controller.wait_ready(timeout_s):
+            return False
+        return self._web_ready.wait(max(0.0, deadline - time.monotonic()))
+
+    @property
+    def status(self) -> StationStatus:
+        """"starting" (kernels compiling), "ready", "degraded" (the controller is lost or
+        restarting), "stopping"."""
+        if self.closing.is_set():
+            return "stopping"
+        health = self.controller.health()
+        if health.status in ("lost", "restarting") or health.error is not None:
+            return "degraded"
+        if health.status != "running" or not self._web_ready.is_set():
+            return "starting"
+        return "ready"
+
+    def controller_health(self) -> ControllerHealth:
+        """The controller's status, process, restarts and last loss."""
+        return self.controller.health()
 
     @property
     def controller_running(self) -> bool:
-        """The controller thread was started and the station not closed."""
-        return self._started and not self._closed
+        """The controller was started, ticks, and the station is not closed."""
+        return self._started and not self._closed and self.controller.running
 
     def close(self, *, stop_timeout_s: float = 10.0) -> None:
-        """Bring the arm to a stop, cancel every job (recorded as cancelled), join threads."""
+        """Bring the arm to a stop, cancel every job (recorded as cancelled), end the
+        controller."""
         with self._lock:
             if self._closed:
                 return
             self._closed = True
         self.closing.set()
         try:
-            if self._started:
-                tick = self.controller.state.tick
+            if self._started and self.controller.running:
                 try:
-                    self.controller.set_mode("stopped")
+                    tick = self.controller.set_mode("stopped", client_id=self.controller.operator)
                 except EmmaError:
-                    # A browser still holds control: the e-stop is accepted from anyone.
-                    self.controller.estop("station shutting down")
+                    tick = self.controller.estop("station shutting down")
                 self.wait_until_at_rest(after_tick=tick, timeout_s=stop_timeout_s)
+        except EmmaError:
+            log.exception("the arm could not be stopped cleanly")
         finally:
             if self._started:
                 self.controller.stop()
@@ -140,7 +204,7 @@ class Station:
 
     @property
     def active_table(self) -> ActiveTable:
-        """The table in use now (name, table, IK)."""
+        """The table in use now (name, file, table, IK)."""
         with self._lock:
             return self._active
 
@@ -156,7 +220,7 @@ class Station:
             self.require_stopped("activating a table")
             active = self._load_active(name)
             self.require_stopped("activating a table")
-            self.controller.set_ik(active.ik)
+            self.controller.set_table(active)
             self._active = active
         self._listeners.notify(active)
         return active
@@ -167,7 +231,8 @@ class Station:
 
     def _load_active(self, name: str) -> ActiveTable:
         table = self.tables.load(name)
-        return ActiveTable(name=name, table=table, ik=TableIK(self.model, table))
+        path = self.tables.entry(name).path
+        return ActiveTable(name=name, path=path, table=table, ik=TableIK(self.model, table))
 
     # ------------------------------------------------------------------ rules
 
@@ -201,45 +266,38 @@ class Station:
                 "refused until they release it (the e-stop is always accepted)"
             )
 
-    def state_after(self, tick: int, *, timeout_s: float = 0.5) -> ControllerState:
-        """The first published state after tick `tick` (a command's effect shows there).
-
-        Waits only while the controller thread runs; otherwise (tests stepping a fake
-        clock) the latest state at once.
-        """
-        state = self.controller.state
-        if not self.controller.running:
-            return state
-        deadline = time.monotonic() + timeout_s
-        while state.tick <= tick and time.monotonic() < deadline:
-            time.sleep(0.002)
-            state = self.controller.state
-        return state
+    def state_after(
+        self,
+        tick: int,
+        *,
+        timeout_s: float = 0.5,
+        until: Callable[[ControllerState], bool] | None = None,
+    ) -> ControllerState:
+        """The first published state after tick `tick` (a command's effect shows there),
+        passing `until` if given; the latest at `timeout_s`. While the controller loop does
+        not run (tests stepping a fake clock), the latest state at once."""
+        return self.controller.wait_state(tick, timeout_s=timeout_s, until=until)
 
     def wait_until_at_rest(self, *, after_tick: int, timeout_s: float) -> bool:
-        """Poll until a state published after tick `after_tick` shows the arm at rest (a
+        """Wait until a state published after tick `after_tick` shows the arm at rest (a
         state from before a stop command may show a rest that is over), or `timeout_s`
         passes; True when at rest."""
-        deadline = time.monotonic() + timeout_s
-        while True:
-            state = self.controller.state
-            if state.tick > after_tick and state.at_rest:
-                return True
-            if time.monotonic() >= deadline:
-                return False
-            time.sleep(0.02)
+        state = self.controller.wait_state(
+            after_tick, timeout_s=timeout_s, until=lambda s: bool(s.at_rest)
+        )
+        return state.tick > after_tick and bool(state.at_rest)
 
     # ------------------------------------------------------------------ commands (API units)
 
-    def set_mode(self, mode: str) -> None:
+    def set_mode(self, mode: str) -> int:
         """Switch the controller's mode (REST: no browser id, so refused while one holds)."""
-        self.controller.set_mode(mode)
+        return self.controller.set_mode(mode)
 
-    def set_target_ft(self, target_ft: Sequence[float]) -> None:
+    def set_target_ft(self, target_ft: Sequence[float]) -> int:
         """Robotic target (ft, world); `OutOfWorkspaceError` with the nearest point if not."""
-        self.controller.set_target(np.asarray(target_ft, dtype=float))
+        return self.controller.set_target(np.asarray(target_ft, dtype=float))
 
-    def set_joint_targets_deg(self, angles_deg: Mapping[str, float]) -> None:
+    def set_joint_targets_deg(self, angles_deg: Mapping[str, float]) -> int:
         """Teleop targets of some independent joints by name (deg); the others keep theirs.
 
         Unlike the sliders (clamped by the controller), an angle outside its joint's limits
@@ -259,4 +317,4 @@ class Station:
                     f"{name} = {value} deg is outside its limits {lower[i]:g} .. {upper[i]:g} deg"
                 )
             targets[name] = math.radians(value)
-        self.controller.set_joint_targets(targets)
+        return self.controller.set_joint_targets(targets)

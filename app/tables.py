@@ -19,6 +19,7 @@ import numpy as np
 from app.errors import InvalidTableNameError, TableNameTakenError, UnknownTableError
 
 if TYPE_CHECKING:
+    from emma.ik import TableIK
     from emma.model import Model
     from emma.table import Table
 
@@ -46,6 +47,16 @@ class TableEntry:
     name: str
     path: Path
     source: TableSource
+
+
+@dataclass(frozen=True)
+class ActiveTable:
+    """The table the controller's IK uses now: its name, file, the loaded table, its IK."""
+
+    name: str
+    path: Path
+    table: Table
+    ik: TableIK
 
 
 @dataclass(frozen=True)

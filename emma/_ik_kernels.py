@@ -48,7 +48,6 @@ from typing import Any
 import numpy as np
 
 from emma._kernels import (
-    _NJIT,
     OP_COS,
     OP_JOINT,
     OP_KIND,
@@ -749,9 +748,7 @@ def _distance(p, target):
 
 def _parallel(function: Callable[..., Any]) -> Callable[..., Any]:
     """Compile with numba's threads (parallel=True), cached; the plain function without."""
-    if _NJIT is None:
-        return function
-    return _NJIT(cache=True, nogil=True, parallel=True)(function)
+    return jit(function, parallel=True)
 
 
 CHUNK = 4096

@@ -36,11 +36,28 @@ AVAILABLE = _NJIT is not None
 """True when the compiled kernels run; False means the numpy versions are used."""
 
 
-def jit(function: Callable[..., Any]) -> Callable[..., Any]:
-    """Compile with numba, cached on disk; the plain function when numba is off."""
+_DISPATCHERS: list[Any] = []
+"""Every compiled kernel of the package (numba dispatchers), for `specializations`."""
+
+
+def jit(function: Callable[..., Any], *, parallel: bool = False) -> Callable[..., Any]:
+    """Compile with numba, cached on disk, GIL released while it runs (with numba's
+    threads when `parallel`); the plain function when numba is off."""
     if _NJIT is None:
         return function
-    return _NJIT(cache=True, nogil=True)(function)
+    options: dict[str, Any] = {"cache": True, "nogil": True}
+    if parallel:
+        options["parallel"] = True
+    dispatcher = _NJIT(**options)(function)
+    _DISPATCHERS.append(dispatcher)
+    return dispatcher
+
+
+def specializations() -> int:
+    """How many (kernel, argument types) pairs this process has compiled or loaded from the
+    disk cache. It grows only on a call with types not seen before: after the warm-up
+    (`emma.warmup`), a command that makes it grow waited for a compile."""
+    return sum(len(dispatcher.overloads) for dispatcher in _DISPATCHERS)
 
 
 @jit

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from datetime import UTC, datetime
 from importlib import metadata
 from typing import Any
@@ -23,6 +23,7 @@ from app.api.schemas.responses import (
 from app.jobs import JobRecord
 from app.station import Station
 from app.tables import TableEntry
+from emma.controller import ControllerState
 from emma.errors import EmmaError
 from emma.model import INDEPENDENT_JOINT_NAMES
 
@@ -120,10 +121,19 @@ def _finite_or_none(value: float | None) -> float | None:
     return None if value is None or not math.isfinite(value) else float(value)
 
 
-def state_out(station: Station, *, after_tick: int | None = None) -> StateOut:
+def state_out(
+    station: Station,
+    *,
+    after_tick: int | None = None,
+    until: Callable[[ControllerState], bool] | None = None,
+) -> StateOut:
     """The controller's latest state in degrees and feet; with `after_tick`, the first
-    state published after that tick (so a command's answer shows its effect)."""
-    state = station.controller.state if after_tick is None else station.state_after(after_tick)
+    state published after that tick (and passing `until`), so a command's answer shows
+    its effect."""
+    if after_tick is None:
+        state = station.controller.state
+    else:
+        state = station.state_after(after_tick, until=until)
     tcp = point_out(state.tcp_ft)
     assert tcp is not None
     return StateOut(
@@ -157,6 +167,11 @@ def state_out(station: Station, *, after_tick: int | None = None) -> StateOut:
         rejected=state.rejected,
         operator=state.operator,
         active_table=station.active_table.name,
+        tick_period_ms=state.tick_period_s * 1e3,
+        late_ticks=state.late_ticks,
+        missed_ticks=state.missed_ticks,
+        worst_tick_ms=state.worst_tick_s * 1e3,
+        worst_period_ms=state.worst_period_s * 1e3,
     )
 
 

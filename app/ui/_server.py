@@ -640,6 +640,10 @@ def view_from_state(
     )
 
 
+START_TIMEOUT_S = 600.0
+"""How long `start_ui` waits for the station to be ready."""
+
+
 def start_ui(
     station: Station,
     *,
@@ -654,8 +658,15 @@ def start_ui(
     host, port: where viser listens (a taken port makes viser take the next one: read
     `handle.port`). max_rate_hz: most scene updates a second (default 50, the controller
     rate). panel_rate_hz: how often the panels' read-outs refresh. measure: keep timings
-    in `handle.stats` (for `bench/ui.py`).
+    in `handle.stats` (for `bench/ui.py`). Waits until the station is ready (its
+    controller ticks and the kernels are compiled), at most `START_TIMEOUT_S`.
     """
+    if not station.wait_ready(START_TIMEOUT_S):
+        health = station.controller_health()
+        raise RuntimeError(
+            f"the station is not ready after {START_TIMEOUT_S:g} s (controller "
+            f"{health.status}{': ' + health.error if health.error else ''}); the UI cannot start"
+        )
     return StationUi(
         station,
         host=host,

@@ -1,4 +1,4 @@
-"""The station with its controller thread on the real clock: commands' answers, the stop
+"""The station with its controller process on the real clock: commands' answers, the stop
 at close, table activation and its listeners."""
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ from app.station import ActiveTable, Station
 def test_close_brings_the_moving_arm_to_rest(make_settings: Callable[..., Settings]) -> None:
     station = Station(make_settings())
     station.start()
-    assert station.controller_running
+    assert station.wait_ready(300.0)
+    assert station.controller_running and station.status == "ready"
     station.set_mode("teleop")
-    station.set_joint_targets_deg({"mast_roll": 20.0})
-    tick = station.controller.state.tick
+    tick = station.set_joint_targets_deg({"mast_roll": 20.0})
     state = station.state_after(tick)
     assert state.tick > tick and state.mode == "teleop"
     station.state_after(state.tick + 10, timeout_s=10.0)
@@ -53,6 +53,7 @@ def test_close_stops_the_arm_even_while_a_browser_holds_control(
 ) -> None:
     station = Station(make_settings())
     station.start()
+    assert station.wait_ready(300.0)
     station.set_mode("teleop")
     station.set_joint_targets_deg({"mast_roll": 20.0})
     assert station.controller.claim_operator("browser-7")

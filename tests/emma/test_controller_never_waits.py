@@ -179,12 +179,12 @@ def test_tick_health_counts_late_and_missed_ticks() -> None:
     state = c.state
     assert state.tick_period_s == pytest.approx(0.02)
     assert state.late_ticks == 0 and state.missed_ticks == 0
-    clock.advance(0.015)  # this tick comes 35 ms after the previous one: late
+    clock.advance(0.035)  # this tick comes 35 ms after the previous one: late
     late = c.step()
     assert late.tick_period_s == pytest.approx(0.035)
     assert late.late_ticks == 1 and late.missed_ticks == 1
     assert late.worst_period_s == pytest.approx(0.035)
-    clock.advance(0.1)  # 100 ms more: 4 more slots skipped
+    clock.advance(0.1)  # 100 ms after the previous: 4 more slots skipped
     assert c.step().missed_ticks == 5
     assert c.run_ticks(3).late_ticks == 2
     assert c.state.worst_tick_s >= c.state.tick_duration_s > 0

@@ -23,11 +23,10 @@ motion = APIRouter(
 )
 
 
-def _command(station: StationDep, command: Callable[[], object]) -> StateOut:
-    """Run `command` and answer the first state published after it."""
-    tick = station.controller.state.tick
-    command()
-    return state_out(station, after_tick=tick)
+def _command(station: StationDep, command: Callable[[], int]) -> StateOut:
+    """Run `command` (it returns the controller's tick when it took effect) and answer the
+    first state published after it."""
+    return state_out(station, after_tick=command())
 
 
 @router.get("/state", summary="The controller's latest state")
@@ -60,7 +59,10 @@ def put_speed(station: StationDep, body: SpeedIn) -> StateOut:
     summary="Software e-stop: decelerate and hold (latched). No key needed, never refused",
 )
 def post_estop(station: StationDep) -> StateOut:
-    return _command(station, lambda: station.controller.estop(reason="REST API"))
+    # The e-stop goes on its own path (no lock, no queue behind other commands); the
+    # answer is the first state that shows it latched.
+    tick = station.controller.estop(reason="REST API")
+    return state_out(station, after_tick=tick, until=lambda state: state.estopped)
 
 
 @motion.post("/reset", summary="Clear the e-stop and faults (does not restart motion)")

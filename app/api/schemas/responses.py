@@ -12,10 +12,29 @@ class Response(BaseModel):
     model_config = ConfigDict(frozen=True)
 
 
+class ControllerHealthOut(Response):
+    status: Literal["not started", "starting", "running", "lost", "restarting", "stopped"] = (
+        Field(description="starting: compiling kernels; lost: the process died or hung.")
+    )
+    backend: Literal["process", "thread"]
+    pid: int | None
+    restarts: int = Field(description="Restarts after a loss since the station started.")
+    last_loss: str | None = Field(description="What happened at the last loss.")
+    warm_up_s: float | None = Field(description="The controller's kernel compile or load time.")
+    error: str | None = Field(description="Why the controller could not start, if it could not.")
+
+
 class HealthOut(Response):
-    status: Literal["ok"] = "ok"
+    status: Literal["starting", "ready", "degraded", "stopping"] = Field(
+        description=(
+            "starting: kernels compiling (motion commands answer 503); ready; degraded: "
+            "the controller process was lost and restarts latched; stopping."
+        )
+    )
     version: str
     controller_running: bool
+    controller: ControllerHealthOut
+    web_warm_up_s: float | None = Field(description="The web tier's kernel compile time.")
     active_table: str
     jobs_running: int
     ui_url: str | None = Field(description="The viser 3-D UI, when it runs.")
@@ -93,6 +112,11 @@ class StateOut(Response):
     rejected: str | None = Field(description="The last refused command and why.")
     operator: str | None = Field(description="The browser that holds control, if any.")
     active_table: str
+    tick_period_ms: float = Field(description="Controller time since the previous tick.")
+    late_ticks: int = Field(description="Ticks since start later than late_tick_ms.")
+    missed_ticks: int = Field(description="Tick slots skipped since start (the loop was late).")
+    worst_tick_ms: float = Field(description="Longest tick computing time since start.")
+    worst_period_ms: float = Field(description="Longest time between two ticks since start.")
 
 
 class IKOut(Response):

@@ -14,7 +14,7 @@ def test_health_names_the_active_table(client: TestClient) -> None:
     response = client.get("/api/v1/health")
     assert response.status_code == 200
     body = response.json()
-    assert body["status"] == "ok"
+    assert body["status"] == "ready"
     assert body["active_table"] == "default"
     assert body["jobs_running"] == 0
 

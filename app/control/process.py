@@ -1,0 +1,277 @@
+"""The controller process: the control loop on its own interpreter, apart from the web tier.
+
+`run_controller` is the process's entry point (spawned by `app.control.client`). It binds
+the e-stop socket first (e-stops sent during start-up wait there and latch on the first
+tick), loads the table, compiles or loads every kernel (`emma.warmup`), and only then
+says `Ready` and starts ticking. Three threads:
+
+- the tick (the main thread, `Controller.run`): drains the e-stop socket, notes the
+  station's heartbeat, ticks, writes the state to the board and wakes the station;
+- the command thread: serves the station's `Call`s in order, planning robotic targets off
+  the tick; at end of file (the station is gone) it makes the loop stop the arm;
+- nothing else: no lock of the tick's is ever held by the station.
+
+The process ignores SIGINT (Ctrl-C in a terminal reaches the whole process group; the
+station decides how to stop). It exits after a `Shutdown`, or once the arm is at rest when
+the station is gone.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import pickle
+import signal
+import socket
+import sys
+import threading
+import time
+from multiprocessing.connection import Connection
+from typing import Any
+
+import numpy as np
+
+from app.control.board import StateBoard
+from app.control.messages import (
+    COMMANDS,
+    ESTOP_DATAGRAM_MAX,
+    Call,
+    ControllerConfig,
+    EstopAck,
+    EstopRequest,
+    Failed,
+    Inspect,
+    Ready,
+    Reply,
+    Report,
+    SetTable,
+    Shutdown,
+)
+
+log = logging.getLogger("emma.controller-process")
+
+SWITCH_INTERVAL_S = 0.0005
+"""The interpreter's thread switch interval here: the tick waits at most this long for the
+command thread to hand over the GIL (kernels release it while they run)."""
+ORPHAN_REST_TIMEOUT_S = 60.0
+"""With the station gone, the process exits once the arm rests, or after this long."""
+
+
+def run_controller(config: ControllerConfig, commands: Connection, notify: Connection, memory: Any) -> None:
+    """The controller process's main function."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    logging.basicConfig(level=logging.INFO, format="emma controller: %(message)s")
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
+    _raise_priority()
+    estop_socket = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    try:
+        estop_socket.bind(config.estop_address)
+        estop_socket.setblocking(False)
+        host = _Host(config, commands, notify, StateBoard(memory), estop_socket)
+    except Exception as error:
+        commands.send(Failed(f"{type(error).__name__}: {error}"))
+        return
+    host.run()
+
+
+def _raise_priority() -> None:
+    """Ask the scheduler to run this process first when it wakes (root only: else as is)."""
+    with contextlib.suppress(OSError, AttributeError):
+        os.setpriority(os.PRIO_PROCESS, 0, -10)
+
+
+class _Host:
+    """The controller, its inputs and outputs, inside the controller process."""
+
+    def __init__(
+        self,
+        config: ControllerConfig,
+        commands: Connection,
+        notify: Connection,
+        board: StateBoard,
+        estop_socket: socket.socket,
+    ) -> None:
+        from emma._kernels import specializations
+        from emma.clock import RealClock
+        from emma.controller import Controller
+        from emma.ik import TableIK
+        from emma.table import load_table
+        from emma.warmup import warm_up
+
+        self._config = config
+        self._commands = commands
+        self._notify_fd = notify.fileno()
+        os.set_blocking(self._notify_fd, False)
+        self._notify = notify  # kept open: its end of file tells the station we are gone
+        self._board = board
+        self._estop = estop_socket
+        self._acks: list[Any] = []
+        self._halt = threading.Event()
+        self._orphaned_at: float | None = None
+        self._shutdown_id: int | None = None
+        self._heartbeats = board.heartbeats
+        self._send_lock = threading.Lock()
+
+        model = config.model
+        ik = TableIK(model, load_table(config.table_path, model))
+        warm = warm_up(model, ik)
+        initial_q = None if config.initial_q is None else np.asarray(config.initial_q, dtype=float)
+        self.controller = Controller(
+            model,
+            ik,
+            clock=RealClock(),
+            rate_hz=config.rate_hz,
+            settings=config.settings,
+            initial_q=initial_q,
+            estop_reason=config.estop_reason,
+            planner=self._delayed_planner() if config.plan_delay_s > 0 else None,
+        )
+        self._ready_specializations = specializations()
+        self._publish(self.controller.state)
+        self._send(Ready(os.getpid(), warm.seconds, self._ready_specializations))
+
+    def _delayed_planner(self) -> Any:
+        from emma.follower import PathFollower
+
+        delay = self._config.plan_delay_s
+
+        def plan(*args: Any, **kwargs: Any) -> PathFollower:
+            time.sleep(delay)
+            return PathFollower.plan(*args, **kwargs)
+
+        return plan
+
+    # ------------------------------------------------------------------ the loop
+
+    def run(self) -> None:
+        threading.Thread(target=self._serve, name="emma-commands", daemon=True).start()
+        self.controller.run(self._halt, before_tick=self._inputs, after_tick=self._outputs)
+        if self._shutdown_id is not None:
+            self._send(self._reply(self._shutdown_id, None))
+
+    def _inputs(self) -> None:
+        """Before each tick: the e-stop datagrams, then the station's heartbeat."""
+        while True:
+            try:
+                data, sender = self._estop.recvfrom(ESTOP_DATAGRAM_MAX)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:
+                log.exception("e-stop socket failed; stopping the arm")
+                self.controller.estop("e-stop socket failed")
+                break
+            request = EstopRequest.decode(data)
+            self.controller.estop(request.reason, client_id=request.by)
+            if sender:
+                self._acks.append(sender)
+        beats = self._board.heartbeats
+        if beats != self._heartbeats:
+            self._heartbeats = beats
+            self.controller.link_heartbeat()
+
+    def _outputs(self, state: Any) -> None:
+        """After each tick: the state to the board, a byte to wake the station, e-stop acks,
+        and the way out once a shutdown or an orphaned arm has come to rest."""
+        self._publish(state)
+        for sender in self._acks:
+            with contextlib.suppress(OSError):
+                self._estop.sendto(EstopAck(state.tick, state.time_s).encode(), sender)
+        self._acks.clear()
+        if self._shutdown_id is not None and state.at_rest:
+            self._halt.set()
+        if self._orphaned_at is not None and (
+            state.at_rest or time.monotonic() - self._orphaned_at > ORPHAN_REST_TIMEOUT_S
+        ):
+            self._halt.set()
+
+    def _publish(self, state: Any) -> None:
+        try:
+            self._board.publish(pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL))
+        except ValueError:
+            # A path too long for a slot: publish the state without its preview.
+            from dataclasses import replace
+
+            self._board.publish(pickle.dumps(replace(state, path_ft=None)))
+        with contextlib.suppress(BlockingIOError, BrokenPipeError):
+            os.write(self._notify_fd, b"\0")
+
+    # ------------------------------------------------------------------ commands
+
+    def _serve(self) -> None:
+        while True:
+            try:
+                message = self._commands.recv()
+            except (EOFError, OSError):
+                self._orphaned_at = time.monotonic()
+                self.controller.link_lost("link lost: the station's process is gone")
+                return
+            try:
+                answer = self._handle(message)
+            except BaseException as error:  # a command never takes the process down
+                answer = self._reply(getattr(message, "id", -1), None, _portable(error))
+            if answer is not None:
+                self._send(answer)
+
+    def _handle(self, message: Any) -> Reply | None:
+        from emma.errors import EmmaError
+
+        if isinstance(message, Call):
+            if message.method not in COMMANDS:
+                raise EmmaError(f"the controller has no command {message.method!r}")
+            try:
+                value = getattr(self.controller, message.method)(*message.args, **message.kwargs)
+            except EmmaError as error:
+                return self._reply(message.id, None, error) if message.reply else None
+            return self._reply(message.id, value) if message.reply else None
+        if isinstance(message, SetTable):
+            return self._reply(message.id, self._set_table(message))
+        if isinstance(message, Inspect):
+            from emma._kernels import specializations
+
+            after = specializations() - self._ready_specializations
+            return self._reply(message.id, Report(os.getpid(), after))
+        if isinstance(message, Shutdown):
+            self._stop_for_shutdown()
+            self._shutdown_id = message.id
+            return None
+        raise EmmaError(f"the controller does not understand {type(message).__name__}")
+
+    def _set_table(self, message: SetTable) -> int:
+        from emma.ik import TableIK
+        from emma.table import load_table
+
+        model = self._config.model
+        return self.controller.set_ik(TableIK(model, load_table(message.path, model)))
+
+    def _stop_for_shutdown(self) -> None:
+        from emma.errors import EmmaError
+
+        try:
+            self.controller.set_mode("stopped", client_id=self.controller.operator)
+        except EmmaError:
+            self.controller.estop("station shutting down")
+
+    def _reply(self, id: int, value: Any, error: BaseException | None = None) -> Reply:
+        state = self.controller.state
+        return Reply(id, value, error, state.tick, self.controller.operator)
+
+    def _send(self, message: Any) -> None:
+        with self._send_lock, contextlib.suppress(OSError, ValueError):
+            self._commands.send(message)
+
+
+def _portable(error: BaseException) -> BaseException:
+    """`error` if it survives pickling, else an `EmmaError` that says what it was."""
+    from emma.errors import EmmaError
+
+    try:
+        pickle.loads(pickle.dumps(error))
+    except Exception:
+        return EmmaError(f"internal error in the controller: {type(error).__name__}: {error}")
+    if isinstance(error, EmmaError):
+        return error
+    return EmmaError(f"internal error in the controller: {type(error).__name__}: {error}")
+
+
+__all__ = ["run_controller"]

@@ -1,0 +1,112 @@
+"""Compile every kernel before the station says it is ready.
+
+numba compiles a kernel for each set of argument types at its first call (cached on disk
+after the first start: loading takes a second or two, compiling from nothing up to a
+minute). Left to the first command, that wait lands on the command path: the first robotic
+target would wait, and with it everything queued behind it. `warm_up` makes the calls a
+station makes, on a throwaway controller (a `FakeClock`, so no time passes) and the active
+table's IK, so that afterwards `emma._kernels.specializations()` does not grow:
+
+    report = warm_up(model, ik)     # WarmUp(seconds=1.8, specializations=57)
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+from emma._kernels import specializations
+from emma.clearance import link_tank_clearances, pair_clearances
+from emma.clock import FakeClock
+from emma.errors import EmmaError
+from emma.kinematics import tcp_and_jacobian
+
+if TYPE_CHECKING:
+    from emma.ik import TableIK
+    from emma.model import Model
+
+
+class WarmUp(NamedTuple):
+    """What `warm_up` took: seconds, and the kernel specializations now in the process."""
+
+    seconds: float
+    specializations: int
+
+
+def warm_up(model: Model, ik: TableIK | None, *, large_batches: bool = False) -> WarmUp:
+    """Call every kernel with the argument types the station uses.
+
+    model: the robot. ik: the active table's IK (None: only the kinematics and the
+    controller's teleop path). large_batches: also the batch sizes that spread over numba's
+    threads (the web tier's bulk IK queries; the controller never makes them).
+    """
+    from emma.controller import Controller
+
+    started = time.perf_counter()
+    q = np.asarray(Controller(model, None, clock=FakeClock()).state.q_commanded)
+    for batch in (q, np.stack([q, q])):
+        points = model.chain_points(batch)
+        link_tank_clearances(model, points)
+        pair_clearances(model, points)
+        model.link_frames(batch)
+        model.tcp(batch)
+    tcp_and_jacobian(model.arm, q)
+    _drive(Controller(model, ik, clock=FakeClock()), ik)
+    if ik is not None:
+        _query(ik, large_batches=large_batches)
+    return WarmUp(time.perf_counter() - started, specializations())
+
+
+def _drive(controller: object, ik: TableIK | None) -> None:
+    """Teleop slews and jogs, then robotic paths (a short one and a re-plan), e-stop."""
+    from emma.controller import Controller
+
+    assert isinstance(controller, Controller)
+    c = controller
+    c.run_ticks(2)
+    c.set_mode("teleop")
+    targets = c.state.q11_commanded.copy()
+    targets[0] += math.radians(2.0)
+    targets[1] += math.radians(1.0)
+    c.set_joint_targets(targets)
+    c.run_ticks(10)
+    c.jog(np.full(targets.shape, 0.01))
+    c.run_ticks(5)
+    c.set_mode("stopped")
+    c.run_ticks(60)
+    if ik is None:
+        return
+    c.set_mode("robotic")
+    tcp = np.asarray(c.state.tcp_commanded_ft)
+    for step_ft in (0.5, -1.0):
+        target = tcp + np.array([step_ft, 0.3 * step_ft, 0.2 * step_ft])
+        try:
+            c.set_target(target)
+        except EmmaError:
+            # A table that cannot serve next to the home pose still gets its IK compiled.
+            ik.solve(target[None])
+        c.run_ticks(25)
+    c.set_speed_scale(0.5)
+    c.estop("warm-up")
+    c.run_ticks(100)
+
+
+def _query(ik: TableIK, *, large_batches: bool) -> None:
+    """The IK queries of the API and the UI: one point and a batch, refined and raw."""
+    centre = np.array([(axis[0] + axis[-1]) / 2.0 for axis in ik.table.grid.axes])
+    inside = np.array([centre[0], 0.0, centre[1]]) if ik.is_plane else centre
+    outside = inside + 200.0
+    sizes = (1, 7) + ((4 * 4096 + 1,) if large_batches else ())
+    for n in sizes:
+        points = np.repeat(inside[None], n, axis=0)
+        points[::2] = outside
+        for refine in (True, False):
+            ik.solve(points, refine=refine)
+        ik.interpolate(points)
+        ik.nearest(points)
+
+
+__all__ = ["WarmUp", "warm_up"]
