@@ -1,16 +1,22 @@
-"""`emma serve`: the whole station in one process.
+"""`emma serve`: the whole station, one command.
 
-The controller thread, the FastAPI server (uvicorn), the viser 3-D UI, the job runner and
-the active table. Ctrl-C (or SIGTERM) stops it cleanly: the arm is brought to a stop, running
-jobs are cancelled and recorded as such, threads are joined, exit code 0.
+The controller process (spawned and supervised by the station), the FastAPI server
+(uvicorn), the viser 3-D UI, the job runner and the active table. The API answers at once
+(`/api/v1/health` says "starting" while the kernels compile, motion commands answer 503);
+the UI starts once both processes' kernels are ready. Ctrl-C (or SIGTERM) stops it
+cleanly: the arm is brought to a stop, running jobs are cancelled and recorded as such,
+the controller process exits, exit code 0.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import logging
 import signal
 import sys
+import threading
+import time
 from pathlib import Path
 from types import FrameType
 from typing import Any
@@ -92,16 +98,16 @@ def run(args: argparse.Namespace) -> int:
         _say(f"cannot start (table {settings.table!r}, data {settings.data}): {error}")
         return 2
 
-    ui = None
+    logging.basicConfig(level=logging.INFO, format="emma serve: %(message)s")
+    for noisy in ("httpx", "websockets", "viser"):
+        logging.getLogger(noisy).setLevel(logging.WARNING)
+    bring_up = _BringUp(station, settings)
     # uvicorn restores this handler after its own shutdown and re-raises the signal into it.
     previous_sigterm = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         station.start()
-        if settings.ui:
-            from app.ui import start_ui
-
-            ui = start_ui(station, host=settings.host, port=settings.ui_port)
-            station.ui_url = f"http://{_display_host(settings.host)}:{ui.port}"
+        _say("compiling kernels (first start only)…")
+        bring_up.start()
         config = uvicorn.Config(
             create_app(station),
             host=settings.host,
@@ -111,22 +117,70 @@ def run(args: argparse.Namespace) -> int:
         )
         server = _StationServer(config, station)
         _say(
-            f"API http://{_display_host(settings.host)}:{settings.port}/ (docs at /docs), "
-            f"UI {station.ui_url or 'off'}, table {station.active_table.name!r}, "
-            f"data {settings.data}"
+            f"API http://{_display_host(settings.host)}:{settings.port}/ (docs at /docs; "
+            f"/api/v1/health says 'starting' until the kernels are ready), table "
+            f"{station.active_table.name!r}, data {settings.data}"
         )
         with contextlib.suppress(KeyboardInterrupt, _TerminatedError):
             server.run()
     finally:
         _say("stopping: bringing the arm to a stop and cancelling running jobs")
         try:
-            if ui is not None:
-                ui.stop()
+            bring_up.stop()
         finally:
             station.close()
             signal.signal(signal.SIGTERM, previous_sigterm)
         _say("stopped cleanly")
     return 0
+
+
+class _BringUp:
+    """Waits for the kernels in the background (the API answers meanwhile), then starts
+    the UI and says where everything is."""
+
+    def __init__(self, station: Station, settings: Any) -> None:
+        self._station = station
+        self._settings = settings
+        self._lock = threading.Lock()
+        self._ui: Any = None
+        self._thread = threading.Thread(target=self._run, name="emma-bring-up", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def _run(self) -> None:
+        station = self._station
+        started = time.monotonic()
+        while not station.wait_ready(0.5):
+            if station.closing.is_set():
+                return
+            health = station.controller_health()
+            if health.error is not None:
+                _say(f"the controller could not start: {health.error}")
+                return
+        health = station.controller_health()
+        _say(
+            f"kernels ready in {time.monotonic() - started:.1f} s (controller process "
+            f"{health.pid}: {health.warm_up_s or 0:.1f} s; web tier: {station.warm_up_s or 0:.1f} s)"
+        )
+        if not self._settings.ui:
+            _say("ready (UI off)")
+            return
+        from app.ui import start_ui
+
+        with self._lock:
+            if station.closing.is_set():
+                return
+            self._ui = start_ui(station, host=self._settings.host, port=self._settings.ui_port)
+            station.ui_url = f"http://{_display_host(self._settings.host)}:{self._ui.port}"
+        _say(f"ready: UI {station.ui_url}")
+
+    def stop(self) -> None:
+        """Stop the UI if it runs (before the station closes)."""
+        with self._lock:
+            ui, self._ui = self._ui, None
+        if ui is not None:
+            ui.stop()
 
 
 class _StationServer(uvicorn.Server):

@@ -103,6 +103,11 @@ class _Generation:
         with self.send_lock:
             self.conn.send(message)
 
+    def close(self) -> None:
+        """Close the command pipe (from whichever thread gets here first)."""
+        with self.send_lock, contextlib.suppress(OSError):
+            self.conn.close()
+
     def fail_pending(self, why: str) -> None:
         with self.pending_lock:
             pending, self.pending = self.pending, {}
@@ -189,7 +194,7 @@ class ProcessController:
             if generation.process.is_alive():
                 generation.process.kill()
                 generation.process.join(timeout=2.0)
-            generation.conn.close()
+            generation.close()
         for mailbox in list(self._mailboxes):
             mailbox.close()
         self._mailboxes.clear()
@@ -466,7 +471,7 @@ class ProcessController:
         why = self._loss_reason or f"the controller process exited (code {code})"
         self._loss_reason = None
         generation.fail_pending(f"the controller process was lost: {why}")
-        generation.conn.close()
+        generation.close()
         with self._lock:
             if self._generation is not generation or self._stopping.is_set():
                 return

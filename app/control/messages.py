@@ -139,11 +139,13 @@ class Failed:
 
 @dataclass(frozen=True)
 class Report:
-    """The process's figures: kernels compiled after `Ready` (0 when the warm-up covered
-    every command), its pid."""
+    """The process's figures: its pid, kernels compiled after `Ready` (0 when the warm-up
+    covered every command), and which web frameworks it has imported (none: the loop
+    shares nothing with the web tier)."""
 
     pid: int
     specializations_after_ready: int
+    web_modules: tuple[str, ...]
 
 
 # ---------------------------------------------------------------------- the e-stop path

@@ -112,6 +112,7 @@ class _Host:
         self._shutdown_id: int | None = None
         self._heartbeats = board.heartbeats
         self._send_lock = threading.Lock()
+        self._reasons: tuple[str, ...] = ()
 
         model = config.model
         ik = TableIK(model, load_table(config.table_path, model))
@@ -147,6 +148,10 @@ class _Host:
     def run(self) -> None:
         threading.Thread(target=self._serve, name="emma-commands", daemon=True).start()
         self.controller.run(self._halt, before_tick=self._inputs, after_tick=self._outputs)
+        state = self.controller.state
+        why = "shutdown" if self._shutdown_id is not None else "the station is gone"
+        rest = "at rest" if state.at_rest else "NOT at rest"
+        log.info("exiting (%s): tick %d, mode %s, arm %s", why, state.tick, state.mode, rest)
         if self._shutdown_id is not None:
             self._send(self._reply(self._shutdown_id, None))
 
@@ -174,6 +179,11 @@ class _Host:
         """After each tick: the state to the board, a byte to wake the station, e-stop acks,
         and the way out once a shutdown or an orphaned arm has come to rest."""
         self._publish(state)
+        if state.stop_reasons != self._reasons:
+            for reason in state.stop_reasons:
+                if reason not in self._reasons:
+                    log.warning("tick %d: %s", state.tick, reason)
+            self._reasons = state.stop_reasons
         for sender in self._acks:
             with contextlib.suppress(OSError):
                 self._estop.sendto(EstopAck(state.tick, state.time_s).encode(), sender)
@@ -230,7 +240,8 @@ class _Host:
             from emma._kernels import specializations
 
             after = specializations() - self._ready_specializations
-            return self._reply(message.id, Report(os.getpid(), after))
+            web = tuple(m for m in ("fastapi", "starlette", "uvicorn", "viser") if m in sys.modules)
+            return self._reply(message.id, Report(os.getpid(), after, web))
         if isinstance(message, Shutdown):
             self._stop_for_shutdown()
             self._shutdown_id = message.id

@@ -58,7 +58,10 @@ def start_serve(data: Path, tables: Path, *extra: str) -> Serve:
         if process.poll() is not None:
             pytest.fail(f"emma serve exited early:\n{log.read_text()}")
         try:
-            return serve.http.get("/api/v1/health", timeout=1.0).status_code == 200
+            health = serve.http.get("/api/v1/health", timeout=1.0)
+            body = health.json() if health.status_code == 200 else {}
+            # Ready (kernels compiled, the loop ticks), and the UI up unless it is off.
+            return body.get("status") == "ready" and ("--no-ui" in extra or body["ui_url"])
         except httpx.HTTPError:
             return False
 
