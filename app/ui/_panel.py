@@ -334,7 +334,9 @@ def _assign(handle: Any, value: Any) -> None:
 
 
 def _status_html(view: StationView, *, is_holder: bool) -> str:
-    if view.estopped:
+    if view.controller_lost:
+        color, text = "#c62828", f"CONTROLLER LOST: {view.controller_lost}"
+    elif view.estopped:
         color, text = "#c62828", f"E-STOP LATCHED: press {RESET_LABEL}, then choose a mode"
     elif view.fault:
         color, text = "#c62828", f"FAULT: {view.fault}; press {RESET_LABEL} once at rest"

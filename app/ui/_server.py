@@ -28,6 +28,7 @@ from emma.model import FIRST_JOINT_OF_INDEPENDENT, INDEPENDENT_JOINT_NAMES
 
 if TYPE_CHECKING:
     from app.station import ActiveTable, Station
+    from app.control.port import ControllerHealth
     from emma.controller import ControllerState
 
 TARGET_NAME = "/target"
@@ -428,6 +429,7 @@ class StationUi:
             jobs=self._jobs,
             workspace_note=self._snap_note(state.target_ft),
             asking=self.requests.asking(),
+            controller_lost=controller_lost(self._station.controller_health()),
         )
 
     # ------------------------------------------------------------------ operator rule
@@ -606,6 +608,7 @@ def view_from_state(
     jobs: tuple[_view.JobView, ...] = (),
     workspace_note: str | None = None,
     asking: tuple[str, ...] = (),
+    controller_lost: str | None = None,
 ) -> StationView:
     """The controller state in the UI's words and units."""
     mode: Mode = state.mode
@@ -637,7 +640,15 @@ def view_from_state(
         table_names=table_names,
         jobs=jobs,
         asking=asking,
+        controller_lost=controller_lost,
     )
+
+
+def controller_lost(health: ControllerHealth) -> str | None:
+    """The banner's words for a controller that is not running, or None when it is."""
+    if health.status not in ("lost", "restarting"):
+        return None
+    return f"{health.last_loss}; it restarts stopped, with the e-stop latched"
 
 
 START_TIMEOUT_S = 600.0

@@ -63,11 +63,14 @@ class StationView:
     jobs: tuple[JobView, ...] = field(default_factory=tuple)
     asking: tuple[str, ...] = ()
     """Operator ids of the browsers that ask the holder for control, oldest first."""
+    controller_lost: str | None = None
+    """Why the controller process is not running (lost, restarting), or None."""
 
     @property
     def arm_status(self) -> Literal["ok", "limited", "stopped"]:
-        """How the arm is painted: stopped (e-stop, watchdog, fault), limited, or ok."""
-        if self.estopped or self.stopped_by or self.fault:
+        """How the arm is painted: stopped (e-stop, watchdog, fault, controller lost),
+        limited, or ok."""
+        if self.estopped or self.stopped_by or self.fault or self.controller_lost:
             return "stopped"
         if any(is_warning_limit(text) for text in self.limits):
             return "limited"

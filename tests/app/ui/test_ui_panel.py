@@ -166,3 +166,18 @@ def test_reset_clears_an_estop_or_a_fault_for_the_holder_only(server):
         assert watcher.reset.disabled, latched
     _click(holder.reset, client)
     assert commands.calls == [("reset", (1,))]
+
+
+def test_a_lost_controller_turns_the_banner_and_the_arm_red():
+    from app.control.port import ControllerHealth
+    from app.ui._panel import _status_html
+    from app.ui._server import controller_lost
+
+    running = ControllerHealth("running", "process", 7, 0, None, 0.5)
+    assert controller_lost(running) is None
+    lost = ControllerHealth("restarting", "process", 8, 1, "the controller process exited", 0.5)
+    why = controller_lost(lost)
+    view = _view(controller_lost=why, estopped=True)
+    html = _status_html(view, is_holder=True)
+    assert "CONTROLLER LOST: the controller process exited; it restarts stopped" in html
+    assert "#c62828" in html and view.arm_status == "stopped"
