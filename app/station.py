@@ -152,8 +152,8 @@ class Station:
 
     @property
     def status(self) -> StationStatus:
-        """"starting" (kernels compiling), "ready", "degraded" (the controller is lost or
-        restarting), "stopping"."""
+        """The station's status: "starting" (kernels compiling), "ready", "degraded" (the
+        controller is lost or restarting), "stopping"."""
         if self.closing.is_set():
             return "stopping"
         health = self.controller.health()

@@ -875,9 +875,9 @@ class Controller:
             self._operator_lost(f"operator lost: {self._operator} silent for {silent:.2f} s")
         note, self._link_note = self._link_note, None
         timeout = self.settings.link_timeout_s
-        if note is None and timeout is not None and now - self._link_seen > timeout:
-            if self._mode != "stopped":
-                note = f"link lost: the station was silent for {now - self._link_seen:.2f} s"
+        silent = now - self._link_seen
+        if note is None and timeout is not None and silent > timeout and self._mode != "stopped":
+            note = f"link lost: the station was silent for {silent:.2f} s"
         if note is not None:
             self._operator = None  # the holder's browser spoke through the station
             self._controlled_stop(note)

@@ -32,9 +32,7 @@ def register(subparsers: Any) -> None:
         default=None,
         help="the station's data folder (default: EMMA_DATA or ./data, as emma serve)",
     )
-    parser.add_argument(
-        "--reason", default="from a shell", help="why (shown in the stop reasons)"
-    )
+    parser.add_argument("--reason", default="from a shell", help="why (shown in the stop reasons)")
     parser.add_argument(
         "--timeout", type=float, default=1.0, help="seconds to wait for the answer (default 1)"
     )

@@ -161,7 +161,8 @@ class _BringUp:
         health = station.controller_health()
         _say(
             f"kernels ready in {time.monotonic() - started:.1f} s (controller process "
-            f"{health.pid}: {health.warm_up_s or 0:.1f} s; web tier: {station.warm_up_s or 0:.1f} s)"
+            f"{health.pid}: {health.warm_up_s or 0:.1f} s; "
+            f"web tier: {station.warm_up_s or 0:.1f} s)"
         )
         if not self._settings.ui:
             _say("ready (UI off)")

@@ -30,7 +30,6 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -330,7 +329,9 @@ class ProcessController:
         try:
             self._estop_socket.sendto(EstopRequest(reason, client_id).encode(), self._address)
         except OSError as error:
-            log.warning("e-stop datagram not delivered (%s); the controller is %s", error, self._status)
+            log.warning(
+                "e-stop datagram not delivered (%s); the controller is %s", error, self._status
+            )
         return self._latest_tick()
 
     # ------------------------------------------------------------------ the pipe
@@ -393,7 +394,9 @@ class ProcessController:
 
     # ------------------------------------------------------------------ the process
 
-    def _config(self, *, initial_q: Any = None, estop_reason: str | None = None) -> ControllerConfig:
+    def _config(
+        self, *, initial_q: Any = None, estop_reason: str | None = None
+    ) -> ControllerConfig:
         return ControllerConfig(
             model=self.model,
             table_path=self._table.path,
@@ -433,7 +436,9 @@ class ProcessController:
                         self._warm_up_s = message.warm_up_s
                         self._error = None
                 self._ready.set()
-                log.info("controller process %d ready (kernels %.2f s)", message.pid, message.warm_up_s)
+                log.info(
+                    "controller process %d ready (kernels %.2f s)", message.pid, message.warm_up_s
+                )
             elif isinstance(message, Failed):
                 with self._lock:
                     self._error = message.error

@@ -173,7 +173,10 @@ class EstopRequest:
         """Anything that arrives is an e-stop: a datagram that is not ours still stops."""
         try:
             fields = json.loads(data.decode())
-            return cls(str(fields["reason"])[:200], None if fields["by"] is None else str(fields["by"])[:100])
+            return cls(
+                str(fields["reason"])[:200],
+                None if fields["by"] is None else str(fields["by"])[:100],
+            )
         except (ValueError, KeyError, TypeError, AttributeError):
             return cls("unreadable e-stop datagram")
 

@@ -58,7 +58,9 @@ ORPHAN_REST_TIMEOUT_S = 60.0
 """With the station gone, the process exits once the arm rests, or after this long."""
 
 
-def run_controller(config: ControllerConfig, commands: Connection, notify: Connection, memory: Any) -> None:
+def run_controller(
+    config: ControllerConfig, commands: Connection, notify: Connection, memory: Any
+) -> None:
     """The controller process's main function."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     logging.basicConfig(level=logging.INFO, format="emma controller: %(message)s")

@@ -27,8 +27,8 @@ from app.ui._view import Mode, StationView
 from emma.model import FIRST_JOINT_OF_INDEPENDENT, INDEPENDENT_JOINT_NAMES
 
 if TYPE_CHECKING:
-    from app.station import ActiveTable, Station
     from app.control.port import ControllerHealth
+    from app.station import ActiveTable, Station
     from emma.controller import ControllerState
 
 TARGET_NAME = "/target"

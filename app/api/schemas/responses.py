@@ -13,8 +13,8 @@ class Response(BaseModel):
 
 
 class ControllerHealthOut(Response):
-    status: Literal["not started", "starting", "running", "lost", "restarting", "stopped"] = (
-        Field(description="starting: compiling kernels; lost: the process died or hung.")
+    status: Literal["not started", "starting", "running", "lost", "restarting", "stopped"] = Field(
+        description="starting: compiling kernels; lost: the process died or hung."
     )
     backend: Literal["process", "thread"]
     pid: int | None
