@@ -44,7 +44,7 @@ import time
 from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Literal, NamedTuple
 
 import numpy as np
 
@@ -239,6 +239,19 @@ class ControllerState:
         return not self.dq_commanded.any() and float(np.max(np.abs(self.dq_measured))) < 1e-4
 
 
+TIMING_TICKS = 3000
+"""How many recent ticks `Controller.timing` remembers (one minute at 50 Hz)."""
+
+
+class TickTiming(NamedTuple):
+    """Recent ticks: their numbers `(n,)`, periods since the tick before `(n,)` s and
+    computing times `(n,)` s, oldest first."""
+
+    ticks: np.ndarray
+    periods_s: np.ndarray
+    durations_s: np.ndarray
+
+
 def home_q(model: Model) -> np.ndarray:
     """The home configuration `(20,)` rad (`HOME_Q11_DEG`), clamped into the model's limits."""
     q11 = np.clip(np.radians(HOME_Q11_DEG), model.independent_lower, model.independent_upper)
@@ -334,6 +347,7 @@ class Controller:
         self._worst_tick_s = 0.0
         self._worst_period_s = 0.0
         self._last_late_log = -math.inf
+        self._timing: deque[tuple[int, float, float]] = deque(maxlen=TIMING_TICKS)
 
         self._mailboxes: list[Mailbox[ControllerState]] = []
         self._thread: threading.Thread | None = None
@@ -521,6 +535,12 @@ class Controller:
             mailbox.close()
 
         return unsubscribe
+
+    def timing(self, since_tick: int = 0) -> TickTiming:
+        """The last `TIMING_TICKS` ticks after `since_tick`: periods and computing times."""
+        rows = [row for row in list(self._timing) if row[0] > since_tick]
+        values = np.array(rows, dtype=float).reshape(-1, 3)
+        return TickTiming(values[:, 0].astype(np.int64), values[:, 1], values[:, 2])
 
     @property
     def operator(self) -> str | None:
@@ -829,7 +849,9 @@ class Controller:
                 )
                 if self._mode != "stopped":
                     self._enter_mode("stopped")
-            self._worst_tick_s = max(self._worst_tick_s, time.perf_counter() - started)
+            duration = time.perf_counter() - started
+            self._worst_tick_s = max(self._worst_tick_s, duration)
+            self._timing.append((self._tick, period, duration))
             state = self._build_state(
                 now,
                 (*notes, *limited.limits),
@@ -995,5 +1017,6 @@ __all__ = [
     "ModeError",
     "OutOfWorkspaceError",
     "StalePlanError",
+    "TickTiming",
     "home_q",
 ]

@@ -15,9 +15,11 @@ from app.api.schemas.responses import (
     JobLinks,
     JointOut,
     PointOut,
+    SpreadOut,
     StateOut,
     TableDetailOut,
     TableOut,
+    TimingOut,
     TrainingJobOut,
 )
 from app.jobs import JobRecord
@@ -172,6 +174,33 @@ def state_out(
         missed_ticks=state.missed_ticks,
         worst_tick_ms=state.worst_tick_s * 1e3,
         worst_period_ms=state.worst_period_s * 1e3,
+    )
+
+
+def _spread(values_s: np.ndarray) -> SpreadOut:
+    if values_s.size == 0:
+        return SpreadOut(p50=None, p99=None, max=None)
+    p50, p99 = np.percentile(values_s * 1e3, [50, 99])
+    return SpreadOut(p50=float(p50), p99=float(p99), max=float(values_s.max() * 1e3))
+
+
+def timing_out(station: Station, since_tick: int) -> TimingOut:
+    """Percentiles of the controller's recent tick periods and computing times (ms)."""
+    timing = station.controller.timing(since_tick)
+    dt = 1.0 / station.settings.rate_hz
+    late_s = station.settings.late_tick_ms / 1e3
+    periods = timing.periods_s
+    return TimingOut(
+        since_tick=since_tick,
+        ticks=int(timing.ticks.size),
+        first_tick=int(timing.ticks[0]) if timing.ticks.size else None,
+        last_tick=int(timing.ticks[-1]) if timing.ticks.size else None,
+        nominal_period_ms=dt * 1e3,
+        late_tick_ms=station.settings.late_tick_ms,
+        period_ms=_spread(periods),
+        duration_ms=_spread(timing.durations_s),
+        late_ticks=int((periods > late_s).sum()),
+        missed_ticks=int(np.maximum(np.round(periods / dt) - 1, 0).sum()),
     )
 
 

@@ -46,11 +46,12 @@ from app.control.messages import (
     Report,
     SetTable,
     Shutdown,
+    Timing,
     estop_address,
 )
 from app.control.port import ControllerHealth, ControllerStatus
 from app.errors import ControllerUnavailableError
-from emma.controller import ControllerSettings, ControllerState
+from emma.controller import ControllerSettings, ControllerState, TickTiming
 from emma.mailbox import Mailbox
 
 if TYPE_CHECKING:
@@ -224,6 +225,12 @@ class ProcessController:
         """The process's own figures (kernels compiled after it said ready)."""
         value = self._request(lambda id: Inspect(id))
         assert isinstance(value, Report)
+        return value
+
+    def timing(self, since_tick: int = 0) -> TickTiming:
+        """The controller's recent tick periods and computing times after `since_tick`."""
+        value = self._request(lambda id: Timing(id, since_tick))
+        assert isinstance(value, TickTiming)
         return value
 
     # ------------------------------------------------------------------ the state

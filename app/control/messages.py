@@ -102,6 +102,15 @@ class Inspect:
 
 
 @dataclass(frozen=True)
+class Timing:
+    """Ask for the recent ticks' periods and computing times after `since_tick`
+    (`emma.controller.TickTiming`)."""
+
+    id: int
+    since_tick: int = 0
+
+
+@dataclass(frozen=True)
 class Shutdown:
     """Bring the arm to rest (the e-stop if a browser holds control), then exit."""
 
@@ -213,5 +222,6 @@ __all__ = [
     "Report",
     "SetTable",
     "Shutdown",
+    "Timing",
     "estop_address",
 ]

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Literal, Protocol
 
 if TYPE_CHECKING:
     from app.tables import ActiveTable
-    from emma.controller import ControllerSettings, ControllerState
+    from emma.controller import ControllerSettings, ControllerState, TickTiming
 
 ControllerStatus = Literal["not started", "starting", "running", "lost", "restarting", "stopped"]
 
@@ -56,6 +56,8 @@ class ControllerPort(Protocol):
     def running(self) -> bool: ...
 
     def health(self) -> ControllerHealth: ...
+
+    def timing(self, since_tick: int = 0) -> TickTiming: ...
 
     def start(self) -> None: ...
 

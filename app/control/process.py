@@ -47,6 +47,7 @@ from app.control.messages import (
     Report,
     SetTable,
     Shutdown,
+    Timing,
 )
 
 log = logging.getLogger("emma.controller-process")
@@ -244,6 +245,8 @@ class _Host:
             after = specializations() - self._ready_specializations
             web = tuple(m for m in ("fastapi", "starlette", "uvicorn", "viser") if m in sys.modules)
             return self._reply(message.id, Report(os.getpid(), after, web))
+        if isinstance(message, Timing):
+            return self._reply(message.id, self.controller.timing(message.since_tick))
         if isinstance(message, Shutdown):
             self._stop_for_shutdown()
             self._shutdown_id = message.id

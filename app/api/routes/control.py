@@ -8,14 +8,15 @@ the arm at any time. A command answers the first state published after it (the n
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Annotated
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Query
 
-from app.api.convert import state_out
+from app.api.convert import state_out, timing_out
 from app.api.deps import RestControl, StationDep, WriteAccess
 from app.api.problems import problem_responses
 from app.api.schemas.requests import JointsIn, ModeIn, SpeedIn, TargetIn
-from app.api.schemas.responses import StateOut
+from app.api.schemas.responses import StateOut, TimingOut
 
 router = APIRouter(tags=["controller"])
 motion = APIRouter(
@@ -32,6 +33,17 @@ def _command(station: StationDep, command: Callable[[], int]) -> StateOut:
 @router.get("/state", summary="The controller's latest state")
 def get_state(station: StationDep) -> StateOut:
     return state_out(station)
+
+
+@router.get(
+    "/controller/timing",
+    summary="Tick health: periods and computing times of the recent ticks (last minute)",
+)
+def get_timing(
+    station: StationDep,
+    since_tick: Annotated[int, Query(ge=0, description="Only ticks after this one.")] = 0,
+) -> TimingOut:
+    return timing_out(station, since_tick)
 
 
 @motion.put("/mode", summary="Switch mode: robotic, teleop or stopped")

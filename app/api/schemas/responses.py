@@ -119,6 +119,25 @@ class StateOut(Response):
     worst_period_ms: float = Field(description="Longest time between two ticks since start.")
 
 
+class SpreadOut(Response):
+    p50: float | None
+    p99: float | None
+    max: float | None
+
+
+class TimingOut(Response):
+    since_tick: int
+    ticks: int = Field(description="Ticks in the window (the last minute at most).")
+    first_tick: int | None
+    last_tick: int | None
+    nominal_period_ms: float
+    late_tick_ms: float
+    period_ms: SpreadOut = Field(description="Time between consecutive ticks.")
+    duration_ms: SpreadOut = Field(description="Computing time of a tick.")
+    late_ticks: int = Field(description="Ticks in the window later than late_tick_ms.")
+    missed_ticks: int = Field(description="Tick slots skipped in the window.")
+
+
 class IKOut(Response):
     angles_deg: list[list[float]] = Field(description="(N, 20) joint angles (deg).")
     raw_angles_deg: list[list[float]] | None = Field(

@@ -185,3 +185,22 @@ def test_motion_commands_get_409_while_a_browser_holds_control(
     assert after_tick(client, station)["estop"] is True
     station.controller.release_operator("browser-1")
     assert client.put("/api/v1/speed", json={"speed_scale": 0.5}).status_code == 200
+
+
+def test_timing_gives_tick_periods_and_late_ticks(
+    client: TestClient, station: Station, clock: Any
+) -> None:
+    station.controller.run_ticks(100)
+    since = station.controller.state.tick
+    station.controller.run_ticks(10)
+    clock.advance(0.08)  # the next tick comes 80 ms after the one before: late, 3 slots missed
+    station.controller.run_ticks(1)
+    body = client.get("/api/v1/controller/timing", params={"since_tick": since}).json()
+    assert body["ticks"] == 11 and body["first_tick"] == since + 1
+    assert body["nominal_period_ms"] == pytest.approx(20.0)
+    assert body["period_ms"]["p50"] == pytest.approx(20.0)
+    assert body["period_ms"]["max"] == pytest.approx(80.0)
+    assert body["late_ticks"] == 1 and body["missed_ticks"] == 3
+    state = client.get("/api/v1/state").json()
+    assert state["late_ticks"] == 1 and state["worst_period_ms"] == pytest.approx(80.0)
+    assert_problem(client.get("/api/v1/controller/timing", params={"since_tick": -1}), 422)
