@@ -19,6 +19,7 @@ active, when it may change, who may command motion).
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import math
 import sys
@@ -277,6 +278,22 @@ class Station:
         passing `until` if given; the latest at `timeout_s`. While the controller loop does
         not run (tests stepping a fake clock), the latest state at once."""
         return self.controller.wait_state(tick, timeout_s=timeout_s, until=until)
+
+    async def state_after_async(
+        self,
+        tick: int,
+        *,
+        timeout_s: float = 0.5,
+        until: Callable[[ControllerState], bool] | None = None,
+    ) -> ControllerState:
+        """`state_after` for the event loop: polls every 2 ms, never blocks the loop."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            state = self.controller.wait_state(tick, timeout_s=0.0, until=until)
+            done = state.tick > tick and (until is None or until(state))
+            if done or not self.controller.running or time.monotonic() >= deadline:
+                return state
+            await asyncio.sleep(0.002)
 
     def wait_until_at_rest(self, *, after_tick: int, timeout_s: float) -> bool:
         """Wait until a state published after tick `after_tick` shows the arm at rest (a

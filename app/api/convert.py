@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from datetime import UTC, datetime
 from importlib import metadata
 from typing import Any
@@ -27,6 +28,7 @@ from app.station import Station
 from app.tables import TableEntry
 from emma.controller import ControllerState
 from emma.errors import EmmaError
+from emma.ik import IKResult
 from emma.model import INDEPENDENT_JOINT_NAMES
 
 API_PREFIX = "/api/v1"
@@ -127,15 +129,13 @@ def state_out(
     station: Station,
     *,
     after_tick: int | None = None,
-    until: Callable[[ControllerState], bool] | None = None,
+    state: ControllerState | None = None,
 ) -> StateOut:
-    """The controller's latest state in degrees and feet; with `after_tick`, the first
-    state published after that tick (and passing `until`), so a command's answer shows
-    its effect."""
-    if after_tick is None:
-        state = station.controller.state
-    else:
-        state = station.state_after(after_tick, until=until)
+    """A controller state in degrees and feet: `state`, or with `after_tick` the first
+    state published after that tick (a command's answer shows its effect), else the
+    latest."""
+    if state is None:
+        state = station.controller.state if after_tick is None else station.state_after(after_tick)
     tcp = point_out(state.tcp_ft)
     assert tcp is not None
     return StateOut(
@@ -177,6 +177,41 @@ def state_out(
     )
 
 
+JSON_SLICE_ROWS = 500
+"""Rows of an array written to JSON per call (about a millisecond each)."""
+
+
+def _json_rows(values: np.ndarray) -> str:
+    """A 1-D or 2-D float array as JSON, non-finite values as null, in slices (each slice
+    one short call: a long one would hold the interpreter, and the e-stop, behind it)."""
+    parts = []
+    for start in range(0, len(values), JSON_SLICE_ROWS):
+        chunk = values[start : start + JSON_SLICE_ROWS]
+        text = json.dumps(chunk.tolist())[1:-1]
+        if not np.isfinite(chunk).all():
+            # Numbers only here: these tokens can only be the non-finite values.
+            text = text.replace("-Infinity", "null").replace("Infinity", "null")
+            text = text.replace("NaN", "null")
+        parts.append(text)
+    return "[" + ",".join(part for part in parts if part) + "]"
+
+
+def ik_json(result: IKResult, *, include_raw: bool) -> bytes:
+    """The `IKOut` answer to an IK query, written straight from the solver's arrays."""
+    fields = {
+        "angles_deg": _json_rows(np.degrees(np.asarray(result.q, dtype=float))),
+        "raw_angles_deg": (
+            _json_rows(np.degrees(np.asarray(result.raw_q, dtype=float))) if include_raw else "null"
+        ),
+        "error_ft": _json_rows(np.asarray(result.error_ft, dtype=float)),
+        "ok": json.dumps(np.asarray(result.ok, dtype=bool).tolist()),
+        "reason": json.dumps([str(r) for r in result.reason]),
+        "nearest_ft": _json_rows(np.asarray(result.nearest_ft, dtype=float)),
+        "partial": json.dumps(np.asarray(result.partial, dtype=bool).tolist()),
+    }
+    return ("{" + ",".join(f'"{key}":{value}' for key, value in fields.items()) + "}").encode()
+
+
 def _spread(values_s: np.ndarray) -> SpreadOut:
     if values_s.size == 0:
         return SpreadOut(p50=None, p99=None, max=None)
@@ -184,7 +219,7 @@ def _spread(values_s: np.ndarray) -> SpreadOut:
     return SpreadOut(p50=float(p50), p99=float(p99), max=float(values_s.max() * 1e3))
 
 
-def timing_out(station: Station, since_tick: int) -> TimingOut:
+def timing_out(station: Station, since_tick: int, *, samples: bool = False) -> TimingOut:
     """Percentiles of the controller's recent tick periods and computing times (ms)."""
     timing = station.controller.timing(since_tick)
     dt = 1.0 / station.settings.rate_hz
@@ -201,6 +236,8 @@ def timing_out(station: Station, since_tick: int) -> TimingOut:
         duration_ms=_spread(timing.durations_s),
         late_ticks=int((periods > late_s).sum()),
         missed_ticks=int(np.maximum(np.round(periods / dt) - 1, 0).sum()),
+        periods_ms=(periods * 1e3).tolist() if samples else None,
+        durations_ms=(timing.durations_s * 1e3).tolist() if samples else None,
     )
 
 

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import secrets
-from typing import Annotated
+from typing import Annotated, Any, TypeVar
 
 from fastapi import Depends, Header, Path, Request
+from fastapi.exceptions import RequestValidationError
+from pydantic import BaseModel, ValidationError
 
 from app.errors import ApiKeyInvalidError, ApiKeyMissingError
 from app.jobs import JobRecord
@@ -13,10 +15,37 @@ from app.station import Station
 from app.tables import check_table_name
 
 
-def get_station(request: Request) -> Station:
-    """The station this app drives (set by `create_app`)."""
+async def get_station(request: Request) -> Station:
+    """The station this app drives (set by `create_app`). Async, so that it runs on the
+    event loop and never waits for a worker thread (the e-stop depends on it)."""
     station: Station = request.app.state.station
     return station
+
+
+ModelT = TypeVar("ModelT", bound=BaseModel)
+
+
+def parse_body(model: type[ModelT], raw: bytes) -> ModelT:
+    """Validate a JSON body against `model` (in the caller's thread: routes with big bodies
+    call it from a worker thread, off the event loop). Invalid: `RequestValidationError`,
+    answered as a 422 problem like any other body."""
+    try:
+        return model.model_validate_json(raw)
+    except ValidationError as error:
+        errors = [
+            {**item, "loc": ("body", *item["loc"])} for item in error.errors(include_url=False)
+        ]
+        raise RequestValidationError(errors) from None
+
+
+def request_body_schema(model: type[BaseModel]) -> dict[str, Any]:
+    """The OpenAPI request body of a route that parses `model` itself (`parse_body`)."""
+    return {
+        "requestBody": {
+            "required": True,
+            "content": {"application/json": {"schema": model.model_json_schema()}},
+        }
+    }
 
 
 StationDep = Annotated[Station, Depends(get_station)]

@@ -154,6 +154,7 @@ class ProcessController:
         self._status: ControllerStatus = "not started"
         self._pid: int | None = None
         self._warm_up_s: float | None = None
+        self._priority: str | None = None
         self._error: str | None = None
         self._restarts = 0
         self._last_loss: str | None = None
@@ -210,6 +211,7 @@ class ProcessController:
                 last_loss=self._last_loss,
                 warm_up_s=self._warm_up_s,
                 error=self._error,
+                priority=self._priority,
             )
 
     @property
@@ -441,6 +443,7 @@ class ProcessController:
                     if self._generation is generation:
                         self._status = "running"
                         self._warm_up_s = message.warm_up_s
+                        self._priority = message.priority
                         self._error = None
                 self._ready.set()
                 log.info(

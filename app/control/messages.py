@@ -132,11 +132,13 @@ class Reply:
 
 @dataclass(frozen=True)
 class Ready:
-    """The process is ticking: its kernels took `warm_up_s` to compile or load."""
+    """The process ticks: its kernels took `warm_up_s` to compile or load; `priority` is
+    the tick thread's scheduling ("SCHED_FIFO 10", "nice -10", "normal ...")."""
 
     pid: int
     warm_up_s: float
     specializations: int
+    priority: str
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,8 @@ class ControllerHealth:
     a restart follows), "restarting", "stopped", "not started". backend: "process" or
     "thread". pid: the controller's process. restarts: since the station started.
     last_loss: what happened at the last loss, or None. warm_up_s: kernel compile or load
-    time of the running controller. error: why it could not start, or None.
+    time of the running controller. error: why it could not start, or None. priority:
+    how the tick thread is scheduled ("SCHED_FIFO 10", "nice -10", "normal ...").
     """
 
     status: ControllerStatus
@@ -38,6 +39,7 @@ class ControllerHealth:
     last_loss: str | None
     warm_up_s: float | None
     error: str | None = None
+    priority: str | None = None
 
 
 class ControllerPort(Protocol):

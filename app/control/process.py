@@ -66,7 +66,6 @@ def run_controller(
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     logging.basicConfig(level=logging.INFO, format="emma controller: %(message)s")
     sys.setswitchinterval(SWITCH_INTERVAL_S)
-    _raise_priority()
     estop_socket = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
     try:
         estop_socket.bind(config.estop_address)
@@ -78,10 +77,28 @@ def run_controller(
     host.run()
 
 
-def _raise_priority() -> None:
-    """Ask the scheduler to run this process first when it wakes (root only: else as is)."""
-    with contextlib.suppress(OSError, AttributeError):
+TICK_PRIORITY = 10
+"""The tick thread's real-time (SCHED_FIFO) priority, where the system allows it."""
+
+
+def _raise_priority() -> str:
+    """Ask the scheduler to run the calling thread (the tick) first when it wakes.
+
+    SCHED_FIFO where allowed (root, or CAP_SYS_NICE, or an rtprio limit: what control loops
+    run as); else a nice of -10 (root only); else as it is. The tick sleeps most of each
+    period, so a real-time priority costs the machine nothing and stops a busy web tier,
+    training workers or clients from delaying its wake-ups. Returns what was obtained.
+    """
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(TICK_PRIORITY))
+        return f"SCHED_FIFO {TICK_PRIORITY}"
+    except (OSError, AttributeError):
+        pass
+    try:
         os.setpriority(os.PRIO_PROCESS, 0, -10)
+        return "nice -10"
+    except (OSError, AttributeError):
+        return "normal (no permission for a higher priority)"
 
 
 class _Host:
@@ -132,8 +149,8 @@ class _Host:
             planner=self._delayed_planner() if config.plan_delay_s > 0 else None,
         )
         self._ready_specializations = specializations()
+        self._warm_up_s = warm.seconds
         self._publish(self.controller.state)
-        self._send(Ready(os.getpid(), warm.seconds, self._ready_specializations))
 
     def _delayed_planner(self) -> Any:
         from emma.follower import PathFollower
@@ -150,6 +167,9 @@ class _Host:
 
     def run(self) -> None:
         threading.Thread(target=self._serve, name="emma-commands", daemon=True).start()
+        # Only the tick thread (this one, after the others started) gets the priority.
+        priority = _raise_priority()
+        self._send(Ready(os.getpid(), self._warm_up_s, self._ready_specializations, priority))
         self.controller.run(self._halt, before_tick=self._inputs, after_tick=self._outputs)
         state = self.controller.state
         why = "shutdown" if self._shutdown_id is not None else "the station is gone"

@@ -31,7 +31,8 @@ def _command(station: StationDep, command: Callable[[], int]) -> StateOut:
 
 
 @router.get("/state", summary="The controller's latest state")
-def get_state(station: StationDep) -> StateOut:
+async def get_state(station: StationDep) -> StateOut:
+    # On the event loop: a read of the latest state needs no worker thread.
     return state_out(station)
 
 
@@ -42,8 +43,9 @@ def get_state(station: StationDep) -> StateOut:
 def get_timing(
     station: StationDep,
     since_tick: Annotated[int, Query(ge=0, description="Only ticks after this one.")] = 0,
+    samples: Annotated[bool, Query(description="Also every period and duration.")] = False,
 ) -> TimingOut:
-    return timing_out(station, since_tick)
+    return timing_out(station, since_tick, samples=samples)
 
 
 @motion.put("/mode", summary="Switch mode: robotic, teleop or stopped")
@@ -70,11 +72,12 @@ def put_speed(station: StationDep, body: SpeedIn) -> StateOut:
     "/estop",
     summary="Software e-stop: decelerate and hold (latched). No key needed, never refused",
 )
-def post_estop(station: StationDep) -> StateOut:
-    # The e-stop goes on its own path (no lock, no queue behind other commands); the
-    # answer is the first state that shows it latched.
+async def post_estop(station: StationDep) -> StateOut:
+    # On the event loop, never queued for a worker thread: the e-stop goes out on its own
+    # path (a datagram, no lock) at once; the answer is the first state showing it latched.
     tick = station.controller.estop(reason="REST API")
-    return state_out(station, after_tick=tick, until=lambda state: state.estopped)
+    state = await station.state_after_async(tick, until=lambda state: state.estopped)
+    return state_out(station, state=state)
 
 
 @motion.post("/reset", summary="Clear the e-stop and faults (does not restart motion)")

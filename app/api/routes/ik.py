@@ -1,14 +1,23 @@
-"""IK queries from the active table, without motion (batch)."""
+"""IK queries from the active table, without motion (batch).
+
+A batch of 10 000 points is a 260 kB body and a 4 MB answer. Both are parsed and written
+off the event loop, in a worker thread, and the answer is written in slices, so that no
+single call holds the interpreter for long: the e-stop and every other request go on
+being served while big batches are solved.
+"""
 
 from __future__ import annotations
 
 import numpy as np
-from fastapi import APIRouter, Response
+from fastapi import APIRouter, Request, Response
+from starlette.concurrency import run_in_threadpool
 
-from app.api.deps import StationDep
+from app.api.convert import ik_json
+from app.api.deps import StationDep, parse_body, request_body_schema
 from app.api.problems import problem_responses
 from app.api.schemas.requests import IKIn
 from app.api.schemas.responses import IKOut
+from app.station import Station
 
 router = APIRouter(tags=["ik"])
 
@@ -18,19 +27,14 @@ router = APIRouter(tags=["ik"])
     summary="Joint angles for a batch of TCP targets from the active table (no motion)",
     response_model=IKOut,
     responses=problem_responses(422),
+    openapi_extra=request_body_schema(IKIn),
 )
-def solve_ik(station: StationDep, body: IKIn) -> Response:
+async def solve_ik(station: StationDep, request: Request) -> Response:
+    raw = await request.body()
+    return await run_in_threadpool(_solve, station, raw)
+
+
+def _solve(station: Station, raw: bytes) -> Response:
+    body = parse_body(IKIn, raw)
     result = station.active_table.ik.solve(np.asarray(body.points_ft), refine=body.refine)
-    error_ft = np.asarray(result.error_ft, dtype=float)
-    out = IKOut.model_construct(
-        angles_deg=np.degrees(result.q).tolist(),
-        raw_angles_deg=np.degrees(result.raw_q).tolist() if body.include_raw else None,
-        error_ft=[float(e) if np.isfinite(e) else None for e in error_ft],
-        ok=np.asarray(result.ok, dtype=bool).tolist(),
-        reason=[str(r) for r in result.reason],
-        nearest_ft=np.asarray(result.nearest_ft, dtype=float).tolist(),
-        partial=np.asarray(result.partial, dtype=bool).tolist(),
-    )
-    # Built from the solver's own arrays: serialised directly, not validated again (a batch
-    # of 1,000 points is 20,000 angles).
-    return Response(out.model_dump_json(), media_type="application/json")
+    return Response(ik_json(result, include_raw=body.include_raw), media_type="application/json")

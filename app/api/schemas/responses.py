@@ -22,6 +22,7 @@ class ControllerHealthOut(Response):
     last_loss: str | None = Field(description="What happened at the last loss.")
     warm_up_s: float | None = Field(description="The controller's kernel compile or load time.")
     error: str | None = Field(description="Why the controller could not start, if it could not.")
+    priority: str | None = Field(description="How the tick thread is scheduled.")
 
 
 class HealthOut(Response):
@@ -136,6 +137,12 @@ class TimingOut(Response):
     duration_ms: SpreadOut = Field(description="Computing time of a tick.")
     late_ticks: int = Field(description="Ticks in the window later than late_tick_ms.")
     missed_ticks: int = Field(description="Tick slots skipped in the window.")
+    periods_ms: list[float] | None = Field(
+        default=None, description="Every period in the window, oldest first (with samples)."
+    )
+    durations_ms: list[float] | None = Field(
+        default=None, description="Every computing time in the window (with samples)."
+    )
 
 
 class IKOut(Response):

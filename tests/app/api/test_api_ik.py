@@ -81,3 +81,33 @@ def test_nan_points_are_refused(client: TestClient) -> None:
         headers={"content-type": "application/json"},
     )
     assert_problem(response, 422, "finite")
+
+
+def test_ik_answers_match_their_schema_slice_by_slice(client: TestClient, station: Station) -> None:
+    from app.api import convert
+    from app.api.schemas.responses import IKOut
+
+    rng = np.random.default_rng(1)
+    n = 2 * convert.JSON_SLICE_ROWS + 7  # more than one slice, and a partial one
+    points = np.stack([rng.uniform(5, 40, n), np.zeros(n), rng.uniform(-5, 35, n)], axis=-1)
+    response = client.post("/api/v1/ik", json={"points_ft": points.tolist(), "include_raw": True})
+    body = IKOut.model_validate_json(response.content)
+    result = station.active_table.ik.solve(points)
+    assert len(body.angles_deg) == n and len(body.raw_angles_deg or []) == n
+    np.testing.assert_allclose(np.array(body.nearest_ft), result.nearest_ft)
+    error = np.asarray(result.error_ft, dtype=float)
+    assert [e is None for e in body.error_ft] == (~np.isfinite(error)).tolist()
+
+
+def test_ik_request_body_is_in_the_openapi_description(client: TestClient) -> None:
+    operation = client.get("/openapi.json").json()["paths"]["/api/v1/ik"]["post"]
+    schema = operation["requestBody"]["content"]["application/json"]["schema"]
+    assert "points_ft" in schema["properties"] and schema["required"] == ["points_ft"]
+
+
+def test_ik_body_that_is_not_json_is_a_problem(client: TestClient) -> None:
+    for content in (b"{bad", b"\xff\xfe", b""):
+        response = client.post(
+            "/api/v1/ik", content=content, headers={"content-type": "application/json"}
+        )
+        assert_problem(response, 422)

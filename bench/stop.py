@@ -1,0 +1,403 @@
+"""E-stop latency and tick period under load, the controller in its own process.
+
+Prints one JSON object. `emma serve` runs as a user runs it (a subprocess: web tier,
+controller process, job runner; no UI), and load generators run in processes of their own.
+For each scenario the arm is set moving again and again and stopped with
+`POST /api/v1/estop` at a random moment; each stop gives
+
+- to_tick_ms: request sent -> the first decelerating tick (the tick that latched the
+  e-stop; its time is in the state, on the same monotonic clock as the sender's);
+- answer_ms: request sent -> the HTTP answer (the first state that shows the stop);
+
+and over the whole scenario the tick periods and computing times, from
+`/api/v1/controller/timing` (every tick, not a sample). Scenarios:
+
+- idle: nothing else;
+- cold_start: a first start with an empty numba cache (kernels compiled from nothing):
+  the time to ready, the first robotic target's answer against the next ones', then stops;
+- ik_flood: 4 clients sending 10 000-point `/ik` batches back to back;
+- state_pollers: 50 clients polling `/state` at once;
+- training_job: a training job (the default 638-node grid) running;
+- replan: a new robotic target every tick (50 Hz) while the arm follows;
+- all: every load at once (robotic with the re-plans).
+
+Goals (issue 11): to_tick p99 <= 20 ms and max <= 40 ms in every case; answer p99 <= 50 ms;
+tick period p99 <= 22 ms and no missed tick; the first target on a cold start answered in
+<= 50 ms; the tick's own cost p99 < 2 ms in robotic mode with a moving target.
+
+    python bench/stop.py [--stops 20] [--scenarios idle,ik_flood,...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import math
+import multiprocessing
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+SCENARIOS = (
+    "idle",
+    "cold_start",
+    "ik_flood",
+    "state_pollers",
+    "training_job",
+    "replan",
+    "all",
+)
+GOALS = {
+    "to_tick_p99_ms": 20.0,
+    "to_tick_max_ms": 40.0,
+    "answer_p99_ms": 50.0,
+    "tick_period_p99_ms": 22.0,
+    "missed_ticks": 0,
+    "first_target_ms": 50.0,
+    "tick_duration_p99_ms": 2.0,
+}
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _spread(values: list[float]) -> dict[str, float | None]:
+    if not values:
+        return {"p50": None, "p99": None, "max": None, "n": 0}
+    array = np.asarray(values, dtype=float)
+    return {
+        "p50": round(float(np.percentile(array, 50)), 3),
+        "p99": round(float(np.percentile(array, 99)), 3),
+        "max": round(float(array.max()), 3),
+        "n": len(values),
+    }
+
+
+# ---------------------------------------------------------------------- the station
+
+
+class Serve:
+    """`emma serve --no-ui` as a subprocess on a free port, with its own data folder."""
+
+    def __init__(self, *, cache_dir: Path | None = None) -> None:
+        self.data = Path(tempfile.mkdtemp(prefix="emma-bench-stop-"))
+        self.port = _free_port()
+        env = {**os.environ, "EMMA_OPERATOR_TIMEOUT_S": "10"}
+        if cache_dir is not None:
+            env["NUMBA_CACHE_DIR"] = str(cache_dir)
+        self.log = (self.data / "serve.log").open("w")
+        self.started = time.monotonic()
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "app.cli", "serve", "--no-ui", "--port", str(self.port),
+             "--data", str(self.data), "--log-level", "warning"],
+            cwd=REPO, env=env, stdout=self.log, stderr=subprocess.STDOUT,
+        )  # fmt: skip
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.http = httpx.Client(base_url=self.url, timeout=30.0)
+
+    def wait_ready(self, timeout_s: float = 900.0) -> float:
+        """Seconds from the start of the process to /health "ready"."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if self.process.poll() is not None:
+                raise SystemExit(f"bench/stop.py: emma serve exited: {self._log_tail()}")
+            try:
+                if self.http.get("/api/v1/health", timeout=2.0).json()["status"] == "ready":
+                    return time.monotonic() - self.started
+            except (httpx.HTTPError, ValueError, KeyError):
+                pass
+            time.sleep(0.05)
+        raise SystemExit(f"bench/stop.py: emma serve not ready: {self._log_tail()}")
+
+    def _log_tail(self) -> str:
+        self.log.flush()
+        return (self.data / "serve.log").read_text()[-2000:]
+
+    def state(self) -> dict[str, Any]:
+        return dict(self.http.get("/api/v1/state").json())
+
+    def close(self) -> None:
+        self.http.close()
+        self.process.terminate()
+        try:
+            self.process.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+        self.log.close()
+        shutil.rmtree(self.data, ignore_errors=True)
+
+
+# ---------------------------------------------------------------------- load generators
+
+
+def _ik_flood(url: str, stop: Any, counter: Any) -> None:
+    rng = np.random.default_rng(os.getpid())
+    r, phi = rng.uniform(15.0, 36.0, 10_000), rng.uniform(-math.pi, math.pi, 10_000)
+    points = np.stack([r * np.cos(phi), r * np.sin(phi), rng.uniform(1.0, 29.0, 10_000)], -1)
+    body = json.dumps({"points_ft": points.round(3).tolist()}).encode()
+    headers = {"content-type": "application/json"}
+    with httpx.Client(base_url=url, timeout=60.0) as http:
+        while not stop.is_set():
+            http.post("/api/v1/ik", content=body, headers=headers)
+            with counter.get_lock():
+                counter.value += 1
+
+
+def _pollers(url: str, stop: Any, counter: Any, clients: int = 50) -> None:
+    async def poll(http: httpx.AsyncClient) -> None:
+        while not stop.is_set():
+            await http.get("/api/v1/state")
+            with counter.get_lock():
+                counter.value += 1
+
+    async def run() -> None:
+        limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
+        async with httpx.AsyncClient(base_url=url, timeout=60.0, limits=limits) as http:
+            await asyncio.gather(*(poll(http) for _ in range(clients)))
+
+    asyncio.run(run())
+
+
+def _replan(url: str, stop: Any, counter: Any) -> None:
+    """A new robotic target every 20 ms: a small circle round a point the arm reaches."""
+    with httpx.Client(base_url=url, timeout=60.0) as http:
+        centre = np.array([25.0, 0.0, 15.0])
+        t0 = time.monotonic()
+        next_at = t0
+        while not stop.is_set():
+            t = time.monotonic() - t0
+            target = centre + 1.5 * np.array([math.cos(0.5 * t), math.sin(0.5 * t), 0.0])
+            x, y, z = (float(v) for v in target)
+            response = http.put("/api/v1/target", json={"x_ft": x, "y_ft": y, "z_ft": z})
+            if response.status_code == 200:
+                with counter.get_lock():
+                    counter.value += 1
+            next_at += 0.02
+            time.sleep(max(0.0, next_at - time.monotonic()))
+
+
+def _training(url: str, stop: Any, counter: Any) -> None:
+    """Keep one training job of the default grid running."""
+    with httpx.Client(base_url=url, timeout=60.0) as http:
+        job: dict[str, Any] | None = None
+        while not stop.is_set():
+            if job is None or http.get(job["links"]["self"]).json()["status"] not in (
+                "queued",
+                "running",
+            ):
+                spec = {"name": f"bench-{os.getpid()}-{counter.value}", "grid": {"kind": "plane"}}
+                job = dict(http.post("/api/v1/training-jobs", json=spec).json())
+                with counter.get_lock():
+                    counter.value += 1
+            stop.wait(0.5)
+        if job is not None:
+            http.post(job["links"]["cancel"])
+
+
+LOADS: dict[str, list[tuple[str, Callable[..., None]]]] = {
+    "idle": [],
+    "cold_start": [],
+    "ik_flood": [("ik_flood", _ik_flood)] * 4,
+    "state_pollers": [("state_pollers", _pollers)],
+    "training_job": [("training_job", _training)],
+    "replan": [("replan", _replan)],
+    "all": [
+        *[("ik_flood", _ik_flood)] * 4,
+        ("state_pollers", _pollers),
+        ("training_job", _training),
+        ("replan", _replan),
+    ],
+}
+
+
+class Loads:
+    """The load generators of a scenario, each in its own process."""
+
+    def __init__(self, url: str, loads: list[tuple[str, Callable[..., None]]]) -> None:
+        context = multiprocessing.get_context("spawn")
+        self.stop = context.Event()
+        self.counters: list[tuple[str, Any]] = []
+        self.processes = []
+        for name, target in loads:
+            counter = context.Value("q", 0)
+            self.counters.append((name, counter))
+            process = context.Process(target=target, args=(url, self.stop, counter), daemon=True)
+            process.start()
+            self.processes.append(process)
+        self.started = time.monotonic()
+
+    def close(self) -> dict[str, float]:
+        """Stop every generator; requests (or jobs) per second, by kind."""
+        seconds = time.monotonic() - self.started
+        self.stop.set()
+        for process in self.processes:
+            process.join(timeout=30.0)
+            if process.is_alive():
+                process.terminate()
+        rates: dict[str, float] = {}
+        for name, counter in self.counters:
+            rates[name] = rates.get(name, 0.0) + counter.value / seconds
+        return {name: round(rate, 2) for name, rate in rates.items()}
+
+
+# ---------------------------------------------------------------------- the stops
+
+
+def _until(serve: Serve, predicate: Callable[[dict[str, Any]], bool], timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate(serve.state()):
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def _move(serve: Serve, robotic: bool, sign: float) -> None:
+    """Reset the latched stop (at rest) and set the arm moving."""
+    http = serve.http
+    _until(serve, lambda s: s["at_rest"], 30.0)
+    http.post("/api/v1/reset").raise_for_status()
+    if robotic:
+        http.put("/api/v1/mode", json={"mode": "robotic"}).raise_for_status()
+        # The re-planner sends the targets; wait until the arm follows one.
+        _until(serve, lambda s: s["path_length_ft"] is not None and not s["at_rest"], 10.0)
+        return
+    http.put("/api/v1/mode", json={"mode": "teleop"}).raise_for_status()
+    response = http.put("/api/v1/joints", json={"angles_deg": {"mast_roll": 90.0 * sign}})
+    response.raise_for_status()
+
+
+def stops(serve: Serve, count: int, *, robotic: bool, seed: int) -> dict[str, Any]:
+    """`count` e-stops of a moving arm at random moments; latencies and tick timing."""
+    rng = np.random.default_rng(seed)
+    since = serve.state()["tick"]
+    to_tick, answer, not_shown = [], [], 0
+    for i in range(count):
+        _move(serve, robotic, 1.0 if i % 2 == 0 else -1.0)
+        time.sleep(float(rng.uniform(0.3, 0.7)))
+        sent = time.monotonic()
+        response = serve.http.post("/api/v1/estop")
+        answered = time.monotonic()
+        body = response.json()
+        answer.append((answered - sent) * 1e3)
+        if body["estop"]:
+            to_tick.append((body["time_s"] - sent) * 1e3)
+        else:
+            not_shown += 1  # the answer came before the latching state: counted apart
+    timing = serve.http.get(
+        "/api/v1/controller/timing", params={"since_tick": since, "samples": True}
+    ).json()
+    return {
+        "to_tick_ms": _spread(to_tick),
+        "answer_ms": _spread(answer),
+        "answers_without_the_stop": not_shown,
+        "tick_period_ms": _spread(timing["periods_ms"]),
+        "tick_duration_ms": _spread(timing["durations_ms"]),
+        "late_ticks": timing["late_ticks"],
+        "missed_ticks": timing["missed_ticks"],
+        "ticks": timing["ticks"],
+    }
+
+
+def first_targets(serve: Serve, count: int = 20) -> dict[str, Any]:
+    """The first robotic target's answer time against the next ones' (ms)."""
+    http = serve.http
+    http.put("/api/v1/mode", json={"mode": "robotic"}).raise_for_status()
+    tcp = serve.state()["tcp_ft"]
+    times = []
+    for i in range(count + 1):
+        target = {"x_ft": tcp["x_ft"] + 0.2 + 0.01 * i, "y_ft": tcp["y_ft"], "z_ft": tcp["z_ft"]}
+        sent = time.monotonic()
+        http.put("/api/v1/target", json=target).raise_for_status()
+        times.append((time.monotonic() - sent) * 1e3)
+    http.put("/api/v1/mode", json={"mode": "stopped"}).raise_for_status()
+    http.post("/api/v1/estop")
+    return {"first_ms": round(times[0], 3), "next_ms": _spread(times[1:])}
+
+
+def _goals(result: dict[str, Any]) -> dict[str, bool]:
+    met = {
+        "to_tick_p99": (result["to_tick_ms"]["p99"] or 0) <= GOALS["to_tick_p99_ms"],
+        "to_tick_max": (result["to_tick_ms"]["max"] or 0) <= GOALS["to_tick_max_ms"],
+        "answer_p99": (result["answer_ms"]["p99"] or 0) <= GOALS["answer_p99_ms"],
+        "tick_period_p99": (result["tick_period_ms"]["p99"] or 0) <= GOALS["tick_period_p99_ms"],
+        "no_missed_tick": result["missed_ticks"] == GOALS["missed_ticks"],
+    }
+    if "first_target" in result:
+        met["first_target"] = result["first_target"]["first_ms"] <= GOALS["first_target_ms"]
+    return met
+
+
+def run_scenario(name: str, count: int, seed: int) -> dict[str, Any]:
+    cache = Path(tempfile.mkdtemp(prefix="emma-bench-numba-")) if name == "cold_start" else None
+    serve = Serve(cache_dir=cache)
+    try:
+        result: dict[str, Any] = {"ready_s": round(serve.wait_ready(), 2)}
+        if name == "cold_start":
+            result["first_target"] = first_targets(serve)
+        loads = Loads(serve.url, LOADS[name])
+        time.sleep(2.0)  # the loads under way
+        robotic = name in ("replan", "all")
+        try:
+            result.update(stops(serve, count, robotic=robotic, seed=seed))
+        finally:
+            result["load_per_s"] = loads.close()
+        result["goals_met"] = _goals(result)
+        return result
+    finally:
+        serve.close()
+        if cache is not None:
+            shutil.rmtree(cache, ignore_errors=True)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--stops", type=int, default=20, help="e-stops per scenario")
+    parser.add_argument("--scenarios", default=",".join(SCENARIOS))
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    names = [n for n in args.scenarios.split(",") if n]
+    unknown = sorted(set(names) - set(SCENARIOS))
+    if unknown:
+        raise SystemExit(f"unknown scenarios {unknown}; choose from {', '.join(SCENARIOS)}")
+    results = {name: run_scenario(name, args.stops, args.seed) for name in names}
+    print(
+        json.dumps(
+            {
+                "benchmark": "stop",
+                "machine": {
+                    "cpus": os.cpu_count(),
+                    "python": platform.python_version(),
+                    "load_1min": round(os.getloadavg()[0], 2),
+                },
+                "stops_per_scenario": args.stops,
+                "goals": GOALS,
+                "scenarios": results,
+                "all_goals_met": all(all(r["goals_met"].values()) for r in results.values()),
+            },
+            indent=2,
+        )
+    )
+
+
+if __name__ == "__main__":
+    threading.current_thread().name = "bench-stop"
+    main()
