@@ -10,6 +10,7 @@ from importlib import metadata
 from typing import Any
 
 import numpy as np
+import orjson
 
 from app.api.schemas.responses import (
     ClearanceOut,
@@ -177,22 +178,18 @@ def state_out(
     )
 
 
-JSON_SLICE_ROWS = 500
-"""Rows of an array written to JSON per call (about a millisecond each)."""
+JSON_SLICE_ROWS = 2000
+"""Rows of an array written to JSON per call (about 2 ms each for 20 angles a row)."""
 
 
 def _json_rows(values: np.ndarray) -> str:
     """A 1-D or 2-D float array as JSON, non-finite values as null, in slices (each slice
-    one short call: a long one would hold the interpreter, and the e-stop, behind it)."""
+    one short call: a long one would hold the interpreter, and the e-stop, behind it).
+    orjson writes numpy arrays directly, about 16 times faster than `json`."""
     parts = []
     for start in range(0, len(values), JSON_SLICE_ROWS):
-        chunk = values[start : start + JSON_SLICE_ROWS]
-        text = json.dumps(chunk.tolist())[1:-1]
-        if not np.isfinite(chunk).all():
-            # Numbers only here: these tokens can only be the non-finite values.
-            text = text.replace("-Infinity", "null").replace("Infinity", "null")
-            text = text.replace("NaN", "null")
-        parts.append(text)
+        chunk = np.ascontiguousarray(values[start : start + JSON_SLICE_ROWS])
+        parts.append(orjson.dumps(chunk, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].decode())
     return "[" + ",".join(part for part in parts if part) + "]"
 
 

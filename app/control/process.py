@@ -19,6 +19,7 @@ the station is gone.
 from __future__ import annotations
 
 import contextlib
+import gc
 import logging
 import os
 import pickle
@@ -55,6 +56,10 @@ log = logging.getLogger("emma.controller-process")
 SWITCH_INTERVAL_S = 0.0005
 """The interpreter's thread switch interval here: the tick waits at most this long for the
 command thread to hand over the GIL (kernels release it while they run)."""
+GC_YOUNG_EVERY_TICKS = 25
+"""The young generations are collected after every 25th tick (half a second)..."""
+GC_FULL_EVERY_TICKS = 3000
+"""...and everything once a minute (all in the slack after a tick)."""
 ORPHAN_REST_TIMEOUT_S = 60.0
 """With the station gone, the process exits once the arm rests, or after this long."""
 
@@ -151,6 +156,13 @@ class _Host:
         self._ready_specializations = specializations()
         self._warm_up_s = warm.seconds
         self._publish(self.controller.state)
+        # The collector runs on the tick's schedule, not when an allocation happens to
+        # trigger it (a full collection at the wrong moment is a late tick): what exists
+        # now is frozen out of every collection, and `_outputs` collects in the slack
+        # after a tick.
+        gc.collect()
+        gc.freeze()
+        gc.disable()
 
     def _delayed_planner(self) -> Any:
         from emma.follower import PathFollower
@@ -211,6 +223,8 @@ class _Host:
             with contextlib.suppress(OSError):
                 self._estop.sendto(EstopAck(state.tick, state.time_s).encode(), sender)
         self._acks.clear()
+        if state.tick % GC_YOUNG_EVERY_TICKS == 0:
+            gc.collect(1 if state.tick % GC_FULL_EVERY_TICKS else 2)
         if self._shutdown_id is not None and state.at_rest:
             self._halt.set()
         if self._orphaned_at is not None and (
