@@ -10,6 +10,7 @@ is built at import time: call `load_settings()` (or `Settings(...)`) where the a
 from __future__ import annotations
 
 import ipaddress
+import os
 from pathlib import Path
 from typing import Any
 
@@ -83,6 +84,12 @@ class Settings(BaseSettings):
             "Tests and benchmarks only: an artificial delay of every robotic plan in the "
             "controller process (shows that a slow plan holds up neither ticks nor stops)."
         ),
+    )
+    ik_concurrency: int = Field(
+        default_factory=lambda: max(1, (os.cpu_count() or 2) - 1),
+        ge=1,
+        le=64,
+        description="IK queries (POST /ik) solved at once; others wait their turn.",
     )
     max_running_jobs: int = Field(
         default=1, ge=1, le=64, description="Training jobs that run at once; others queue."

@@ -5,8 +5,10 @@ controller process, job runner; no UI), and load generators run in processes of 
 For each scenario the arm is set moving again and again and stopped with
 `POST /api/v1/estop` at a random moment; each stop gives
 
+- to_controller_ms: request sent -> the datagram's arrival in the controller process
+  (stamped there by the e-stop listener, on the same monotonic clock as the sender's);
 - to_tick_ms: request sent -> the first decelerating tick (the tick that latched the
-  e-stop; its time is in the state, on the same monotonic clock as the sender's);
+  e-stop: to_controller plus the wait for the next tick slot, 0 to 20 ms at 50 Hz);
 - answer_ms: request sent -> the HTTP answer (the first state that shows the stop);
 
 and over the whole scenario the tick periods and computing times, from
@@ -228,8 +230,16 @@ LOADS: dict[str, list[tuple[str, Callable[..., None]]]] = {
 }
 
 
+def _generator(target: Callable[..., None], *args: Any) -> None:
+    # In the field the clients are other machines; here they share the station's cores,
+    # so they run below it (nice 10): the figures measure the station, not how much CPU
+    # the generators themselves take from it.
+    os.nice(10)
+    target(*args)
+
+
 class Loads:
-    """The load generators of a scenario, each in its own process."""
+    """The load generators of a scenario, each in its own process (nice 10)."""
 
     def __init__(self, url: str, loads: list[tuple[str, Callable[..., None]]]) -> None:
         context = multiprocessing.get_context("spawn")
@@ -239,7 +249,9 @@ class Loads:
         for name, target in loads:
             counter = context.Value("q", 0)
             self.counters.append((name, counter))
-            process = context.Process(target=target, args=(url, self.stop, counter), daemon=True)
+            process = context.Process(
+                target=_generator, args=(target, url, self.stop, counter), daemon=True
+            )
             process.start()
             self.processes.append(process)
         self.started = time.monotonic()
@@ -289,7 +301,7 @@ def stops(serve: Serve, count: int, *, robotic: bool, seed: int) -> dict[str, An
     """`count` e-stops of a moving arm at random moments; latencies and tick timing."""
     rng = np.random.default_rng(seed)
     since = serve.state()["tick"]
-    to_tick, answer, not_shown = [], [], 0
+    to_controller, to_tick, answer, not_shown = [], [], [], 0
     for i in range(count):
         _move(serve, robotic, 1.0 if i % 2 == 0 else -1.0)
         time.sleep(float(rng.uniform(0.3, 0.7)))
@@ -300,12 +312,14 @@ def stops(serve: Serve, count: int, *, robotic: bool, seed: int) -> dict[str, An
         answer.append((answered - sent) * 1e3)
         if body["estop"]:
             to_tick.append((body["time_s"] - sent) * 1e3)
+            to_controller.append((body["estop_received_s"] - sent) * 1e3)
         else:
             not_shown += 1  # the answer came before the latching state: counted apart
     timing = serve.http.get(
         "/api/v1/controller/timing", params={"since_tick": since, "samples": True}
     ).json()
     return {
+        "to_controller_ms": _spread(to_controller),
         "to_tick_ms": _spread(to_tick),
         "answer_ms": _spread(answer),
         "answers_without_the_stop": not_shown,

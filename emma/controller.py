@@ -186,6 +186,7 @@ class ControllerState:
     path_ft: (M, 3) the path being followed, or None; path_length_ft, path_progress_ft.
     rejected: the last refused command and why, or None.
     tick_duration_s: computing time of this tick (s, machine time, for monitoring).
+    estop_received_s: clock time at which the latched e-stop's request arrived, or None.
     tick_period_s: clock time since the previous tick (s; `1 / rate_hz` when on time).
     late_ticks, missed_ticks: since start, ticks later than `late_tick_s` and tick slots
       skipped because the loop was late.
@@ -220,6 +221,7 @@ class ControllerState:
     following_error_rad: float
     rejected: str | None
     tick_duration_s: float
+    estop_received_s: float | None = None
     tick_period_s: float = 0.0
     late_ticks: int = 0
     missed_ticks: int = 0
@@ -330,8 +332,9 @@ class Controller:
         # Bumped by everything that makes a plan in progress stale (see `set_target`).
         self._epoch = 0
         # E-stop requests: appended without a lock, latched by the next tick.
-        self._estop_requests: deque[str] = deque()
+        self._estop_requests: deque[tuple[str, float]] = deque()
         self._estop: str | None = estop_reason
+        self._estop_received: float | None = None if estop_reason is None else self._clock.now()
         self._fault: str | None = None
         self._stop_note: str | None = None
         self._rejected: str | None = None
@@ -541,6 +544,11 @@ class Controller:
         rows = [row for row in list(self._timing) if row[0] > since_tick]
         values = np.array(rows, dtype=float).reshape(-1, 3)
         return TickTiming(values[:, 0].astype(np.int64), values[:, 1], values[:, 2])
+
+    @property
+    def clock(self) -> Clock:
+        """The clock the controller reads time from."""
+        return self._clock
 
     @property
     def operator(self) -> str | None:
@@ -754,16 +762,24 @@ class Controller:
             self._speed_scale = scale
             return self._tick
 
-    def estop(self, reason: str = "operator", *, client_id: str | None = None) -> int:
+    def estop(
+        self,
+        reason: str = "operator",
+        *,
+        client_id: str | None = None,
+        received_s: float | None = None,
+    ) -> int:
         """Latched software e-stop, accepted from anyone: decelerate at the acceleration
         limits, then hold until `reset`.
 
         Takes no lock and waits for nothing: the request is latched by the next tick, before
-        anything else it does. Returns the tick after which it was asked (the first state
-        that shows it comes later: `ControllerState.estopped`).
+        anything else it does. received_s: when the request arrived (clock time; default
+        now), kept in the state as `estop_received_s`. Returns the tick after which it was
+        asked (the first state that shows it comes later: `ControllerState.estopped`).
         """
         who = f" by {client_id}" if client_id else ""
-        self._estop_requests.append(f"e-stop ({reason}){who}")
+        when = self._clock.now() if received_s is None else float(received_s)
+        self._estop_requests.append((f"e-stop ({reason}){who}", when))
         return self._tick
 
     def reset(self, *, client_id: str | None = None) -> int:
@@ -783,6 +799,7 @@ class Controller:
                 self._margins = None
             self._epoch += 1
             self._estop = None
+            self._estop_received = None
             self._fault = None
             self._stop_note = None
             self._joint_targets = self._q11.copy()
@@ -810,9 +827,9 @@ class Controller:
             self._tick += 1
             # First of all: an e-stop asked for since the last tick.
             while self._estop_requests:
-                reason = self._estop_requests.popleft()
+                reason, received = self._estop_requests.popleft()
                 if self._estop is None:
-                    self._estop = reason
+                    self._estop, self._estop_received = reason, received
                 if self._mode != "stopped":
                     self._enter_mode("stopped")
                 self._epoch += 1
@@ -987,6 +1004,7 @@ class Controller:
             limits=limits,
             stop_reasons=self._stop_reasons(now),
             estopped=self._estop is not None,
+            estop_received_s=self._estop_received,
             fault=self._fault,
             operator=self._operator,
             tank_clearance_ft=tank,

@@ -158,6 +158,7 @@ def state_out(
         active_limits=list(state.limits),
         stop_reasons=list(state.stop_reasons),
         estop=state.estopped,
+        estop_received_s=state.estop_received_s,
         fault=state.fault,
         at_rest=state.at_rest,
         clearance=ClearanceOut(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import anyio
 from fastapi import APIRouter, FastAPI
 from fastapi.responses import FileResponse
 from fastapi.staticfiles import StaticFiles
@@ -29,6 +30,7 @@ def create_app(station: Station) -> FastAPI:
         ),
     )
     app.state.station = station
+    app.state.ik_limiter = anyio.CapacityLimiter(station.settings.ik_concurrency)
     install_problem_handlers(app)
     api = APIRouter(prefix=API_PREFIX)
     for module in (health, robot, control, ik, tables, jobs):

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import logging
+import os
 import signal
 import sys
 import threading
@@ -99,6 +100,7 @@ def run(args: argparse.Namespace) -> int:
         return 2
 
     logging.basicConfig(level=logging.INFO, format="emma serve: %(message)s")
+    _raise_priority()
     for noisy in ("httpx", "websockets", "viser"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
     bring_up = _BringUp(station, settings)
@@ -132,6 +134,18 @@ def run(args: argparse.Namespace) -> int:
             signal.signal(signal.SIGTERM, previous_sigterm)
         _say("stopped cleanly")
     return 0
+
+
+WEB_TIER_NICE = -5
+"""The web tier's nice where allowed (root): above other work on the machine, below the
+controller's tick (SCHED_FIFO); training workers run at 19."""
+
+
+def _raise_priority() -> None:
+    """Before any thread starts (they inherit it): the web tier serves the e-stop and the
+    operator, so it runs ahead of other programs on the machine when it may."""
+    with contextlib.suppress(OSError):
+        os.setpriority(os.PRIO_PROCESS, 0, WEB_TIER_NICE)
 
 
 class _BringUp:

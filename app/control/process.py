@@ -28,6 +28,7 @@ import socket
 import sys
 import threading
 import time
+from collections import deque
 from multiprocessing.connection import Connection
 from typing import Any
 
@@ -53,9 +54,10 @@ from app.control.messages import (
 
 log = logging.getLogger("emma.controller-process")
 
-SWITCH_INTERVAL_S = 0.0005
-"""The interpreter's thread switch interval here: the tick waits at most this long for the
-command thread to hand over the GIL (kernels release it while they run)."""
+SWITCH_INTERVAL_S = 0.0001
+"""The interpreter's thread switch interval here: each time the tick wants the GIL back
+(after every kernel, which runs without it) it waits at most this long for the command
+thread, which may be planning, to hand it over."""
 GC_YOUNG_EVERY_TICKS = 25
 """The young generations are collected after every 25th tick (half a second)..."""
 GC_FULL_EVERY_TICKS = 3000
@@ -74,7 +76,6 @@ def run_controller(
     estop_socket = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
     try:
         estop_socket.bind(config.estop_address)
-        estop_socket.setblocking(False)
         host = _Host(config, commands, notify, StateBoard(memory), estop_socket)
     except Exception as error:
         commands.send(Failed(f"{type(error).__name__}: {error}"))
@@ -131,7 +132,7 @@ class _Host:
         self._notify = notify  # kept open: its end of file tells the station we are gone
         self._board = board
         self._estop = estop_socket
-        self._acks: list[Any] = []
+        self._acks: deque[Any] = deque()
         self._halt = threading.Event()
         self._orphaned_at: float | None = None
         self._shutdown_id: int | None = None
@@ -179,8 +180,9 @@ class _Host:
 
     def run(self) -> None:
         threading.Thread(target=self._serve, name="emma-commands", daemon=True).start()
-        # Only the tick thread (this one, after the others started) gets the priority.
+        # The tick thread (this one) gets the priority, and the e-stop listener with it.
         priority = _raise_priority()
+        threading.Thread(target=self._listen, name="emma-estop", daemon=True).start()
         self._send(Ready(os.getpid(), self._warm_up_s, self._ready_specializations, priority))
         self.controller.run(self._halt, before_tick=self._inputs, after_tick=self._outputs)
         state = self.controller.state
@@ -190,21 +192,28 @@ class _Host:
         if self._shutdown_id is not None:
             self._send(self._reply(self._shutdown_id, None))
 
-    def _inputs(self) -> None:
-        """Before each tick: the e-stop datagrams, then the station's heartbeat."""
-        while True:
+    def _listen(self) -> None:
+        """The e-stop socket's own thread: each datagram, stamped as it arrives, becomes a
+        request the next tick latches first (no lock: a deque append)."""
+        while not self._halt.is_set():
             try:
                 data, sender = self._estop.recvfrom(ESTOP_DATAGRAM_MAX)
-            except (BlockingIOError, InterruptedError):
-                break
+            except InterruptedError:
+                continue
             except OSError:
+                if self._halt.is_set():
+                    return
                 log.exception("e-stop socket failed; stopping the arm")
-                self.controller.estop("e-stop socket failed")
-                break
+                self.controller.estop("the e-stop socket failed")
+                return
+            received = self.controller.clock.now()
             request = EstopRequest.decode(data)
-            self.controller.estop(request.reason, client_id=request.by)
+            self.controller.estop(request.reason, client_id=request.by, received_s=received)
             if sender:
                 self._acks.append(sender)
+
+    def _inputs(self) -> None:
+        """Before each tick: the station's heartbeat."""
         beats = self._board.heartbeats
         if beats != self._heartbeats:
             self._heartbeats = beats
@@ -219,10 +228,11 @@ class _Host:
                 if reason not in self._reasons:
                     log.warning("tick %d: %s", state.tick, reason)
             self._reasons = state.stop_reasons
-        for sender in self._acks:
+        while state.estopped and self._acks:
             with contextlib.suppress(OSError):
-                self._estop.sendto(EstopAck(state.tick, state.time_s).encode(), sender)
-        self._acks.clear()
+                self._estop.sendto(
+                    EstopAck(state.tick, state.time_s).encode(), self._acks.popleft()
+                )
         if state.tick % GC_YOUNG_EVERY_TICKS == 0:
             gc.collect(1 if state.tick % GC_FULL_EVERY_TICKS else 2)
         if self._shutdown_id is not None and state.at_rest:

@@ -8,9 +8,10 @@ being served while big batches are solved.
 
 from __future__ import annotations
 
+import anyio
+import anyio.to_thread
 import numpy as np
 from fastapi import APIRouter, Request, Response
-from starlette.concurrency import run_in_threadpool
 
 from app.api.convert import ik_json
 from app.api.deps import StationDep, parse_body, request_body_schema
@@ -31,7 +32,10 @@ router = APIRouter(tags=["ik"])
 )
 async def solve_ik(station: StationDep, request: Request) -> Response:
     raw = await request.body()
-    return await run_in_threadpool(_solve, station, raw)
+    # Bulk queries take turns (`ik_concurrency` at once): more would only share the same
+    # cores and the interpreter more finely, and slow every other request down with them.
+    limiter: anyio.CapacityLimiter = request.app.state.ik_limiter
+    return await anyio.to_thread.run_sync(_solve, station, raw, limiter=limiter)
 
 
 def _solve(station: Station, raw: bytes) -> Response:

@@ -104,6 +104,9 @@ class StateOut(Response):
     active_limits: list[str] = Field(description="Limits that shaped the latest tick.")
     stop_reasons: list[str] = Field(description="Why the arm is stopping or held.")
     estop: bool = Field(description="The software e-stop is latched.")
+    estop_received_s: float | None = Field(
+        description="Controller clock time at which the latched e-stop's request arrived."
+    )
     fault: str | None
     at_rest: bool
     clearance: ClearanceOut
