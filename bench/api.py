@@ -1,6 +1,6 @@
 """REST latency and controller tick time while the controller runs and a training job trains.
 
-Prints one JSON object. The station runs here as `emma serve` runs it (controller thread at
+Prints one JSON object. The station runs here as `emma serve` runs it (controller process at
 50 Hz, uvicorn, the job runner with its worker process), with the arm moving in teleop; a
 separate client process sends sequential requests over keep-alive HTTP and reports each
 latency. Three phases, each repeated `--repeats` times:
@@ -175,6 +175,8 @@ def main() -> None:
     settings = load_settings(data=data, port=0, ui=False)
     station = Station(settings)
     station.start()
+    if not station.wait_ready(600.0):
+        raise SystemExit(f"the station did not get ready: {station.controller_health()}")
     ticks = TickRecorder()
     unsubscribe = station.controller.subscribe(ticks)
     stop_moving = threading.Event()

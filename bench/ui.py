@@ -1,6 +1,6 @@
 """The 3-D UI's own cost: server time per scene update, messages to a browser, tick cost.
 
-Prints one JSON object. The station runs as `emma serve` runs it (controller thread at
+Prints one JSON object. The station runs as `emma serve` runs it (controller process at
 50 Hz) with the arm moving in teleop, the UI started with `measure=True`, and one
 websocket client that speaks viser's protocol (as a browser does) and counts what it is
 sent. Phases, each repeated `--repeats` times (the machine is shared: medians are
@@ -154,6 +154,8 @@ def main() -> None:
     data = Path(tempfile.mkdtemp(prefix="emma-bench-ui-"))
     station = Station(load_settings(data=data, ui=False))
     station.start()
+    if not station.wait_ready(600.0):
+        raise SystemExit(f"the station did not get ready: {station.controller_health()}")
     ticks = TickRecorder()
     unsubscribe = station.controller.subscribe(ticks)
     stop_moving = threading.Event()

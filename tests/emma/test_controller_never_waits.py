@@ -188,3 +188,16 @@ def test_tick_health_counts_late_and_missed_ticks() -> None:
     assert c.step().missed_ticks == 5
     assert c.run_ticks(3).late_ticks == 2
     assert c.state.worst_tick_s >= c.state.tick_duration_s > 0
+
+
+def test_the_state_keeps_when_the_latched_estop_arrived() -> None:
+    clock = FakeClock(100.0)
+    c = Controller(MODEL, None, clock=clock)
+    c.run_ticks(3)
+    c.estop("first", received_s=100.051)
+    c.estop("second", received_s=100.052)  # the first request is the one latched
+    state = c.run_ticks(1)
+    assert state.estop_received_s == 100.051
+    assert "e-stop (first)" in state.stop_reasons
+    c.reset()
+    assert c.run_ticks(1).estop_received_s is None
