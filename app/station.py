@@ -20,6 +20,7 @@ active, when it may change, who may command motion).
 from __future__ import annotations
 
 import asyncio
+import gc
 import logging
 import math
 import sys
@@ -55,6 +56,14 @@ StationStatus = Literal["starting", "ready", "degraded", "stopping"]
 TableListener = Callable[[ActiveTable], None]
 
 __all__ = ["ActiveTable", "Station", "StationStatus"]
+
+
+def freeze_heap() -> None:
+    """Leave what exists now (modules, kernels, the app) out of every later garbage
+    collection. A full collection of the web tier's heap takes about 80 ms, held under the
+    GIL: one at the wrong moment would hold an e-stop request that long."""
+    gc.collect()
+    gc.freeze()
 
 
 class Station:
@@ -142,6 +151,7 @@ class Station:
             self.warm_up_s = warm_up(self.model, self.active_table.ik, large_batches=True).seconds
         except Exception:  # a failed warm-up costs speed, never the station
             log.exception("kernel warm-up of the web tier failed")
+        freeze_heap()
         self._web_ready.set()
 
     def wait_ready(self, timeout_s: float) -> bool:

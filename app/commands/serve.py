@@ -25,7 +25,7 @@ from typing import Any
 import uvicorn
 from pydantic import ValidationError
 
-from app.station import Station
+from app.station import Station, freeze_heap
 
 
 def register(subparsers: Any) -> None:
@@ -188,6 +188,7 @@ class _BringUp:
                 return
             self._ui = start_ui(station, host=self._settings.host, port=self._settings.ui_port)
             station.ui_url = f"http://{_display_host(self._settings.host)}:{self._ui.port}"
+        freeze_heap()  # the UI's objects too
         _say(f"ready: UI {station.ui_url}")
 
     def stop(self) -> None:

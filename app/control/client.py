@@ -300,8 +300,10 @@ class ProcessController:
         return int(self._call("release_operator", client_id))
 
     def operator_heartbeat(self, client_id: str) -> int:
-        # Fire and forget: a heartbeat needs no answer, and must not wait for one.
-        self._call("operator_heartbeat", client_id, reply=False)
+        # Fire and forget: a heartbeat needs no answer, must not wait for one, and is
+        # simply dropped while the controller is unavailable (it restarts latched).
+        with contextlib.suppress(ControllerUnavailableError):
+            self._call("operator_heartbeat", client_id, reply=False)
         return self._latest_tick()
 
     def operator_disconnected(self, client_id: str) -> int:
