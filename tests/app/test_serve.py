@@ -65,7 +65,7 @@ def start_serve(data: Path, tables: Path, *extra: str) -> Serve:
         except httpx.HTTPError:
             return False
 
-    serve.wait(healthy, "emma serve answering /health", timeout_s=90.0)
+    serve.wait(healthy, "emma serve ready (kernels compile on a first start)", timeout_s=300.0)
     return serve
 
 

@@ -103,7 +103,7 @@ def station_server() -> Iterator[StationServer]:
     )
     api = f"http://127.0.0.1:{api_port}"
     ui = None
-    deadline = time.monotonic() + 90.0
+    deadline = time.monotonic() + 300.0  # a first start compiles the kernels
     while time.monotonic() < deadline:
         if process.poll() is not None:
             pytest.fail(f"emma serve exited: {log_path.read_text()[-2000:]}")
