@@ -131,3 +131,36 @@ class ControllerUnavailableError(StationError):
     slug = "controller-unavailable"
     title = "Controller unavailable"
     headers: ClassVar[dict[str, str]] = {"Retry-After": "1"}
+
+
+class SignInRequiredError(StationError):
+    """A request that needs a signed-in user (a session or a bearer token) and has none."""
+
+    status = 401
+    slug = "sign-in-required"
+    title = "Sign-in required"
+    headers: ClassVar[dict[str, str]] = {"WWW-Authenticate": 'Bearer realm="emma"'}
+
+
+class AccessDeniedError(StationError):
+    """A signed-in user whose role does not allow the action."""
+
+    status = 403
+    slug = "access-denied"
+    title = "Access denied"
+
+
+class RequestRefusedError(StationError):
+    """A request refused before it is served: a foreign Origin, a Host not allowed."""
+
+    status = 403
+    slug = "request-refused"
+    title = "Request refused"
+
+
+class UserError(StationError, ValueError):
+    """A user name, role or password that is not allowed, or a user that does not exist."""
+
+    status = 422
+    slug = "invalid-user"
+    title = "Invalid user"
