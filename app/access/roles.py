@@ -127,4 +127,4 @@ def check_role(role: str) -> Role:
     """`role` if it is one of ROLES, else `UserError` naming them."""
     if role not in ROLES:
         raise UserError(f"role {role!r} is not one of {', '.join(ROLES)}")
-    return role  # type: ignore[return-value]
+    return role
