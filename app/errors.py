@@ -164,3 +164,19 @@ class UserError(StationError, ValueError):
     status = 422
     slug = "invalid-user"
     title = "Invalid user"
+
+
+class ControlNotHeldError(StationError):
+    """A browser's command while it does not hold control."""
+
+    status = 409
+    slug = "control-not-held"
+    title = "Control not held"
+
+
+class ControlRequestError(StationError):
+    """A request for control (take, ask, release, decline) that the control rule refused."""
+
+    status = 409
+    slug = "control-request-refused"
+    title = "Control request refused"

@@ -1,7 +1,7 @@
 """The station's settings: one typed, frozen object built when the app starts.
 
-Every field can be set by an environment variable `EMMA_<FIELD>` (for example `EMMA_API_KEY`,
-`EMMA_HOST`, `EMMA_PORT`, `EMMA_UI_PORT`, `EMMA_TABLE`, `EMMA_DATA`,
+Every field can be set by an environment variable `EMMA_<FIELD>` (for example
+`EMMA_HOST`, `EMMA_PORT`, `EMMA_TLS_CERT`, `EMMA_TABLE`, `EMMA_DATA`,
 `EMMA_MAX_RUNNING_JOBS`, `EMMA_MAX_GRID_NODES`, `EMMA_OPERATOR_TIMEOUT_S`); keyword
 arguments win over the environment, so tests and `emma serve` flags override both. Nothing
 is built at import time: call `load_settings()` (or `Settings(...)`) where the app starts.
@@ -12,10 +12,10 @@ from __future__ import annotations
 import ipaddress
 import os
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
-from pydantic import Field, SecretStr, model_validator
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic import Field, field_validator, model_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 # The committed tables live next to the packages, so a fresh clone finds them from any folder.
 COMMITTED_TABLES_DIR = Path(__file__).resolve().parent.parent / "tables"
@@ -37,13 +37,31 @@ class Settings(BaseSettings):
 
     model_config = SettingsConfigDict(env_prefix="EMMA_", frozen=True, extra="forbid")
 
-    api_key: SecretStr | None = Field(
-        default=None, description="Key that write routes require in `X-API-Key`; none = open."
+    host: str = Field(default="127.0.0.1", description="Address the station binds.")
+    port: int = Field(
+        default=8080,
+        ge=0,
+        le=65535,
+        description="The one port of the station: UI at /, REST at /api/v1, docs at /docs.",
     )
-    host: str = Field(default="127.0.0.1", description="Address the API and the UI bind.")
-    port: int = Field(default=8000, ge=0, le=65535, description="API port (0 = any free).")
-    ui_port: int = Field(default=8080, ge=0, le=65535, description="viser UI port.")
     ui: bool = Field(default=True, description="Start the viser 3-D UI with `emma serve`.")
+    allowed_hosts: Annotated[tuple[str, ...], NoDecode] = Field(
+        default=(),
+        description=(
+            "Host names a request may carry in its Host header, besides the loopback names "
+            "and the bound address (DNS rebinding protection); comma-separated in "
+            "EMMA_ALLOWED_HOSTS."
+        ),
+    )
+    tls_cert: Path | None = Field(default=None, description="TLS certificate (PEM).")
+    tls_key: Path | None = Field(default=None, description="TLS private key (PEM).")
+    insecure_http: bool = Field(
+        default=False,
+        description="Allow plain HTTP on a non-loopback address (not for a real station).",
+    )
+    session_ttl_s: float = Field(
+        default=12 * 3600.0, gt=0.0, le=7 * 24 * 3600.0, description="How long a sign-in lasts."
+    )
     table: str = Field(default="default", description="Table activated at start.")
     data: Path = Field(
         default=Path("data"), description="Folder for the job database and trained tables."
@@ -106,16 +124,37 @@ class Settings(BaseSettings):
         description="How long a cancelled worker may take to stop before it is terminated.",
     )
 
+    @field_validator("allowed_hosts", mode="before")
+    @classmethod
+    def _split_hosts(cls, value: Any) -> Any:
+        if isinstance(value, str):
+            return tuple(part.strip().lower() for part in value.split(",") if part.strip())
+        return value
+
     @model_validator(mode="after")
-    def _refuse_open_exposed_bind(self) -> Settings:
-        if not is_loopback(self.host) and self.api_key is None:
+    def _refuse_exposed_plain_http(self) -> Settings:
+        if (self.tls_cert is None) != (self.tls_key is None):
+            raise ValueError("TLS needs both a certificate (--tls-cert) and a key (--tls-key)")
+        for path in (self.tls_cert, self.tls_key):
+            if path is not None and not path.is_file():
+                raise ValueError(f"TLS file {path} does not exist")
+        if not is_loopback(self.host) and not self.tls and not self.insecure_http:
             raise ValueError(
-                f"host {self.host!r} is not a loopback address: binding it needs an API key "
-                "(--api-key or EMMA_API_KEY), or bind 127.0.0.1"
+                f"host {self.host!r} is not a loopback address: serving it needs TLS "
+                "(--tls-cert and --tls-key), or --insecure-http to accept plain HTTP, or "
+                "bind 127.0.0.1"
             )
-        if self.api_key is not None and not self.api_key.get_secret_value():
-            raise ValueError("api_key must not be empty; leave it unset for no key")
         return self
+
+    @property
+    def tls(self) -> bool:
+        """True when the station serves HTTPS."""
+        return self.tls_cert is not None
+
+    @property
+    def store_path(self) -> Path:
+        """The station's SQLite: users, tokens, sessions, the audit trail."""
+        return self.data / "station.sqlite3"
 
     @property
     def data_tables_dir(self) -> Path:

@@ -27,12 +27,16 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Any, Literal, TypeVar
 
 import numpy as np
 
+from app.access.audit import AuditTrail, Source
+from app.access.roles import Action, Identity, refusal, require
+from app.access.store import AccessStore
+from app.access.web import Gate
 from app.control.port import ControllerHealth, ControllerPort
-from app.errors import NotStoppedError, OperatorHoldsControlError
+from app.errors import NotStoppedError, OperatorHoldsControlError, StationError
 from app.jobs import JobRunner
 from app.listeners import Listeners
 from app.tables import ActiveTable, TableRegistry
@@ -52,6 +56,7 @@ SWITCH_INTERVAL_S = 0.0005
 """The interpreter's thread switch interval while a station runs (see `Station.start`)."""
 
 StationStatus = Literal["starting", "ready", "degraded", "stopping"]
+T = TypeVar("T")
 
 TableListener = Callable[[ActiveTable], None]
 
@@ -116,6 +121,12 @@ class Station:
                 plan_delay_s=settings.plan_delay_s,
             )
         self.jobs = JobRunner(settings, model=self.model, tables=self.tables)
+        self.access = AccessStore(settings.store_path)
+        """Users, tokens and sessions."""
+        self.audit = AuditTrail(settings.data)
+        """The hash-chained record of every command and sign-in."""
+        self.gate = Gate(settings, self.access)
+        """Credentials to identities, login tickets, cookies, the Host and Origin rules."""
         self._started = False
         self._closed = False
         self._web_ready = threading.Event()
@@ -123,8 +134,10 @@ class Station:
             self._web_ready.set()  # a stepped controller: the test compiles as it goes
         self.warm_up_s: float | None = None
         """How long this process took to compile or load its kernels (None until done)."""
+        self.url: str | None = None
+        """The station's address, set by `emma serve` (http(s)://host:port)."""
         self.ui_url: str | None = None
-        """The viser UI's address, set by whoever starts the UI (`emma serve`)."""
+        """The 3-D UI's address, set by whoever starts the UI (`emma serve`)."""
         self.closing = threading.Event()
         """Set when the station begins to shut down: long-lived streams end on it."""
 
@@ -204,6 +217,8 @@ class Station:
             if self._started:
                 self.controller.stop()
             self.jobs.close()
+            self.audit.close()
+            self.access.close()
 
     def __enter__(self) -> Station:
         return self
@@ -313,6 +328,37 @@ class Station:
             after_tick, timeout_s=timeout_s, until=lambda s: bool(s.at_rest)
         )
         return state.tick > after_tick and bool(state.at_rest)
+
+    # ------------------------------------------------------------------ commands
+
+    def command(
+        self,
+        actor: Identity,
+        source: Source,
+        kind: str,
+        action: Action,
+        params: Mapping[str, Any],
+        run: Callable[[], T],
+    ) -> T:
+        """Run one command for `actor` under the role policy, and record it.
+
+        The one door of every command, from the UI and the API alike: refused when the
+        role does not allow `action` (`SignInRequiredError` 401, `AccessDeniedError` 403),
+        else `run()`; either way one audit record with the outcome (the station's or the
+        robot's refusal and its reason too). Recording only queues the record.
+        """
+        why = refusal(actor, action)
+        if why is not None:
+            self.audit.record(kind, actor, source, dict(params), outcome="refused", reason=why)
+            require(actor, action)
+        try:
+            result = run()
+        except (EmmaError, StationError) as error:
+            reason = str(error) or type(error).__name__
+            self.audit.record(kind, actor, source, dict(params), outcome="refused", reason=reason)
+            raise
+        self.audit.record(kind, actor, source, dict(params))
+        return result
 
     # ------------------------------------------------------------------ commands (API units)
 

@@ -1,15 +1,16 @@
-"""Named dependencies of the routes: the station, the API key, REST control, path objects."""
+"""Named dependencies of the routes: the station, who is asking and what they may do, body
+parsing off the event loop, path objects."""
 
 from __future__ import annotations
 
-import secrets
 from typing import Annotated, Any, TypeVar
 
-from fastapi import Depends, Header, Path, Request
+from fastapi import Depends, Path, Request
 from fastapi.exceptions import RequestValidationError
 from pydantic import BaseModel, ValidationError
 
-from app.errors import ApiKeyInvalidError, ApiKeyMissingError
+from app.access.roles import Action, Identity, require
+from app.access.web import identity_of
 from app.jobs import JobRecord
 from app.station import Station
 from app.tables import check_table_name
@@ -51,29 +52,26 @@ def request_body_schema(model: type[BaseModel]) -> dict[str, Any]:
 StationDep = Annotated[Station, Depends(get_station)]
 
 
-def require_api_key(
-    station: StationDep,
-    x_api_key: Annotated[str | None, Header(description="The station's API key.")] = None,
-) -> None:
-    """Refuse a write when the station has an API key and the request lacks it."""
-    expected = station.settings.api_key
-    if expected is None:
-        return
-    if not x_api_key:
-        raise ApiKeyMissingError(
-            "this station requires an API key for write routes: send it in the X-API-Key header"
-        )
-    if not secrets.compare_digest(x_api_key.encode(), expected.get_secret_value().encode()):
-        raise ApiKeyInvalidError("the X-API-Key header does not match the station's API key")
+async def get_actor(request: Request) -> Identity:
+    """Who sent the request (`app.access.web.GateMiddleware` identified them)."""
+    return identity_of(request)
 
 
-def require_rest_control(station: StationDep) -> None:
-    """Refuse a REST motion command while a browser operator holds control (409)."""
-    station.require_rest_control()
+Actor = Annotated[Identity, Depends(get_actor)]
 
 
-WriteAccess = Depends(require_api_key)
-RestControl = Depends(require_rest_control)
+def allow(action: Action) -> Any:
+    """A dependency that refuses the request unless its sender may do `action` (401
+    without a sign-in, 403 for a role too low), with the same words as the UI."""
+
+    async def check(request: Request) -> None:
+        require(identity_of(request), action)
+
+    return Depends(check)
+
+
+Watch = allow("watch")
+"""Every read: a signed-in viewer or higher."""
 
 
 def table_name(

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import io
 import logging
 import os
 import signal
@@ -33,17 +34,29 @@ def register(subparsers: Any) -> None:
         "serve",
         help="run the station: controller, REST API, 3-D UI and training jobs",
         description=(
-            "Run the EMMA station. Every flag can also be set by an environment variable "
-            "(EMMA_HOST, EMMA_PORT, EMMA_UI_PORT, EMMA_TABLE, EMMA_DATA, EMMA_API_KEY, "
-            "EMMA_MAX_RUNNING_JOBS, EMMA_MAX_GRID_NODES, ...); flags win."
+            "Run the EMMA station on one port: the 3-D UI at /, REST at /api/v1, docs at "
+            "/docs. It prints a one-time login URL for whoever started it. Every flag can "
+            "also be set by an environment variable (EMMA_HOST, EMMA_PORT, EMMA_TABLE, "
+            "EMMA_DATA, EMMA_TLS_CERT, EMMA_TLS_KEY, EMMA_ALLOWED_HOSTS, ...); flags win. No "
+            "secret is taken from the command line: users and tokens come from `emma users`."
         ),
     )
     parser.add_argument("--host", help="address to bind (default 127.0.0.1)")
-    parser.add_argument("--port", type=int, help="REST API port (default 8000)")
-    parser.add_argument("--ui-port", type=int, help="viser 3-D UI port (default 8080)")
+    parser.add_argument("--port", type=int, help="the station's one port (default 8080)")
     parser.add_argument("--table", help="table to activate at start (default: default)")
-    parser.add_argument("--data", type=Path, help="folder for job records and trained tables")
-    parser.add_argument("--api-key", help="key that write routes require in X-API-Key")
+    parser.add_argument("--data", type=Path, help="folder for users, audit, jobs and tables")
+    parser.add_argument("--tls-cert", type=Path, help="TLS certificate (PEM): serve HTTPS")
+    parser.add_argument("--tls-key", type=Path, help="TLS private key (PEM)")
+    parser.add_argument(
+        "--insecure-http",
+        action="store_true",
+        default=None,
+        help="allow plain HTTP on a non-loopback address (not for a real station)",
+    )
+    parser.add_argument(
+        "--allowed-hosts",
+        help="comma-separated host names the station answers to, besides loopback and its own",
+    )
     parser.add_argument(
         "--no-ui", dest="ui", action="store_false", default=None, help="do not start the 3-D UI"
     )
@@ -56,7 +69,7 @@ def _say(message: str) -> None:
 
 
 def _settings_problem(error: ValidationError) -> str:
-    # Never echo the inputs: they may hold the API key.
+    # Never echo the inputs: settings may hold paths and names not meant for a log.
     return "; ".join(
         f"{'.'.join(str(p) for p in item['loc']) or 'settings'}: {item['msg']}"
         for item in error.errors(include_input=False)
@@ -84,11 +97,13 @@ def run(args: argparse.Namespace) -> int:
         settings = load_settings(
             host=args.host,
             port=args.port,
-            ui_port=args.ui_port,
             table=args.table,
             data=args.data,
-            api_key=args.api_key,
             ui=args.ui,
+            tls_cert=args.tls_cert,
+            tls_key=args.tls_key,
+            insecure_http=args.insecure_http,
+            allowed_hosts=args.allowed_hosts,
         )
     except ValidationError as error:
         _say(f"refusing to start: {_settings_problem(error)}")
@@ -103,7 +118,8 @@ def run(args: argparse.Namespace) -> int:
     _raise_priority()
     for noisy in ("httpx", "websockets", "viser"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
-    bring_up = _BringUp(station, settings)
+    app = create_app(station, ui=settings.ui)
+    bring_up = _BringUp(station, settings, app)
     # uvicorn restores this handler after its own shutdown and re-raises the signal into it.
     previous_sigterm = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
@@ -111,18 +127,25 @@ def run(args: argparse.Namespace) -> int:
         _say("compiling kernels (first start only)…")
         bring_up.start()
         config = uvicorn.Config(
-            create_app(station),
+            app,
             host=settings.host,
             port=settings.port,
             log_level=args.log_level,
             timeout_graceful_shutdown=2,
+            ssl_certfile=None if settings.tls_cert is None else str(settings.tls_cert),
+            ssl_keyfile=None if settings.tls_key is None else str(settings.tls_key),
+            ws_max_size=64 * 1024 * 1024,
         )
         server = _StationServer(config, station)
+        base = f"{'https' if settings.tls else 'http'}://{_display_host(settings.host)}:"
+        base += str(settings.port)
+        station.url = base
         _say(
-            f"API http://{_display_host(settings.host)}:{settings.port}/ (docs at /docs; "
-            f"/api/v1/health says 'starting' until the kernels are ready), table "
-            f"{station.active_table.name!r}, data {settings.data}"
+            f"station {base}/ (REST {base}/api/v1, docs {base}/docs; /api/v1/health says "
+            f"'starting' until the kernels are ready), table {station.active_table.name!r}, "
+            f"data {settings.data}"
         )
+        _say(f"sign in (once) at {base}/login?ticket={station.gate.login_ticket()}")
         with contextlib.suppress(KeyboardInterrupt, _TerminatedError):
             server.run()
     finally:
@@ -152,9 +175,10 @@ class _BringUp:
     """Waits for the kernels in the background (the API answers meanwhile), then starts
     the UI and says where everything is."""
 
-    def __init__(self, station: Station, settings: Any) -> None:
+    def __init__(self, station: Station, settings: Any, app: Any) -> None:
         self._station = station
         self._settings = settings
+        self._app = app
         self._lock = threading.Lock()
         self._ui: Any = None
         self._thread = threading.Thread(target=self._run, name="emma-bring-up", daemon=True)
@@ -186,8 +210,11 @@ class _BringUp:
         with self._lock:
             if station.closing.is_set():
                 return
-            self._ui = start_ui(station, host=self._settings.host, port=self._settings.ui_port)
-            station.ui_url = f"http://{_display_host(self._settings.host)}:{self._ui.port}"
+            # viser on a loopback port only the station's gateway reaches (app.ui._gateway).
+            with contextlib.redirect_stdout(io.StringIO()):  # viser's banner: its own port
+                self._ui = start_ui(station, host="127.0.0.1", port=0)
+            self._app.state.ui = self._ui
+            station.ui_url = f"{station.url}/"
         freeze_heap()  # the UI's objects too
         _say(f"ready: UI {station.ui_url}")
 

@@ -13,6 +13,7 @@ from typing import Any, Protocol
 import numpy as np
 import viser
 
+from app.access.roles import ANONYMOUS, Identity, allowed
 from app.ui._view import MODES, JobView, Mode, StationView, format_length, format_point
 from emma.grid import DEFAULT_PLANE_X_FT, DEFAULT_PLANE_Z_FT
 from emma.model import INDEPENDENT_JOINT_NAMES, Model
@@ -84,20 +85,31 @@ class OperatorPanel:
     """The GUI of one browser. `refresh(view)` redraws it; only changes are sent.
 
     me: the operator id of this browser (how the controller and the view name it).
+    identity: who is signed in here; controls their role does not allow stay disabled.
     """
 
     def __init__(
-        self, client: viser.ClientHandle, model: Model, commands: Commands, *, me: str
+        self,
+        client: viser.ClientHandle,
+        model: Model,
+        commands: Commands,
+        *,
+        me: str,
+        identity: Identity = ANONYMOUS,
     ) -> None:
         self._client = client
         self._commands = commands
         self.me = me
+        self.identity = identity
+        self._may_command = allowed(identity, "motion")
+        self._may_engineer = allowed(identity, "training")
         self._is_holder = False
         self._last_mode: Mode | None = None
         gui = client.gui
 
         self.status = gui.add_html("", order=0)
         with gui.add_folder("Control", order=1):
+            self.who = gui.add_markdown(who_markdown(identity))
             self.control_text = gui.add_markdown("")
             self.take = gui.add_button(TAKE_LABEL, icon=viser.Icon.HAND_STOP)
             self.withdraw = gui.add_button(WITHDRAW_LABEL, visible=False)
@@ -225,6 +237,7 @@ class OperatorPanel:
         self.control_text.content = control_markdown(view, self.me)
         asked = self.me in view.asking
         self.take.visible = not is_holder and not asked
+        self.take.disabled = not self._may_command
         self.take.label = TAKE_LABEL if view.holder is None else ASK_LABEL
         self.withdraw.visible = asked and not is_holder
         self.release.visible = is_holder
@@ -254,9 +267,9 @@ class OperatorPanel:
         names = view.table_names or (view.table_name,)
         if tuple(self.table_pick.options) != names:
             self.table_pick.options = names
-        self.table_pick.disabled = not (live and stopped)
-        self.activate.disabled = not (live and stopped)
-        self.train.disabled = not live
+        self.table_pick.disabled = not (live and stopped and self._may_engineer)
+        self.activate.disabled = not (live and stopped and self._may_engineer)
+        self.train.disabled = not (live and self._may_engineer)
         self._draw_jobs(view)
 
     def _draw_jobs(self, view: StationView) -> None:
@@ -279,7 +292,9 @@ class OperatorPanel:
             if row.bar is not None:
                 _assign(row.bar, round(100.0 * job.fraction, 1))
             if row.cancel is not None:
-                row.cancel.disabled = not (self._is_holder and job.cancellable)
+                row.cancel.disabled = not (
+                    self._is_holder and job.cancellable and self._may_engineer
+                )
         self.jobs_text.content = "" if view.jobs else "No training job."
 
     def _add_job_row(self, job: JobView) -> _JobRow:
@@ -325,6 +340,22 @@ def control_markdown(view: StationView, me: str) -> str:
     return (
         f"**Watching.** Browser `{view.holder}` holds control: ask for it (it must release "
         "it to you), or take it once that browser disconnects. The e-stop works from here."
+    )
+
+
+def who_markdown(identity: Identity) -> str:
+    """Who is signed in here and what that role may do (with the sign-out link)."""
+    if not identity.signed_in:
+        return "Not signed in: you may press E-STOP. [Sign in](/login)"
+    may = {
+        "viewer": "watch and press E-STOP",
+        "operator": "take control, command motion and reset a stop",
+        "engineer": "take control, command motion, activate tables and train",
+        "admin": "do everything, users included",
+    }[identity.role or "viewer"]
+    return (
+        f"Signed in as **{identity.user}** ({identity.role}): you may {may}. "
+        "[Sign out](/logout)"
     )
 
 

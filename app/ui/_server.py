@@ -12,13 +12,16 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import viser
 
+from app.access.roles import ANONYMOUS, Action, Identity
+from app.errors import ControlNotHeldError, ControlRequestError
 from app.ui import _view
+from app.ui._admission import Admission
 from app.ui._control import ControlRequests
 from app.ui._panel import OperatorPanel
 from app.ui._probe import LivenessProbe, ProbeTarget, viser_round_trip
@@ -57,6 +60,7 @@ class _Session:
     client: viser.ClientHandle
     panel: OperatorPanel
     gizmo: viser.TransformControlsHandle
+    identity: Identity = ANONYMOUS
     dragging: bool = False
     gizmo_live: bool | None = None
 
@@ -118,6 +122,9 @@ class StationUi:
         self._limited_until = 0.0
 
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        # Before anything connects: only the gateway's ticketed connections get in.
+        self.admission = Admission()
+        self.admission.install(self.server)
         self.server.gui.configure_theme(
             show_share_button=False, control_width="medium", brand_color=(40, 90, 160)
         )
@@ -181,7 +188,9 @@ class StationUi:
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
         me = operator_id(client.client_id)
-        panel = OperatorPanel(client, self._model, _Commands(self), me=me)
+        identity = self.admission.identity(client.client_id) or ANONYMOUS
+        identity = replace(identity, client=me)
+        panel = OperatorPanel(client, self._model, _Commands(self), me=me, identity=identity)
         start = np.asarray(self._target_or_tcp(self._latest), dtype=float)
         gizmo = client.scene.add_transform_controls(
             TARGET_NAME,
@@ -192,7 +201,7 @@ class StationUi:
             line_width=3.0,
             position=start,
         )
-        session = _Session(client=client, panel=panel, gizmo=gizmo)
+        session = _Session(client=client, panel=panel, gizmo=gizmo, identity=identity)
         gizmo.on_update(lambda event: self._on_gizmo(session, event))
         # Drawn once before the UI thread knows the session (one thread per panel).
         self._refresh_panel(session, self._build_view(self._latest))
@@ -201,6 +210,7 @@ class StationUi:
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
         me = operator_id(client.client_id)
+        self.admission.forget(client.client_id)
         with self._lock:
             self._sessions.pop(client.client_id, None)
             self.requests.forget(me)
@@ -219,7 +229,13 @@ class StationUi:
         if self._holder() != operator_id(client_id):
             return
         point = np.asarray(event.target.position, dtype=float)
-        message = self._commands_call(client_id, lambda me: self._send_target(point, me))
+        message = self._commands_call(
+            client_id,
+            "target",
+            "motion",
+            {"x_ft": point[0], "y_ft": point[1], "z_ft": point[2]},
+            lambda me: self._send_target(point, me),
+        )
         if message and event.phase == "end":
             session.panel.say(message)
 
@@ -449,17 +465,51 @@ class StationUi:
         self._panels_due = True
         self._wake.set()
 
-    def _commands_call(self, client_id: int, action: Callable[[str], object]) -> str | None:
-        """Run `action(operator id)` for browser `client_id` if it holds control; else, or
-        when the station refuses, the sentence that says why."""
+    def identity_of(self, client_id: int) -> Identity:
+        """Who browser `client_id` is signed in as (anonymous if unknown)."""
+        with self._lock:
+            session = self._sessions.get(client_id)
+        if session is not None:
+            return session.identity
+        found = self.admission.identity(client_id)
+        return ANONYMOUS if found is None else replace(found, client=operator_id(client_id))
+
+    def _commands_call(
+        self,
+        client_id: int,
+        kind: str,
+        action: Action,
+        params: dict[str, Any],
+        run: Callable[[str], object],
+    ) -> str | None:
+        """Run `run(operator id)` for browser `client_id` through the station's one door
+        (its role allows `action`, it holds control; recorded either way); else the
+        sentence that says why not."""
         me = operator_id(client_id)
-        holder = self._holder()
-        if holder != me:
-            if holder is None:
-                return "Take control first (nobody holds it)."
-            return f"Browser {holder} holds control; it must release it first."
+
+        def held() -> object:
+            holder = self._holder()
+            if holder != me:
+                raise ControlNotHeldError(
+                    "Take control first (nobody holds it)."
+                    if holder is None
+                    else f"Browser {holder} holds control; it must release it first."
+                )
+            return run(me)
+
+        return self.attempt(client_id, kind, action, params, held)
+
+    def attempt(
+        self,
+        client_id: int,
+        kind: str,
+        action: Action,
+        params: dict[str, Any],
+        run: Callable[[], object],
+    ) -> str | None:
+        """`Station.command` for a browser: None when done, else why not (in words)."""
         try:
-            action(me)
+            self._station.command(self.identity_of(client_id), "ui", kind, action, params, run)
         except Exception as error:  # the station's errors say what was wrong and what is allowed
             return str(error) or type(error).__name__
         return None
@@ -476,10 +526,23 @@ class _Commands:
         self._ui = ui
         self._controller = ui._controller
 
+    def _control(self, client_id: int, kind: str, act: Callable[[str], str | None]) -> str | None:
+        """A control request by browser `client_id` (operators and up), recorded."""
+
+        def run() -> None:
+            message = act(operator_id(client_id))
+            if message is not None:
+                raise ControlRequestError(message)
+
+        return self._ui.attempt(client_id, kind, "control", {}, run)
+
     def take_control(self, client_id: int) -> str | None:
         """Take free control, or ask the holder (whose panel then shows the request)."""
         me = operator_id(client_id)
-        message = self._ui.requests.take(me)
+        asked = self._ui._holder() not in (None, me)
+        message = self._control(
+            client_id, "control-request" if asked else "control-take", self._ui.requests.take
+        )
         holder = self._ui._holder()
         if message is None and holder not in (None, me):
             session = self._ui._session_of(holder)
@@ -492,14 +555,24 @@ class _Commands:
         return message
 
     def withdraw_request(self, client_id: int) -> str | None:
-        self._ui.requests.withdraw(operator_id(client_id))
+        message = self._control(
+            client_id, "control-withdraw", lambda me: self._ui.requests.withdraw(me)
+        )
         self._ui._changed_hands()
-        return None
+        return message
 
     def release_control(self, client_id: int) -> str | None:
         """Let go of control; the oldest browser that asked for it takes over."""
         me = operator_id(client_id)
-        handover = self._ui.requests.release(me)
+        handovers: list[Any] = []
+
+        def release(me: str) -> None:
+            handovers.append(self._ui.requests.release(me))
+
+        message = self._control(client_id, "control-release", release)
+        if message is not None:
+            return message
+        handover = handovers[0]
         if handover.to is not None:
             session = self._ui._session_of(handover.to)
             if session is not None:
@@ -510,7 +583,7 @@ class _Commands:
     def decline_requests(self, client_id: int) -> str | None:
         me = operator_id(client_id)
         asking = self._ui.requests.asking()
-        message = self._ui.requests.decline(me)
+        message = self._control(client_id, "control-decline", self._ui.requests.decline)
         if message is None:
             for requester in asking:
                 session = self._ui._session_of(requester)
@@ -521,20 +594,37 @@ class _Commands:
 
     def set_mode(self, client_id: int, mode: Mode) -> str | None:
         return self._ui._commands_call(
-            client_id, lambda me: self._controller.set_mode(mode, client_id=me)
+            client_id,
+            "mode",
+            "motion",
+            {"mode": mode},
+            lambda me: self._controller.set_mode(mode, client_id=me),
         )
 
     def estop(self, client_id: int) -> str | None:
-        # The e-stop is accepted from anyone, always.
-        self._controller.estop("UI button", client_id=operator_id(client_id))
-        return None
+        # The e-stop is accepted from anyone, always (recorded after it went out).
+        identity = self._ui.identity_of(client_id)
+        by = operator_id(client_id) + (f" ({identity.user})" if identity.user else "")
+        return self._ui.attempt(
+            client_id,
+            "estop",
+            "estop",
+            {"reason": "UI button"},
+            lambda: self._controller.estop("UI button", client_id=by),
+        )
 
     def reset(self, client_id: int) -> str | None:
-        return self._ui._commands_call(client_id, lambda me: self._controller.reset(client_id=me))
+        return self._ui._commands_call(
+            client_id, "reset", "reset", {}, lambda me: self._controller.reset(client_id=me)
+        )
 
     def set_speed_scale(self, client_id: int, scale: float) -> str | None:
         return self._ui._commands_call(
-            client_id, lambda me: self._controller.set_speed_scale(float(scale), client_id=me)
+            client_id,
+            "speed",
+            "motion",
+            {"speed_scale": float(scale)},
+            lambda me: self._controller.set_speed_scale(float(scale), client_id=me),
         )
 
     def set_joint_target(self, client_id: int, joint: int, angle_deg: float) -> str | None:
@@ -542,19 +632,37 @@ class _Commands:
         name = INDEPENDENT_JOINT_NAMES[joint]
         angle = float(np.radians(angle_deg))
         return self._ui._commands_call(
-            client_id, lambda me: self._controller.set_joint_targets({name: angle}, client_id=me)
+            client_id,
+            "joints",
+            "motion",
+            {"angles_deg": {name: float(angle_deg)}},
+            lambda me: self._controller.set_joint_targets({name: angle}, client_id=me),
         )
 
     def activate_table(self, client_id: int, name: str) -> str | None:
-        return self._ui._commands_call(client_id, lambda me: self._ui._station.activate_table(name))
+        return self._ui._commands_call(
+            client_id,
+            "table",
+            "tables",
+            {"name": name},
+            lambda me: self._ui._station.activate_table(name),
+        )
 
     def start_training(self, client_id: int, spec: dict[str, Any]) -> str | None:
-        return self._ui._commands_call(client_id, lambda me: self._ui._station.jobs.submit(spec))
+        return self._ui._commands_call(
+            client_id, "training", "training", spec, lambda me: self._ui._station.jobs.submit(spec)
+        )
 
     def cancel_job(self, client_id: int, job_id: str) -> str | None:
         # The REST API's runner and rules: queued -> cancelled at once, running -> the
         # trainer's cancel poll, finished -> refused with the reason.
-        return self._ui._commands_call(client_id, lambda me: self._ui._station.jobs.cancel(job_id))
+        return self._ui._commands_call(
+            client_id,
+            "cancel",
+            "training",
+            {"job": job_id},
+            lambda me: self._ui._station.jobs.cancel(job_id),
+        )
 
     def set_node_view(self, *, visible: bool, coloring: str) -> None:
         self._ui.scene.set_nodes_visible(visible)

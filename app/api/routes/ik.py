@@ -14,20 +14,20 @@ import numpy as np
 from fastapi import APIRouter, Request, Response
 
 from app.api.convert import ik_json
-from app.api.deps import StationDep, parse_body, request_body_schema
+from app.api.deps import StationDep, Watch, parse_body, request_body_schema
 from app.api.problems import problem_responses
 from app.api.schemas.requests import IKIn
 from app.api.schemas.responses import IKOut
 from app.station import Station
 
-router = APIRouter(tags=["ik"])
+router = APIRouter(tags=["ik"], dependencies=[Watch])
 
 
 @router.post(
     "/ik",
     summary="Joint angles for a batch of TCP targets from the active table (no motion)",
     response_model=IKOut,
-    responses=problem_responses(422),
+    responses=problem_responses(401, 403, 422),
     openapi_extra=request_body_schema(IKIn),
 )
 async def solve_ik(station: StationDep, request: Request) -> Response:

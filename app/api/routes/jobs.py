@@ -10,13 +10,18 @@ from fastapi import APIRouter, Query, Response, status
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
 from app.api.convert import job_out, job_url
-from app.api.deps import JobDep, StationDep, WriteAccess
+from app.api.deps import Actor, JobDep, StationDep, Watch
 from app.api.problems import problem_responses
 from app.api.schemas.requests import TrainingJobIn
 from app.api.schemas.responses import TrainingJobListOut, TrainingJobOut
 from app.jobs import JobRecord
 
-router = APIRouter(prefix="/training-jobs", tags=["training jobs"])
+router = APIRouter(
+    prefix="/training-jobs",
+    tags=["training jobs"],
+    dependencies=[Watch],
+    responses=problem_responses(401, 403),
+)
 
 STREAM_POLL_S = 0.5
 """How often an idle event stream looks whether the station is shutting down."""
@@ -27,12 +32,16 @@ StatusFilter = Literal["queued", "running", "succeeded", "failed", "cancelled", 
 @router.post(
     "",
     status_code=status.HTTP_202_ACCEPTED,
-    summary="Start training a table (queued when every slot is busy)",
-    dependencies=[WriteAccess],
-    responses=problem_responses(401, 403, 409, 422),
+    summary="Start training a table (engineer; queued when every slot is busy)",
+    responses=problem_responses(409, 422),
 )
-def create_job(station: StationDep, body: TrainingJobIn, response: Response) -> TrainingJobOut:
-    record = station.jobs.submit(body.to_spec())
+def create_job(
+    station: StationDep, actor: Actor, body: TrainingJobIn, response: Response
+) -> TrainingJobOut:
+    spec = body.to_spec()
+    record = station.command(
+        actor, "rest", "training", "training", spec, lambda: station.jobs.submit(spec)
+    )
     response.headers["Location"] = job_url(record.id)
     return job_out(record)
 
@@ -55,13 +64,16 @@ def get_job(job: JobDep) -> TrainingJobOut:
 
 @router.post(
     "/{job_id}/cancel",
-    summary="Cancel a queued or running job",
+    summary="Cancel a queued or running job (engineer)",
     status_code=status.HTTP_202_ACCEPTED,
-    dependencies=[WriteAccess],
-    responses=problem_responses(401, 403, 404, 409),
+    responses=problem_responses(404, 409),
 )
-def cancel_job(station: StationDep, job: JobDep, response: Response) -> TrainingJobOut:
-    record = station.jobs.cancel(job.id)
+def cancel_job(
+    station: StationDep, actor: Actor, job: JobDep, response: Response
+) -> TrainingJobOut:
+    record = station.command(
+        actor, "rest", "cancel", "training", {"job": job.id}, lambda: station.jobs.cancel(job.id)
+    )
     if record.status == "cancelled":
         response.status_code = status.HTTP_200_OK
     return job_out(record)

@@ -5,12 +5,12 @@ from __future__ import annotations
 from fastapi import APIRouter, Response
 
 from app.api.convert import table_out, table_url
-from app.api.deps import RestControl, StationDep, TableNameDep, WriteAccess
+from app.api.deps import Actor, StationDep, TableNameDep, Watch
 from app.api.problems import problem_responses
 from app.api.schemas.requests import ActivateTableIn
 from app.api.schemas.responses import ActiveTableOut, TableDetailOut, TableOut
 
-router = APIRouter(tags=["tables"])
+router = APIRouter(tags=["tables"], dependencies=[Watch], responses=problem_responses(401, 403))
 
 
 @router.get("/tables", summary="List the tables")
@@ -49,10 +49,13 @@ def get_active_table(station: StationDep) -> ActiveTableOut:
 
 @router.put(
     "/controller/table",
-    summary="Activate a table (409 unless the arm is stopped and at rest)",
-    dependencies=[WriteAccess, RestControl],
-    responses=problem_responses(401, 403, 404, 409, 422),
+    summary="Activate a table (engineer; 409 unless the arm is stopped and at rest)",
+    responses=problem_responses(404, 409, 422),
 )
-def activate_table(station: StationDep, body: ActivateTableIn) -> ActiveTableOut:
-    active = station.activate_table(body.name)
-    return ActiveTableOut(name=active.name, url=table_url(active.name))
+def activate_table(station: StationDep, actor: Actor, body: ActivateTableIn) -> ActiveTableOut:
+    def run() -> str:
+        station.require_rest_control()
+        return station.activate_table(body.name).name
+
+    name = station.command(actor, "rest", "table", "tables", {"name": body.name}, run)
+    return ActiveTableOut(name=name, url=table_url(name))

@@ -207,3 +207,29 @@ class TrainingJobOut(Response):
 
 class TrainingJobListOut(Response):
     jobs: list[TrainingJobOut]
+
+
+class MeOut(Response):
+    user: str | None = Field(description="null when not signed in.")
+    role: Literal["viewer", "operator", "engineer", "admin"] | None
+    via: Literal["session", "token", "anonymous", "cli"]
+    allowed: list[str] = Field(description="The actions this identity may take.")
+
+
+class AuditRecordOut(Response):
+    seq: int
+    at: str = Field(description="ISO 8601, UTC.")
+    user: str | None
+    role: str | None
+    client: str | None = Field(description="A browser (browser-N) or a token (token-ID).")
+    source: str = Field(description="ui, rest, cli or station.")
+    kind: str
+    params: dict[str, Any]
+    outcome: Literal["accepted", "refused"]
+    reason: str | None
+    prev: str
+    hash: str
+
+
+class AuditListOut(Response):
+    records: list[AuditRecordOut]

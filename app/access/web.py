@@ -1,0 +1,238 @@
+"""The station's door: who a request is from, and whether it may come in at all.
+
+`Gate` turns a request's credentials into an `Identity` (a bearer token in
+`Authorization`, or the signed session cookie a sign-in set), issues the one-time login
+tickets that `emma serve` prints (like Jupyter's), and signs and reads session cookies
+(itsdangerous, with a key kept in `<data>/session.key`). `GateMiddleware`, in front of
+everything on the one port (REST, the page, the UI's websocket), refuses before any
+route runs:
+
+- a `Host` header that is not a loopback name, the bound address, this machine's name or
+  one of `allowed_hosts` (DNS rebinding);
+- a state-changing request, or any websocket upgrade, whose `Origin` is another site
+  (cross-site request forgery; the e-stop is the exception: a stop is never refused).
+
+It leaves the identity in the request's state (`identity_of(request)`): routes and the UI
+gateway apply the role policy (`app.access.roles`) to it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import socket
+import threading
+import time
+from collections.abc import Mapping
+from http.cookies import SimpleCookie
+from pathlib import Path
+from typing import Any
+from urllib.parse import urlsplit
+
+from itsdangerous import BadSignature, URLSafeTimedSerializer
+from starlette.types import ASGIApp, Receive, Scope, Send
+
+from app.access.roles import ANONYMOUS, Identity
+from app.access.store import AccessStore, User
+from app.settings import Settings, is_loopback
+
+SESSION_COOKIE = "emma_session"
+LOCAL_USER = "local"
+"""The user that `emma serve`'s printed login URL signs in (an admin, no password)."""
+TICKET_TTL_S = 24 * 3600.0
+"""How long a printed login URL stays good (it works once)."""
+SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
+ESTOP_PATH = "/api/v1/estop"
+
+
+class Gate:
+    """Credentials to identities, login tickets and session cookies for one station."""
+
+    def __init__(self, settings: Settings, store: AccessStore) -> None:
+        self.settings = settings
+        self.store = store
+        self._signer = URLSafeTimedSerializer(_session_key(settings.data), salt="emma-session")
+        self._tickets: dict[str, float] = {}
+        self._lock = threading.Lock()
+        names = {"localhost", "127.0.0.1", "::1", socket.gethostname().lower()}
+        if settings.host not in ("0.0.0.0", "::", ""):
+            names.add(settings.host.lower().strip("[]"))
+        self.allowed_hosts = frozenset(names | set(settings.allowed_hosts))
+
+    # ------------------------------------------------------------------ who
+
+    def identify(self, headers: Mapping[str, str]) -> Identity:
+        """The identity of a request's headers (lower-case names): token, else cookie."""
+        authorization = headers.get("authorization", "")
+        if authorization:
+            scheme, _, token = authorization.partition(" ")
+            found = self.store.identify_token(token.strip()) if scheme.lower() == "bearer" else None
+            if found is None:
+                return ANONYMOUS
+            user, token_id = found
+            return Identity(user.name, user.role, "token", f"token-{token_id}")
+        session = self.session_of(headers.get("cookie", ""))
+        user = None if session is None else self.store.identify_session(session)
+        return ANONYMOUS if user is None else Identity(user.name, user.role, "session")
+
+    def session_of(self, cookie_header: str) -> str | None:
+        """The session id in a Cookie header, if its signature and age are good."""
+        cookies: SimpleCookie = SimpleCookie()
+        try:
+            cookies.load(cookie_header)
+        except Exception:
+            return None
+        morsel = cookies.get(SESSION_COOKIE)
+        if morsel is None:
+            return None
+        try:
+            value = self._signer.loads(morsel.value, max_age=self.settings.session_ttl_s)
+        except BadSignature:
+            return None
+        return value if isinstance(value, str) else None
+
+    # ------------------------------------------------------------------ sessions
+
+    def sign_in(self, user: User) -> str:
+        """A new session for `user`; returns the Set-Cookie value."""
+        session = self.store.create_session(user.name, ttl_s=self.settings.session_ttl_s)
+        return self.cookie(self._signer.dumps(session), max_age=self.settings.session_ttl_s)
+
+    def sign_out(self, cookie_header: str) -> str:
+        """End the cookie's session; returns the Set-Cookie value that clears it."""
+        session = self.session_of(cookie_header)
+        if session is not None:
+            self.store.end_session(session)
+        return self.cookie("", max_age=0)
+
+    def cookie(self, value: str, *, max_age: float) -> str:
+        secure = "; Secure" if self.settings.tls else ""
+        return (
+            f"{SESSION_COOKIE}={value}; Path=/; Max-Age={int(max_age)}; HttpOnly; "
+            f"SameSite=Strict{secure}"
+        )
+
+    # ------------------------------------------------------------------ the printed URL
+
+    def login_ticket(self) -> str:
+        """A one-time ticket that signs in the local admin (the user who started the
+        station owns it): `emma serve` prints it as a URL."""
+        if self.store.user(LOCAL_USER) is None:
+            self.store.add_user(LOCAL_USER, "admin", None)
+        ticket = secrets.token_urlsafe(24)
+        with self._lock:
+            self._tickets[ticket] = time.monotonic() + TICKET_TTL_S
+        return ticket
+
+    def redeem(self, ticket: str) -> User | None:
+        """The local user for a live ticket (which is spent), else None."""
+        with self._lock:
+            expires = self._tickets.pop(ticket, None)
+        if expires is None or time.monotonic() > expires:
+            return None
+        return self.store.user(LOCAL_USER)
+
+    # ------------------------------------------------------------------ the door
+
+    def host_allowed(self, host_header: str) -> bool:
+        host = host_header.strip().lower()
+        if host.startswith("["):
+            host = host[1 : host.find("]")] if "]" in host else host
+        else:
+            host = host.rsplit(":", 1)[0] if host.count(":") == 1 else host
+        return host in self.allowed_hosts or (is_loopback(host) and host != "")
+
+    def same_origin(self, origin: str, host_header: str) -> bool:
+        parts = urlsplit(origin)
+        scheme = "https" if self.settings.tls else "http"
+        return parts.scheme == scheme and parts.netloc.lower() == host_header.strip().lower()
+
+
+def identity_of(request: Any) -> Identity:
+    """The identity the middleware found for a request (anonymous if none)."""
+    identity = getattr(request, "state", None) and getattr(request.state, "identity", None)
+    return identity if isinstance(identity, Identity) else ANONYMOUS
+
+
+class GateMiddleware:
+    """ASGI middleware: Host and Origin checks, then the identity into the scope's state."""
+
+    def __init__(self, app: ASGIApp, gate: Gate) -> None:
+        self.app = app
+        self.gate = gate
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] not in ("http", "websocket"):
+            await self.app(scope, receive, send)
+            return
+        headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope["headers"]}
+        host = headers.get("host", "")
+        why = None
+        if not self.gate.host_allowed(host):
+            why = (
+                f"Host {host!r} is not one this station answers to (allowed: "
+                f"{', '.join(sorted(self.gate.allowed_hosts))}; add it with --allowed-hosts)"
+            )
+        else:
+            origin = headers.get("origin")
+            changes = scope["type"] == "websocket" or scope.get("method") not in SAFE_METHODS
+            if (
+                origin is not None
+                and changes
+                and scope.get("path") != ESTOP_PATH
+                and not self.gate.same_origin(origin, host)
+            ):
+                why = f"a request from another site ({origin}) may not change anything here"
+        if why is not None:
+            await _refuse(scope, receive, send, why)
+            return
+        scope.setdefault("state", {})["identity"] = self.gate.identify(headers)
+        await self.app(scope, receive, send)
+
+
+async def _refuse(scope: Scope, receive: Receive, send: Send, why: str) -> None:
+    """403, before any route: a problem document, or a refused websocket upgrade."""
+    if scope["type"] == "websocket":
+        await receive()  # websocket.connect
+        await send({"type": "websocket.close", "code": 1008, "reason": why[:120]})
+        return
+    body = json.dumps(
+        {
+            "type": "urn:emma:problem:request-refused",
+            "title": "Request refused",
+            "status": 403,
+            "detail": why,
+            "instance": scope.get("path", ""),
+        }
+    ).encode()
+    await send(
+        {
+            "type": "http.response.start",
+            "status": 403,
+            "headers": [
+                (b"content-type", b"application/problem+json"),
+                (b"content-length", str(len(body)).encode()),
+            ],
+        }
+    )
+    await send({"type": "http.response.body", "body": body})
+
+
+def _session_key(data: Path) -> bytes:
+    """The key that signs session cookies: made once per data folder, readable by the
+    station's user only."""
+    path = Path(data) / "session.key"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        pass
+    key = secrets.token_bytes(32)
+    try:
+        descriptor = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    except FileExistsError:  # made by another process meanwhile
+        return path.read_bytes()
+    with os.fdopen(descriptor, "wb") as file:
+        file.write(key)
+    return key

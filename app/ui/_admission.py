@@ -1,0 +1,86 @@
+"""Only browsers that came through the station's door get into the viser server.
+
+viser listens on a loopback port and checks nobody. The station's gateway (the websocket
+route `/` of the one public port, `app.ui._gateway`) signs the browser in first, then
+asks `Admission.issue` for a one-time ticket bound to the browser's identity and opens
+the upstream connection to viser with it in the `X-Emma-Ticket` header. Before viser
+sends a connection anything, `Admission` (installed as viser's first connection callback)
+reads that header: a known ticket admits the client with its identity; none, a spent or a
+stale one closes the connection there, before any scene message. So a process on this
+machine that finds viser's port directly still gets nothing.
+
+This reads two private parts of viser 1.x (`ViserServer._websock_server` and its
+`_live_connections`); `tests/app/ui/test_ui_admission.py` fails if they change.
+"""
+
+from __future__ import annotations
+
+import secrets
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+from app.access.roles import Identity
+
+TICKET_HEADER = "X-Emma-Ticket"
+TICKET_TTL_S = 10.0
+"""A ticket is used within this long of being issued, or never."""
+
+
+class Admission:
+    """One-time tickets from the gateway, checked as viser accepts each connection."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._tickets: dict[str, tuple[Identity, float]] = {}
+        self._admitted: dict[int, Identity] = {}
+
+    def issue(self, identity: Identity) -> str:
+        """A ticket for one connection of `identity` (the gateway sends it upstream)."""
+        ticket = secrets.token_urlsafe(24)
+        now = time.monotonic()
+        with self._lock:
+            for old in [t for t, (_, at) in self._tickets.items() if now - at > TICKET_TTL_S]:
+                del self._tickets[old]
+            self._tickets[ticket] = (identity, now)
+        return ticket
+
+    def identity(self, client_id: int) -> Identity | None:
+        """The identity viser client `client_id` was admitted with, or None."""
+        with self._lock:
+            return self._admitted.get(client_id)
+
+    def forget(self, client_id: int) -> None:
+        with self._lock:
+            self._admitted.pop(client_id, None)
+
+    def _take(self, ticket: str | None) -> Identity | None:
+        if not ticket:
+            return None
+        with self._lock:
+            found = self._tickets.pop(ticket, None)
+        if found is None or time.monotonic() - found[1] > TICKET_TTL_S:
+            return None
+        return found[0]
+
+    def install(self, server: Any, on_refused: Callable[[int], None] | None = None) -> None:
+        """Check every connection of viser `server` before it is sent anything."""
+        websock = server._websock_server
+
+        async def check(connection: Any) -> None:
+            live = websock._live_connections.get(connection.client_id)
+            request = getattr(live, "request", None)
+            ticket = None if request is None else request.headers.get(TICKET_HEADER)
+            identity = self._take(ticket)
+            if identity is None:
+                if on_refused is not None:
+                    on_refused(connection.client_id)
+                if live is not None:
+                    await live.close(1008, "not signed in: open the station's own address")
+                return
+            with self._lock:
+                self._admitted[connection.client_id] = identity
+
+        # First of viser's connection callbacks: they run, in order, before any message.
+        websock._client_connect_cb.insert(0, check)
