@@ -6,18 +6,17 @@ const API = "/api/v1";
 const FINISHED = new Set(["succeeded", "failed", "cancelled", "interrupted"]);
 const streams = new Map(); // job id -> EventSource
 
-function apiKeyHeader() {
-  const key = document.getElementById("api-key").value || localStorage.getItem("emma-api-key");
-  return key ? { "X-API-Key": key } : {};
-}
-
+// The session cookie of the sign-in goes with every request (same origin).
 async function api(method, path, body) {
-  const options = { method, headers: { Accept: "application/json", ...apiKeyHeader() } };
+  const options = { method, headers: { Accept: "application/json" } };
   if (body !== undefined) {
     options.headers["Content-Type"] = "application/json";
     options.body = JSON.stringify(body);
   }
   const response = await fetch(API + path, options);
+  if (response.status === 401) {
+    window.location.assign("/login?next=/station");  // the sign-in has expired
+  }
   const text = await response.text();
   const data = text ? JSON.parse(text) : null;
   if (!response.ok) {
@@ -52,11 +51,8 @@ async function loadHealth() {
     line.textContent = `Active table: ${health.active_table} · controller ` +
       `${health.controller_running ? "running" : "not running"} · ` +
       `${health.jobs_running} job(s) training`;
-    const link = document.getElementById("ui-link");
-    if (health.ui_url) {
-      link.href = health.ui_url.replace("//127.0.0.1", `//${location.hostname}`);
-      link.hidden = false;
-    }
+    const me = await api("GET", "/me");
+    document.getElementById("who").textContent = `Signed in as ${me.user} (${me.role})`;
   } catch (error) {
     line.textContent = `Station unreachable: ${error.message}`;
   }
@@ -221,8 +217,6 @@ async function submitJob(event) {
     message.textContent = `Trainer settings are not valid JSON: ${error.message}`;
     return;
   }
-  const key = String(data.get("api_key") || "");
-  if (key) localStorage.setItem("emma-api-key", key);
   const body = {
     name: String(data.get("name")),
     grid: {

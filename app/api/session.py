@@ -85,9 +85,7 @@ def login(
         reason="wrong user name or password",
     )
     if wants_json:
-        return JSONResponse(
-            {"detail": "wrong user name or password"}, status_code=401
-        )
+        return JSONResponse({"detail": "wrong user name or password"}, status_code=401)
     return _form(next, "Wrong user name or password.", status=401)
 
 

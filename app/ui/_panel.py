@@ -353,10 +353,7 @@ def who_markdown(identity: Identity) -> str:
         "engineer": "take control, command motion, activate tables and train",
         "admin": "do everything, users included",
     }[identity.role or "viewer"]
-    return (
-        f"Signed in as **{identity.user}** ({identity.role}): you may {may}. "
-        "[Sign out](/logout)"
-    )
+    return f"Signed in as **{identity.user}** ({identity.role}): you may {may}. [Sign out](/logout)"
 
 
 def _assign(handle: Any, value: Any) -> None:

@@ -1,12 +1,18 @@
 """Helpers shared by the station tests (imported by name: pytest puts this folder on the path).
 
-Small job specs, a free port, and the check that an answer is an RFC 9457 problem.
+Small job specs, a free port, the check that an answer is an RFC 9457 problem, and
+signed-in clients.
 """
 
 from __future__ import annotations
 
 import socket
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from fastapi.testclient import TestClient
+
+    from app.station import Station
 
 PROBLEM = "application/problem+json"
 
@@ -35,3 +41,19 @@ def assert_problem(response: Any, status: int, *words: str) -> dict[str, Any]:
     for word in words:
         assert word in body["detail"], body["detail"]
     return dict(body)
+
+
+def token_for(station: Station, name: str, role: str) -> str:
+    """A bearer token of a new user `name` with `role` (no password)."""
+    station.access.add_user(name, role, None)
+    return station.access.create_token(name, label="tests")
+
+
+def signed_in_client(station: Station, role: str = "admin", name: str | None = None) -> TestClient:
+    """A TestClient of `station`'s app with a bearer token of a new user of `role`."""
+    from fastapi.testclient import TestClient
+
+    from app.api.main import create_app
+
+    token = token_for(station, name or f"{role}1", role)
+    return TestClient(create_app(station), headers={"Authorization": f"Bearer {token}"})

@@ -15,9 +15,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from _station_helpers import signed_in_client
 from fastapi.testclient import TestClient
 
-from app.api.main import create_app
 from app.settings import Settings
 from app.station import Station
 from emma import default_model
@@ -49,6 +49,7 @@ def make_settings(committed_tables: Path, tmp_path: Path) -> Callable[..., Setti
             "tables_dir": committed_tables,
             "max_grid_nodes": 400,
             "cancel_grace_s": 5.0,
+            "allowed_hosts": ("testserver",),  # TestClient's Host
         }
         options.update(overrides)
         return Settings(**options)
@@ -70,7 +71,9 @@ def station(make_settings: Callable[..., Settings], clock: FakeClock) -> Iterato
 
 @pytest.fixture
 def client(station: Station) -> Iterator[TestClient]:
-    with TestClient(create_app(station)) as client:
+    """A client signed in as an admin (a bearer token): the routes' own rules apply;
+    tests/app/api/test_api_access.py checks the roles."""
+    with signed_in_client(station) as client:
         yield client
 
 

@@ -1,4 +1,8 @@
-"""Fixtures of the real-browser tests: one `emma serve` on free ports and one Chromium.
+"""Fixtures of the real-browser tests: one `emma serve` on a free port and one Chromium.
+
+The server prints its one-time login URL; the shared browser context signs in with it
+(as the local admin) before any test, and the tests' own HTTP client uses an admin token
+made in the station's user store.
 
 Chromium is Debian's (`/usr/bin/chromium`), driven headless through Playwright with the
 flags of shared/BROWSER_TESTING.md (WebGL on SwiftShader). The whole module shares one
@@ -43,14 +47,42 @@ def _free_port() -> int:
 
 
 class StationServer:
-    """A running `emma serve`: its API base URL, its UI URL and an HTTP client."""
+    """A running `emma serve`: its base URL (the UI at /, REST at /api/v1), the one-time
+    login URL it printed, its data folder and an HTTP client with an admin token."""
 
-    def __init__(self, process: subprocess.Popen[str], api: str, ui: str, log: Path) -> None:
+    def __init__(
+        self, process: subprocess.Popen[str], api: str, login_url: str, data: Path, log: Path
+    ) -> None:
         self.process = process
         self.api = api
-        self.ui = ui
+        self.ui = api + "/"
+        self.login_url = login_url
+        self.data = data
         self.log = log
-        self.http = httpx.Client(base_url=api, timeout=10.0)
+        self.tokens: dict[str, str] = {}
+        self.http = httpx.Client(
+            base_url=api, timeout=10.0, headers={"Authorization": f"Bearer {self.token('admin')}"}
+        )
+
+    def token(self, role: str) -> str:
+        """A bearer token of a user with `role` (made once per role)."""
+        if role not in self.tokens:
+            from app.access.store import AccessStore
+
+            store = AccessStore(self.data / "station.sqlite3")
+            name = f"test-{role}"
+            if store.user(name) is None:
+                store.add_user(name, role, None)
+            self.tokens[role] = store.create_token(name, label="browser tests")
+            store.close()
+        return self.tokens[role]
+
+    def add_user(self, name: str, role: str, password: str) -> None:
+        from app.access.store import AccessStore
+
+        store = AccessStore(self.data / "station.sqlite3")
+        store.add_user(name, role, password)
+        store.close()
 
     def state(self) -> dict[str, Any]:
         response = self.http.get("/api/v1/state")
@@ -74,7 +106,7 @@ def station_server() -> Iterator[StationServer]:
     if not CHROMIUM.exists():
         pytest.skip("Chromium is not installed (apt-get install chromium)")
     data = Path(tempfile.mkdtemp(prefix="emma-browser-"))
-    api_port, ui_port = _free_port(), _free_port()
+    port = _free_port()
     # Software WebGL stalls the page's main thread for over a second when the scene changes
     # (seen: 1.2 s as robotic mode starts), and the page's liveness probe then goes silent:
     # the station's default 1 s would stop the arm mid-check. The watchdog's own timing is
@@ -89,9 +121,7 @@ def station_server() -> Iterator[StationServer]:
             "app.cli",
             "serve",
             "--port",
-            str(api_port),
-            "--ui-port",
-            str(ui_port),
+            str(port),
             "--log-level",
             "warning",
         ],
@@ -101,25 +131,22 @@ def station_server() -> Iterator[StationServer]:
         stderr=subprocess.STDOUT,
         text=True,
     )
-    api = f"http://127.0.0.1:{api_port}"
-    ui = None
+    api = f"http://127.0.0.1:{port}"
+    login_url = None
     deadline = time.monotonic() + 300.0  # a first start compiles the kernels
     while time.monotonic() < deadline:
         if process.poll() is not None:
             pytest.fail(f"emma serve exited: {log_path.read_text()[-2000:]}")
-        # viser takes the next port when ours was taken meanwhile: read the one it says.
-        match = re.search(r"UI (http://[\w.:]+)", log_path.read_text())
-        try:
-            if match and httpx.get(f"{api}/api/v1/health", timeout=1.0).status_code == 200:
-                ui = match.group(1)
-                break
-        except httpx.HTTPError:
-            pass
+        text = log_path.read_text()
+        match = re.search(r"sign in \(once\) at (http://\S+)", text)
+        if match and "ready: UI" in text:
+            login_url = match.group(1)
+            break
         time.sleep(0.2)
-    if ui is None:
+    if login_url is None:
         process.terminate()
         pytest.fail(f"emma serve did not come up: {log_path.read_text()[-2000:]}")
-    server = StationServer(process, api, ui, log_path)
+    server = StationServer(process, api, login_url, data, log_path)
     try:
         yield server
     finally:
@@ -134,19 +161,46 @@ def station_server() -> Iterator[StationServer]:
 
 
 @pytest.fixture(scope="module")
-def browser_context() -> Iterator[Any]:
+def playwright_driver() -> Iterator[Any]:
     sync_api = pytest.importorskip("playwright.sync_api")
-    profile = tempfile.mkdtemp(prefix="emma-chromium-")
     with sync_api.sync_playwright() as playwright:
-        context = playwright.chromium.launch_persistent_context(
-            profile,
-            executable_path=str(CHROMIUM),
-            headless=True,
-            viewport={"width": 800, "height": 500},
-            args=CHROMIUM_ARGS,
-        )
-        try:
-            yield context
-        finally:
-            context.close()
-    shutil.rmtree(profile, ignore_errors=True)
+        yield playwright
+
+
+def launch(playwright: Any) -> tuple[Any, str]:
+    """A new Chromium with a fresh profile (no cookies): its context and profile folder."""
+    profile = tempfile.mkdtemp(prefix="emma-chromium-")
+    context = playwright.chromium.launch_persistent_context(
+        profile,
+        executable_path=str(CHROMIUM),
+        headless=True,
+        viewport={"width": 800, "height": 500},
+        args=CHROMIUM_ARGS,
+    )
+    return context, profile
+
+
+@pytest.fixture(scope="module")
+def browser_context(playwright_driver: Any, station_server: StationServer) -> Iterator[Any]:
+    """A Chromium signed in with the login URL `emma serve` printed (the local admin)."""
+    context, profile = launch(playwright_driver)
+    try:
+        page = context.new_page()
+        page.goto(station_server.login_url)
+        page.wait_for_url(station_server.ui, timeout=30_000)
+        page.close()
+        yield context
+    finally:
+        context.close()
+        shutil.rmtree(profile, ignore_errors=True)
+
+
+@pytest.fixture
+def other_browser(playwright_driver: Any) -> Iterator[Any]:
+    """Another Chromium, signed in as nobody."""
+    context, profile = launch(playwright_driver)
+    try:
+        yield context
+    finally:
+        context.close()
+        shutil.rmtree(profile, ignore_errors=True)

@@ -1,4 +1,4 @@
-"""The static page at / in a real Chromium: tables with their pictures, a job started from the
+"""The station page at /station in a real Chromium: tables with their pictures, a job started from the
 form and followed through its live progress to success."""
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ def test_page_lists_tables_and_trains_a_job_from_the_form(
     station_server: Any, browser_context: Any
 ) -> None:
     page = browser_context.new_page()
-    page.goto(station_server.api + "/")
+    page.goto(station_server.api + "/station")
 
     # The committed default table, with its picture loaded.
     card = page.locator('[data-table="default"]')
@@ -30,10 +30,11 @@ def test_page_lists_tables_and_trains_a_job_from_the_form(
         }""",
         timeout=60_000,
     )
-    # The link to the 3-D UI points at the running viser server.
-    link = page.locator("#ui-link")
-    link.wait_for(state="visible", timeout=10_000)
-    assert link.get_attribute("href").rstrip("/") == station_server.ui.rstrip("/")
+    # Signed in (the login URL): the page says who, and links to the 3-D UI at /.
+    page.wait_for_function(
+        "document.getElementById('who').textContent.includes('local (admin)')", timeout=10_000
+    )
+    assert page.locator('a[href="/"]').count() == 1
 
     # A small job from the form.
     page.fill("#job-name", "browser-small")

@@ -121,9 +121,7 @@ async def post_estop(station: StationDep, actor: Actor) -> StateOut:
 
 @commands.post("/reset", summary="Clear the e-stop and faults (does not restart motion)")
 def post_reset(station: StationDep, actor: Actor) -> StateOut:
-    return _command(
-        station, actor, "reset", {}, lambda: station.controller.reset(), action="reset"
-    )
+    return _command(station, actor, "reset", {}, lambda: station.controller.reset(), action="reset")
 
 
 router.include_router(reads)

@@ -7,7 +7,7 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 import pytest
-from _station_helpers import LONG_JOB, SMALL_JOB, assert_problem
+from _station_helpers import LONG_JOB, SMALL_JOB, assert_problem, signed_in_client
 from fastapi.testclient import TestClient
 
 from app.settings import Settings
@@ -96,7 +96,7 @@ def test_jobs_queue_then_get_409_when_the_queue_is_full(
     make_settings: Callable[..., Settings],
 ) -> None:
     settings = make_settings(max_running_jobs=1, max_queued_jobs=1)
-    with Station(settings) as station, TestClient(create_app_for(station)) as client:
+    with Station(settings) as station, signed_in_client(station) as client:
         first = client.post("/api/v1/training-jobs", json={"name": "a", **LONG_JOB}).json()
         second = client.post("/api/v1/training-jobs", json={"name": "b", **LONG_JOB}).json()
         assert first["status"] == "running" and second["status"] == "queued"
@@ -117,12 +117,6 @@ def test_jobs_queue_then_get_409_when_the_queue_is_full(
     # Closing the station waited for the worker and recorded the job as cancelled.
     with Station(settings) as station:
         assert station.jobs.get(first["id"]).status == "cancelled"
-
-
-def create_app_for(station: Station) -> Any:
-    from app.api.main import create_app
-
-    return create_app(station)
 
 
 @pytest.mark.parametrize(

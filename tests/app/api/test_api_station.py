@@ -6,6 +6,7 @@ import math
 
 from fastapi.testclient import TestClient
 
+from app.api.main import create_app
 from app.station import Station
 from emma.model import INDEPENDENT_JOINT_NAMES, JOINT_NAMES
 
@@ -48,12 +49,21 @@ def test_state_has_the_documented_fields(client: TestClient, station: Station) -
     assert math.isclose(body["tcp_ft"]["x_ft"], float(tcp[0]))
 
 
-def test_page_is_served_at_the_root(client: TestClient) -> None:
-    response = client.get("/")
+def test_the_page_is_served_at_station_and_the_ui_at_the_root(
+    client: TestClient, station: Station
+) -> None:
+    response = client.get("/station")
     assert response.status_code == 200
     assert "text/html" in response.headers["content-type"]
     assert "/static/app.js" in response.text
     assert client.get("/static/app.js").status_code == 200
+    # No UI runs in these tests: the root says the station is starting.
+    assert client.get("/").status_code == 503
+    with TestClient(create_app(station)) as stranger:
+        for page in ("/", "/station"):
+            response = stranger.get(page, follow_redirects=False)
+            assert response.status_code == 303
+            assert response.headers["location"] == f"/login?next={page}"
 
 
 def test_openapi_lists_every_route(client: TestClient) -> None:

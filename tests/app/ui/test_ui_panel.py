@@ -9,6 +9,7 @@ import pytest
 import viser
 from _views import make_view
 
+from app.access.roles import Identity
 from app.ui._panel import (
     ASK_LABEL,
     TAKE_LABEL,
@@ -55,7 +56,10 @@ def _panel(server, client_id: int) -> tuple[OperatorPanel, RecordingCommands, An
         notes=notes,
     )
     commands = RecordingCommands()
-    panel = OperatorPanel(client, default_model(), commands, me=f"browser-{client_id}")  # type: ignore[arg-type]
+    identity = Identity(f"user{client_id}", "engineer", "session", f"browser-{client_id}")
+    panel = OperatorPanel(
+        client, default_model(), commands, me=f"browser-{client_id}", identity=identity
+    )  # type: ignore[arg-type]
     return panel, commands, client
 
 

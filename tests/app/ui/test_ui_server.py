@@ -11,6 +11,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from app.access.roles import Identity
 from app.settings import load_settings
 from app.station import Station
 from app.ui import start_ui
@@ -70,9 +71,12 @@ def connect(ui):
     probes it while it holds control, so its control lasts past the 1 s watchdog)."""
     added: list[int] = []
 
-    def connect(client_id: int) -> _FakePage:
+    def connect(client_id: int, role: str = "operator") -> _FakePage:
         page = _FakePage(client_id)
-        session = _Session(client=page.client, panel=page.panel, gizmo=page.gizmo)  # type: ignore[arg-type]
+        identity = Identity(f"user{client_id}", role, "session", f"browser-{client_id}")  # type: ignore[arg-type]
+        session = _Session(
+            client=page.client, panel=page.panel, gizmo=page.gizmo, identity=identity
+        )  # type: ignore[arg-type]
         with ui._lock:
             ui._sessions[client_id] = session
         added.append(client_id)
@@ -102,14 +106,21 @@ def commands(ui):
 def test_only_the_holder_commands_and_anyone_may_estop(ui, commands, connect):
     controller = ui._controller
     connect(1)
+    connect(2)
+    connect(3, "viewer")
+    # A viewer is refused by the role policy, in the REST API's words.
+    assert commands.take_control(3) == (
+        "taking control needs the role operator or higher; user3 is viewer"
+    )
     assert commands.take_control(1) is None
     assert controller.operator == operator_id(1)
     refused = commands.set_mode(2, "teleop")
     assert refused is not None and "holds control" in refused
     assert commands.set_mode(1, "teleop") is None
     _wait(lambda: controller.state.mode == "teleop", "teleop mode")
-    assert commands.estop(2) is None
+    assert commands.estop(3) is None  # a viewer's e-stop too
     _wait(lambda: controller.state.estopped, "the e-stop")
+    assert any("browser-3 (user3)" in reason for reason in controller.state.stop_reasons)
     assert controller.state.mode == "stopped"
     assert commands.release_control(1) is None
     assert controller.operator is None
@@ -133,8 +144,10 @@ def test_a_watcher_asks_the_holder_who_hands_control_over(ui, commands, connect)
     assert "holds control" in (commands.set_mode(1, "stopped") or "")
 
 
-def test_the_holder_declines_a_request(ui, commands):
+def test_the_holder_declines_a_request(ui, commands, connect):
     controller = ui._controller
+    connect(1)
+    connect(2)
     commands.take_control(1)
     commands.take_control(2)
     assert commands.decline_requests(2) is not None
@@ -175,7 +188,7 @@ def test_a_target_outside_the_workspace_snaps_to_the_nearest_reachable_point(ui,
     assert commands.take_control(3) is None
     assert commands.set_mode(3, "robotic") is None
     outside = np.array([24.5, 0.0, 30.0])  # above the table, just over the TCP
-    message = ui._commands_call(3, lambda me: ui._send_target(outside, me))
+    message = ui._commands_call(3, "target", "motion", {}, lambda me: ui._send_target(outside, me))
     assert message is None
     _wait(lambda: controller.state.target_ft is not None, "a target")
     target = controller.state.target_ft
@@ -191,7 +204,8 @@ LONG_JOB = {"grid": {"kind": "plane", "spacing_ft": 3}}
 
 def test_training_jobs_are_cancelled_through_the_station(ui, commands, connect):
     jobs = ui._station.jobs
-    connect(4)
+    connect(4, "engineer")
+    connect(5, "engineer")
     assert commands.take_control(4) is None
     assert commands.start_training(5, {"name": "ui-refused", **LONG_JOB}) is not None
     assert commands.start_training(4, {"name": "ui-running", **LONG_JOB}) is None
