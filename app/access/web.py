@@ -67,14 +67,14 @@ class Gate:
         authorization = headers.get("authorization", "")
         if authorization:
             scheme, _, token = authorization.partition(" ")
-            found = self.store.identify_token(token.strip()) if scheme.lower() == "bearer" else None
-            if found is None:
+            match = self.store.identify_token(token.strip()) if scheme.lower() == "bearer" else None
+            if match is None:
                 return ANONYMOUS
-            user, token_id = found
+            user, token_id = match
             return Identity(user.name, user.role, "token", f"token-{token_id}")
         session = self.session_of(headers.get("cookie", ""))
-        user = None if session is None else self.store.identify_session(session)
-        return ANONYMOUS if user is None else Identity(user.name, user.role, "session")
+        found = None if session is None else self.store.identify_session(session)
+        return ANONYMOUS if found is None else Identity(found.name, found.role, "session")
 
     def session_of(self, cookie_header: str) -> str | None:
         """The session id in a Cookie header, if its signature and age are good."""
@@ -87,7 +87,7 @@ class Gate:
         if morsel is None:
             return None
         try:
-            value = self._signer.loads(morsel.value, max_age=self.settings.session_ttl_s)
+            value = self._signer.loads(morsel.value, max_age=int(self.settings.session_ttl_s))
         except BadSignature:
             return None
         return value if isinstance(value, str) else None

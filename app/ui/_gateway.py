@@ -61,7 +61,7 @@ async def ui_socket(websocket: WebSocket) -> None:
     try:
         upstream = await websockets.asyncio.client.connect(
             f"ws://127.0.0.1:{ui.port}",
-            subprotocols=[protocol] if protocol else None,  # type: ignore[list-item]
+            subprotocols=[protocol] if protocol else None,
             additional_headers={TICKET_HEADER: ui.admission.issue(identity)},
             max_size=None,
             compression=None,

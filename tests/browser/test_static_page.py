@@ -1,5 +1,5 @@
-"""The station page at /station in a real Chromium: tables with their pictures, a job started from the
-form and followed through its live progress to success."""
+"""The station page at /station in a real Chromium: tables with their pictures, a job
+started from the form and followed through its live progress to success."""
 
 from __future__ import annotations
 
