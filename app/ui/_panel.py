@@ -242,7 +242,7 @@ class OperatorPanel:
         self.withdraw.visible = asked and not is_holder
         self.release.visible = is_holder
         self.decline.visible = is_holder and bool(view.asking)
-        live = is_holder
+        live = is_holder and self._may_command
         self.mode.disabled = not live
         self.speed.disabled = not live
         # A latched e-stop or a fault (following error) is cleared here; motion then waits

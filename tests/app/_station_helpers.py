@@ -6,8 +6,18 @@ signed-in clients.
 
 from __future__ import annotations
 
+import os
+import re
 import socket
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+import httpx
+import pytest
 
 if TYPE_CHECKING:
     from fastapi.testclient import TestClient
@@ -57,3 +67,75 @@ def signed_in_client(station: Station, role: str = "admin", name: str | None = N
 
     token = token_for(station, name or f"{role}1", role)
     return TestClient(create_app(station), headers={"Authorization": f"Bearer {token}"})
+
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+class Serve:
+    """A running `emma serve` subprocess: its base URL, its printed login URL, its data
+    folder and an HTTP client with an admin token."""
+
+    def __init__(
+        self, process: subprocess.Popen[str], api: str, data: Path, log: Path, verify: Any = True
+    ) -> None:
+        self.process, self.api, self.data, self.log = process, api, data, log
+        self.http = httpx.Client(base_url=api, timeout=10.0, verify=verify)
+
+    def state(self) -> dict[str, Any]:
+        return dict(self.http.get("/api/v1/state").json())
+
+    def wait(self, predicate: Callable[[], bool], what: str, timeout_s: float = 30.0) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not predicate():
+            if time.monotonic() > deadline:
+                pytest.fail(f"{what}: not within {timeout_s} s; log:\n{self.log.read_text()}")
+            time.sleep(0.05)
+
+    @property
+    def login_url(self) -> str:
+        match = re.search(r"sign in \(once\) at (\S+)", self.log.read_text())
+        assert match, self.log.read_text()
+        return match.group(1)
+
+    def token(self, name: str, role: str) -> str:
+        """A bearer token of a new user (made in the station's store, as `emma users`)."""
+        from app.access.store import AccessStore
+
+        store = AccessStore(self.data / "station.sqlite3")
+        try:
+            store.add_user(name, role, None)
+            return store.create_token(name)
+        finally:
+            store.close()
+
+
+def start_serve(data: Path, tables: Path, *extra: str, verify: Any = True) -> Serve:
+    """`emma serve` on a free port with `data` and the committed `tables`, ready (HTTPS
+    when `extra` gives a certificate: `verify` is then the client's SSL context)."""
+    port = free_port()
+    env = {**os.environ, "EMMA_TABLES_DIR": str(tables)}
+    log = data / "serve.log"
+    data.mkdir(parents=True, exist_ok=True)
+    process = subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--data", str(data),
+         "--log-level", "warning", *extra],
+        cwd=REPO, env=env, stdout=log.open("w"), stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    scheme = "https" if "--tls-cert" in extra else "http"
+    serve = Serve(process, f"{scheme}://127.0.0.1:{port}", data, log, verify)
+
+    def ready() -> bool:
+        if process.poll() is not None:
+            pytest.fail(f"emma serve exited early:\n{log.read_text()}")
+        try:
+            health = serve.http.get("/api/v1/health", timeout=1.0)
+            body = health.json() if health.status_code == 200 else {}
+            # Ready (kernels compiled, the loop ticks), and the UI up unless it is off.
+            return body.get("status") == "ready" and ("--no-ui" in extra or body["ui_url"])
+        except httpx.HTTPError:
+            return False
+
+    serve.wait(ready, "emma serve ready (kernels compile on a first start)", timeout_s=300.0)
+    serve.http.headers["Authorization"] = f"Bearer {serve.token('tests-admin', 'admin')}"
+    return serve

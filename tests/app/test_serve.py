@@ -4,69 +4,19 @@ server's running job is marked interrupted at the next start."""
 from __future__ import annotations
 
 import math
-import os
 import signal
-import subprocess
-import sys
-import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
 
-import httpx
 import pytest
-from _station_helpers import free_port
+from _station_helpers import Serve, start_serve
 
 from app.cli import main
 from app.jobs import JobStore
 from app.settings import Settings
 from app.station import Station
 
-REPO = Path(__file__).resolve().parents[2]
 LONG_JOB = {"name": "long", "grid": {"kind": "plane", "spacing_ft": 3}}
-
-
-class Serve:
-    def __init__(self, process: subprocess.Popen[str], api: str, log: Path) -> None:
-        self.process, self.api, self.log = process, api, log
-        self.http = httpx.Client(base_url=api, timeout=10.0)
-
-    def state(self) -> dict[str, Any]:
-        return dict(self.http.get("/api/v1/state").json())
-
-    def wait(self, predicate: Callable[[], bool], what: str, timeout_s: float = 30.0) -> None:
-        deadline = time.monotonic() + timeout_s
-        while not predicate():
-            if time.monotonic() > deadline:
-                pytest.fail(f"{what}: not within {timeout_s} s; log:\n{self.log.read_text()}")
-            time.sleep(0.05)
-
-
-def start_serve(data: Path, tables: Path, *extra: str) -> Serve:
-    api_port = free_port()
-    env = {**os.environ, "EMMA_TABLES_DIR": str(tables)}
-    log = data / "serve.log"
-    data.mkdir(parents=True, exist_ok=True)
-    process = subprocess.Popen(
-        [sys.executable, "-m", "app.cli", "serve", "--port", str(api_port), "--data", str(data),
-         "--log-level", "warning", *extra],
-        cwd=REPO, env=env, stdout=log.open("w"), stderr=subprocess.STDOUT, text=True,
-    )  # fmt: skip
-    serve = Serve(process, f"http://127.0.0.1:{api_port}", log)
-
-    def healthy() -> bool:
-        if process.poll() is not None:
-            pytest.fail(f"emma serve exited early:\n{log.read_text()}")
-        try:
-            health = serve.http.get("/api/v1/health", timeout=1.0)
-            body = health.json() if health.status_code == 200 else {}
-            # Ready (kernels compiled, the loop ticks), and the UI up unless it is off.
-            return body.get("status") == "ready" and ("--no-ui" in extra or body["ui_url"])
-        except httpx.HTTPError:
-            return False
-
-    serve.wait(healthy, "emma serve ready (kernels compile on a first start)", timeout_s=300.0)
-    return serve
 
 
 @pytest.fixture
@@ -89,10 +39,10 @@ def serve_factory(tmp_path: Path, committed_tables: Path) -> Iterator[Callable[.
 def test_serve_drives_the_arm_and_stops_cleanly_on_sigint(
     serve_factory: Callable[..., Serve], tmp_path: Path
 ) -> None:
-    serve = serve_factory("--ui-port", str(free_port()))
+    serve = serve_factory()
     http = serve.http
-    assert http.get("/api/v1/health").json()["ui_url"].startswith("http://127.0.0.1:")
-    assert http.get("/").status_code == 200
+    assert http.get("/api/v1/health").json()["ui_url"] == serve.api + "/"
+    assert http.get("/station").status_code == 200
 
     # Teleop: a joint target, followed until the measured angle arrives.
     assert http.put("/api/v1/mode", json={"mode": "teleop"}).status_code == 200
@@ -147,12 +97,12 @@ def test_a_killed_servers_running_job_is_interrupted_at_the_next_start(
         assert record.finished_at is not None
 
 
-def test_serve_refuses_an_exposed_bind_without_a_key(
+def test_serve_refuses_an_exposed_bind_without_tls(
     committed_tables: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     monkeypatch.setenv("EMMA_TABLES_DIR", str(committed_tables))
     assert main(["serve", "--host", "0.0.0.0", "--no-ui"]) == 2
-    assert "API key" in capsys.readouterr().err
+    assert "needs TLS" in capsys.readouterr().err
 
 
 def test_serve_refuses_an_unknown_table(

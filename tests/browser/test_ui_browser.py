@@ -246,3 +246,40 @@ def test_closing_the_operators_tab_releases_control_with_the_arm_stopped(pages, 
     watcher.get_by_text("Nobody holds control").wait_for(timeout=20_000)
     assert button(watcher, "Take control").is_enabled()
     assert math.isfinite(state["tcp_ft"]["x_ft"])
+
+
+def test_a_browser_without_a_session_sees_the_login_page_not_the_scene(
+    station_server, other_browser
+):
+    page = other_browser.new_page()
+    sockets: list[str] = []
+    page.on("websocket", lambda socket: sockets.append(socket.url))
+    page.goto(station_server.ui)
+    page.wait_for_url("**/login?next=/", timeout=20_000)
+    assert page.get_by_role("button", name="Sign in").is_visible()
+    assert page.get_by_role("button", name="E-STOP").is_visible()  # a stop for anyone
+    page.wait_for_timeout(1000)
+    assert sockets == []  # the scene's websocket was never even opened
+    page.close()
+
+
+def test_a_viewer_sees_the_scene_with_every_control_disabled(station_server, other_browser):
+    station_server.add_user("vic", "viewer", "viewer password 1")
+    page = other_browser.new_page()
+    page.goto(station_server.ui)
+    page.wait_for_url("**/login?next=/", timeout=20_000)
+    page.fill('input[name="user"]', "vic")
+    page.fill('input[name="password"]', "viewer password 1")
+    page.get_by_role("button", name="Sign in").click()
+    page.wait_for_url(station_server.ui, timeout=20_000)
+    viewer = open_station(other_browser, station_server.ui)
+    viewer.get_by_text("Signed in as vic (viewer)").wait_for(timeout=20_000)
+    assert (
+        button(viewer, "Take control").is_disabled()
+        or button(viewer, "Ask for control").is_disabled()
+    )
+    assert not button(viewer, "E-STOP").is_disabled()
+    assert all(info["disabled"] for info in sliders(viewer).values())
+    _shot(viewer, "viewer")
+    viewer.close()
+    page.close()

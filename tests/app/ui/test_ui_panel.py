@@ -185,3 +185,15 @@ def test_a_lost_controller_turns_the_banner_and_the_arm_red():
     html = _status_html(view, is_holder=True)
     assert "CONTROLLER LOST: the controller process exited; it restarts stopped" in html
     assert "#c62828" in html and view.arm_status == "stopped"
+
+
+def test_a_viewers_panel_keeps_every_command_disabled_but_the_estop(server):
+    client = SimpleNamespace(client_id=7, gui=server.gui, add_notification=lambda *a, **k: None)
+    viewer = Identity("vic", "viewer", "session", "browser-7")
+    panel = OperatorPanel(
+        client, default_model(), RecordingCommands(), me="browser-7", identity=viewer
+    )  # type: ignore[arg-type]
+    panel.refresh(_view(holder="browser-7"))  # even were it to hold control
+    assert panel.take.disabled and not panel.estop.disabled
+    assert panel.train.disabled and panel.activate.disabled
+    assert "Signed in as **vic** (viewer): you may watch and press E-STOP" in panel.who.content

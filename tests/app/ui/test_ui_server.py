@@ -227,3 +227,37 @@ def test_training_jobs_are_cancelled_through_the_station(ui, commands, connect):
     assert not listed["ui-running"].cancellable
     refused = commands.cancel_job(4, "no-such-job")
     assert refused is not None
+
+
+def test_viser_takes_only_the_gateways_ticketed_connections(ui):
+    import viser
+    import websockets.sync.client
+
+    from app.ui._admission import TICKET_HEADER
+
+    url = f"ws://127.0.0.1:{ui.port}"
+    protocol = [f"viser-v{viser.__version__}"]
+    # A process on this machine that finds viser's loopback port: closed before any message.
+    with websockets.sync.client.connect(url, subprotocols=protocol) as direct:  # type: ignore[arg-type]
+        with pytest.raises(websockets.exceptions.ConnectionClosed) as closed:
+            direct.recv(timeout=10)
+        assert closed.value.rcvd is not None and closed.value.rcvd.code == 1008
+    # A forged or spent ticket likewise; the gateway's fresh one gets the scene.
+    ticket = ui.admission.issue(Identity("vic", "viewer", "session"))
+    for forged in ("not-a-ticket", ticket + "x"):
+        headers = {TICKET_HEADER: forged}
+        with websockets.sync.client.connect(
+            url, subprotocols=protocol, additional_headers=headers
+        ) as bad:  # type: ignore[arg-type]
+            with pytest.raises(websockets.exceptions.ConnectionClosed):
+                bad.recv(timeout=10)
+    headers = {TICKET_HEADER: ticket}
+    with websockets.sync.client.connect(
+        url, subprotocols=protocol, additional_headers=headers
+    ) as good:  # type: ignore[arg-type]
+        assert good.recv(timeout=10)
+    with websockets.sync.client.connect(
+        url, subprotocols=protocol, additional_headers=headers
+    ) as again:  # type: ignore[arg-type]
+        with pytest.raises(websockets.exceptions.ConnectionClosed):
+            again.recv(timeout=10)  # a ticket works once

@@ -1,0 +1,129 @@
+"""The station's one door, through real clients against `emma serve`: raw websockets and
+HTTP with foreign Origins, wrong Hosts and no credentials, and TLS."""
+
+from __future__ import annotations
+
+import ssl
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+import pytest
+import viser
+import websockets.sync.client
+from _station_helpers import Serve, start_serve
+from websockets.exceptions import InvalidStatus
+
+PASSWORD = "correct horse battery"
+PROTOCOL = f"viser-v{viser.__version__}"
+
+
+@pytest.fixture(scope="module")
+def serve(tmp_path_factory: pytest.TempPathFactory, committed_tables: Path) -> Iterator[Serve]:
+    serve = start_serve(tmp_path_factory.mktemp("gate") / "data", committed_tables)
+    yield serve
+    serve.process.terminate()
+    serve.process.wait(30)
+    serve.http.close()
+
+
+def session_cookie(serve: Serve, role: str = "operator") -> str:
+    """Sign a new user of `role` in with a password; the `emma_session=...` pair."""
+    from app.access.store import AccessStore
+
+    name = f"ws-{role}-{len(serve.http.headers)}"
+    store = AccessStore(serve.data / "station.sqlite3")
+    if store.user(name) is None:
+        store.add_user(name, role, PASSWORD)
+    store.close()
+    response = httpx.post(
+        serve.api + "/login",
+        data={"user": name, "password": PASSWORD},
+        headers={"accept": "application/json"},
+    )
+    assert response.status_code == 200, response.text
+    return response.headers["set-cookie"].split(";")[0]
+
+
+def ws_url(serve: Serve) -> str:
+    return serve.api.replace("http://", "ws://") + "/"
+
+
+def first_message(serve: Serve, **headers: str) -> bytes | str:
+    origin = headers.pop("origin", None)
+    with websockets.sync.client.connect(
+        ws_url(serve),
+        subprotocols=[PROTOCOL],  # type: ignore[list-item]
+        additional_headers=headers,
+        origin=origin,  # type: ignore[arg-type]
+        open_timeout=10,
+    ) as socket:
+        return socket.recv(timeout=10)
+
+
+def test_a_raw_websocket_without_a_session_gets_no_scene(serve: Serve) -> None:
+    for headers in ({"origin": "http://evil.example"}, {}):
+        with pytest.raises(InvalidStatus) as refused:
+            first_message(serve, **headers)
+        assert refused.value.response.status_code == 403
+
+
+def test_a_session_from_another_site_gets_no_scene(serve: Serve) -> None:
+    cookie = session_cookie(serve)
+    with pytest.raises(InvalidStatus) as refused:
+        first_message(serve, cookie=cookie, origin="http://evil.example")
+    assert refused.value.response.status_code == 403
+
+
+def test_a_signed_in_browser_gets_the_scene(serve: Serve) -> None:
+    cookie = session_cookie(serve, "viewer")
+    message = first_message(serve, cookie=cookie, origin=serve.api)
+    assert isinstance(message, bytes) and message  # viser's msgpack frames
+
+
+def test_a_wrong_host_is_refused_for_pages_api_and_websocket(serve: Serve) -> None:
+    for path in ("/", "/login", "/api/v1/health", "/api/v1/estop"):
+        response = httpx.get(serve.api + path, headers={"host": "rebind.example"})
+        assert response.status_code == 403, path
+        assert "not one this station answers to" in response.json()["detail"]
+    with pytest.raises(InvalidStatus):
+        first_message(serve, cookie=session_cookie(serve), host="rebind.example")
+
+
+def test_a_cross_site_reset_leaves_the_estop_latched(serve: Serve) -> None:
+    cookie = session_cookie(serve)
+    assert httpx.post(serve.api + "/api/v1/estop").status_code == 200
+    headers = {"cookie": cookie, "origin": "http://evil.example"}
+    refused = httpx.post(serve.api + "/api/v1/reset", headers=headers)
+    assert refused.status_code == 403 and "another site" in refused.json()["detail"]
+    assert serve.state()["estop"]
+    # Without a credential (a keyless station's old hole): a sign-in is needed.
+    assert httpx.post(serve.api + "/api/v1/reset").status_code == 401
+    assert serve.state()["estop"]
+
+
+def test_tls_serves_https_with_secure_cookies(tmp_path: Path, committed_tables: Path) -> None:
+    trustme = pytest.importorskip("trustme")
+    authority = trustme.CA()
+    certificate = authority.issue_cert("127.0.0.1", "localhost")
+    cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
+    certificate.cert_chain_pems[0].write_to_path(str(cert))
+    certificate.private_key_pem.write_to_path(str(key))
+    context = ssl.create_default_context()
+    authority.configure_trust(context)
+    serve = start_serve(
+        tmp_path / "data", committed_tables, "--no-ui", "--tls-cert", str(cert),
+        "--tls-key", str(key), verify=context,
+    )  # fmt: skip
+    try:
+        assert serve.api.startswith("https://")
+        assert f"sign in (once) at {serve.api}/login?ticket=" in serve.log.read_text()
+        signed_in = httpx.get(serve.login_url, verify=context, follow_redirects=False)
+        assert signed_in.status_code == 303
+        assert "; Secure" in signed_in.headers["set-cookie"]
+        with pytest.raises(httpx.HTTPError):  # no plain HTTP on the TLS port
+            httpx.get(serve.api.replace("https://", "http://") + "/api/v1/health")
+    finally:
+        serve.process.terminate()
+        serve.process.wait(30)
+        serve.http.close()
