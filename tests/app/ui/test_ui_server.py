@@ -7,6 +7,7 @@ import socket
 import threading
 import time
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 import pytest
@@ -236,28 +237,27 @@ def test_viser_takes_only_the_gateways_ticketed_connections(ui):
     from app.ui._admission import TICKET_HEADER
 
     url = f"ws://127.0.0.1:{ui.port}"
-    protocol = [f"viser-v{viser.__version__}"]
-    # A process on this machine that finds viser's loopback port: closed before any message.
-    with websockets.sync.client.connect(url, subprotocols=protocol) as direct:  # type: ignore[arg-type]
-        with pytest.raises(websockets.exceptions.ConnectionClosed) as closed:
-            direct.recv(timeout=10)
-        assert closed.value.rcvd is not None and closed.value.rcvd.code == 1008
-    # A forged or spent ticket likewise; the gateway's fresh one gets the scene.
-    ticket = ui.admission.issue(Identity("vic", "viewer", "session"))
-    for forged in ("not-a-ticket", ticket + "x"):
-        headers = {TICKET_HEADER: forged}
-        with websockets.sync.client.connect(
+    protocol: Any = [f"viser-v{viser.__version__}"]
+
+    def closed_before_any_message(headers: dict[str, str]) -> bool:
+        connection = websockets.sync.client.connect(
             url, subprotocols=protocol, additional_headers=headers
-        ) as bad:  # type: ignore[arg-type]
-            with pytest.raises(websockets.exceptions.ConnectionClosed):
-                bad.recv(timeout=10)
-    headers = {TICKET_HEADER: ticket}
+        )
+        with connection:
+            try:
+                connection.recv(timeout=10)
+            except websockets.exceptions.ConnectionClosed as closed:
+                return closed.rcvd is not None and closed.rcvd.code == 1008
+        return False
+
+    # A process on this machine that finds viser's loopback port gets nothing.
+    assert closed_before_any_message({})
+    ticket = ui.admission.issue(Identity("vic", "viewer", "session"))
+    assert closed_before_any_message({TICKET_HEADER: "not-a-ticket"})
+    assert closed_before_any_message({TICKET_HEADER: ticket + "x"})
+    # The gateway's fresh ticket gets the scene, once.
     with websockets.sync.client.connect(
-        url, subprotocols=protocol, additional_headers=headers
-    ) as good:  # type: ignore[arg-type]
+        url, subprotocols=protocol, additional_headers={TICKET_HEADER: ticket}
+    ) as good:
         assert good.recv(timeout=10)
-    with websockets.sync.client.connect(
-        url, subprotocols=protocol, additional_headers=headers
-    ) as again:  # type: ignore[arg-type]
-        with pytest.raises(websockets.exceptions.ConnectionClosed):
-            again.recv(timeout=10)  # a ticket works once
+    assert closed_before_any_message({TICKET_HEADER: ticket})
