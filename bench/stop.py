@@ -129,6 +129,18 @@ class Serve:
             time.sleep(0.05)
         raise SystemExit(f"bench/stop.py: emma serve not ready: {self._log_tail()}")
 
+    def sign_in(self) -> str:
+        """An admin's bearer token (made in the station's store, as `emma users token`),
+        used from here on by this client; returned for the load generators."""
+        from app.access.store import AccessStore
+
+        store = AccessStore(self.data / "station.sqlite3")
+        store.add_user("bench", "admin", None)
+        token = store.create_token("bench", label="bench/stop.py")
+        store.close()
+        self.http.headers["Authorization"] = f"Bearer {token}"
+        return token
+
     def _log_tail(self) -> str:
         self.log.flush()
         return (self.data / "serve.log").read_text()[-2000:]
@@ -150,20 +162,24 @@ class Serve:
 # ---------------------------------------------------------------------- load generators
 
 
-def _ik_flood(url: str, stop: Any, counter: Any) -> None:
+def _auth(token: str) -> dict[str, str]:
+    return {"Authorization": f"Bearer {token}"}
+
+
+def _ik_flood(url: str, token: str, stop: Any, counter: Any) -> None:
     rng = np.random.default_rng(os.getpid())
     r, phi = rng.uniform(15.0, 36.0, 10_000), rng.uniform(-math.pi, math.pi, 10_000)
     points = np.stack([r * np.cos(phi), r * np.sin(phi), rng.uniform(1.0, 29.0, 10_000)], -1)
     body = json.dumps({"points_ft": points.round(3).tolist()}).encode()
     headers = {"content-type": "application/json"}
-    with httpx.Client(base_url=url, timeout=60.0) as http:
+    with httpx.Client(base_url=url, timeout=60.0, headers=_auth(token)) as http:
         while not stop.is_set():
             http.post("/api/v1/ik", content=body, headers=headers)
             with counter.get_lock():
                 counter.value += 1
 
 
-def _pollers(url: str, stop: Any, counter: Any, clients: int = 50) -> None:
+def _pollers(url: str, token: str, stop: Any, counter: Any, clients: int = 50) -> None:
     async def poll(http: httpx.AsyncClient) -> None:
         while not stop.is_set():
             await http.get("/api/v1/state")
@@ -172,15 +188,17 @@ def _pollers(url: str, stop: Any, counter: Any, clients: int = 50) -> None:
 
     async def run() -> None:
         limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
-        async with httpx.AsyncClient(base_url=url, timeout=60.0, limits=limits) as http:
+        async with httpx.AsyncClient(
+            base_url=url, timeout=60.0, limits=limits, headers=_auth(token)
+        ) as http:
             await asyncio.gather(*(poll(http) for _ in range(clients)))
 
     asyncio.run(run())
 
 
-def _replan(url: str, stop: Any, counter: Any) -> None:
+def _replan(url: str, token: str, stop: Any, counter: Any) -> None:
     """A new robotic target every 20 ms: a small circle round a point the arm reaches."""
-    with httpx.Client(base_url=url, timeout=60.0) as http:
+    with httpx.Client(base_url=url, timeout=60.0, headers=_auth(token)) as http:
         centre = np.array([25.0, 0.0, 15.0])
         t0 = time.monotonic()
         next_at = t0
@@ -196,9 +214,9 @@ def _replan(url: str, stop: Any, counter: Any) -> None:
             time.sleep(max(0.0, next_at - time.monotonic()))
 
 
-def _training(url: str, stop: Any, counter: Any) -> None:
+def _training(url: str, token: str, stop: Any, counter: Any) -> None:
     """Keep one training job of the default grid running."""
-    with httpx.Client(base_url=url, timeout=60.0) as http:
+    with httpx.Client(base_url=url, timeout=60.0, headers=_auth(token)) as http:
         job: dict[str, Any] | None = None
         while not stop.is_set():
             if job is None or http.get(job["links"]["self"]).json()["status"] not in (
@@ -241,7 +259,7 @@ def _generator(target: Callable[..., None], *args: Any) -> None:
 class Loads:
     """The load generators of a scenario, each in its own process (nice 10)."""
 
-    def __init__(self, url: str, loads: list[tuple[str, Callable[..., None]]]) -> None:
+    def __init__(self, url: str, token: str, loads: list[tuple[str, Callable[..., None]]]) -> None:
         context = multiprocessing.get_context("spawn")
         self.stop = context.Event()
         self.counters: list[tuple[str, Any]] = []
@@ -250,7 +268,7 @@ class Loads:
             counter = context.Value("q", 0)
             self.counters.append((name, counter))
             process = context.Process(
-                target=_generator, args=(target, url, self.stop, counter), daemon=True
+                target=_generator, args=(target, url, token, self.stop, counter), daemon=True
             )
             process.start()
             self.processes.append(process)
@@ -365,9 +383,10 @@ def run_scenario(name: str, count: int, seed: int) -> dict[str, Any]:
     serve = Serve(cache_dir=cache)
     try:
         result: dict[str, Any] = {"ready_s": round(serve.wait_ready(), 2)}
+        token = serve.sign_in()
         if name == "cold_start":
             result["first_target"] = first_targets(serve)
-        loads = Loads(serve.url, LOADS[name])
+        loads = Loads(serve.url, token, LOADS[name])
         time.sleep(2.0)  # the loads under way
         robotic = name in ("replan", "all")
         try:

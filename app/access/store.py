@@ -33,6 +33,8 @@ USER_NAME_PATTERN = r"^[a-z][a-z0-9_.-]{0,31}$"
 _USER_NAME = re.compile(USER_NAME_PATTERN)
 MIN_PASSWORD_LENGTH = 10
 TOKEN_PREFIX = "emma_"
+USE_RESOLUTION_S = 60.0
+"""A token's "last used" time is kept to the minute."""
 SESSION_TTL_S = 12 * 3600.0
 """A session lasts a shift: 12 hours from sign-in."""
 
@@ -99,7 +101,9 @@ class AccessStore:
         self._lock = threading.Lock()
         self._db = sqlite3.connect(path, check_same_thread=False, isolation_level=None)
         self._db.execute("PRAGMA journal_mode=WAL")
+        self._db.execute("PRAGMA synchronous=NORMAL")
         self._db.execute("PRAGMA busy_timeout=5000")
+        self._used: dict[str, float] = {}
         for statement in _SCHEMA:
             self._db.execute(statement)
         self._hasher = PasswordHasher()
@@ -197,16 +201,17 @@ class AccessStore:
         """The user of a bearer token and the token's id, or None."""
         if not token.startswith(TOKEN_PREFIX):
             return None
+        now = time.time()
         with self._lock:
             row = self._db.execute(
                 "SELECT t.id, u.name, u.role FROM tokens t JOIN users u ON u.name = t.user "
                 "WHERE t.token_hash=?",
                 (_digest(token),),
             ).fetchone()
-            if row is not None:
-                self._db.execute(
-                    "UPDATE tokens SET last_used_at=? WHERE id=?", (time.time(), row[0])
-                )
+            # "last used" to the minute: a write per request would cost every request.
+            if row is not None and now - self._used.get(row[0], 0.0) > USE_RESOLUTION_S:
+                self._used[row[0]] = now
+                self._db.execute("UPDATE tokens SET last_used_at=? WHERE id=?", (now, row[0]))
         return None if row is None else (User(row[1], row[2]), str(row[0]))
 
     def tokens(self, name: str | None = None) -> list[TokenInfo]:
