@@ -151,7 +151,7 @@ def main() -> None:
                 for _ in range(10):
                     http.get("/api/v1/state")
                 reads, commands = [], []
-                for i in range(args.requests):
+                for _ in range(args.requests):
                     start = time.perf_counter()
                     http.get("/api/v1/state").raise_for_status()
                     reads.append((time.perf_counter() - start) * 1e3)
