@@ -76,16 +76,29 @@ class TickRecorder:
             self.durations_s.append(float(state.tick_duration_s))
 
 
+def _bench_viewer() -> Any:
+    from app.access.roles import Identity
+
+    return Identity("bench", "viewer", "session")
+
+
+BENCH_VIEWER = _bench_viewer()
+
+
 class ViserCounter:
     """A websocket client of the viser server that counts frames, messages and bytes."""
 
-    def __init__(self, port: int) -> None:
+    def __init__(self, port: int, ticket: str) -> None:
         import viser
         from websockets.sync.client import connect
 
+        from app.ui._admission import TICKET_HEADER
+
+        # As the station's gateway connects a signed-in browser: with a one-time ticket.
         self._socket = connect(
             f"ws://127.0.0.1:{port}",
             subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
+            additional_headers={TICKET_HEADER: ticket},
             max_size=None,
         )
         self.frames = 0
@@ -179,7 +192,7 @@ def main() -> None:
         # viser prints a banner on stdout; this benchmark's stdout is its JSON.
         with contextlib.redirect_stdout(sys.stderr):
             ui = start_ui(station, port=_free_port(), measure=True)
-        counter = ViserCounter(ui.port)
+        counter = ViserCounter(ui.port, ui.admission.issue(BENCH_VIEWER))
         time.sleep(2.0)  # the scene's first, large messages go out here
         assert ui.stats is not None
         for _ in range(args.repeats):
