@@ -161,6 +161,10 @@ class OperatorPanel:
             self.jobs_text = gui.add_markdown("")
         self.job_rows: dict[str, _JobRow] = {}
         self._job_order = 0.0
+        self.audit_text: Any = None
+        if allowed(identity, "audit"):
+            with gui.add_folder("Audit trail", order=6, expand_by_default=False):
+                self.audit_text = gui.add_markdown("No record yet.")
 
         self.take.on_click(self._clicked(lambda c: commands.take_control(c)))
         self.withdraw.on_click(self._clicked(lambda c: commands.withdraw_request(c)))
@@ -228,6 +232,11 @@ class OperatorPanel:
         }
 
     # ------------------------------------------------------------------ drawing
+
+    def show_audit(self, markdown: str) -> None:
+        """The latest audit records, for a role that may read them (else nothing)."""
+        if self.audit_text is not None:
+            _assign(self.audit_text, markdown)
 
     def refresh(self, view: StationView) -> None:
         """Draw `view`; this browser's controls are live while it holds control."""
@@ -354,6 +363,18 @@ def who_markdown(identity: Identity) -> str:
         "admin": "do everything, users included",
     }[identity.role or "viewer"]
     return f"Signed in as **{identity.user}** ({identity.role}): you may {may}. [Sign out](/logout)"
+
+
+def audit_markdown(records: list[Any]) -> str:
+    """The latest audit records (newest first), one line each."""
+    if not records:
+        return "No record yet."
+    lines = []
+    for r in records:
+        who = f"{r.user} ({r.role})" if r.user else "not signed in"
+        outcome = "refused: " + (r.reason or "") if r.outcome == "refused" else "accepted"
+        lines.append(f"`{r.at[11:19]}` {who}, {r.source}: **{r.kind}** — {outcome}")
+    return "  \n".join(lines)
 
 
 def _assign(handle: Any, value: Any) -> None:

@@ -23,7 +23,7 @@ from app.errors import ControlNotHeldError, ControlRequestError
 from app.ui import _view
 from app.ui._admission import Admission
 from app.ui._control import ControlRequests
-from app.ui._panel import OperatorPanel
+from app.ui._panel import OperatorPanel, audit_markdown
 from app.ui._probe import LivenessProbe, ProbeTarget, viser_round_trip
 from app.ui._scene import StationScene
 from app.ui._view import Mode, StationView
@@ -38,6 +38,9 @@ TARGET_NAME = "/target"
 OPERATOR_PREFIX = "browser-"
 GIZMO_PX = 110.0
 """Size of the target gizmo on screen (pixels): the same at every zoom."""
+AUDIT_PERIOD_S = 2.0
+"""How often the panels of engineers and admins redraw the latest audit records."""
+AUDIT_LINES = 8
 LIMITED_HOLD_S = 0.5
 """The arm stays painted "limited" this long after the last limited tick (no flicker)."""
 PROBE_PERIOD_S = 0.25
@@ -262,6 +265,7 @@ class StationUi:
     def _run(self) -> None:
         last_update = 0.0
         last_panel = 0.0
+        last_audit = 0.0
         while not self._stopping.is_set():
             self._wake.wait(timeout=0.5)
             if self._stopping.is_set():
@@ -278,6 +282,9 @@ class StationUi:
                     self._panels_due = False
                     last_panel = time.monotonic()
                     self._refresh_panels(state)
+                if time.monotonic() - last_audit >= AUDIT_PERIOD_S:
+                    last_audit = time.monotonic()
+                    self._refresh_audit()
             except Exception as error:  # the UI must outlive one bad update
                 print(f"emma ui: update failed: {type(error).__name__}: {error}")
 
@@ -415,6 +422,14 @@ class StationUi:
             sessions = list(self._sessions.values())
         for session in sessions:
             self._refresh_panel(session, view)
+
+    def _refresh_audit(self) -> None:
+        with self._lock:
+            readers = [s for s in self._sessions.values() if s.panel.audit_text is not None]
+        if readers:
+            text = audit_markdown(self._station.audit.query(limit=AUDIT_LINES))
+            for session in readers:
+                session.panel.show_audit(text)
 
     def _refresh_panel(self, session: _Session, view: StationView) -> None:
         session.panel.refresh(view)

@@ -197,3 +197,28 @@ def test_a_viewers_panel_keeps_every_command_disabled_but_the_estop(server):
     assert panel.take.disabled and not panel.estop.disabled
     assert panel.train.disabled and panel.activate.disabled
     assert "Signed in as **vic** (viewer): you may watch and press E-STOP" in panel.who.content
+
+
+def test_engineers_see_the_latest_audit_records_and_operators_do_not(server, tmp_path):
+    from app.access.audit import AuditTrail
+    from app.ui._panel import audit_markdown
+
+    trail = AuditTrail(tmp_path)
+    ana = Identity("ana", "operator", "session", "browser-1")
+    trail.record("mode", ana, "ui", {"mode": "teleop"})
+    trail.record("reset", ana, "rest", outcome="refused", reason="the arm is still stopping")
+    trail.flush()
+    text = audit_markdown(trail.query(limit=8))
+    first, second = text.split("  \n")
+    assert "ana (operator), rest: **reset** — refused: the arm is still stopping" in first
+    assert "**mode** — accepted" in second
+    trail.close()
+    engineer, _, _ = _panel(server, 8)
+    engineer.show_audit(text)
+    assert engineer.audit_text.content == text
+    client = SimpleNamespace(client_id=9, gui=server.gui, add_notification=lambda *a, **k: None)
+    operator = OperatorPanel(
+        client, default_model(), RecordingCommands(), me="browser-9", identity=ana
+    )  # type: ignore[arg-type]
+    assert operator.audit_text is None
+    operator.show_audit(text)  # nothing to draw it in: no error
