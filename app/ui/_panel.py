@@ -235,8 +235,8 @@ class OperatorPanel:
 
     def show_audit(self, markdown: str) -> None:
         """The latest audit records, for a role that may read them (else nothing)."""
-        if self.audit_text is not None:
-            _assign(self.audit_text, markdown)
+        if self.audit_text is not None and self.audit_text.content != markdown:
+            self.audit_text.content = markdown
 
     def refresh(self, view: StationView) -> None:
         """Draw `view`; this browser's controls are live while it holds control."""
