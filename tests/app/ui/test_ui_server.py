@@ -261,3 +261,25 @@ def test_viser_takes_only_the_gateways_ticketed_connections(ui):
     ) as good:
         assert good.recv(timeout=10)
     assert closed_before_any_message({TICKET_HEADER: ticket})
+
+
+def test_a_viewer_is_refused_in_the_ui_and_in_rest_with_the_same_reason(ui, commands, connect):
+    from fastapi.testclient import TestClient
+
+    from app.api.main import create_app
+
+    station = ui._station
+    connect(11, "viewer")  # signed in as user11, a viewer
+    station.access.add_user("user11", "viewer", None)
+    token = station.access.create_token("user11")
+    in_ui = commands.set_mode(11, "teleop")
+    headers = {"Authorization": f"Bearer {token}", "host": "127.0.0.1"}
+    with TestClient(create_app(station), headers=headers) as rest:
+        in_rest = rest.put("/api/v1/mode", json={"mode": "teleop"}).json()["detail"]
+    assert (
+        in_ui == in_rest == "commanding motion needs the role operator or higher; user11 is viewer"
+    )
+    station.audit.flush()
+    refused = station.audit.query(user="user11", kind="mode")
+    assert [(r.source, r.outcome, r.client) for r in refused][-1][:2] == ("ui", "refused")
+    assert {r.source for r in refused} == {"ui", "rest"}
