@@ -43,7 +43,9 @@ from app.tables import ActiveTable, TableRegistry
 from emma.controller import CommandError, ControllerSettings, ControllerState
 from emma.errors import EmmaError, JointLimitError
 from emma.ik import TableIK
+from emma.limiter import Limiter
 from emma.model import INDEPENDENT_JOINT_NAMES
+from emma.preview import PlanPreview, preview_target
 
 if TYPE_CHECKING:
     from app.settings import Settings
@@ -93,7 +95,7 @@ class Station:
         self._lock = threading.RLock()
         self._listeners: Listeners[ActiveTable] = Listeners("table activation")
         self._active = self._load_active(settings.table)
-        controller_settings = ControllerSettings(
+        self.controller_settings = controller_settings = ControllerSettings(
             operator_timeout_s=settings.operator_timeout_s,
             link_timeout_s=None if clock is not None else settings.link_timeout_s,
             late_tick_s=settings.late_tick_ms / 1000.0,
@@ -120,6 +122,7 @@ class Station:
                 rate_hz=settings.rate_hz,
                 plan_delay_s=settings.plan_delay_s,
             )
+        self._limiter = Limiter(self.model, 1.0 / settings.rate_hz, controller_settings.limiter)
         self.jobs = JobRunner(settings, model=self.model, tables=self.tables)
         self.access = AccessStore(settings.store_path)
         """Users, tokens and sessions."""
@@ -328,6 +331,23 @@ class Station:
             after_tick, timeout_s=timeout_s, until=lambda s: bool(s.at_rest)
         )
         return state.tick > after_tick and bool(state.at_rest)
+
+    # ------------------------------------------------------------------ previews
+
+    def preview_target(self, target_ft: Sequence[float]) -> PlanPreview:
+        """What a robotic target would do from where the arm is commanded now (the path,
+        its length and duration, the joints' motion), with the active table; no motion."""
+        state = self.controller.state
+        settings = self.controller_settings
+        return preview_target(
+            self.active_table.ik,
+            self._limiter,
+            q11=np.asarray(state.q11_commanded),
+            target_ft=np.asarray(target_ft, dtype=float),
+            tcp_speed_ft_s=settings.tcp_speed_ft_s,
+            tcp_acceleration_ft_s2=settings.tcp_acceleration_ft_s2,
+            speed_scale=float(state.speed_scale),
+        )
 
     # ------------------------------------------------------------------ commands
 

@@ -15,7 +15,9 @@ import orjson
 from app.api.schemas.responses import (
     ClearanceOut,
     JobLinks,
+    JointMotionOut,
     JointOut,
+    PlanOut,
     PointOut,
     SpreadOut,
     StateOut,
@@ -31,6 +33,7 @@ from emma.controller import ControllerState
 from emma.errors import EmmaError
 from emma.ik import IKResult
 from emma.model import INDEPENDENT_JOINT_NAMES
+from emma.preview import PlanPreview
 
 API_PREFIX = "/api/v1"
 
@@ -257,3 +260,35 @@ def joints_out(
         )
         for name, lo, hi, v, a in zip(names, lower, upper, velocity, acceleration, strict=True)
     ]
+
+
+def plan_out(preview: PlanPreview) -> PlanOut:
+    """A robotic target's preview in feet and degrees."""
+    target, end = point_out(preview.target_ft), point_out(preview.end_ft)
+    assert target is not None and end is not None
+    return PlanOut(
+        target_ft=target,
+        end_ft=end,
+        reaches_target=preview.reaches_target,
+        path_ft=np.round(preview.path_ft, 4).tolist(),
+        length_ft=preview.length_ft,
+        distance_ft=preview.distance_ft,
+        duration_s=preview.duration_s,
+        joints=[
+            JointMotionOut(
+                name=name,
+                start_deg=math.degrees(start),
+                min_deg=math.degrees(low),
+                max_deg=math.degrees(high),
+            )
+            for name, start, low, high in zip(
+                INDEPENDENT_JOINT_NAMES,
+                preview.joint_start,
+                preview.joint_min,
+                preview.joint_max,
+                strict=True,
+            )
+        ],
+        largest_joint=preview.largest_joint,
+        largest_motion_deg=math.degrees(preview.largest_motion_rad),
+    )

@@ -13,11 +13,11 @@ import anyio.to_thread
 import numpy as np
 from fastapi import APIRouter, Request, Response
 
-from app.api.convert import ik_json
+from app.api.convert import ik_json, plan_out
 from app.api.deps import StationDep, Watch, parse_body, request_body_schema
 from app.api.problems import problem_responses
-from app.api.schemas.requests import IKIn
-from app.api.schemas.responses import IKOut
+from app.api.schemas.requests import IKIn, TargetIn
+from app.api.schemas.responses import IKOut, PlanOut
 from app.station import Station
 
 router = APIRouter(tags=["ik"], dependencies=[Watch])
@@ -42,3 +42,12 @@ def _solve(station: Station, raw: bytes) -> Response:
     body = parse_body(IKIn, raw)
     result = station.active_table.ik.solve(np.asarray(body.points_ft), refine=body.refine)
     return Response(ik_json(result, include_raw=body.include_raw), media_type="application/json")
+
+
+@router.post(
+    "/plan",
+    summary="What a robotic target would do: path, length, duration, joint motion (no motion)",
+    responses=problem_responses(401, 403, 422),
+)
+def plan(station: StationDep, body: TargetIn) -> PlanOut:
+    return plan_out(station.preview_target((body.x_ft, body.y_ft, body.z_ft)))

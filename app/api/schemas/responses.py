@@ -233,3 +233,23 @@ class AuditRecordOut(Response):
 
 class AuditListOut(Response):
     records: list[AuditRecordOut]
+
+
+class JointMotionOut(Response):
+    name: str
+    start_deg: float
+    min_deg: float
+    max_deg: float
+
+
+class PlanOut(Response):
+    target_ft: PointOut
+    end_ft: PointOut = Field(description="Where the path ends (the nearest reachable point).")
+    reaches_target: bool
+    path_ft: list[list[float]] = Field(description="(M, 3) waypoints of the path (ft).")
+    length_ft: float = Field(description="TCP travel along the path.")
+    distance_ft: float = Field(description="Straight from the TCP to the end.")
+    duration_s: float = Field(description="Estimated, from rest to rest, at the speed scale.")
+    joints: list[JointMotionOut] = Field(description="Each independent joint along the path.")
+    largest_joint: str
+    largest_motion_deg: float

@@ -204,3 +204,23 @@ def test_timing_gives_tick_periods_and_late_ticks(
     state = client.get("/api/v1/state").json()
     assert state["late_ticks"] == 1 and state["worst_period_ms"] == pytest.approx(80.0)
     assert_problem(client.get("/api/v1/controller/timing", params={"since_tick": -1}), 422)
+
+
+def test_plan_previews_a_target_without_moving_the_arm(
+    client: TestClient, station: Station
+) -> None:
+    client.put("/api/v1/mode", json={"mode": "robotic"})
+    station.controller.run_ticks(2)
+    tcp = client.get("/api/v1/state").json()["tcp_commanded_ft"]
+    target = {"x_ft": tcp["x_ft"] + 2.0, "y_ft": tcp["y_ft"], "z_ft": tcp["z_ft"] - 1.0}
+    body = client.post("/api/v1/plan", json=target).json()
+    assert body["reaches_target"] and body["distance_ft"] == pytest.approx(math.sqrt(5.0), rel=1e-6)
+    assert body["length_ft"] >= body["distance_ft"] - 1e-9 and body["duration_s"] > 0
+    assert len(body["joints"]) == 11 and body["largest_joint"] in {
+        j["name"] for j in body["joints"]
+    }
+    assert body["path_ft"][-1] == pytest.approx(list(target.values()), abs=1e-3)
+    station.controller.run_ticks(10)
+    state = client.get("/api/v1/state").json()
+    assert state["target_ft"] is None and state["at_rest"]
+    assert_problem(client.post("/api/v1/plan", json={"x_ft": "a"}), 422)
