@@ -23,8 +23,11 @@ WARNING: Rgb = (230, 40, 40)
 LIMITED: Rgb = (245, 190, 0)
 """The whole arm turns this colour while a limit (joint, clearance, speed) is binding."""
 
-GHOST: Rgb = (120, 200, 255)
+GHOST: Rgb = (0, 215, 255)
+"""The arm at the target: a vivid cyan, apart from every stage colour and the tank."""
 GHOST_SNAPPED: Rgb = (255, 120, 200)
+GHOST_PREVIEW: Rgb = (255, 150, 0)
+"""The arm at a previewed target or joint move that waits for Go: orange."""
 PATH: Rgb = (235, 0, 170)
 """The planned path: magenta, a hue no stage, node, gizmo axis or tank part uses."""
 UNREACHED: Rgb = (220, 30, 30)

@@ -391,6 +391,8 @@ def _status_html(view: StationView, *, is_holder: bool) -> str:
         color, text = "#c62828", f"FAULT: {view.fault}; press {RESET_LABEL} once at rest"
     elif view.stopped_by:
         color, text = "#c62828", "STOPPED: " + "; ".join(view.stopped_by)
+    elif view.mode == "stopped":
+        color, text = "#c62828", "STOPPED: choose a mode to move the arm"
     elif view.limits:
         color, text = "#b26a00", f"{view.mode.upper()}, limited: " + "; ".join(view.limits)
     else:

@@ -165,9 +165,10 @@ class StationScene:
         )
         self._add_tank(scene)
         self.arm = ArmView(scene, model, root=ARM_ROOT)
-        self.ghost = ArmView(scene, model, root=GHOST_ROOT, opacity=0.3, color=_palette.GHOST)
+        self.ghost = ArmView(scene, model, root=GHOST_ROOT, opacity=0.55, color=_palette.GHOST)
         self.ghost.visible = False
         self._ghost_snapped = False
+        self._ghost_look = "target"
         self.tcp = scene.add_frame(TCP_NAME, axes_length=1.5, axes_radius=0.06, origin_radius=0.12)
         self._path: viser.LineSegmentsHandle | None = None
         self._path_key: bytes | None = None
@@ -243,7 +244,9 @@ class StationScene:
             return True
         return moved
 
-    def set_ghost(self, q: np.ndarray | None, *, snapped: bool = False) -> None:
+    def set_ghost(
+        self, q: np.ndarray | None, *, snapped: bool = False, preview: bool = False
+    ) -> None:
         """Show the arm at the target's IK solution `q` (20,) rad, or hide it (None).
 
         `snapped`: the target was outside the workspace and the ghost is at the nearest
@@ -253,9 +256,12 @@ class StationScene:
             self.ghost.visible = False
             return
         self.ghost.set_pose(q)
-        if snapped != self._ghost_snapped:
-            self._ghost_snapped = snapped
-            self.ghost.set_color(_palette.GHOST_SNAPPED if snapped else None)
+        look = "preview" if preview else "snapped" if snapped else "target"
+        if look != self._ghost_look:
+            self._ghost_look = look
+            self._ghost_snapped = snapped and not preview
+            colour = {"preview": _palette.GHOST_PREVIEW, "snapped": _palette.GHOST_SNAPPED}
+            self.ghost.set_color(colour.get(look))
         self.ghost.visible = True
 
     def set_path(self, points_ft: np.ndarray | None) -> None:

@@ -253,12 +253,7 @@ class StationUi:
         except OutOfWorkspaceError as error:
             nearest = np.asarray(error.nearest_ft, dtype=float)
             self._controller.set_target(nearest, client_id=me)
-            self._snap = (
-                nearest,
-                f"target {_view.format_point(point_ft)} is outside the workspace "
-                f"({error.reason}): snapped to the nearest reachable point "
-                f"{_view.format_point(nearest)}",
-            )
+            self._snap = (nearest, f"target moved into the workspace: {_view.format_point(nearest)}")
 
     # ------------------------------------------------------------------ the loop
 

@@ -70,7 +70,13 @@ class StationView:
     def arm_status(self) -> Literal["ok", "limited", "stopped"]:
         """How the arm is painted: stopped (e-stop, watchdog, fault, controller lost),
         limited, or ok."""
-        if self.estopped or self.stopped_by or self.fault or self.controller_lost:
+        if (
+            self.estopped
+            or self.stopped_by
+            or self.fault
+            or self.controller_lost
+            or self.mode == "stopped"
+        ):
             return "stopped"
         if any(is_warning_limit(text) for text in self.limits):
             return "limited"

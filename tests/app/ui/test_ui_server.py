@@ -195,7 +195,7 @@ def test_a_target_outside_the_workspace_snaps_to_the_nearest_reachable_point(ui,
     target = controller.state.target_ft
     assert target is not None and not np.allclose(target, outside)
     note = ui._snap_note(target)
-    assert note is not None and "outside the workspace" in note
+    assert note is not None and "moved into the workspace" in note
     # The UI thread draws the ghost there, in the snapped colour.
     _wait(lambda: ui.scene.ghost.visible and ui.scene._ghost_snapped, "the snapped ghost")
 
