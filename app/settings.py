@@ -109,6 +109,18 @@ class Settings(BaseSettings):
         le=64,
         description="IK queries (POST /ik) solved at once; others wait their turn.",
     )
+    confirm_distance_ft: float = Field(
+        default=3.0,
+        gt=0.0,
+        le=100.0,
+        description="A UI target farther than this from the TCP is previewed and waits for Go.",
+    )
+    confirm_angle_deg: float = Field(
+        default=10.0,
+        gt=0.0,
+        le=360.0,
+        description="A UI joint move larger than this is previewed and waits for Go.",
+    )
     max_running_jobs: int = Field(
         default=1, ge=1, le=64, description="Training jobs that run at once; others queue."
     )

@@ -334,7 +334,7 @@ class Station:
 
     # ------------------------------------------------------------------ previews
 
-    def preview_target(self, target_ft: Sequence[float]) -> PlanPreview:
+    def preview_target(self, target_ft: Sequence[float] | np.ndarray) -> PlanPreview:
         """What a robotic target would do from where the arm is commanded now (the path,
         its length and duration, the joints' motion), with the active table; no motion."""
         state = self.controller.state

@@ -33,6 +33,21 @@ TABLE_PICK_LABEL = "Table"
 ACTIVATE_LABEL = "Activate table"
 TRAIN_LABEL = "Start training"
 CANCEL_JOB_PREFIX = "Cancel job "
+DRAG_LABEL = "Gizmo"
+FOLLOW_LIVE, PREVIEW = "Follow live", "Preview"
+GO_LABEL, CANCEL_LABEL = "Go", "Cancel"
+JOINT_STEP_LABEL = "Joint step"
+JOINT_STEPS_DEG = {"0.1 deg": 0.1, "1 deg": 1.0, "5 deg": 5.0}
+TCP_STEP_LABEL = "TCP step"
+TCP_STEPS_FT = {"1 in": 1.0 / 12.0, "6 in": 0.5, "1 ft": 1.0, "3 ft": 3.0}
+TCP_AXES = ("x", "y", "z", "radial", "around the mast")
+VIEWS = ("Overview", "Top", "Side-on", "Gripper close-up")
+CAMERA_LABEL = "Gripper camera"
+
+
+def step_label(name: str) -> str:
+    """The label of the step buttons of joint or TCP axis `name`."""
+    return f"{name} step"
 
 
 def cancel_job_label(name: str) -> str:
@@ -59,6 +74,12 @@ class Commands(Protocol):
     def start_training(self, client_id: int, spec: dict[str, Any]) -> str | None: ...
     def cancel_job(self, client_id: int, job_id: str) -> str | None: ...
     def set_node_view(self, *, visible: bool, coloring: str) -> None: ...
+    def go(self, client_id: int) -> str | None: ...
+    def cancel(self, client_id: int) -> str | None: ...
+    def step_joint(self, client_id: int, joint: int, step_deg: float) -> str | None: ...
+    def step_target(self, client_id: int, axis: str, step_ft: float) -> str | None: ...
+    def set_view(self, client_id: int, view: str) -> str | None: ...
+    def set_gripper_camera(self, client_id: int, on: bool) -> str | None: ...
 
 
 def joint_label(index: int) -> str:
@@ -123,9 +144,23 @@ class OperatorPanel:
             self.speed = gui.add_slider(
                 SPEED_LABEL, min=0.05, max=1.0, step=0.05, initial_value=1.0
             )
+            self.drag_mode = gui.add_dropdown(
+                DRAG_LABEL,
+                (FOLLOW_LIVE, PREVIEW),
+                initial_value=FOLLOW_LIVE,
+                hint="Follow live: the arm follows a short drag; a far target waits for Go. "
+                "Preview: every drag waits for Go.",
+            )
+            self.pending_text = gui.add_markdown("", visible=False)
+            self.go = gui.add_button(GO_LABEL, color="green", visible=False)
+            self.cancel = gui.add_button(CANCEL_LABEL, visible=False)
         with gui.add_folder("Read-outs", order=2):
             self.readout = gui.add_markdown("")
         with gui.add_folder("Joints", order=3):
+            self.joint_step = gui.add_dropdown(
+                JOINT_STEP_LABEL, tuple(JOINT_STEPS_DEG), initial_value="1 deg"
+            )
+            self.joint_steps: list[Any] = []
             self.joints: list[viser.GuiSliderHandle[float]] = []
             lower = np.degrees(model.independent_lower)
             upper = np.degrees(model.independent_upper)
@@ -141,6 +176,25 @@ class OperatorPanel:
                 )
                 slider.on_update(self._joint_callback(i))
                 self.joints.append(slider)
+                steps = gui.add_button_group(
+                    step_label(INDEPENDENT_JOINT_NAMES[i]), ("-", "+"), visible=False
+                )
+                steps.on_click(self._joint_step_callback(i))
+                self.joint_steps.append(steps)
+        with gui.add_folder("Move TCP", order=3.5, expand_by_default=False):
+            self.tcp_step = gui.add_dropdown(
+                TCP_STEP_LABEL, tuple(TCP_STEPS_FT), initial_value="6 in"
+            )
+            self.tcp_steps: dict[str, Any] = {}
+            for axis in TCP_AXES:
+                group = gui.add_button_group(step_label(axis), ("-", "+"), visible=False)
+                group.on_click(self._tcp_step_callback(axis))
+                self.tcp_steps[axis] = group
+        with gui.add_folder("View", order=3.7):
+            self.views = gui.add_button_group("Camera", VIEWS)
+            self.views.on_click(self._clicked_value(lambda c, v: commands.set_view(c, v)))
+            self.gripper_camera = gui.add_checkbox(CAMERA_LABEL, initial_value=False)
+            self.gripper_image: Any = None
         with gui.add_folder("Workspace", order=4, expand_by_default=False):
             self.table_text = gui.add_markdown("")
             self.table_pick = gui.add_dropdown(TABLE_PICK_LABEL, ("",), disabled=True)
@@ -166,6 +220,11 @@ class OperatorPanel:
             with gui.add_folder("Audit trail", order=6, expand_by_default=False):
                 self.audit_text = gui.add_markdown("No record yet.")
 
+        self.go.on_click(self._clicked(lambda c: commands.go(c)))
+        self.cancel.on_click(self._clicked(lambda c: commands.cancel(c)))
+        self.gripper_camera.on_update(
+            self._changed(lambda c, h: commands.set_gripper_camera(c, bool(h.value)))
+        )
         self.take.on_click(self._clicked(lambda c: commands.take_control(c)))
         self.withdraw.on_click(self._clicked(lambda c: commands.withdraw_request(c)))
         self.release.on_click(self._clicked(lambda c: commands.release_control(c)))
@@ -208,6 +267,42 @@ class OperatorPanel:
                 self.say(action(event.client.client_id, event.target))
 
         return callback
+
+    def _clicked_value(
+        self, action: Callable[[int, str], str | None]
+    ) -> Callable[[viser.GuiEvent], None]:
+        def callback(event: viser.GuiEvent) -> None:
+            if event.client is not None:
+                self.say(action(event.client.client_id, str(event.target.value)))
+
+        return callback
+
+    def _joint_step_callback(self, joint: int) -> Callable[[viser.GuiEvent], None]:
+        def step(client_id: int, button: str) -> str | None:
+            size = JOINT_STEPS_DEG[str(self.joint_step.value)]
+            return self._commands.step_joint(client_id, joint, size if button == "+" else -size)
+
+        return self._clicked_value(step)
+
+    def _tcp_step_callback(self, axis: str) -> Callable[[viser.GuiEvent], None]:
+        def step(client_id: int, button: str) -> str | None:
+            size = TCP_STEPS_FT[str(self.tcp_step.value)]
+            return self._commands.step_target(client_id, axis, size if button == "+" else -size)
+
+        return self._clicked_value(step)
+
+    @property
+    def previews_every_drag(self) -> bool:
+        """The operator chose Preview: every gizmo drag waits for Go."""
+        return self.drag_mode.value == PREVIEW
+
+    def show_gripper_image(self, image: np.ndarray) -> None:
+        """The gripper camera's latest picture (H, W, 3) uint8, under the View folder."""
+        if self.gripper_image is None:
+            with self._client.gui.add_folder("Gripper camera view", order=3.8):
+                self.gripper_image = self._client.gui.add_image(image, format="jpeg")
+        else:
+            self.gripper_image.image = image
 
     def _joint_callback(self, joint: int) -> Callable[[viser.GuiEvent], None]:
         return self._changed(lambda c, h: self._commands.set_joint_target(c, joint, float(h.value)))
@@ -257,14 +352,27 @@ class OperatorPanel:
         # A latched e-stop or a fault (following error) is cleared here; motion then waits
         # for the next command.
         self.reset.disabled = not (live and (view.estopped or view.fault is not None))
+        mine = view.pending_owner == self.me and view.pending_text is not None
+        self.pending_text.visible = self.go.visible = self.cancel.visible = mine
+        if mine:
+            _assign_content(self.pending_text, f"**Waits for Go:** {view.pending_text}")
+        robotic = view.mode == "robotic"
+        self.drag_mode.disabled = not (live and robotic)
+        # viser's button groups cannot be disabled: they show only where they would act
+        # (the commands are refused elsewhere anyway).
+        for group in self.tcp_steps.values():
+            group.visible = live and robotic
         _assign(self.mode, view.mode)
         _assign(self.speed, float(round(view.speed_scale, 2)))
         teleop = view.mode == "teleop"
+        for group in self.joint_steps:
+            group.visible = live and teleop
         for i, slider in enumerate(self.joints):
             slider.disabled = not (live and teleop)
             value = float(np.clip(round(float(view.q11_deg[i]), 1), slider.min, slider.max))
-            # The operator's own slider is theirs while they drag it in teleop.
-            if not (live and teleop and self._last_mode == "teleop"):
+            # The operator's own slider is theirs while they drag it in teleop, unless a
+            # move of it waits for Go or was cancelled: then it shows the target again.
+            if view.resync_sliders or not (live and teleop and self._last_mode == "teleop"):
                 _assign(slider, value)
         self._last_mode = view.mode
         self.readout.content = _readout_markdown(view)
@@ -375,6 +483,11 @@ def audit_markdown(records: list[Any]) -> str:
         outcome = "refused: " + (r.reason or "") if r.outcome == "refused" else "accepted"
         lines.append(f"`{r.at[11:19]}` {who}, {r.source}: **{r.kind}** — {outcome}")
     return "  \n".join(lines)
+
+
+def _assign_content(handle: Any, content: str) -> None:
+    if handle.content != content:
+        handle.content = content
 
 
 def _assign(handle: Any, value: Any) -> None:

@@ -9,6 +9,7 @@ viser runs the browsers' callbacks in its thread pool; they call the station's o
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -22,8 +23,10 @@ from app.access.roles import ANONYMOUS, Action, Identity
 from app.errors import ControlNotHeldError, ControlRequestError
 from app.ui import _view
 from app.ui._admission import Admission
+from app.ui._camera import GRIPPER_FOV_RAD, camera_pose, gripper_camera, side_on_stale
 from app.ui._control import ControlRequests
 from app.ui._panel import OperatorPanel, audit_markdown
+from app.ui._pending import Pending, joint_pending, target_pending
 from app.ui._probe import LivenessProbe, ProbeTarget, viser_round_trip
 from app.ui._scene import StationScene
 from app.ui._view import Mode, StationView
@@ -41,6 +44,18 @@ GIZMO_PX = 110.0
 AUDIT_PERIOD_S = 2.0
 """How often the panels of engineers and admins redraw the latest audit records."""
 AUDIT_LINES = 8
+CAMERA_FPS = 3.0
+"""The gripper camera's pictures a second (each rendered by the browser's own page)."""
+CAMERA_WIDTH, CAMERA_HEIGHT = 240, 180
+CAMERA_TIMEOUT_S = 3.0
+SIDE_ON_TURN_RAD = math.radians(1.0)
+"""A side-on camera turns with the mast once the mast has turned this far."""
+PREVIEW_PERIOD_S = 0.15
+"""During a drag that waits for Go, the preview is recomputed at most this often."""
+RESYNC_S = 0.6
+"""After a joint move is held for Go or cancelled, the sliders show the targets this long."""
+GIZMO_SNAP_FT = 0.01
+"""A gizmo within this of the TCP is left where it is (no message for a hair's move)."""
 LIMITED_HOLD_S = 0.5
 """The arm stays painted "limited" this long after the last limited tick (no flicker)."""
 PROBE_PERIOD_S = 0.25
@@ -66,6 +81,9 @@ class _Session:
     identity: Identity = ANONYMOUS
     dragging: bool = False
     gizmo_live: bool | None = None
+    view: str | None = None
+    view_mast: float | None = None
+    camera_on: bool = False
 
     @property
     def me(self) -> str:
@@ -78,6 +96,9 @@ class UiStats:
 
     update_s: list[float] = field(default_factory=list)
     handoff_s: list[float] = field(default_factory=list)
+    camera_frames: int = 0
+    camera_bytes: int = 0
+    camera_failures: int = 0
     probe_rtt_s: list[float] = field(default_factory=list)
     updates: int = 0
 
@@ -123,6 +144,9 @@ class StationUi:
         self._ghost_q: np.ndarray | None = None
         self._snap: tuple[np.ndarray, str] | None = None
         self._limited_until = 0.0
+        self._pending: Pending | None = None
+        self._resync_until = 0.0
+        self._last_preview = 0.0
 
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         # Before anything connects: only the gateway's ticketed connections get in.
@@ -133,9 +157,12 @@ class StationUi:
         )
         self.scene = StationScene(self.server, self._model)
         camera = self.server.initial_camera
-        # The arm's working side of the tank, left of the control panel.
-        camera.position = (60.0, -40.0, 34.0)
-        camera.look_at = (26.0, 12.0, 13.0)
+        # The whole tank in frame (the Overview preset), whatever the arm does.
+        overview = camera_pose(
+            "Overview", q=np.asarray(station.controller.state.q_measured), model=self._model
+        )
+        camera.position = tuple(overview.position)
+        camera.look_at = tuple(overview.look_at)
         self.server.on_client_connect(self._on_connect)
         self.server.on_client_disconnect(self._on_disconnect)
         self._unsubscribe: list[Callable[[], None]] = [
@@ -149,6 +176,11 @@ class StationUi:
         # Its own thread, so a slow scene update never delays the operator's watchdog.
         self._beat = threading.Thread(target=self._probe_loop, name="emma-ui-probe", daemon=True)
         self._beat.start()
+        self._camera_wake = threading.Event()
+        self._camera = threading.Thread(
+            target=self._camera_loop, name="emma-ui-camera", daemon=True
+        )
+        self._camera.start()
 
     @property
     def port(self) -> int:
@@ -164,6 +196,8 @@ class StationUi:
             unsubscribe()
         self._thread.join(timeout=5.0)
         self._beat.join(timeout=5.0)
+        self._camera_wake.set()
+        self._camera.join(timeout=5.0)
         self._probe_page(None)
         with self._lock:
             for client_id in list(self._sessions):
@@ -232,6 +266,18 @@ class StationUi:
         if self._holder() != operator_id(client_id):
             return
         point = np.asarray(event.target.position, dtype=float)
+        tcp = np.asarray(self._latest.tcp_commanded_ft, dtype=float)
+        far = float(np.linalg.norm(point - tcp)) > self._station.settings.confirm_distance_ft
+        if far or session.panel.previews_every_drag:
+            # Seen, not sent: the ghost and the path show what Go would do.
+            now = time.monotonic()
+            if event.phase == "end" or now - self._last_preview >= PREVIEW_PERIOD_S:
+                self._last_preview = now
+                message = self._preview_target(point, operator_id(client_id))
+                if message and event.phase == "end":
+                    session.panel.say(message)
+            return
+        self._pending = None
         message = self._commands_call(
             client_id,
             "target",
@@ -253,7 +299,105 @@ class StationUi:
         except OutOfWorkspaceError as error:
             nearest = np.asarray(error.nearest_ft, dtype=float)
             self._controller.set_target(nearest, client_id=me)
-            self._snap = (nearest, f"target moved into the workspace: {_view.format_point(nearest)}")
+            self._snap = (
+                nearest,
+                f"target moved into the workspace: {_view.format_point(nearest)}",
+            )
+
+    # ------------------------------------------------------------------ waiting for Go
+
+    def _preview_target(self, point_ft: np.ndarray, me: str) -> str | None:
+        """Make robotic target `point_ft` wait for Go (with its figures); None when done,
+        else why not."""
+        try:
+            preview = self._station.preview_target(point_ft)
+        except Exception as error:
+            return str(error) or type(error).__name__
+        ghost = self._station.active_table.ik.solve(preview.end_ft[None])
+        self._pending = target_pending(preview, owner=me, ghost_q=np.asarray(ghost.q[0]))
+        self._panels_due = True
+        self._wake.set()
+        return None
+
+    def _joint_move(self, client_id: int, joints_rad: dict[str, float]) -> str | None:
+        """A teleop joint move: at once when small, else it waits for Go."""
+        me = operator_id(client_id)
+        state = self._latest
+        current = np.asarray(state.joint_targets, dtype=float)
+        largest = max(
+            abs(value - current[INDEPENDENT_JOINT_NAMES.index(name)])
+            for name, value in joints_rad.items()
+        )
+        if (
+            self._holder() == me
+            and math.degrees(largest) > self._station.settings.confirm_angle_deg
+        ):
+            model = self._model
+            self._pending = joint_pending(
+                owner=me,
+                q11=current,
+                joints_rad=joints_rad,
+                v_max=np.asarray(model.velocity_limits)[list(FIRST_JOINT_OF_INDEPENDENT)],
+                a_max=np.asarray(model.acceleration_limits)[list(FIRST_JOINT_OF_INDEPENDENT)],
+            )
+            self._resync_until = time.monotonic() + RESYNC_S
+            self._panels_due = True
+            self._wake.set()
+            return None
+        self._pending = None
+        return self._commands_call(
+            client_id,
+            "joints",
+            "motion",
+            {"angles_deg": {n: math.degrees(v) for n, v in joints_rad.items()}},
+            lambda me: self._controller.set_joint_targets(joints_rad, client_id=me),
+        )
+
+    def _go(self, client_id: int) -> str | None:
+        me = operator_id(client_id)
+        pending = self._pending
+        if pending is None or pending.owner != me:
+            return "Nothing waits for Go from this browser."
+        self._pending = None
+        self._panels_due = True
+        if pending.kind == "target":
+            assert pending.target_ft is not None
+            target = pending.target_ft
+            return self._commands_call(
+                client_id,
+                "target",
+                "motion",
+                {"x_ft": target[0], "y_ft": target[1], "z_ft": target[2], "confirmed": True},
+                lambda me: self._send_target(target, me),
+            )
+        joints = pending.joints_rad or {}
+        return self._commands_call(
+            client_id,
+            "joints",
+            "motion",
+            {"angles_deg": {n: math.degrees(v) for n, v in joints.items()}, "confirmed": True},
+            lambda me: self._controller.set_joint_targets(joints, client_id=me),
+        )
+
+    def _cancel(self, client_id: int) -> str | None:
+        pending = self._pending
+        if pending is not None and pending.owner == operator_id(client_id):
+            self._pending = None
+            self._resync_until = time.monotonic() + RESYNC_S
+            self._panels_due = True
+            self._wake.set()
+        return None
+
+    def _drop_stale_pending(self, state: ControllerState) -> None:
+        """A pending command lapses when its browser no longer holds control, or the mode
+        it was made in ended (an e-stop, a stop, another mode)."""
+        pending = self._pending
+        if pending is None:
+            return
+        mode = "robotic" if pending.kind == "target" else "teleop"
+        if self._holder() != pending.owner or state.mode != mode or state.estopped:
+            self._pending = None
+            self._panels_due = True
 
     # ------------------------------------------------------------------ the loop
 
@@ -277,6 +421,7 @@ class StationUi:
                     self._panels_due = False
                     last_panel = time.monotonic()
                     self._refresh_panels(state)
+                self._follow_views()
                 if time.monotonic() - last_audit >= AUDIT_PERIOD_S:
                     last_audit = time.monotonic()
                     self._refresh_audit()
@@ -352,12 +497,21 @@ class StationUi:
             self._limited_until = now + LIMITED_HOLD_S
         elif status == "ok" and now < self._limited_until:
             status = "limited"
-        ghost_q, snapped = self._ghost_for(view.target_ft)
+        self._drop_stale_pending(state)
+        pending = self._pending
+        ghost_q: np.ndarray | None
+        if pending is not None:
+            ghost_q, snapped, path = pending.ghost_q, False, pending.path_ft
+        else:
+            ghost_q, snapped = self._ghost_for(view.target_ft)
+            path = view.path_ft
         with self.server.atomic():
             sent = self.scene.set_arm(view.q_rad, status)
-            self.scene.set_ghost(ghost_q, snapped=snapped)
-            self.scene.set_path(view.path_ft)
-            self._move_gizmos(view.target_ft)
+            self.scene.set_ghost(ghost_q, snapped=snapped, preview=pending is not None)
+            self.scene.set_path(path)
+            self._move_gizmos(
+                view.tcp_ft if pending is None or pending.target_ft is None else pending.target_ft
+            )
         if self.stats is not None and sent:
             self.stats.update_s.append(time.perf_counter() - start)
             self.stats.updates += 1
@@ -395,6 +549,8 @@ class StationUi:
         return snap[1]
 
     def _move_gizmos(self, target_ft: np.ndarray | None) -> None:
+        """Every gizmo not being dragged sits at `target_ft`: the TCP, so that a drag
+        starts from where the arm is (or the target that waits for Go)."""
         if target_ft is None:
             return
         holder = self._holder()
@@ -408,7 +564,9 @@ class StationUi:
                 session.gizmo.disable_axes = not live
                 session.gizmo.disable_sliders = not live
                 session.gizmo.opacity = 1.0 if live else 0.35
-            if not session.dragging and not np.allclose(session.gizmo.position, target_ft):
+            if not session.dragging and not np.allclose(
+                session.gizmo.position, target_ft, atol=GIZMO_SNAP_FT
+            ):
                 session.gizmo.position = np.asarray(target_ft, dtype=float)
 
     def _refresh_panels(self, state: ControllerState) -> None:
@@ -417,6 +575,77 @@ class StationUi:
             sessions = list(self._sessions.values())
         for session in sessions:
             self._refresh_panel(session, view)
+
+    # ------------------------------------------------------------------ views
+
+    def set_view(self, client_id: int, view: str) -> str | None:
+        """Point browser `client_id`'s camera by preset `view` (Side-on then follows the
+        mast)."""
+        with self._lock:
+            session = self._sessions.get(client_id)
+        if session is None:
+            return None
+        try:
+            self._aim(session, view)
+        except ValueError as error:
+            return str(error)
+        return None
+
+    def _aim(self, session: _Session, view: str) -> None:
+        q = np.asarray(self._latest.q_measured, dtype=float)
+        pose = camera_pose(view, q=q, model=self._model)
+        camera = session.client.camera
+        with session.client.atomic():
+            camera.up_direction = tuple(pose.up)
+            camera.position = tuple(pose.position)
+            camera.look_at = tuple(pose.look_at)
+        session.view = view
+        session.view_mast = float(q[0])
+
+    def _follow_views(self) -> None:
+        """Side-on cameras turn with the mast."""
+        mast = float(self._latest.q_measured[0])
+        with self._lock:
+            sessions = [s for s in self._sessions.values() if s.view == "Side-on"]
+        for session in sessions:
+            if side_on_stale(mast, session.view_mast, tolerance_rad=SIDE_ON_TURN_RAD):
+                self._aim(session, "Side-on")
+
+    def set_gripper_camera(self, client_id: int, on: bool) -> str | None:
+        with self._lock:
+            session = self._sessions.get(client_id)
+            if session is not None:
+                session.camera_on = on
+        self._camera_wake.set()
+        return None
+
+    def _camera_loop(self) -> None:
+        """Each browser that asked for it gets a picture from the gripper camera, rendered
+        by its own page, at most `CAMERA_FPS` a second."""
+        while not self._stopping.is_set():
+            with self._lock:
+                sessions = [s for s in self._sessions.values() if s.camera_on]
+            if not sessions:
+                self._camera_wake.wait(1.0)
+                self._camera_wake.clear()
+                continue
+            started = time.monotonic()
+            wxyz, position = gripper_camera(np.asarray(self._latest.q_measured), self._model)
+            for session in sessions:
+                try:
+                    image = session.client.get_render(
+                        CAMERA_HEIGHT, CAMERA_WIDTH, wxyz=wxyz, position=position,
+                        fov=GRIPPER_FOV_RAD, timeout=CAMERA_TIMEOUT_S,
+                    )  # fmt: skip
+                    session.panel.show_gripper_image(image)
+                    if self.stats is not None:
+                        self.stats.camera_frames += 1
+                        self.stats.camera_bytes += int(image.nbytes)
+                except Exception as error:  # a page that cannot render now: try later
+                    if self.stats is not None:
+                        self.stats.camera_failures += 1
+                    log_once(f"gripper camera: {type(error).__name__}: {error}")
+            self._stopping.wait(max(0.0, 1.0 / CAMERA_FPS - (time.monotonic() - started)))
 
     def _refresh_audit(self) -> None:
         with self._lock:
@@ -456,6 +685,8 @@ class StationUi:
             workspace_note=self._snap_note(state.target_ft),
             asking=self.requests.asking(),
             controller_lost=controller_lost(self._station.controller_health()),
+            pending=self._pending,
+            resync_sliders=time.monotonic() < self._resync_until,
         )
 
     # ------------------------------------------------------------------ operator rule
@@ -638,16 +869,60 @@ class _Commands:
         )
 
     def set_joint_target(self, client_id: int, joint: int, angle_deg: float) -> str | None:
-        # One joint by name: the controller keeps the others' targets.
+        # One joint by name: the controller keeps the others' targets. A large move (a
+        # slip of the slider) waits for Go.
         name = INDEPENDENT_JOINT_NAMES[joint]
-        angle = float(np.radians(angle_deg))
+        return self._ui._joint_move(client_id, {name: float(np.radians(angle_deg))})
+
+    def step_joint(self, client_id: int, joint: int, step_deg: float) -> str | None:
+        """Move joint `joint`'s target by `step_deg` from where it is now (within limits)."""
+        name = INDEPENDENT_JOINT_NAMES[joint]
+        current = float(self._ui._latest.joint_targets[joint])
+        lower, upper = (
+            self._ui._model.independent_lower[joint],
+            self._ui._model.independent_upper[joint],
+        )
+        target = float(np.clip(current + math.radians(step_deg), lower, upper))
+        return self._ui._joint_move(client_id, {name: target})
+
+    def step_target(self, client_id: int, axis: str, step_ft: float) -> str | None:
+        """Move the robotic target by `step_ft` along `axis` (x, y, z, radial, or along
+        the arc round the mast at the TCP's radius), from the target or the TCP."""
+        state = self._ui._latest
+        base = np.asarray(
+            state.target_ft
+            if state.path_ft is not None and state.target_ft is not None
+            else state.tcp_commanded_ft,
+            dtype=float,
+        )
+        point = step_point(base, axis, step_ft)
+        me = operator_id(client_id)
+        if abs(step_ft) > self._ui._station.settings.confirm_distance_ft:
+            return self._ui._preview_target(point, me)
         return self._ui._commands_call(
             client_id,
-            "joints",
+            "target",
             "motion",
-            {"angles_deg": {name: float(angle_deg)}},
-            lambda me: self._controller.set_joint_targets({name: angle}, client_id=me),
+            {
+                "x_ft": point[0],
+                "y_ft": point[1],
+                "z_ft": point[2],
+                "step": f"{axis} {step_ft:+g} ft",
+            },
+            lambda me: self._ui._send_target(point, me),
         )
+
+    def go(self, client_id: int) -> str | None:
+        return self._ui._go(client_id)
+
+    def cancel(self, client_id: int) -> str | None:
+        return self._ui._cancel(client_id)
+
+    def set_view(self, client_id: int, view: str) -> str | None:
+        return self._ui.set_view(client_id, view)
+
+    def set_gripper_camera(self, client_id: int, on: bool) -> str | None:
+        return self._ui.set_gripper_camera(client_id, on)
 
     def activate_table(self, client_id: int, name: str) -> str | None:
         return self._ui._commands_call(
@@ -727,6 +1002,8 @@ def view_from_state(
     workspace_note: str | None = None,
     asking: tuple[str, ...] = (),
     controller_lost: str | None = None,
+    pending: Pending | None = None,
+    resync_sliders: bool = False,
 ) -> StationView:
     """The controller state in the UI's words and units."""
     mode: Mode = state.mode
@@ -759,7 +1036,39 @@ def view_from_state(
         jobs=jobs,
         asking=asking,
         controller_lost=controller_lost,
+        pending_text=None if pending is None else pending.text,
+        pending_owner=None if pending is None else pending.owner,
+        resync_sliders=resync_sliders,
     )
+
+
+_LOGGED: set[str] = set()
+
+
+def log_once(message: str) -> None:
+    """Print a UI problem once (a page that cannot render would say it 3 times a second)."""
+    if message not in _LOGGED:
+        _LOGGED.add(message)
+        print(f"emma ui: {message}")
+
+
+def step_point(base_ft: np.ndarray, axis: str, step_ft: float) -> np.ndarray:
+    """`base_ft` (3,) moved `step_ft` along x, y, z, radially from the mast, or along the
+    arc round the mast at its radius ("around the mast")."""
+    point = np.asarray(base_ft, dtype=float).copy()
+    if axis in ("x", "y", "z"):
+        point["xyz".index(axis)] += step_ft
+        return point
+    radius = float(math.hypot(point[0], point[1]))
+    angle = math.atan2(point[1], point[0])
+    if axis == "radial":
+        radius = max(radius + step_ft, 0.0)
+    elif axis == "around the mast":
+        angle += step_ft / max(radius, 1e-6)
+    else:
+        raise ValueError(f"axis {axis!r} is not x, y, z, radial or around the mast")
+    point[0], point[1] = radius * math.cos(angle), radius * math.sin(angle)
+    return point
 
 
 def controller_lost(health: ControllerHealth) -> str | None:

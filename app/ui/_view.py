@@ -65,6 +65,12 @@ class StationView:
     """Operator ids of the browsers that ask the holder for control, oldest first."""
     controller_lost: str | None = None
     """Why the controller process is not running (lost, restarting), or None."""
+    pending_text: str | None = None
+    """What the command that waits for Go would do, or None."""
+    pending_owner: str | None = None
+    """The browser whose command waits for Go."""
+    resync_sliders: bool = False
+    """A joint move waits for Go or was just cancelled: the sliders show the targets."""
 
     @property
     def arm_status(self) -> Literal["ok", "limited", "stopped"]:

@@ -42,7 +42,13 @@ class _FakePage:
         self.client = SimpleNamespace(
             client_id=client_id, local_storage=SimpleNamespace(get_item=self._get_item)
         )
-        self.panel = SimpleNamespace(refresh=lambda view: None, tell=lambda *a: None)
+        self.panel = SimpleNamespace(
+            refresh=lambda view: None,
+            tell=lambda *a: None,
+            say=lambda *a: None,
+            audit_text=None,
+            previews_every_drag=False,
+        )
         self.gizmo = SimpleNamespace(position=np.zeros(3))
 
     def _get_item(self, key: str, timeout: float | None = None) -> str | None:
@@ -170,7 +176,9 @@ def test_the_holders_page_is_probed_and_its_silence_stops_the_arm(ui, commands, 
     # A long move of the mast (10 deg/s): while the arm moves, the page is probed.
     mast_deg = float(np.degrees(controller.state.joint_targets[0]))
     goal_deg = mast_deg + 60.0 if mast_deg < 100.0 else mast_deg - 60.0
-    assert commands.set_joint_target(90, 0, goal_deg) is None
+    assert commands.set_joint_target(90, 0, goal_deg) is None  # a 60-degree move: held
+    assert ui._pending is not None and controller.state.at_rest
+    assert commands.go(90) is None
     _wait(lambda: ui._probed == operator_id(90), "the probe of the holder's page")
     time.sleep(1.5)  # the page's answers keep control
     assert controller.operator == operator_id(90)
@@ -283,3 +291,85 @@ def test_a_viewer_is_refused_in_the_ui_and_in_rest_with_the_same_reason(ui, comm
     refused = station.audit.query(user="user11", kind="mode")
     assert [(r.source, r.outcome, r.client) for r in refused][-1][:2] == ("ui", "refused")
     assert {r.source for r in refused} == {"ui", "rest"}
+
+
+def _gizmo_event(client_id: int, point: Any, phase: str = "end") -> Any:
+    return SimpleNamespace(
+        client=SimpleNamespace(client_id=client_id),
+        target=SimpleNamespace(position=np.asarray(point, dtype=float)),
+        phase=phase,
+    )
+
+
+def test_a_far_gizmo_target_waits_for_go_and_cancel_leaves_the_arm_at_rest(ui, commands, connect):
+    controller = ui._controller
+    connect(21)
+    assert commands.take_control(21) is None
+    assert commands.set_mode(21, "robotic") is None
+    _wait(lambda: controller.state.mode == "robotic", "robotic mode")
+    session = ui._sessions[21]
+    tcp = np.asarray(controller.state.tcp_commanded_ft)
+    far = tcp + np.array([4.0, 0.0, 0.0])  # over confirm_distance_ft (3 ft)
+    ui._on_gizmo(session, _gizmo_event(21, far))
+    pending = ui._pending
+    assert pending is not None and pending.kind == "target" and pending.owner == operator_id(21)
+    assert pending.text.startswith("4.00 ft") and "about" in pending.text
+    view = ui._build_view(controller.state)
+    assert view.pending_owner == operator_id(21) and view.pending_text == pending.text
+    time.sleep(0.5)
+    assert controller.state.target_ft is None and controller.state.at_rest  # nothing sent
+    assert commands.cancel(21) is None
+    assert ui._pending is None
+    time.sleep(0.3)
+    assert controller.state.target_ft is None and controller.state.at_rest
+    # Again, and Go: the target is sent, confirmed in the audit trail.
+    ui._on_gizmo(session, _gizmo_event(21, far))
+    assert commands.go(21) is None
+    _wait(lambda: controller.state.target_ft is not None, "the confirmed target")
+    np.testing.assert_allclose(controller.state.target_ft, far, atol=1e-6)
+    ui._station.audit.flush()
+    (record,) = ui._station.audit.query(kind="target", limit=1)
+    assert record.params.get("confirmed") is True and record.outcome == "accepted"
+    assert commands.go(21) == "Nothing waits for Go from this browser."
+    controller.estop("test")
+    _wait(lambda: controller.state.estopped and controller.state.at_rest, "the stop")
+    controller.reset(client_id=operator_id(21))
+    commands.release_control(21)
+
+
+def test_a_near_drag_follows_live_and_joint_slips_wait_for_go(ui, commands, connect):
+    controller = ui._controller
+    connect(22)
+    assert commands.take_control(22) is None
+    assert commands.set_mode(22, "teleop") is None
+    _wait(lambda: controller.state.mode == "teleop", "teleop mode")
+    start = np.degrees(np.asarray(controller.state.joint_targets, dtype=float))
+    # A slip of the mast slider by 143 deg: held, nothing moves.
+    assert commands.set_joint_target(22, 0, start[0] + 143.0) is None
+    assert ui._pending is not None and ui._pending.kind == "joints"
+    assert "mast_roll" in ui._pending.text and "+143.0" in ui._pending.text
+    time.sleep(0.3)
+    assert controller.state.at_rest
+    assert commands.cancel(22) is None
+    # A step of exactly the step, at once.
+    assert commands.step_joint(22, 1, 1.0) is None
+    _wait(
+        lambda: abs(np.degrees(controller.state.joint_targets[1]) - (start[1] + 1.0)) < 1e-9,
+        "the stage1 target one degree on",
+    )
+    assert ui._pending is None
+    commands.set_mode(22, "stopped")
+    commands.release_control(22)
+
+
+def test_step_points_move_along_each_axis() -> None:
+    from app.ui._server import step_point
+
+    base = np.array([20.0, 0.0, 10.0])
+    np.testing.assert_allclose(step_point(base, "z", 0.5), [20.0, 0.0, 10.5])
+    np.testing.assert_allclose(step_point(base, "radial", -1.0), [19.0, 0.0, 10.0])
+    arc = step_point(base, "around the mast", 1.0)
+    assert np.hypot(arc[0], arc[1]) == pytest.approx(20.0)
+    assert np.arctan2(arc[1], arc[0]) == pytest.approx(1.0 / 20.0)
+    with pytest.raises(ValueError, match="not x, y, z"):
+        step_point(base, "w", 1.0)
