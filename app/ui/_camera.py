@@ -32,8 +32,27 @@ class CameraPose(NamedTuple):
     up: np.ndarray
 
 
+PANEL_SHIFT = 0.22
+"""The control panel covers the right of the page: each preset looks a little to the right
+of its subject (this fraction of the half-width of the view), so the subject sits left of
+the middle, clear of the panel."""
+_HALF_WIDTH = math.tan(math.radians(25.0)) * 1.6
+"""Half the view's width per foot of distance (a 50-degree vertical field, a 16:10 page)."""
+
+
 def camera_pose(view: str, *, q: np.ndarray, model: Model) -> CameraPose:
-    """The camera of preset `view` for the arm at `q` (20,) rad."""
+    """The camera of preset `view` for the arm at `q` (20,) rad (clear of the panel)."""
+    pose = _subject_pose(view, q=q, model=model)
+    sight = pose.look_at - pose.position
+    right = np.cross(sight, pose.up)
+    norm = float(np.linalg.norm(right))
+    if norm < 1e-9:
+        return pose
+    shift = right / norm * PANEL_SHIFT * _HALF_WIDTH * float(np.linalg.norm(sight))
+    return CameraPose(pose.position + shift, pose.look_at + shift, pose.up)
+
+
+def _subject_pose(view: str, *, q: np.ndarray, model: Model) -> CameraPose:
     if view not in VIEWS:
         raise ValueError(f"view {view!r} is not one of {', '.join(VIEWS)}")
     tank = model.tank

@@ -89,7 +89,7 @@ def type_slider(page: Any, label_start: str, value: float) -> None:
 def select(page: Any, label: str, option: str) -> None:
     """Pick `option` in the dropdown labelled `label`."""
     page.locator(f'[id="{element_id(page, label)}"]').click()
-    page.locator('[role="option"]', has_text=option).first.click()
+    page.get_by_role("option", name=option, exact=True).first.click()
 
 
 def is_disabled(page: Any, label: str) -> bool:
@@ -167,3 +167,31 @@ def drag_gizmo_axis(
     page.mouse.down()
     page.mouse.move(grab[0] + dx * drag_px, grab[1] + dy * drag_px, steps=steps)
     page.mouse.up()
+
+
+def click_group(page: Any, label: str, option: str) -> None:
+    """Click button `option` of the button group labelled `label`."""
+    # A group's label names no element of its own: its row is the label's flex row.
+    row = page.locator(
+        f"xpath=//label[normalize-space()='{label}']"
+        "/ancestor::div[contains(@class, 'mantine-Flex-root')][1]"
+    )
+    row.get_by_role("button", name=option, exact=True).click()
+
+
+def side_on_alignment(page: Any) -> float:
+    """|cos| of the angle between the page camera's view direction and the normal of the
+    arm's vertical plane (the mast's axis and the gripper): 1 when seen square to it."""
+    return float(
+        page.evaluate(
+            """() => {
+            const m = window.__viserMutable, V = m.camera.position.constructor;
+            const at = (name) => m.nodeRefFromName[name].getWorldPosition(new V());
+            const top = at('/arm/mast'), bottom = at('/arm/stage1'), tip = at('/arm/gripper');
+            const down = bottom.clone().sub(top), out = tip.clone().sub(top);
+            const normal = new V().crossVectors(down, out).normalize();
+            const view = m.camera.getWorldDirection(new V());
+            return Math.abs(view.dot(normal));
+        }"""
+        )
+    )

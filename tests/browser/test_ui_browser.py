@@ -17,12 +17,14 @@ import numpy as np
 import pytest
 from _viser_page import (
     button,
+    click_group,
     drag_gizmo_axis,
     element_id,
     is_disabled,
     node_pose,
     open_station,
     select,
+    side_on_alignment,
     slider_info,
     sliders,
     type_slider,
@@ -126,6 +128,43 @@ def test_teleop_slider_moves_that_link_in_the_scene_and_in_the_state(pages, stat
     _shot(page, "teleop")
 
 
+def test_a_joint_step_moves_that_joint_by_exactly_the_step(pages, station_server):
+    page = pages["operator"]
+    start = station_server.state()["joint_targets_deg"]["stage2_pitch"]
+    select(page, "Joint step", "1 deg")
+    click_group(page, "stage2_pitch step", "+" if start < 40.0 else "-")
+    goal = start + (1.0 if start < 40.0 else -1.0)
+    state = station_server.wait_state(
+        lambda s: abs(s["joint_targets_deg"]["stage2_pitch"] - goal) < 1e-6,
+        timeout_s=20,
+        what="stage2_pitch's target one step on",
+    )
+    assert state["joint_targets_deg"]["stage2_pitch"] == pytest.approx(goal, abs=1e-9)
+
+
+def test_a_slider_slip_commands_nothing_beyond_the_bound(pages, station_server):
+    page = pages["operator"]
+    station_server.wait_state(lambda s: s["at_rest"], timeout_s=30, what="the arm at rest")
+    before = station_server.state()["joint_targets_deg"]["mast_roll"]
+    # A 60-pixel slip of the mast's thumb: about 90 degrees on this slider.
+    thumb = page.locator(f'[id="{element_id(page, "mast_roll (deg)")}"] [role=slider]')
+    box = thumb.bounding_box()
+    assert box is not None
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(x, y)
+    page.mouse.down()
+    page.mouse.move(x + 60, y, steps=3)
+    page.mouse.up()
+    page.get_by_text("Waits for Go:").wait_for(timeout=20_000)
+    time.sleep(1.0)
+    state = station_server.state()
+    assert abs(state["joint_targets_deg"]["mast_roll"] - before) <= 10.0
+    assert state["at_rest"]
+    button(page, "Cancel").click()
+    page.get_by_text("Waits for Go:").wait_for(state="hidden", timeout=20_000)
+    assert abs(station_server.state()["joint_targets_deg"]["mast_roll"] - before) <= 10.0
+
+
 def test_a_second_tab_watches_and_cannot_command(pages, station_server, browser_context):
     watcher = open_station(browser_context, station_server.ui)
     pages["watcher"] = watcher
@@ -153,14 +192,20 @@ def test_dragging_the_gizmo_in_robotic_mode_moves_the_arm_to_the_target(pages, s
         lambda s: s["at_rest"], timeout_s=30, what="the arm coming to rest"
     )
     tcp0 = _point(start["tcp_ft"])
-    # Up the z arrow (it is square to the view): the path shows below the gizmo.
+    # Up the z arrow a little: the gizmo sits on the TCP (after teleop too), so a short
+    # drag is a short move, and it follows live. Close up, the gizmo is clear of the panel.
+    click_group(page, "Camera", "Gripper close-up")
+    page.wait_for_timeout(1500)
     drag_gizmo_axis(page, "/target", axis=2, gizmo_px=GIZMO_PX, drag_px=40.0, steps=2)
-    state = station_server.wait_state(
-        lambda s: s["target_ft"] is not None, timeout_s=20, what="the gizmo setting a target"
-    )
+    try:
+        state = station_server.wait_state(
+            lambda s: s["target_ft"] is not None, timeout_s=20, what="the gizmo setting a target"
+        )
+    finally:
+        _shot(page, "robotic-drag")
     target = _point(state["target_ft"])
     assert target is not None and tcp0 is not None
-    assert np.linalg.norm(target - tcp0) > 0.3
+    assert 0.3 < np.linalg.norm(target - tcp0) <= 3.0  # within the confirm distance
     moving = station_server.wait_state(
         lambda s: s["path_length_ft"] is not None, timeout_s=10, what="a path being planned"
     )
@@ -174,12 +219,79 @@ def test_dragging_the_gizmo_in_robotic_mode_moves_the_arm_to_the_target(pages, s
     )
 
 
+def test_a_far_drag_waits_for_go_and_cancel_leaves_the_arm_at_rest(pages, station_server):
+    page = pages["operator"]
+    before = station_server.wait_state(lambda s: s["at_rest"], timeout_s=30, what="rest")
+    click_group(page, "Camera", "Side-on")
+    page.wait_for_timeout(1500)
+    drag_gizmo_axis(page, "/target", axis=2, gizmo_px=GIZMO_PX, drag_px=70.0, steps=2)
+    page.get_by_text("Waits for Go:").wait_for(timeout=20_000)
+    text = page.locator("p", has_text="Waits for Go:").first.inner_text()
+    assert " ft " in text and "about" in text and "turns" in text
+    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/path']", timeout=20_000)
+    _shot(page, "preview")
+    tcp = _point(before["tcp_ft"])
+
+    def near(state: dict) -> bool:
+        # At most the drag's first step went out live (under the confirm distance).
+        target = _point(state["target_ft"])
+        return target is None or float(np.linalg.norm(target - tcp)) < 3.0
+
+    time.sleep(1.0)
+    assert near(station_server.state())
+    button(page, "Cancel").click()
+    page.get_by_text("Waits for Go:").wait_for(state="hidden", timeout=20_000)
+    state = station_server.wait_state(lambda s: s["at_rest"], timeout_s=30, what="rest")
+    assert near(state) and float(np.linalg.norm(_point(state["tcp_ft"]) - tcp)) < 3.0
+
+
+def test_the_side_on_view_sees_the_arm_square_at_any_mast_angle(pages, station_server):
+    page = pages["operator"]
+    for view in ("Overview", "Top", "Gripper close-up", "Side-on"):
+        click_group(page, "Camera", view)
+        page.wait_for_timeout(1500)
+        _shot(page, "view-" + view.lower().replace(" ", "-"))
+    assert side_on_alignment(page) > 0.98
+    # The mast turns 20 degrees (a step at a time, each under the confirm angle): the
+    # side-on camera turns with it.
+    select(page, "Mode", "teleop")
+    station_server.wait_state(lambda s: s["mode"] == "teleop", timeout_s=10, what="teleop")
+    select(page, "Joint step", "5 deg")
+    start = station_server.state()["joint_targets_deg"]["mast_roll"]
+    for _ in range(4):
+        click_group(page, "mast_roll step", "+")
+        page.wait_for_timeout(300)
+    station_server.wait_state(
+        lambda s: abs(s["angles_deg"][0] - (start + 20.0)) < 0.05 and s["at_rest"],
+        timeout_s=60,
+        what="the mast turning 20 degrees",
+    )
+    page.wait_for_timeout(2000)
+    assert side_on_alignment(page) > 0.98
+    _shot(page, "view-side-on-turned")
+    click_group(page, "Camera", "Overview")
+
+
+def test_the_gripper_camera_shows_a_picture(pages, station_server):
+    page = pages["operator"]
+    page.get_by_text("Gripper camera", exact=True).click()
+    page.wait_for_function(
+        "() => Array.from(document.querySelectorAll('img')).some(i => i.naturalWidth === 240)",
+        timeout=60_000,
+    )
+    page.get_by_text("Gripper camera", exact=True).click()  # off again: it costs frames
+
+
 def test_estop_button_stops_the_arm_and_the_state_says_so(pages, station_server):
     page = pages["operator"]
-    # Get the arm moving again, then stop it.
-    state = station_server.state()
+    # Get the arm moving again in robotic mode, then stop it.
+    select(page, "Mode", "robotic")
+    station_server.wait_state(lambda s: s["mode"] == "robotic", timeout_s=10, what="robotic")
+    state = station_server.wait_state(lambda s: s["at_rest"], timeout_s=30, what="rest")
     tcp = _point(state["tcp_ft"])
     assert tcp is not None
+    click_group(page, "Camera", "Gripper close-up")
+    page.wait_for_timeout(1500)
     drag_gizmo_axis(page, "/target", axis=2, gizmo_px=GIZMO_PX, drag_px=40.0, steps=2)
     station_server.wait_state(
         lambda s: (
@@ -214,6 +326,8 @@ def test_a_frozen_operator_page_stops_the_moving_arm(pages, station_server):
     station_server.wait_state(lambda s: s["mode"] == "teleop", timeout_s=10, what="teleop mode")
     start_deg = station_server.state()["joint_targets_deg"]["mast_roll"]
     type_slider(page, "mast_roll (deg)", round(start_deg + (60.0 if start_deg < 0 else -60.0), 1))
+    page.get_by_text("Waits for Go:").wait_for(timeout=20_000)  # a 60-degree move
+    button(page, "Go").click()
     station_server.wait_state(
         lambda s: max(abs(v) for v in s["measured_velocities_deg_s"]) > 0.05,
         timeout_s=20,

@@ -24,8 +24,11 @@ def test_side_on_looks_square_to_the_arms_plane(mast_deg: float) -> None:
     plane = np.array([math.cos(q[0]), math.sin(q[0]), 0.0])
     # The view direction is horizontal and square to the plane: the arm is seen side-on.
     assert abs(view @ plane) < 1e-9 and abs(view[2]) < 1e-9
+    # Its subject (half way out along the arm) is in view, left of the middle (the panel).
     tcp = np.asarray(MODEL.tcp(q))
-    assert float(np.hypot(*pose.look_at[:2])) == pytest.approx(0.5 * np.hypot(*tcp[:2]))
+    subject = 0.5 * float(np.hypot(*tcp[:2])) * plane
+    offset = pose.look_at[:2] - subject[:2]
+    assert float(np.linalg.norm(offset)) < 0.3 * float(np.linalg.norm(view))
 
 
 def test_the_overview_frames_the_whole_tank_and_every_preset_is_defined() -> None:
