@@ -153,6 +153,84 @@ def keep_moving(station: Any, stop: threading.Event) -> None:
         stop.wait(2.5)
 
 
+def camera_phases(
+    station: Any, ui: Any, record: Any, repeats: int, seconds: float
+) -> dict[str, Any]:
+    """The gripper camera on, in a real Chromium signed in through the station's own door:
+    its pictures a second, their size, and the tick time meanwhile."""
+    chromium = Path("/usr/bin/chromium")
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        return {"skipped": "playwright is not installed (pip install -e '.[test]')"}
+    if not chromium.exists():
+        return {"skipped": "Chromium is not installed (apt-get install chromium)"}
+    import io
+
+    import uvicorn
+    from PIL import Image
+
+    from app.api.main import create_app
+
+    app = create_app(station)
+    app.state.ui = ui
+    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=0, log_level="warning"))
+    threading.Thread(target=server.run, daemon=True).start()
+    while not server.started:
+        time.sleep(0.05)
+    port = server.servers[0].sockets[0].getsockname()[1]
+    url = f"http://127.0.0.1:{port}/login?ticket={station.gate.login_ticket()}"
+    runs: list[dict[str, float]] = []
+    frame_kb = 0.0
+    with sync_playwright() as playwright:
+        context = playwright.chromium.launch_persistent_context(
+            tempfile.mkdtemp(prefix="emma-bench-chromium-"),
+            executable_path=str(chromium),
+            headless=True,
+            viewport={"width": 800, "height": 500},
+            args=["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update",
+                  "--disable-sync", "--enable-unsafe-swiftshader"],
+        )  # fmt: skip
+        page = context.new_page()
+        page.goto(url)
+        page.wait_for_function("!document.body.innerText.includes('Connecting...')", timeout=60_000)
+        time.sleep(3.0)
+        for client_id in list(ui._sessions):
+            ui.set_gripper_camera(client_id, True)
+        time.sleep(3.0)  # the first pictures
+        for _ in range(repeats):
+            frames0, start = ui.stats.camera_frames, time.monotonic()
+            tick = _ms(record(seconds))
+            elapsed = time.monotonic() - start
+            runs.append(
+                {
+                    "tick_p50_ms": tick["p50"],
+                    "tick_p99_ms": tick["p99"],
+                    "frames_per_s": round((ui.stats.camera_frames - frames0) / elapsed, 2),
+                }
+            )
+        image = next(
+            (s.panel.gripper_image.image for s in ui._sessions.values() if s.panel.gripper_image),
+            None,
+        )
+        if image is not None:
+            buffer = io.BytesIO()
+            Image.fromarray(np.asarray(image)).save(buffer, format="JPEG", quality=75)
+            frame_kb = len(buffer.getvalue()) / 1000.0
+        context.close()
+    server.should_exit = True
+    fps = _median(runs, "frames_per_s")
+    return {
+        **{key: _median(runs, key) for key in runs[0]},
+        "frame_size_px": [240, 180],
+        "jpeg_kbytes_per_frame": round(frame_kb, 2),
+        # Each picture crosses twice: rendered by the page (up), drawn in its panel (down).
+        "kbytes_per_s_each_way": round(frame_kb * fps["median"], 2),
+        "failures": ui.stats.camera_failures,
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
@@ -219,6 +297,7 @@ def main() -> None:
                 }
             )
         counter.close()
+        camera = camera_phases(station, ui, record, args.repeats, args.seconds)
         with contextlib.redirect_stdout(sys.stderr):
             ui.stop()
     finally:
@@ -240,6 +319,7 @@ def main() -> None:
         "no_ui": {k: _median(no_ui, k) for k in no_ui[0]},
         "ui": {k: _median(with_ui, k) for k in with_ui[0]},
         "ui_adds_to_tick_p50_ms": added_ms,
+        "gripper_camera": camera,
         "goal": {
             "ui_adds_under_ms": TICK_GOAL_MS,
             # The UI's only work in the controller's publishing path is the hand-off; the

@@ -10,6 +10,7 @@ viser runs the browsers' callbacks in its thread pool; they call the station's o
 from __future__ import annotations
 
 import math
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -426,7 +427,7 @@ class StationUi:
                     last_audit = time.monotonic()
                     self._refresh_audit()
             except Exception as error:  # the UI must outlive one bad update
-                print(f"emma ui: update failed: {type(error).__name__}: {error}")
+                print(f"emma ui: update failed: {type(error).__name__}: {error}", file=sys.stderr)
 
     def _probe_loop(self) -> None:
         # While the arm moves (or may move without a new command: a path, a jog stream),
@@ -1049,7 +1050,7 @@ def log_once(message: str) -> None:
     """Print a UI problem once (a page that cannot render would say it 3 times a second)."""
     if message not in _LOGGED:
         _LOGGED.add(message)
-        print(f"emma ui: {message}")
+        print(f"emma ui: {message}", file=sys.stderr)
 
 
 def step_point(base_ft: np.ndarray, axis: str, step_ft: float) -> np.ndarray:
