@@ -1,22 +1,49 @@
 """What clients send. Feet and degrees, the unit in every field name; NaN and infinity
-are refused everywhere, and so are unknown fields."""
+are refused everywhere, and so are unknown fields.
+
+Types are strict: a number is a JSON number (never a string such as "30", never true or
+false), a flag is true or false, a string is a string. pydantic's strict mode cannot be
+used whole (FastAPI validates bodies in Python mode, where a strict tuple refuses a JSON
+array), so each scalar says so itself: `Number`, `Integer`, `Flag`.
+"""
 
 from __future__ import annotations
 
 import math
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    StrictBool,
+    StrictInt,
+    field_validator,
+)
 
 from app.tables import check_table_name
 from emma.model import INDEPENDENT_JOINT_NAMES
 
 MAX_IK_POINTS = 10_000
 
+
+def _json_number(value: Any) -> Any:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError("must be a JSON number (not a string, not true or false)")
+    return value
+
+
+Number = Annotated[float, BeforeValidator(_json_number)]
+"""A JSON number: an integer or a decimal, nothing else."""
+Integer = StrictInt
+Flag = StrictBool
+
 IndependentJointName = Literal[INDEPENDENT_JOINT_NAMES]  # type: ignore[valid-type]
 TableName = Annotated[str, Field(max_length=64), AfterValidator(check_table_name)]
 # A coordinate anywhere near the tank; the controller and the IK judge reachability.
-Coordinate = Annotated[float, Field(ge=-1000.0, le=1000.0)]
+Coordinate = Annotated[Number, Field(ge=-1000.0, le=1000.0)]
 
 
 class Request(BaseModel):
@@ -40,7 +67,7 @@ class TargetIn(PointIn):
 
 
 class JointsIn(Request):
-    angles_deg: dict[IndependentJointName, float] = Field(
+    angles_deg: dict[IndependentJointName, Number] = Field(
         min_length=1,
         description="Targets of any subset of the 11 independent joints, by name (deg).",
         examples=[{"stage1_pitch": 30.0, "mast_roll": 10.0}],
@@ -48,7 +75,7 @@ class JointsIn(Request):
 
 
 class SpeedIn(Request):
-    speed_scale: float = Field(
+    speed_scale: Number = Field(
         gt=0.0, le=1.0, description="Fraction of the velocity limits and TCP speed, (0, 1]."
     )
 
@@ -60,8 +87,8 @@ class IKIn(Request):
         description=f"World points [x_ft, y_ft, z_ft], 1 to {MAX_IK_POINTS}.",
         examples=[[[25.0, 0.0, 10.0]]],
     )
-    refine: bool = Field(default=True, description="Damped least-squares refinement.")
-    include_raw: bool = Field(
+    refine: Flag = Field(default=True, description="Damped least-squares refinement.")
+    include_raw: Flag = Field(
         default=False, description="Also answer the interpolated angles before refinement."
     )
 
@@ -76,7 +103,7 @@ class PlaneGridIn(Request):
     kind: Literal["plane"] = "plane"
     x_range_ft: tuple[Coordinate, Coordinate] = (15.0, 36.0)
     z_range_ft: tuple[Coordinate, Coordinate] = (1.0, 29.0)
-    spacing_ft: float = Field(default=1.0, gt=0.0, le=50.0)
+    spacing_ft: Number = Field(default=1.0, gt=0.0, le=50.0)
 
     @field_validator("x_range_ft", "z_range_ft")
     @classmethod
@@ -90,7 +117,7 @@ class DomeGridIn(Request):
     """The region under the dome (z 30 to 38 ft), nodes inside the dome with clearance."""
 
     kind: Literal["dome"]
-    spacing_ft: float = Field(default=1.0, gt=0.0, le=50.0)
+    spacing_ft: Number = Field(default=1.0, gt=0.0, le=50.0)
 
 
 SettingValue = bool | int | float | str | None | list[Any] | dict[str, Any]
@@ -100,7 +127,7 @@ class TrainingJobIn(Request):
     name: TableName = Field(description="Name of the table the job writes.")
     grid: PlaneGridIn | DomeGridIn = Field(default_factory=PlaneGridIn, discriminator="kind")
     profile: str = Field(default="default", max_length=64, description="Constraint profile.")
-    seed: int = Field(default=0, ge=0, le=2**32 - 1)
+    seed: Integer = Field(default=0, ge=0, le=2**32 - 1)
     settings: dict[str, SettingValue] = Field(
         default_factory=dict,
         description="Trainer settings by name (emma.trainer.TrainerSettings); others default.",
