@@ -69,12 +69,13 @@ class BodyGuard:
                 break
         body = b"".join(chunks)
         if body and "json" in headers.get("content-type", "application/json"):
-            check = _json_problem
-            why = (
-                await anyio.to_thread.run_sync(check, body) if size >= THREAD_FROM else check(body)
-            )
-            if why is not None:
-                await _problem(scope, send, 422, "invalid-body", "Invalid body", why)
+            wrong: str | None
+            if size >= THREAD_FROM:
+                wrong = await anyio.to_thread.run_sync(_json_problem, body)
+            else:
+                wrong = _json_problem(body)
+            if wrong is not None:
+                await _problem(scope, send, 422, "invalid-body", "Invalid body", wrong)
                 return
         replayed = False
 
