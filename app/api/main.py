@@ -16,6 +16,7 @@ from pathlib import Path
 
 import anyio
 from fastapi import APIRouter, FastAPI, Request
+from fastapi_offline import FastAPIOffline
 from fastapi.responses import FileResponse, RedirectResponse, Response
 from fastapi.staticfiles import StaticFiles
 
@@ -34,7 +35,9 @@ def create_app(station: Station, *, ui: bool = True) -> FastAPI:
     """The web app of `station`. The caller starts and closes the station, and sets
     `app.state.ui` once the UI runs (until then `/` says the station is starting).
     ui: serve the 3-D UI at `/` (False: `/` goes to the page)."""
-    app = FastAPI(
+    # /docs and /redoc with their assets served from the station (fastapi-offline): they
+    # work on a machine without internet.
+    app = FastAPIOffline(
         title="EMMA station",
         version=station_version(),
         summary="Control the EMMA arm, query its table IK and train tables.",

@@ -62,3 +62,17 @@ def test_page_lists_tables_and_trains_a_job_from_the_form(
     SCREENSHOTS.mkdir(exist_ok=True)
     page.screenshot(path=str(SCREENSHOTS / "static-page.png"), full_page=True)
     page.close()
+
+
+def test_docs_render_offline(station_server: Any, browser_context: Any) -> None:
+    page = browser_context.new_page()
+    outside: list[str] = []
+    page.on(
+        "request", lambda r: None if r.url.startswith(station_server.api) else outside.append(r.url)
+    )
+    page.goto(station_server.api + "/docs")
+    page.wait_for_function("document.querySelectorAll('.opblock').length > 20", timeout=60_000)
+    assert outside == []
+    SCREENSHOTS.mkdir(exist_ok=True)
+    page.screenshot(path=str(SCREENSHOTS / "docs.png"))
+    page.close()

@@ -97,3 +97,18 @@ def test_unknown_route_and_method_are_problems(client: TestClient) -> None:
     response = client.delete("/api/v1/state")
     assert response.status_code == 405
     assert response.headers["content-type"] == "application/problem+json"
+
+
+def test_docs_and_redoc_load_nothing_from_another_site(client: TestClient) -> None:
+    import re
+
+    quoted = re.compile(r"""(?:src|href)=["']([^"']+)|url: ["']([^"']+)""")
+    for page in ("/docs", "/redoc"):
+        response = client.get(page)
+        assert response.status_code == 200
+        urls = [a or b for a, b in quoted.findall(response.text)]
+        assert urls, page
+        assert all(u.startswith("/") for u in urls), urls
+        for url in urls:
+            if url.startswith("/static-offline-docs/"):
+                assert client.get(url).status_code == 200, url
