@@ -16,9 +16,9 @@ from pathlib import Path
 
 import anyio
 from fastapi import APIRouter, FastAPI, Request
-from fastapi_offline import FastAPIOffline
 from fastapi.responses import FileResponse, RedirectResponse, Response
 from fastapi.staticfiles import StaticFiles
+from fastapi_offline import FastAPIOffline
 
 from app.access.web import GateMiddleware, identity_of
 from app.api import session

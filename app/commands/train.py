@@ -1,9 +1,13 @@
 """`emma train`: train an IK table with a progress bar; Ctrl-C stops and writes nothing.
 
-emma train                       # the default plane table -> tables/default.npz
-emma train --grid dome           # the region under the dome -> tables/dome.npz
-emma train --spacing 3 --output coarse --seed 7
-emma train --schedule paper --setting coevolution_passes=40 --output paper
+emma train                       # the default plane table -> data/tables/default.npz
+emma train --grid dome           # the region under the dome -> data/tables/dome.npz
+emma train --spacing 3 --output coarse --seed 7         # -> data/tables/coarse.npz
+emma train --output tables/default.npz --force          # retrain a committed table
+
+A bare name goes to the data folder's tables (`--data`, default as `emma serve`), where a
+running station lists it; a path is a path. An existing file, and any file in the
+committed `tables/` folder, is overwritten only with `--force`.
 """
 
 from __future__ import annotations
@@ -41,7 +45,8 @@ def register(subparsers: Any) -> None:
         description=(
             "Train an IK table on a grid of the mast-angle-0 plane and write it atomically. "
             "Without options: the default plane grid (x 15..36 ft, z 1..29 ft, 1 ft), "
-            "the default profile and schedule, seed 0, written to tables/default.npz."
+            "the default profile and schedule, seed 0, written to data/tables/default.npz "
+            "(an existing table, or one in the committed tables/ folder, only with --force)."
         ),
     )
     parser.add_argument(
@@ -71,9 +76,13 @@ def register(subparsers: Any) -> None:
         "--output",
         default=None,
         metavar="NAME|PATH",
-        help="a name (written to tables/NAME.npz) or a path; default: default or dome",
+        help="a name (written to DATA/tables/NAME.npz) or a path; default: default or dome",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--data", type=Path, default=None, help="the station's data folder")
+    parser.add_argument(
+        "--force", action="store_true", help="overwrite an existing or a committed table"
+    )
     parser.set_defaults(handler=run)
 
 
@@ -108,13 +117,33 @@ def build_settings(args: argparse.Namespace) -> TrainerSettings:
 
 
 def output_path(args: argparse.Namespace) -> Path:
-    """Where the table goes: a bare name lands in the committed tables folder."""
-    from app.settings import COMMITTED_TABLES_DIR
+    """Where the table goes: a bare name lands in the data folder's tables; a committed
+    table or an existing file is refused (`SystemExit`, exit 2) unless `--force`."""
+    from app.errors import InvalidTableNameError
+    from app.settings import COMMITTED_TABLES_DIR, load_settings
+    from app.tables import check_table_name
 
     name = args.output or DEFAULT_NAMES[args.grid]
     if "/" in name or name.endswith(".npz"):
-        return Path(name)
-    return COMMITTED_TABLES_DIR / f"{name}.npz"
+        path = Path(name)
+    else:
+        try:
+            check_table_name(name)
+        except InvalidTableNameError as error:
+            print(f"emma train: {error}", file=sys.stderr)
+            raise SystemExit(2) from None
+        data = args.data if args.data is not None else load_settings().data
+        path = Path(data) / "tables" / f"{name}.npz"
+    committed = path.resolve().parent == COMMITTED_TABLES_DIR.resolve()
+    if not args.force and (committed or path.exists()):
+        what = "a committed table" if committed else "an existing table"
+        print(
+            f"emma train: {path} is {what}; add --force to overwrite it, or choose another "
+            "--output",
+            file=sys.stderr,
+        )
+        raise SystemExit(2)
+    return path
 
 
 class _Bar:
