@@ -180,3 +180,11 @@ class ControlRequestError(StationError):
     status = 409
     slug = "control-request-refused"
     title = "Control request refused"
+
+
+class DamagedStoreError(StationError):
+    """A SQLite store of the station that cannot be read (the message says the way out)."""
+
+    status = 500
+    slug = "damaged-store"
+    title = "Damaged store"

@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any, Literal
 
 from app.errors import (
+    DamagedStoreError,
     DataFolderInUseError,
     GridTooLargeError,
     InvalidJobError,
@@ -129,11 +130,18 @@ class JobStore:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
         self._lock = threading.Lock()
-        self._db = sqlite3.connect(path, check_same_thread=False, isolation_level=None)
-        self._db.execute("PRAGMA journal_mode=WAL")
-        self._db.execute("PRAGMA synchronous=NORMAL")
-        self._db.execute("PRAGMA busy_timeout=5000")
-        self._db.execute(_SCHEMA)
+        try:
+            self._db = sqlite3.connect(path, check_same_thread=False, isolation_level=None)
+            self._db.execute("PRAGMA journal_mode=WAL")
+            self._db.execute("PRAGMA synchronous=NORMAL")
+            self._db.execute("PRAGMA busy_timeout=5000")
+            self._db.execute(_SCHEMA)
+            self._db.execute("SELECT count(*) FROM jobs").fetchone()
+        except sqlite3.DatabaseError as error:
+            raise DamagedStoreError(
+                f"the job store {path} is damaged ({error}): start with --reset-jobs to move "
+                "it aside (it is kept, renamed) and begin a new one"
+            ) from None
 
     def close(self) -> None:
         with self._lock:
@@ -528,3 +536,18 @@ def _check_trainer_inputs(spec: dict[str, Any]) -> None:
 
     get_profile(spec.get("profile", "default"))
     TrainerSettings.from_dict(spec.get("settings") or {})
+
+
+def reset_job_store(path: Path) -> Path | None:
+    """Move a (damaged) job store and its WAL files aside; returns the kept copy's path."""
+    path = Path(path)
+    if not path.exists():
+        return None
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    kept = path.with_name(f"{path.name}.damaged-{stamp}")
+    path.rename(kept)
+    for suffix in ("-wal", "-shm"):
+        extra = path.with_name(path.name + suffix)
+        if extra.exists():
+            extra.rename(kept.with_name(kept.name + suffix))
+    return kept

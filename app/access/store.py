@@ -27,7 +27,7 @@ from argon2 import PasswordHasher
 from argon2.exceptions import InvalidHashError, VerificationError
 
 from app.access.roles import Role, check_role
-from app.errors import UserError
+from app.errors import DamagedStoreError, UserError
 
 USER_NAME_PATTERN = r"^[a-z][a-z0-9_.-]{0,31}$"
 _USER_NAME = re.compile(USER_NAME_PATTERN)
@@ -99,13 +99,20 @@ class AccessStore:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
         self._lock = threading.Lock()
-        self._db = sqlite3.connect(path, check_same_thread=False, isolation_level=None)
-        self._db.execute("PRAGMA journal_mode=WAL")
-        self._db.execute("PRAGMA synchronous=NORMAL")
-        self._db.execute("PRAGMA busy_timeout=5000")
         self._used: dict[str, float] = {}
-        for statement in _SCHEMA:
-            self._db.execute(statement)
+        try:
+            self._db = sqlite3.connect(path, check_same_thread=False, isolation_level=None)
+            self._db.execute("PRAGMA journal_mode=WAL")
+            self._db.execute("PRAGMA synchronous=NORMAL")
+            self._db.execute("PRAGMA busy_timeout=5000")
+            for statement in _SCHEMA:
+                self._db.execute(statement)
+        except sqlite3.DatabaseError as error:
+            raise DamagedStoreError(
+                f"the station store {path} (users, tokens, the audit trail) is damaged "
+                f"({error}); it is not reset from here: restore it from a backup, or move it "
+                "aside by hand to start with no users and a new audit trail"
+            ) from None
         self._hasher = PasswordHasher()
 
     def close(self) -> None:

@@ -60,6 +60,11 @@ def register(subparsers: Any) -> None:
     parser.add_argument(
         "--no-ui", dest="ui", action="store_false", default=None, help="do not start the 3-D UI"
     )
+    parser.add_argument(
+        "--reset-jobs",
+        action="store_true",
+        help="move a damaged job store aside (kept, renamed) and start a new one",
+    )
     parser.add_argument("--log-level", default="info", help="uvicorn log level (default info)")
     parser.set_defaults(handler=run)
 
@@ -108,6 +113,18 @@ def run(args: argparse.Namespace) -> int:
     except ValidationError as error:
         _say(f"refusing to start: {_settings_problem(error)}")
         return 2
+    busy = _port_in_use(settings.host, settings.port)
+    if busy is not None:
+        _say(
+            f"cannot start: port {settings.port} on {settings.host} is in use ({busy}); "
+            "stop what uses it, or choose another port with --port (or EMMA_PORT)"
+        )
+        return 2
+    if args.reset_jobs:
+        from app.jobs import reset_job_store
+
+        kept = reset_job_store(settings.jobs_db)
+        _say(f"job store moved aside to {kept}" if kept else "no job store to reset")
     try:
         station = Station(settings)
     except (EmmaError, StationError) as error:
@@ -169,6 +186,22 @@ def _raise_priority() -> None:
     operator, so it runs ahead of other programs on the machine when it may."""
     with contextlib.suppress(OSError):
         os.setpriority(os.PRIO_PROCESS, 0, WEB_TIER_NICE)
+
+
+def _port_in_use(host: str, port: int) -> str | None:
+    """Why `port` cannot be bound on `host` now, or None (0: any free port, never busy)."""
+    import socket
+
+    if port == 0:
+        return None
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind((host, port))
+        except OSError as error:
+            return error.strerror or str(error)
+    return None
 
 
 class _BringUp:

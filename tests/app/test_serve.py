@@ -9,7 +9,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
-from _station_helpers import Serve, start_serve
+from _station_helpers import Serve, free_port, start_serve
 
 from app.cli import main
 from app.jobs import JobStore
@@ -114,3 +114,44 @@ def test_serve_refuses_an_unknown_table(
     monkeypatch.setenv("EMMA_TABLES_DIR", str(committed_tables))
     assert main(["serve", "--table", "nope", "--no-ui", "--data", str(tmp_path)]) == 2
     assert "no table named 'nope'" in capsys.readouterr().err
+
+
+def test_serve_refuses_a_port_in_use_naming_it_and_the_flag(
+    committed_tables: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    import socket
+
+    monkeypatch.setenv("EMMA_TABLES_DIR", str(committed_tables))
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        code = main(["serve", "--port", str(port), "--no-ui", "--data", str(tmp_path)])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert f"port {port} on 127.0.0.1 is in use" in err and "--port" in err
+    assert "stopped cleanly" not in err
+
+
+def test_a_damaged_job_store_is_refused_with_the_way_out_and_reset_keeps_a_copy(
+    committed_tables: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    monkeypatch.setenv("EMMA_TABLES_DIR", str(committed_tables))
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / "jobs.sqlite3").write_bytes(b"this is not a database, it was a disk error" * 100)
+    args = ["serve", "--no-ui", "--data", str(data), "--port", str(free_port())]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "jobs.sqlite3 is damaged" in err and "--reset-jobs" in err
+    from app.jobs import reset_job_store
+
+    kept = reset_job_store(data / "jobs.sqlite3")
+    assert kept is not None and kept.read_bytes().startswith(b"this is not a database")
+    assert not (data / "jobs.sqlite3").exists()
