@@ -24,6 +24,7 @@ from app.access.web import GateMiddleware, identity_of
 from app.api import session
 from app.api.bodies import BodyGuard
 from app.api.convert import API_PREFIX, station_version
+from app.api.feed import StateFeed
 from app.api.problems import install_problem_handlers
 from app.api.routes import access, control, health, ik, jobs, robot, tables
 from app.station import Station
@@ -52,6 +53,7 @@ def create_app(station: Station, *, ui: bool = True) -> FastAPI:
     app.state.station = station
     app.state.ui = None
     app.state.ik_limiter = anyio.CapacityLimiter(station.settings.ik_concurrency)
+    app.state.feed = StateFeed(station)
     install_problem_handlers(app)
     api = APIRouter(prefix=API_PREFIX)
     for module in (health, access, robot, control, ik, tables, jobs):

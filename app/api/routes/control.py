@@ -9,10 +9,12 @@ command answers the first state published after it took effect (the next tick).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import asyncio
+from collections.abc import AsyncIterator, Callable
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Query
+from fastapi import APIRouter, Query, Request, Response
+from fastapi.sse import EventSourceResponse, ServerSentEvent
 
 from app.access.roles import Action
 from app.api.convert import state_out, timing_out
@@ -45,10 +47,43 @@ def _command(
     return state_out(station, after_tick=station.command(actor, "rest", kind, action, params, run))
 
 
-@reads.get("/state", summary="The controller's latest state")
-async def get_state(station: StationDep) -> StateOut:
-    # On the event loop: a read of the latest state needs no worker thread.
-    return state_out(station)
+@reads.get("/state", summary="The controller's latest state", response_model=StateOut)
+async def get_state(request: Request) -> Response:
+    # On the event loop, and serialised once per tick for every client (StateFeed).
+    _, body = request.app.state.feed.latest()
+    return Response(body, media_type="application/json")
+
+
+@reads.get(
+    "/state/stream",
+    summary="Server-sent events: the state at every tick, or at the rate asked for",
+    response_class=EventSourceResponse,
+    responses={200: {"content": {"text/event-stream": {}}}},
+)
+async def stream_state(
+    request: Request,
+    station: StationDep,
+    rate_hz: Annotated[
+        float, Query(gt=0.0, le=50.0, description="Events a second at most (default 10).")
+    ] = 10.0,
+) -> AsyncIterator[ServerSentEvent]:
+    """Event `state`, data a `StateOut`, id the tick: each new state, at most `rate_hz` a
+    second. The stream ends when the station shuts down."""
+    feed = request.app.state.feed
+    period = 1.0 / min(rate_hz, station.settings.rate_hz)
+    last = -1
+    loop = asyncio.get_running_loop()
+    due = loop.time()
+    while not station.closing.is_set():
+        tick, body = feed.latest()
+        if tick != last:
+            last = tick
+            yield ServerSentEvent(raw_data=body.decode(), event="state", id=str(tick))
+            due += period
+            await asyncio.sleep(max(0.0, due - loop.time()))
+            due = max(due, loop.time() - period)
+        else:
+            await asyncio.sleep(min(period, 0.005))
 
 
 @reads.get(

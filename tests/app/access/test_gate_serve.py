@@ -127,3 +127,34 @@ def test_tls_serves_https_with_secure_cookies(tmp_path: Path, committed_tables: 
         serve.process.terminate()
         serve.process.wait(30)
         serve.http.close()
+
+
+def test_the_client_drives_the_station_and_raises_its_problems(serve: Serve) -> None:
+    from app.client import StationClient, StationProblemError
+
+    token = serve.token("client-operator", "engineer")
+    with StationClient(serve.api, token=token) as station:
+        assert station.me()["role"] == "engineer"
+        assert station.health()["status"] == "ready"
+        station.reset() if station.state()["estop"] else None
+        state = station.set_mode("teleop")
+        assert state["mode"] == "teleop"
+        with pytest.raises(StationProblemError) as refused:
+            station.set_joints({"stage1_pitch": 99.0})
+        assert refused.value.status == 422 and "outside its limits" in refused.value.detail
+        with pytest.raises(StationProblemError) as wrong:
+            station.set_joints({"stage1_pitch": "30"})  # type: ignore[dict-item]
+        assert wrong.value.slug == "validation-error"
+        ticks = []
+        for state in station.stream(rate_hz=20):
+            ticks.append(state["tick"])
+            if len(ticks) == 5:
+                break
+        assert ticks == sorted(ticks) and len(set(ticks)) == 5
+        assert station.plan(25.0, 0.0, 15.0)["duration_s"] >= 0
+        assert len(station.ik([[25.0, 0.0, 15.0]])["ok"]) == 1
+        assert [t["name"] for t in station.tables()]
+        assert station.audit(user="client-operator", kind="joints")[0]["outcome"] == "refused"
+    with StationClient(serve.api) as nobody, pytest.raises(StationProblemError) as anonymous:
+        nobody.state()
+    assert anonymous.value.status == 401 and anonymous.value.slug == "sign-in-required"
