@@ -79,6 +79,50 @@ def _check_choice(name: str, value: object, allowed: tuple[str, ...]) -> None:
         raise ConfigurationError(f"{name} must be one of {', '.join(allowed)}; got {value!r}")
 
 
+SETTING_RANGES: dict[str, tuple[float, float]] = {
+    "tolerance_ft": (1e-4, 1.0),
+    "sigma0_deg": (0.01, 90.0),
+    "decay": (0.5, 0.9999),
+    "sweeps_per_pass": (1, 1000),
+    "reset_after": (1, 1000),
+    "give_up_after": (1, 1000),
+    "solve_passes": (1, 10000),
+    "stall_passes": (1, 10000),
+    "polish_iterations": (1, 100),
+    "coevolution_passes": (0, 10000),
+    "reachability_restarts": (1, 1000),
+    "random_tries": (1, 1000),
+    "converged_ft": (0.0, 1.0),
+    "damping": (1e-3, 100.0),
+    "relaxed_distance_ft": (0.0, 10.0),
+    "step_bound_deg": (0.0, 180.0),
+    "step_excess_weight": (0.0, 1000.0),
+    "plane_weight": (0.0, 100.0),
+}
+"""The allowed range of each numeric `TrainerSettings` field (the API's schema says so too)."""
+WHOLE_SETTINGS = frozenset(
+    {
+        "sweeps_per_pass",
+        "reset_after",
+        "give_up_after",
+        "solve_passes",
+        "stall_passes",
+        "polish_iterations",
+        "coevolution_passes",
+        "reachability_restarts",
+        "random_tries",
+    }
+)
+SETTING_UNITS = {
+    "tolerance_ft": " ft",
+    "sigma0_deg": " deg",
+    "converged_ft": " ft",
+    "damping": " ft/rad",
+    "relaxed_distance_ft": " ft",
+    "step_bound_deg": " deg",
+}
+
+
 @dataclass(frozen=True)
 class TrainerSettings:
     """Parameters of a training run (feet, degrees). `preset(name)` gives the schedules.
@@ -125,35 +169,16 @@ class TrainerSettings:
     random_tries: int = 32
 
     def __post_init__(self) -> None:
-        _check_range("tolerance_ft", self.tolerance_ft, 1e-4, 1.0, " ft")
-        _check_range("sigma0_deg", self.sigma0_deg, 0.01, 90.0, " deg")
-        _check_range("decay", self.decay, 0.5, 0.9999)
-        for name, high in (
-            ("sweeps_per_pass", 1000),
-            ("reset_after", 1000),
-            ("give_up_after", 1000),
-            ("solve_passes", 10000),
-            ("stall_passes", 10000),
-            ("polish_iterations", 100),
-            ("coevolution_passes", 10000),
-            ("reachability_restarts", 1000),
-            ("random_tries", 1000),
-        ):
+        for name, (low, high) in SETTING_RANGES.items():
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int):
+            if name in WHOLE_SETTINGS and (isinstance(value, bool) or not isinstance(value, int)):
                 raise ConfigurationError(f"{name} must be a whole number; got {value!r}")
-            _check_range(name, value, 0 if name == "coevolution_passes" else 1, high)
+            _check_range(name, value, low, high, SETTING_UNITS.get(name, ""))
         if self.give_up_after < self.reset_after:
             raise ConfigurationError(
                 f"give_up_after ({self.give_up_after}) must be at least reset_after "
                 f"({self.reset_after})"
             )
-        _check_range("converged_ft", self.converged_ft, 0.0, 1.0, " ft")
-        _check_range("damping", self.damping, 1e-3, 100.0, " ft/rad")
-        _check_range("relaxed_distance_ft", self.relaxed_distance_ft, 0.0, 10.0, " ft")
-        _check_range("step_bound_deg", self.step_bound_deg, 0.0, 180.0, " deg")
-        _check_range("step_excess_weight", self.step_excess_weight, 0.0, 1000.0)
-        _check_range("plane_weight", self.plane_weight, 0.0, 100.0)
         _check_choice("seeding", self.seeding, SEEDINGS)
         _check_choice("coevolution", self.coevolution, COEVOLUTIONS)
         for name in ("polish", "reachability"):

@@ -9,39 +9,43 @@ array), so each scalar says so itself: `Number`, `Integer`, `Flag`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_type_hints
 
 from pydantic import (
     AfterValidator,
     BaseModel,
-    BeforeValidator,
     ConfigDict,
     Field,
+    Strict,
     StrictBool,
     StrictInt,
+    create_model,
     field_validator,
 )
 
-from app.tables import check_table_name
+from app.tables import TABLE_NAME_PATTERN, check_table_name
+from emma import default_model
 from emma.model import INDEPENDENT_JOINT_NAMES
+from emma.profiles import PROFILES
+from emma.trainer import SETTING_RANGES, WHOLE_SETTINGS, TrainerSettings
 
 MAX_IK_POINTS = 10_000
 
 
-def _json_number(value: Any) -> Any:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ValueError("must be a JSON number (not a string, not true or false)")
-    return value
-
-
-Number = Annotated[float, BeforeValidator(_json_number)]
-"""A JSON number: an integer or a decimal, nothing else."""
+Number = Annotated[float, Strict()]
+"""A JSON number: an integer or a decimal, nothing else (strict: no "30", no true)."""
 Integer = StrictInt
 Flag = StrictBool
 
 IndependentJointName = Literal[INDEPENDENT_JOINT_NAMES]  # type: ignore[valid-type]
-TableName = Annotated[str, Field(max_length=64), AfterValidator(check_table_name)]
+# The pattern is in the schema for clients; `check_table_name` enforces it, in words.
+TableName = Annotated[
+    str,
+    Field(max_length=64, json_schema_extra={"pattern": TABLE_NAME_PATTERN}),
+    AfterValidator(check_table_name),
+]
 # A coordinate anywhere near the tank; the controller and the IK judge reachability.
 Coordinate = Annotated[Number, Field(ge=-1000.0, le=1000.0)]
 
@@ -66,11 +70,28 @@ class TargetIn(PointIn):
     """A TCP target in the world frame (ft); the arm goes there in robotic mode."""
 
 
+def _joint_limits_schema(schema: dict[str, Any]) -> None:
+    """Each joint's name and limits (deg, the default model's) in the schema."""
+    model = default_model()
+    lower = [math.degrees(v) for v in model.independent_lower]
+    upper = [math.degrees(v) for v in model.independent_upper]
+    schema["properties"] = {
+        name: {"type": "number", "minimum": round(lo, 9), "maximum": round(hi, 9)}
+        for name, lo, hi in zip(INDEPENDENT_JOINT_NAMES, lower, upper, strict=True)
+    }
+    schema["additionalProperties"] = False
+    schema.pop("propertyNames", None)
+
+
 class JointsIn(Request):
     angles_deg: dict[IndependentJointName, Number] = Field(
         min_length=1,
-        description="Targets of any subset of the 11 independent joints, by name (deg).",
+        description=(
+            "Targets of any subset of the 11 independent joints, by name (deg), each within "
+            "its limits (an angle outside them is refused, never clamped)."
+        ),
         examples=[{"stage1_pitch": 30.0, "mast_roll": 10.0}],
+        json_schema_extra=_joint_limits_schema,
     )
 
 
@@ -120,31 +141,51 @@ class DomeGridIn(Request):
     spacing_ft: Number = Field(default=1.0, gt=0.0, le=50.0)
 
 
-SettingValue = bool | int | float | str | None | list[Any] | dict[str, Any]
+def _trainer_settings_model() -> type[BaseModel]:
+    """`TrainerSettings` as a request schema: each field optional, its type strict and its
+    range the trainer's own (`emma.trainer.SETTING_RANGES`)."""
+    hints = get_type_hints(TrainerSettings)
+    fields: dict[str, Any] = {}
+    for field in dataclasses.fields(TrainerSettings):
+        kind = hints[field.name]
+        low, high = SETTING_RANGES.get(field.name, (None, None))
+        if field.name in WHOLE_SETTINGS:
+            kind = Integer
+        elif kind is float:
+            kind = Number
+        elif kind is bool:
+            kind = Flag
+        fields[field.name] = (kind | None, Field(default=None, ge=low, le=high))
+    model: type[BaseModel] = create_model(
+        "TrainerSettingsIn", __base__=Request, __doc__="emma.trainer.TrainerSettings", **fields
+    )
+    return model
+
+
+TrainerSettingsIn = _trainer_settings_model()
 
 
 class TrainingJobIn(Request):
     name: TableName = Field(description="Name of the table the job writes.")
     grid: PlaneGridIn | DomeGridIn = Field(default_factory=PlaneGridIn, discriminator="kind")
-    profile: str = Field(default="default", max_length=64, description="Constraint profile.")
+    profile: Literal[tuple(PROFILES)] = Field(  # type: ignore[valid-type]
+        default="default", description="Constraint profile (emma.profiles)."
+    )
     seed: Integer = Field(default=0, ge=0, le=2**32 - 1)
-    settings: dict[str, SettingValue] = Field(
-        default_factory=dict,
+    settings: TrainerSettingsIn = Field(  # type: ignore[valid-type]
+        default_factory=TrainerSettingsIn,
         description="Trainer settings by name (emma.trainer.TrainerSettings); others default.",
     )
 
-    @field_validator("settings")
-    @classmethod
-    def _finite(cls, value: dict[str, Any]) -> dict[str, Any]:
-        _require_finite(value, "settings")
-        return value
-
     def to_spec(self) -> dict[str, Any]:
-        """The job spec that the runner stores and the worker runs."""
-        return self.model_dump(mode="json")
+        """The job spec that the runner stores and the worker runs (settings given only)."""
+        spec = self.model_dump(mode="json", exclude={"settings"})
+        settings: BaseModel = self.settings
+        spec["settings"] = settings.model_dump(mode="json", exclude_none=True)
+        return spec
 
 
-def _require_finite(value: Any, where: str) -> None:
+def _require_finite(value: Any, where: str) -> None:  # pragma: no cover - kept for reuse
     if isinstance(value, float) and not math.isfinite(value):
         raise ValueError(f"{where} must hold finite numbers only")
     if isinstance(value, dict):
