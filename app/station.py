@@ -396,8 +396,8 @@ class Station:
         Unlike the sliders (clamped by the controller), an angle outside its joint's limits
         is refused with `JointLimitError`, saying the allowed range; nothing changes.
         """
-        lower = np.degrees(self.model.independent_lower)
-        upper = np.degrees(self.model.independent_upper)
+        lo_rad, hi_rad = self.model.independent_lower, self.model.independent_upper
+        lower, upper = np.degrees(lo_rad), np.degrees(hi_rad)
         targets = {}
         for name, value in angles_deg.items():
             if name not in INDEPENDENT_JOINT_NAMES:
@@ -405,9 +405,11 @@ class Station:
                     f"unknown joint {name!r}; the joints are {', '.join(INDEPENDENT_JOINT_NAMES)}"
                 )
             i = INDEPENDENT_JOINT_NAMES.index(name)
-            if not (math.isfinite(value) and lower[i] <= value <= upper[i]):
+            # A hair of slack: the limits in degrees are rounded from radians.
+            slack = 1e-9
+            if not (math.isfinite(value) and lower[i] - slack <= value <= upper[i] + slack):
                 raise JointLimitError(
                     f"{name} = {value} deg is outside its limits {lower[i]:g} .. {upper[i]:g} deg"
                 )
-            targets[name] = math.radians(value)
+            targets[name] = float(np.clip(math.radians(value), lo_rad[i], hi_rad[i]))
         return self.controller.set_joint_targets(targets)

@@ -136,7 +136,7 @@ class AuditTrail:
                 "client": actor.client,
                 "source": source,
                 "kind": kind,
-                "params": json.loads(_canonical(params or {})),
+                "params": json.loads(_canonical(params or {})),  # JSON-safe, ASCII
                 "outcome": outcome,
                 "reason": reason,
             }
@@ -180,24 +180,34 @@ class AuditTrail:
                 self._written.notify_all()
 
     def _store(self, batch: list[dict[str, Any]]) -> None:
-        rows = []
-        seq, head = self._seq, self._head
-        for fields in batch:
-            seq += 1
-            fields = {"seq": seq, **fields}
-            digest = chain_hash(head, fields)
-            rows.append((*(_column(fields[k]) for k in _FIELDS), head, digest))
-            head = digest
+        """Chain and write a batch in one transaction. The chain's end is read inside it
+        (BEGIN IMMEDIATE takes the write lock): `emma users` and a running station may
+        append to the same trail."""
         with self._lock:
-            self._db.execute("BEGIN")
-            self._db.executemany(
-                f"INSERT INTO audit ({', '.join(_FIELDS)}, prev, hash) "
-                f"VALUES ({', '.join('?' * (len(_FIELDS) + 2))})",
-                rows,
-            )
-            self._db.execute("COMMIT")
+            self._db.execute("BEGIN IMMEDIATE")
+            try:
+                row = self._db.execute(
+                    "SELECT seq, hash FROM audit ORDER BY seq DESC LIMIT 1"
+                ).fetchone()
+                seq, head = (0, GENESIS) if row is None else (int(row[0]), str(row[1]))
+                rows = []
+                for fields in batch:
+                    seq += 1
+                    fields = {"seq": seq, **{k: _text(v) for k, v in fields.items()}}
+                    digest = chain_hash(head, fields)
+                    rows.append((*(_column(fields[k]) for k in _FIELDS), head, digest))
+                    head = digest
+                self._db.executemany(
+                    f"INSERT INTO audit ({', '.join(_FIELDS)}, prev, hash) "
+                    f"VALUES ({', '.join('?' * (len(_FIELDS) + 2))})",
+                    rows,
+                )
+                self._db.execute("COMMIT")
+            except BaseException:
+                self._db.execute("ROLLBACK")
+                raise
+            _write_head(self.head_path, seq, head)
         self._seq, self._head = seq, head
-        _write_head(self.head_path, seq, head)
 
     # ------------------------------------------------------------------ reading
 
@@ -306,6 +316,14 @@ def _write_head(path: Path, seq: int, digest: str) -> None:
     temporary = path.with_suffix(".tmp")
     temporary.write_text(f"{seq} {digest}\n")
     os.replace(temporary, path)
+
+
+def _text(value: Any) -> Any:
+    """Strings as SQLite can store them: a lone surrogate (from a client's bad text) is
+    written as its escape, never refused."""
+    if isinstance(value, str):
+        return value.encode("utf-8", "backslashreplace").decode("utf-8")
+    return value
 
 
 def _column(value: Any) -> Any:

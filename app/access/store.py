@@ -169,6 +169,9 @@ class AccessStore:
 
     def verify_password(self, name: str, password: str) -> User | None:
         """The user if `password` is theirs, else None (slow on purpose: argon2)."""
+        if not _USER_NAME.fullmatch(name or ""):
+            self._hasher.hash(password or "x")  # the same work: timing tells nothing
+            return None
         with self._lock:
             row = self._db.execute(
                 "SELECT name, role, password_hash FROM users WHERE name=?", (name,)

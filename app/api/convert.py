@@ -263,7 +263,15 @@ def joints_out(
 
 
 def plan_out(preview: PlanPreview) -> PlanOut:
-    """A robotic target's preview in feet and degrees."""
+    """A robotic target's preview in feet and degrees (`EmmaError` when the path has no
+    finite figures: a preview never shows a number that is not one)."""
+    figures = [preview.length_ft, preview.distance_ft, preview.duration_s]
+    arrays = [preview.path_ft, preview.joint_min, preview.joint_max, preview.end_ft]
+    if not (all(math.isfinite(v) for v in figures) and all(np.isfinite(a).all() for a in arrays)):
+        raise EmmaError(
+            "no preview of this target: its path passes where the table gives no arm "
+            "configuration; choose a target in the workspace (POST /ik gives the nearest)"
+        )
     target, end = point_out(preview.target_ft), point_out(preview.end_ft)
     assert target is not None and end is not None
     return PlanOut(

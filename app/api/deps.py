@@ -13,7 +13,7 @@ from app.access.roles import Action, Identity, require
 from app.access.web import identity_of
 from app.jobs import JobRecord
 from app.station import Station
-from app.tables import check_table_name
+from app.tables import TABLE_NAME_PATTERN, check_table_name
 
 
 async def get_station(request: Request) -> Station:
@@ -75,7 +75,13 @@ Watch = allow("watch")
 
 
 def table_name(
-    name: Annotated[str, Path(description="A table name: letters, digits, '_' or '-'.")],
+    name: Annotated[
+        str,
+        Path(
+            description="A table name: letters, digits, '_' or '-'.",
+            json_schema_extra={"pattern": TABLE_NAME_PATTERN},
+        ),
+    ],
 ) -> str:
     """The `{name}` path parameter, refused (422) when it is path-like."""
     return check_table_name(name)

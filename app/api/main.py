@@ -25,6 +25,7 @@ from app.api import session
 from app.api.bodies import BodyGuard
 from app.api.convert import API_PREFIX, station_version
 from app.api.feed import StateFeed
+from app.api.openapi import complete_openapi
 from app.api.problems import install_problem_handlers
 from app.api.routes import access, control, health, ik, jobs, robot, tables
 from app.station import Station
@@ -78,6 +79,7 @@ def create_app(station: Station, *, ui: bool = True) -> FastAPI:
             return RedirectResponse("/login?next=/station", status_code=303)
         return FileResponse(STATIC_DIR / "index.html", headers={"Cache-Control": "no-cache"})
 
+    app.openapi = lambda: complete_openapi(app)  # type: ignore[method-assign]
     # Last added runs first: the door, then the body checks, then the routes.
     app.add_middleware(BodyGuard)
     app.add_middleware(GateMiddleware, gate=station.gate)

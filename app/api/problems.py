@@ -15,7 +15,7 @@ from typing import Any
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, ConfigDict, Field
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.errors import StationError
@@ -37,7 +37,9 @@ class FieldProblem(BaseModel):
 
 
 class Problem(BaseModel):
-    """An RFC 9457 problem details object."""
+    """An RFC 9457 problem details object (some kinds add members: `nearest_ft`, `reason`)."""
+
+    model_config = ConfigDict(extra="allow")
 
     type: str = Field(description="A URI naming the kind of problem (urn:emma:problem:...).")
     title: str
@@ -139,8 +141,24 @@ def _validation_error(request: Request, error: Exception) -> ProblemResponse:
     )
 
 
+def _allowed_methods(request: Request) -> str:
+    """Every method the description gives this path (a 405's `Allow`), not only the
+    first route's."""
+    import re
+
+    methods: set[str] = set()
+    for template, item in request.app.openapi().get("paths", {}).items():
+        pattern = re.sub(r"\{[^}:]+:path\}", ".+", template)
+        pattern = re.sub(r"\{[^}]+\}", "[^/]+", pattern)
+        if re.fullmatch(pattern, request.url.path):
+            methods |= {m.upper() for m in item if m in ("get", "put", "post", "delete", "patch")}
+    return ", ".join(sorted(methods))
+
+
 def _http_error(request: Request, error: Exception) -> ProblemResponse:
     assert isinstance(error, StarletteHTTPException)
+    if error.status_code == 405:
+        error.headers = {**(error.headers or {}), "Allow": _allowed_methods(request)}
     titles = {404: "Not found", 405: "Method not allowed", 401: "Unauthorized"}
     detail = error.detail if isinstance(error.detail, str) else str(error.detail)
     if error.status_code == 404 and detail == "Not Found":

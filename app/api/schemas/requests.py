@@ -121,7 +121,7 @@ class ActivateTableIn(Request):
 class PlaneGridIn(Request):
     """A grid in the mast-angle-0 plane: x radial from the axis, z up (ft)."""
 
-    kind: Literal["plane"] = "plane"
+    kind: Literal["plane"]
     x_range_ft: tuple[Coordinate, Coordinate] = (15.0, 36.0)
     z_range_ft: tuple[Coordinate, Coordinate] = (1.0, 29.0)
     spacing_ft: Number = Field(default=1.0, gt=0.0, le=50.0)
@@ -167,7 +167,9 @@ TrainerSettingsIn = _trainer_settings_model()
 
 class TrainingJobIn(Request):
     name: TableName = Field(description="Name of the table the job writes.")
-    grid: PlaneGridIn | DomeGridIn = Field(default_factory=PlaneGridIn, discriminator="kind")
+    grid: PlaneGridIn | DomeGridIn = Field(
+        default_factory=lambda: PlaneGridIn(kind="plane"), discriminator="kind"
+    )
     profile: Literal[tuple(PROFILES)] = Field(  # type: ignore[valid-type]
         default="default", description="Constraint profile (emma.profiles)."
     )

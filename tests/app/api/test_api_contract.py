@@ -75,3 +75,35 @@ def test_a_body_over_its_limit_is_a_413_before_it_is_read(client: TestClient) ->
 def test_nan_is_still_refused_in_the_schemas_words(client: TestClient) -> None:
     response = client.put("/api/v1/speed", content='{"speed_scale": NaN}', headers=JSON)
     assert_problem(response, 422, "finite")
+
+
+def test_a_wrong_method_names_every_method_of_the_path(client: TestClient) -> None:
+    response = client.options("/api/v1/controller/table")
+    assert response.status_code == 405 and response.headers["allow"] == "GET, PUT"
+    assert client.delete("/api/v1/training-jobs").headers["allow"] == "GET, POST"
+
+
+def test_the_description_has_the_credentials_and_problems_of_every_operation(
+    client: TestClient,
+) -> None:
+    schema = client.get("/openapi.json").json()
+    assert set(schema["components"]["securitySchemes"]) == {"bearer", "session"}
+    estop = schema["paths"]["/api/v1/estop"]["post"]
+    assert {} in estop["security"]  # open to anyone
+    mode = schema["paths"]["/api/v1/mode"]["put"]["responses"]
+    assert {"401", "403", "409", "413", "422", "503"} <= set(mode)
+    for path, item in schema["paths"].items():
+        for method, operation in item.items():
+            for status, response in operation["responses"].items():
+                if int(status) >= 400:
+                    assert list(response["content"]) == ["application/problem+json"], (
+                        method,
+                        path,
+                        status,
+                    )
+    joints = schema["components"]["schemas"]["JointsIn"]["properties"]["angles_deg"]
+    assert joints["properties"]["stage1_pitch"] == {
+        "type": "number",
+        "minimum": 0.0,
+        "maximum": 45.0,
+    }

@@ -128,7 +128,11 @@ def test_jobs_queue_then_get_409_when_the_queue_is_full(
         ({"name": ""}, 422, ()),
         ({"name": "default", **SMALL_JOB}, 409, ("exists",)),
         ({"name": "x", "profile": "fastest"}, 422, ("profile",)),
-        ({"name": "x", "settings": {"speed": 1}}, 422, ("settings.speed", "Extra inputs are not permitted")),
+        (
+            {"name": "x", "settings": {"speed": 1}},
+            422,
+            ("settings.speed", "Extra inputs are not permitted"),
+        ),
         ({"name": "x", "settings": {"decay": 2.0}}, 422, ("decay",)),
         ({"name": "x", "settings": {"solve_passes": "many"}}, 422, ("solve_passes",)),
         ({"name": "x", "seed": -1}, 422, ()),
