@@ -5,12 +5,15 @@
         station.set_mode("robotic")
         state = station.set_target(25.0, 0.0, 12.0)        # the first state after it
         for state in station.stream(rate_hz=5):           # server-sent events
-            if state["at_rest"]:
+            if state.at_rest:
                 break
         job = station.start_training("coarse", spacing_ft=3)
-        job = station.wait_for_job(job["id"])              # follows its events to the end
+        job = station.wait_for_job(job.id)                 # follows its events to the end
 
-Every route has a method; answers are the API's JSON (dicts, feet and degrees). A problem
+Every route has a method; answers are the API's own response models
+(`app.api.schemas.responses`: `StateOut`, `TrainingJobOut`...; frozen pydantic models in
+feet and degrees, exactly what `/openapi.json` describes), so a type checker sees every
+field and a station that answers off-contract raises `pydantic.ValidationError`. A problem
 answer (RFC 9457) raises `StationProblemError` with its status, type, title and detail (and
 `nearest_ft`, `errors`... in `extra`). The token is a bearer token from
 `emma users token NAME`; the e-stop and health need none.
@@ -18,14 +21,32 @@ answer (RFC 9457) raises `StationProblemError` with its status, type, title and 
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterator, Mapping, Sequence
 from types import TracebackType
-from typing import Any
+from typing import Any, TypeVar
 
 import httpx
+from pydantic import BaseModel
+
+from app.api.schemas.responses import (
+    ActiveTableOut,
+    AuditListOut,
+    AuditRecordOut,
+    HealthOut,
+    IKOut,
+    MeOut,
+    PlanOut,
+    RobotOut,
+    StateOut,
+    TableDetailOut,
+    TableOut,
+    TimingOut,
+    TrainingJobListOut,
+    TrainingJobOut,
+)
 
 API = "/api/v1"
+_Model = TypeVar("_Model", bound=BaseModel)
 
 
 class StationProblemError(Exception):
@@ -85,6 +106,7 @@ class StationClient:
     # ------------------------------------------------------------------ plumbing
 
     def _call(self, method: str, path: str, body: Any = None, **params: Any) -> Any:
+        """The JSON of the answer to `method path`; StationProblemError for a problem."""
         response = self.http.request(
             method,
             API + path,
@@ -93,54 +115,63 @@ class StationClient:
         )
         return _answer(response)
 
-    # ------------------------------------------------------------------ the station
+    def _as(
+        self, model: type[_Model], method: str, path: str, body: Any = None, **params: Any
+    ) -> _Model:
+        return model.model_validate(self._call(method, path, body, **params))
 
-    def health(self) -> dict[str, Any]:
-        return dict(self._call("GET", "/health"))
-
-    def me(self) -> dict[str, Any]:
-        return dict(self._call("GET", "/me"))
-
-    def robot(self) -> dict[str, Any]:
-        return dict(self._call("GET", "/robot"))
-
-    def state(self) -> dict[str, Any]:
-        return dict(self._call("GET", "/state"))
-
-    def timing(self, since_tick: int = 0, *, samples: bool = False) -> dict[str, Any]:
-        return dict(self._call("GET", "/controller/timing", since_tick=since_tick, samples=samples))
-
-    def stream(self, *, rate_hz: float = 10.0) -> Iterator[dict[str, Any]]:
-        """States as the station publishes them (server-sent events), at most `rate_hz`
-        a second; stops when the station closes the stream or the caller stops iterating."""
-        with self.http.stream(
-            "GET", f"{API}/state/stream", params={"rate_hz": rate_hz}, timeout=None
-        ) as response:
+    def _events(self, path: str, model: type[_Model], **params: Any) -> Iterator[_Model]:
+        """Each server-sent event of `path` as `model`, until the station ends the stream."""
+        with self.http.stream("GET", API + path, params=params or None, timeout=None) as response:
             if response.status_code != 200:
                 response.read()
                 _answer(response)
             for data in _sse_data(response.iter_lines()):
-                yield dict(json.loads(data))
+                yield model.model_validate_json(data)
+
+    # ------------------------------------------------------------------ the station
+
+    def health(self) -> HealthOut:
+        return self._as(HealthOut, "GET", "/health")
+
+    def me(self) -> MeOut:
+        return self._as(MeOut, "GET", "/me")
+
+    def robot(self) -> RobotOut:
+        return self._as(RobotOut, "GET", "/robot")
+
+    def state(self) -> StateOut:
+        return self._as(StateOut, "GET", "/state")
+
+    def timing(self, since_tick: int = 0, *, samples: bool = False) -> TimingOut:
+        return self._as(
+            TimingOut, "GET", "/controller/timing", since_tick=since_tick, samples=samples
+        )
+
+    def stream(self, *, rate_hz: float = 10.0) -> Iterator[StateOut]:
+        """States as the station publishes them (server-sent events), at most `rate_hz`
+        a second; stops when the station closes the stream or the caller stops iterating."""
+        return self._events("/state/stream", StateOut, rate_hz=rate_hz)
 
     # ------------------------------------------------------------------ commands
 
-    def set_mode(self, mode: str) -> dict[str, Any]:
-        return dict(self._call("PUT", "/mode", {"mode": mode}))
+    def set_mode(self, mode: str) -> StateOut:
+        return self._as(StateOut, "PUT", "/mode", {"mode": mode})
 
-    def set_target(self, x_ft: float, y_ft: float, z_ft: float) -> dict[str, Any]:
-        return dict(self._call("PUT", "/target", {"x_ft": x_ft, "y_ft": y_ft, "z_ft": z_ft}))
+    def set_target(self, x_ft: float, y_ft: float, z_ft: float) -> StateOut:
+        return self._as(StateOut, "PUT", "/target", {"x_ft": x_ft, "y_ft": y_ft, "z_ft": z_ft})
 
-    def set_joints(self, angles_deg: Mapping[str, float]) -> dict[str, Any]:
-        return dict(self._call("PUT", "/joints", {"angles_deg": dict(angles_deg)}))
+    def set_joints(self, angles_deg: Mapping[str, float]) -> StateOut:
+        return self._as(StateOut, "PUT", "/joints", {"angles_deg": dict(angles_deg)})
 
-    def set_speed(self, speed_scale: float) -> dict[str, Any]:
-        return dict(self._call("PUT", "/speed", {"speed_scale": speed_scale}))
+    def set_speed(self, speed_scale: float) -> StateOut:
+        return self._as(StateOut, "PUT", "/speed", {"speed_scale": speed_scale})
 
-    def estop(self) -> dict[str, Any]:
-        return dict(self._call("POST", "/estop"))
+    def estop(self) -> StateOut:
+        return self._as(StateOut, "POST", "/estop")
 
-    def reset(self) -> dict[str, Any]:
-        return dict(self._call("POST", "/reset"))
+    def reset(self) -> StateOut:
+        return self._as(StateOut, "POST", "/reset")
 
     # ------------------------------------------------------------------ queries
 
@@ -150,24 +181,24 @@ class StationClient:
         *,
         refine: bool = True,
         include_raw: bool = False,
-    ) -> dict[str, Any]:
+    ) -> IKOut:
         body = {
             "points_ft": [list(p) for p in points_ft],
             "refine": refine,
             "include_raw": include_raw,
         }
-        return dict(self._call("POST", "/ik", body))
+        return self._as(IKOut, "POST", "/ik", body)
 
-    def plan(self, x_ft: float, y_ft: float, z_ft: float) -> dict[str, Any]:
-        return dict(self._call("POST", "/plan", {"x_ft": x_ft, "y_ft": y_ft, "z_ft": z_ft}))
+    def plan(self, x_ft: float, y_ft: float, z_ft: float) -> PlanOut:
+        return self._as(PlanOut, "POST", "/plan", {"x_ft": x_ft, "y_ft": y_ft, "z_ft": z_ft})
 
     # ------------------------------------------------------------------ tables
 
-    def tables(self) -> list[dict[str, Any]]:
-        return list(self._call("GET", "/tables"))
+    def tables(self) -> list[TableOut]:
+        return [TableOut.model_validate(t) for t in self._call("GET", "/tables")]
 
-    def table(self, name: str) -> dict[str, Any]:
-        return dict(self._call("GET", f"/tables/{name}"))
+    def table(self, name: str) -> TableDetailOut:
+        return self._as(TableDetailOut, "GET", f"/tables/{name}")
 
     def table_plot(self, name: str) -> bytes:
         response = self.http.get(f"{API}/tables/{name}/plot.png")
@@ -175,11 +206,11 @@ class StationClient:
             _answer(response)
         return response.content
 
-    def active_table(self) -> dict[str, Any]:
-        return dict(self._call("GET", "/controller/table"))
+    def active_table(self) -> ActiveTableOut:
+        return self._as(ActiveTableOut, "GET", "/controller/table")
 
-    def activate_table(self, name: str) -> dict[str, Any]:
-        return dict(self._call("PUT", "/controller/table", {"name": name}))
+    def activate_table(self, name: str) -> ActiveTableOut:
+        return self._as(ActiveTableOut, "PUT", "/controller/table", {"name": name})
 
     # ------------------------------------------------------------------ training
 
@@ -192,7 +223,7 @@ class StationClient:
         profile: str = "default",
         seed: int = 0,
         settings: Mapping[str, Any] | None = None,
-    ) -> dict[str, Any]:
+    ) -> TrainingJobOut:
         body = {
             "name": name,
             "grid": dict(grid) if grid is not None else {"kind": "plane", "spacing_ft": spacing_ft},
@@ -200,31 +231,25 @@ class StationClient:
             "seed": seed,
             "settings": dict(settings or {}),
         }
-        return dict(self._call("POST", "/training-jobs", body))
+        return self._as(TrainingJobOut, "POST", "/training-jobs", body)
 
-    def jobs(self, *, status: str | None = None, limit: int = 100) -> list[dict[str, Any]]:
-        return list(self._call("GET", "/training-jobs", status=status, limit=limit)["jobs"])
+    def jobs(self, *, status: str | None = None, limit: int = 100) -> list[TrainingJobOut]:
+        found = self._as(TrainingJobListOut, "GET", "/training-jobs", status=status, limit=limit)
+        return list(found.jobs)
 
-    def job(self, job_id: str) -> dict[str, Any]:
-        return dict(self._call("GET", f"/training-jobs/{job_id}"))
+    def job(self, job_id: str) -> TrainingJobOut:
+        return self._as(TrainingJobOut, "GET", f"/training-jobs/{job_id}")
 
-    def cancel_job(self, job_id: str) -> dict[str, Any]:
-        return dict(self._call("POST", f"/training-jobs/{job_id}/cancel"))
+    def cancel_job(self, job_id: str) -> TrainingJobOut:
+        return self._as(TrainingJobOut, "POST", f"/training-jobs/{job_id}/cancel")
 
-    def job_events(self, job_id: str) -> Iterator[dict[str, Any]]:
+    def job_events(self, job_id: str) -> Iterator[TrainingJobOut]:
         """The job at each change (server-sent events) until it finishes."""
-        with self.http.stream(
-            "GET", f"{API}/training-jobs/{job_id}/events", timeout=None
-        ) as response:
-            if response.status_code != 200:
-                response.read()
-                _answer(response)
-            for data in _sse_data(response.iter_lines()):
-                yield dict(json.loads(data))
+        return self._events(f"/training-jobs/{job_id}/events", TrainingJobOut)
 
-    def wait_for_job(self, job_id: str) -> dict[str, Any]:
+    def wait_for_job(self, job_id: str) -> TrainingJobOut:
         """Follow a job's events to its end; the finished job."""
-        last: dict[str, Any] = self.job(job_id)
+        last = self.job(job_id)
         for event in self.job_events(job_id):
             last = event
         return last
@@ -239,11 +264,18 @@ class StationClient:
         user: str | None = None,
         kind: str | None = None,
         limit: int = 100,
-    ) -> list[dict[str, Any]]:
-        found = self._call(
-            "GET", "/audit", since=since, until=until, user=user, kind=kind, limit=limit
+    ) -> list[AuditRecordOut]:
+        found = self._as(
+            AuditListOut,
+            "GET",
+            "/audit",
+            since=since,
+            until=until,
+            user=user,
+            kind=kind,
+            limit=limit,
         )
-        return list(found["records"])
+        return list(found.records)
 
 
 def _answer(response: httpx.Response) -> Any:

@@ -130,15 +130,16 @@ def test_tls_serves_https_with_secure_cookies(tmp_path: Path, committed_tables: 
 
 
 def test_the_client_drives_the_station_and_raises_its_problems(serve: Serve) -> None:
+    from app.api.schemas.responses import StateOut, TrainingJobOut
     from app.client import StationClient, StationProblemError
 
     token = serve.token("client-operator", "engineer")
     with StationClient(serve.api, token=token) as station:
-        assert station.me()["role"] == "engineer"
-        assert station.health()["status"] == "ready"
-        station.reset() if station.state()["estop"] else None
+        assert station.me().role == "engineer"
+        assert station.health().status == "ready"
+        station.reset() if station.state().estop else None
         state = station.set_mode("teleop")
-        assert state["mode"] == "teleop"
+        assert isinstance(state, StateOut) and state.mode == "teleop"
         with pytest.raises(StationProblemError) as refused:
             station.set_joints({"stage1_pitch": 99.0})
         assert refused.value.status == 422 and "outside its limits" in refused.value.detail
@@ -147,14 +148,26 @@ def test_the_client_drives_the_station_and_raises_its_problems(serve: Serve) -> 
         assert wrong.value.slug == "validation-error"
         ticks = []
         for state in station.stream(rate_hz=20):
-            ticks.append(state["tick"])
+            ticks.append(state.tick)
             if len(ticks) == 5:
                 break
         assert ticks == sorted(ticks) and len(set(ticks)) == 5
-        assert station.plan(25.0, 0.0, 15.0)["duration_s"] >= 0
-        assert len(station.ik([[25.0, 0.0, 15.0]])["ok"]) == 1
-        assert [t["name"] for t in station.tables()]
-        assert station.audit(user="client-operator", kind="joints")[0]["outcome"] == "refused"
+        assert station.plan(25.0, 0.0, 15.0).duration_s >= 0
+        assert len(station.ik([[25.0, 0.0, 15.0]]).ok) == 1
+        assert "default" in [t.name for t in station.tables()]
+        assert station.audit(user="client-operator", kind="joints")[0].outcome == "refused"
+        with pytest.raises(StationProblemError) as missing:
+            station.job("no-such-job")
+        assert missing.value.status == 404
+        # A job, followed through its events to the end: a grid of a few nodes.
+        job = station.start_training(
+            "client-few", grid={"kind": "plane", "spacing_ft": 8.0}, settings={"solve_passes": 20}
+        )
+        finished = station.wait_for_job(job.id)
+        assert isinstance(finished, TrainingJobOut) and finished.status == "succeeded"
+        assert finished.id in [j.id for j in station.jobs(status="succeeded")]
+        assert station.table("client-few").name == "client-few"
+        assert station.table_plot("client-few").startswith(b"\x89PNG")
     with StationClient(serve.api) as nobody, pytest.raises(StationProblemError) as anonymous:
         nobody.state()
     assert anonymous.value.status == 401 and anonymous.value.slug == "sign-in-required"
