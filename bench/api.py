@@ -1,26 +1,40 @@
-"""REST latency and controller tick time while the controller runs and a training job trains.
+"""REST latency, the state feed and stream, and the controller's tick, in one run.
 
 Prints one JSON object. The station runs here as `emma serve` runs it (controller process at
-50 Hz, uvicorn, the job runner with its worker process), with the arm moving in teleop; a
-separate client process sends sequential requests over keep-alive HTTP and reports each
-latency. Three phases, each repeated `--repeats` times:
+50 Hz, uvicorn, the job runner with its worker process), with the arm moving in teleop and a
+bearer token on every request. Clients run in separate processes.
+
+Requests (`--repeats` times each):
 
 - idle: no requests, no job: the controller's tick time alone;
-- without_job: requests, no job;
+- without_job: sequential requests (`/state`, `/ik` of 1 and 1 000 points), no job;
 - job_only: no requests while a training job (the default 638-node grid; another one
-  starts when it finishes) trains: the job's own effect on the tick (the goal);
-- with_job: requests while the job trains.
+  starts when it finishes) trains: the job's own effect on the tick;
+- with_job: the requests while the job trains.
 
-Each figure is the median over the repeats with min and max beside it; `ratios` divide the
-with-job medians by the without-job ones, which is what stays comparable on a shared
-machine. The goal of the issue: the job does not push the tick p99 past 2 ms.
+`GET /state` under load (issue 14), before and after in the same run: 1, 10 and 50
+concurrent clients (keep-alive connections from one client process, a minimal HTTP/1.1
+client so that the client's own cost stays small), each polling at `--poll-hz` (10 Hz,
+random phases), for `--seconds`; latency from the moment a request was due (so a server
+that falls behind is charged for it). `per_request` serialises the state for every request
+(the way the station answered before); `shared` is the station's `StateFeed`, one
+serialisation per tick for every reader. The two alternate within each repeat. `saturated`
+is the throughput with 50 clients that poll back to back.
 
-    python bench/api.py [--repeats 3] [--requests 200]
+`GET /state/stream` (server-sent events at the tick rate, 50 Hz): 1, 10 and 50 subscribers;
+events a second per subscriber, ticks missed, and the delay from the tick's start
+(`time_s`, the controller's monotonic clock) to the client having the event parsed.
+
+The tick's p99 is recorded under each load. Each figure is the median over the repeats
+with min and max beside it.
+
+    python bench/api.py [--repeats 3] [--requests 200] [--seconds 5] [--only state]
 """
 
 from __future__ import annotations
 
 import argparse
+import asyncio
 import json
 import os
 import platform
@@ -36,6 +50,10 @@ from typing import Any
 import numpy as np
 
 TICK_P99_GOAL_MS = 2.0
+STATE_P99_GOAL_MS = 20.0
+"""Issue 14: 50 concurrent `GET /state` clients see p99 at most this."""
+CLIENTS = (1, 10, 50)
+SATURATED_CLIENTS = 50
 
 
 def _percentiles(values_ms: list[float]) -> dict[str, float]:
@@ -59,10 +77,10 @@ def _over_repeats(runs: list[dict[str, float]]) -> dict[str, dict[str, float]]:
     return out
 
 
-# ---------------------------------------------------------------------- the client process
+# ---------------------------------------------------------------------- the client processes
 
 
-def client(url: str, requests: int) -> None:
+def client(url: str, token: str, requests: int) -> None:
     """Sequential requests; prints {"get_state": [ms...], "ik_1": [...], "ik_1000": [...]}."""
     import httpx
 
@@ -73,10 +91,11 @@ def client(url: str, requests: int) -> None:
     one = {"points_ft": points[:1].tolist()}
     thousand = {"points_ft": points.tolist()}
     out: dict[str, list[float]] = {"get_state": [], "ik_1": [], "ik_1000": []}
-    with httpx.Client(base_url=url, timeout=30.0) as http:
+    headers = {"Authorization": f"Bearer {token}"}
+    with httpx.Client(base_url=url, timeout=30.0, headers=headers) as http:
         for _ in range(5):  # warm up the connection and the routes
-            http.get("/api/v1/state")
-            http.post("/api/v1/ik", json=one)
+            http.get("/api/v1/state").raise_for_status()
+            http.post("/api/v1/ik", json=one).raise_for_status()
         http.post("/api/v1/ik", json=thousand)
         calls = (
             ("get_state", lambda: http.get("/api/v1/state"), requests),
@@ -90,6 +109,123 @@ def client(url: str, requests: int) -> None:
                 out[name].append((time.perf_counter() - start) * 1000.0)
                 response.raise_for_status()
     print(json.dumps(out))
+
+
+async def _read_response(reader: asyncio.StreamReader) -> tuple[int, bytes]:
+    """(status, body) of one HTTP/1.1 answer framed by Content-Length."""
+    head = await reader.readuntil(b"\r\n\r\n")
+    lines = head.decode("latin-1").split("\r\n")
+    status = int(lines[0].split(" ", 2)[1])
+    length = 0
+    for line in lines[1:]:
+        name, _, value = line.partition(":")
+        if name.strip().lower() == "content-length":
+            length = int(value)
+    return status, await reader.readexactly(length)
+
+
+async def _poll_state(
+    host: str, port: int, token: str, clients: int, seconds: float, poll_hz: float
+) -> dict[str, Any]:
+    """`clients` keep-alive connections polling GET /state at `poll_hz` each (0: back to
+    back) for `seconds`; latencies (ms) from when each request was due."""
+    request = (
+        f"GET /api/v1/state HTTP/1.1\r\nHost: {host}:{port}\r\n"
+        f"Authorization: Bearer {token}\r\n\r\n"
+    ).encode()
+    loop = asyncio.get_running_loop()
+    latencies: list[float] = []
+    errors = 0
+    rng = np.random.default_rng(clients)
+
+    async def one(phase: float) -> None:
+        nonlocal errors
+        reader, writer = await asyncio.open_connection(host, port)
+        writer.write(request)  # warm the connection up, not recorded
+        await _read_response(reader)
+        end = loop.time() + seconds
+        period = 1.0 / poll_hz if poll_hz > 0 else 0.0
+        due = loop.time() + phase * period
+        while due < end:
+            await asyncio.sleep(max(0.0, due - loop.time()))
+            writer.write(request)
+            status, body = await _read_response(reader)
+            done = loop.time()
+            if status != 200 or not body.startswith(b"{"):
+                errors += 1
+            latencies.append((done - due) * 1000.0)
+            due = due + period if period else done
+        writer.close()
+
+    start = loop.time()
+    await asyncio.gather(*(one(float(rng.uniform())) for _ in range(clients)))
+    elapsed = loop.time() - start
+    return {"latencies_ms": latencies, "errors": errors, "elapsed_s": elapsed}
+
+
+async def _subscribe(
+    host: str, port: int, token: str, clients: int, seconds: float, rate_hz: float
+) -> dict[str, Any]:
+    """`clients` subscribers of GET /state/stream for `seconds`: per subscriber its events
+    a second and ticks missed; every event's delay (ms) from its tick's start."""
+    request = (
+        f"GET /api/v1/state/stream?rate_hz={rate_hz} HTTP/1.1\r\nHost: {host}:{port}\r\n"
+        f"Authorization: Bearer {token}\r\nAccept: text/event-stream\r\n\r\n"
+    ).encode()
+    loop = asyncio.get_running_loop()
+    delays: list[float] = []
+    rates: list[float] = []
+    missed: list[int] = []
+
+    async def one() -> None:
+        reader, writer = await asyncio.open_connection(host, port)
+        writer.write(request)
+        head = (await reader.readuntil(b"\r\n\r\n")).decode("latin-1")
+        if " 200 " not in head.split("\r\n", 1)[0] or "chunked" not in head.lower():
+            raise SystemExit(f"bench/api.py: the stream answered {head!r}")
+        buffer = b""
+        first: float | None = None
+        events = 0
+        gaps = 0
+        last_tick: int | None = None
+        end = loop.time() + seconds
+        while loop.time() < end:
+            size = int((await reader.readuntil(b"\r\n")).strip(), 16)
+            if size == 0:
+                break
+            buffer += (await reader.readexactly(size + 2))[:-2]
+            buffer = buffer.replace(b"\r\n", b"\n")
+            while b"\n\n" in buffer:
+                event, buffer = buffer.split(b"\n\n", 1)
+                data = [
+                    line[5:].strip() for line in event.split(b"\n") if line.startswith(b"data:")
+                ]
+                if not data:
+                    continue  # a comment (keep-alive ping)
+                state = json.loads(b"\n".join(data))
+                now = time.monotonic()
+                delays.append((now - state["time_s"]) * 1000.0)
+                if last_tick is not None:
+                    gaps += max(0, state["tick"] - last_tick - 1)
+                last_tick = state["tick"]
+                if first is None:
+                    first = now
+                else:
+                    events += 1
+        writer.close()
+        if first is not None:
+            rates.append(events / max(1e-9, time.monotonic() - first))
+        missed.append(gaps)
+
+    await asyncio.gather(*(one() for _ in range(clients)))
+    return {"delays_ms": delays, "events_per_s": rates, "ticks_missed": missed}
+
+
+def load_client(kind: str, url: str, token: str, clients: int, seconds: float, hz: float) -> None:
+    """Prints the JSON of one `_poll_state` ("poll") or `_subscribe` ("stream") run."""
+    host, port = url.removeprefix("http://").rsplit(":", 1)
+    run = _poll_state if kind == "poll" else _subscribe
+    print(json.dumps(asyncio.run(run(host, int(port), token, clients, seconds, hz))))
 
 
 # ---------------------------------------------------------------------- the station side
@@ -121,20 +257,18 @@ class TickRecorder:
             return list(self._ms)
 
 
-def run_client(url: str, requests: int) -> dict[str, list[float]]:
+def _subprocess(*args: str) -> Any:
     done = subprocess.run(
-        [sys.executable, __file__, "--client", url, "--requests", str(requests)],
-        capture_output=True,
-        text=True,
-        check=True,
+        [sys.executable, __file__, *args], capture_output=True, text=True, check=False
     )
-    result: dict[str, list[float]] = json.loads(done.stdout)
-    return result
+    if done.returncode != 0:
+        raise SystemExit(f"bench/api.py: a client failed:\n{done.stderr[-2000:]}")
+    return json.loads(done.stdout)
 
 
-def measure(url: str, ticks: TickRecorder, requests: int) -> dict[str, dict[str, float]]:
+def measure(url: str, token: str, ticks: TickRecorder, requests: int) -> dict[str, Any]:
     ticks.start()
-    latencies = run_client(url, requests)
+    latencies = _subprocess("--client", url, "--token", token, "--requests", str(requests))
     tick_ms = ticks.stop()
     return {
         "get_state_ms": _percentiles(latencies["get_state"]),
@@ -142,6 +276,19 @@ def measure(url: str, ticks: TickRecorder, requests: int) -> dict[str, dict[str,
         "ik_1000_ms": _percentiles(latencies["ik_1000"]),
         "tick_ms": _percentiles(tick_ms),
     }
+
+
+def load(
+    kind: str, url: str, token: str, ticks: TickRecorder, clients: int, seconds: float, hz: float
+) -> dict[str, Any]:
+    """One poll or stream run of `clients` clients, with the ticks it overlapped."""
+    ticks.start()
+    found = _subprocess(
+        "--load", kind, url, "--token", token, "--clients", str(clients),
+        "--seconds", str(seconds), "--hz", str(hz),
+    )  # fmt: skip
+    found["tick_ms"] = _percentiles(ticks.stop())
+    return dict(found)
 
 
 def keep_moving(station: Any, stop: threading.Event) -> None:
@@ -154,17 +301,188 @@ def keep_moving(station: Any, stop: threading.Event) -> None:
         stop.wait(3.0)
 
 
+def _per_request_feed(station: Any) -> Any:
+    """A StateFeed that serialises the state for every request (the station before it
+    shared one serialisation per tick)."""
+    from app.api.feed import StateFeed
+
+    class PerRequestFeed(StateFeed):
+        def latest(self) -> tuple[int, bytes]:
+            from app.api.convert import state_out
+
+            state = self._station.controller.state
+            with self._lock:
+                self.builds += 1
+            return state.tick, state_out(self._station, state=state).model_dump_json().encode()
+
+    return PerRequestFeed(station)
+
+
+def requests_phases(
+    url: str, token: str, ticks: TickRecorder, repeats: int, requests: int
+) -> dict[str, Any]:
+    import httpx
+
+    idle: list[dict[str, float]] = []
+    job_idle: list[dict[str, float]] = []
+    without: list[dict[str, dict[str, float]]] = []
+    with_job: list[dict[str, dict[str, float]]] = []
+    job_ok = True
+    for _ in range(repeats):
+        ticks.start()
+        time.sleep(3.0)
+        idle.append(_percentiles(ticks.stop()))
+        without.append(measure(url, token, ticks, requests))
+    jobs_started = 0
+
+    def running_job(http: httpx.Client, job: dict[str, Any] | None) -> dict[str, Any]:
+        """The job being trained; a new one (the default grid) when the last finished."""
+        nonlocal jobs_started
+        if job is not None and http.get(job["links"]["self"]).json()["status"] == "running":
+            return job
+        jobs_started += 1
+        spec = {"name": f"bench-{os.getpid()}-{jobs_started}", "grid": {"kind": "plane"}}
+        answer = http.post("/api/v1/training-jobs", json=spec)
+        answer.raise_for_status()
+        job = dict(answer.json())
+        # Measure only once the worker trains (past its start-up and imports).
+        deadline = time.monotonic() + 120.0
+        while http.get(job["links"]["self"]).json()["progress"] is None:
+            if time.monotonic() > deadline:
+                raise SystemExit("bench/api.py: the training job did not start")
+            time.sleep(0.2)
+        return job
+
+    headers = {"Authorization": f"Bearer {token}"}
+    with httpx.Client(base_url=url, timeout=30.0, headers=headers) as http:
+        job: dict[str, Any] | None = None
+        for _ in range(repeats):
+            job = running_job(http, job)
+            ticks.start()
+            time.sleep(3.0)
+            job_idle.append(_percentiles(ticks.stop()))
+            job = running_job(http, job)
+            with_job.append(measure(url, token, ticks, requests))
+            job_ok &= http.get(job["links"]["self"]).json()["status"] == "running"
+        if job is not None:
+            http.post(job["links"]["cancel"])
+
+    def phase(runs: list[dict[str, dict[str, float]]]) -> dict[str, Any]:
+        return {key: _over_repeats([run[key] for run in runs]) for key in runs[0]}
+
+    without_summary, with_summary = phase(without), phase(with_job)
+    ratios = {
+        f"{key}_{p}": round(with_summary[key][p]["median"] / without_summary[key][p]["median"], 2)
+        for key in with_summary
+        for p in ("p50", "p99")
+    }
+    return {
+        "requests_per_repeat": {
+            "get_state": requests,
+            "ik_1": requests,
+            "ik_1000": max(10, requests // 10),
+        },
+        "idle": {"tick_ms": _over_repeats(idle)},
+        "job_only": {"tick_ms": _over_repeats(job_idle)},
+        "without_job": without_summary,
+        "with_job": with_summary,
+        "ratios_with_over_without_job": ratios,
+        "job_running_throughout": job_ok,
+        "jobs_started": jobs_started,
+    }
+
+
+def _median_of(values: list[float]) -> dict[str, float]:
+    return {
+        "median": round(statistics.median(values), 3),
+        "min": round(min(values), 3),
+        "max": round(max(values), 3),
+    }
+
+
+def state_phases(
+    app: Any, url: str, token: str, ticks: TickRecorder, args: argparse.Namespace
+) -> dict[str, Any]:
+    """GET /state under 1, 10 and 50 pollers and back-to-back, per-request against shared
+    serialisation, alternating within each repeat."""
+    shared = app.state.feed
+    feeds = {"per_request": _per_request_feed(shared._station), "shared": shared}
+    runs: dict[str, dict[str, list[dict[str, Any]]]] = {name: {} for name in feeds}
+    for repeat in range(args.repeats):
+        order = list(feeds) if repeat % 2 == 0 else list(reversed(feeds))
+        # (label, clients, each one's rate; 0 Hz: back to back)
+        loads = [(str(n), n, args.poll_hz) for n in CLIENTS]
+        loads.append((f"{SATURATED_CLIENTS}_back_to_back", SATURATED_CLIENTS, 0.0))
+        for label, clients, hz in loads:
+            for name in order:
+                feed = feeds[name]
+                app.state.feed = feed
+                builds = feed.builds
+                found = load("poll", url, token, ticks, clients, args.seconds, hz)
+                app.state.feed = shared
+                count = len(found["latencies_ms"])
+                runs[name].setdefault(label, []).append(
+                    {
+                        **_percentiles(found["latencies_ms"]),
+                        "requests_per_s": count / found["elapsed_s"],
+                        "serialisations_per_request": (feed.builds - builds) / max(1, count),
+                        "errors": found["errors"],
+                        "tick_p99_ms": found["tick_ms"]["p99"],
+                    }
+                )
+    return {
+        name: {
+            label: {figure: _median_of([run[figure] for run in rs]) for figure in rs[0]}
+            for label, rs in by_load.items()
+        }
+        for name, by_load in runs.items()
+    }
+
+
+def stream_phases(
+    url: str, token: str, ticks: TickRecorder, args: argparse.Namespace, rate_hz: float
+) -> dict[str, Any]:
+    runs: dict[int, list[dict[str, Any]]] = {}
+    for _ in range(args.repeats):
+        for clients in CLIENTS:
+            found = load("stream", url, token, ticks, clients, args.seconds, rate_hz)
+            delays = _percentiles(found["delays_ms"])
+            runs.setdefault(clients, []).append(
+                {
+                    "events_per_s_per_client": statistics.median(found["events_per_s"]),
+                    "lowest_events_per_s": min(found["events_per_s"]),
+                    "ticks_missed_per_client": statistics.median(found["ticks_missed"]),
+                    "delay_ms_p50": delays["p50"],
+                    "delay_ms_p99": delays["p99"],
+                    "tick_p99_ms": found["tick_ms"]["p99"],
+                }
+            )
+    return {
+        str(clients): {figure: _median_of([run[figure] for run in rs]) for figure in rs[0]}
+        for clients, rs in runs.items()
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--requests", type=int, default=200)
+    parser.add_argument("--seconds", type=float, default=5.0, help="Each load phase's length.")
+    parser.add_argument("--poll-hz", type=float, default=10.0, help="Each poller's rate.")
+    parser.add_argument("--only", choices=("requests", "state"), help="One part of the bench.")
     parser.add_argument("--client", help=argparse.SUPPRESS)
+    parser.add_argument("--load", nargs=2, help=argparse.SUPPRESS)
+    parser.add_argument("--token", help=argparse.SUPPRESS)
+    parser.add_argument("--clients", type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--hz", type=float, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.client:
-        client(args.client, args.requests)
+        client(args.client, args.token, args.requests)
+        return
+    if args.load:
+        load_client(args.load[0], args.load[1], args.token, args.clients, args.seconds, args.hz)
         return
 
-    import httpx
     import uvicorn
 
     from app.api.main import create_app
@@ -177,13 +495,16 @@ def main() -> None:
     station.start()
     if not station.wait_ready(600.0):
         raise SystemExit(f"the station did not get ready: {station.controller_health()}")
+    station.access.add_user("bench", "engineer", None)
+    token = station.access.create_token("bench", label="bench/api.py")
     ticks = TickRecorder()
     unsubscribe = station.controller.subscribe(ticks)
     stop_moving = threading.Event()
     mover = threading.Thread(target=keep_moving, args=(station, stop_moving), daemon=True)
     mover.start()
 
-    config = uvicorn.Config(create_app(station), host="127.0.0.1", port=0, log_level="warning")
+    app = create_app(station)
+    config = uvicorn.Config(app, host="127.0.0.1", port=0, log_level="warning")
     server = uvicorn.Server(config)
     serving = threading.Thread(target=server.run, daemon=True)
     serving.start()
@@ -192,47 +513,13 @@ def main() -> None:
     port = server.servers[0].sockets[0].getsockname()[1]
     url = f"http://127.0.0.1:{port}"
 
-    idle: list[dict[str, float]] = []
-    job_idle: list[dict[str, float]] = []
-    without: list[dict[str, dict[str, float]]] = []
-    with_job: list[dict[str, dict[str, float]]] = []
-    job_ok = True
+    result: dict[str, Any] = {}
     try:
-        for _ in range(args.repeats):
-            ticks.start()
-            time.sleep(3.0)
-            idle.append(_percentiles(ticks.stop()))
-            without.append(measure(url, ticks, args.requests))
-        jobs_started = 0
-
-        def running_job(http: httpx.Client, job: dict[str, Any] | None) -> dict[str, Any]:
-            """The job being trained; a new one (the default grid) when the last finished."""
-            nonlocal jobs_started
-            if job is not None and http.get(job["links"]["self"]).json()["status"] == "running":
-                return job
-            jobs_started += 1
-            spec = {"name": f"bench-{os.getpid()}-{jobs_started}", "grid": {"kind": "plane"}}
-            job = dict(http.post("/api/v1/training-jobs", json=spec).json())
-            # Measure only once the worker trains (past its start-up and imports).
-            deadline = time.monotonic() + 120.0
-            while http.get(job["links"]["self"]).json()["progress"] is None:
-                if time.monotonic() > deadline:
-                    raise SystemExit("bench/api.py: the training job did not start")
-                time.sleep(0.2)
-            return job
-
-        with httpx.Client(base_url=url, timeout=30.0) as http:
-            job: dict[str, Any] | None = None
-            for _ in range(args.repeats):
-                job = running_job(http, job)
-                ticks.start()
-                time.sleep(3.0)
-                job_idle.append(_percentiles(ticks.stop()))
-                job = running_job(http, job)
-                with_job.append(measure(url, ticks, args.requests))
-                job_ok &= http.get(job["links"]["self"]).json()["status"] == "running"
-            if job is not None:
-                http.post(job["links"]["cancel"])
+        if args.only in (None, "state"):
+            result["state_polling"] = state_phases(app, url, token, ticks, args)
+            result["state_stream"] = stream_phases(url, token, ticks, args, settings.rate_hz)
+        if args.only in (None, "requests"):
+            result.update(requests_phases(url, token, ticks, args.repeats, args.requests))
     finally:
         stop_moving.set()
         unsubscribe()
@@ -240,24 +527,40 @@ def main() -> None:
         serving.join(10.0)
         station.close()
 
-    def phase(runs: list[dict[str, dict[str, float]]]) -> dict[str, Any]:
-        return {key: _over_repeats([run[key] for run in runs]) for key in runs[0]}
-
-    without_summary, with_summary = phase(without), phase(with_job)
-    ratios = {
-        f"{key}_{p}": round(with_summary[key][p]["median"] / without_summary[key][p]["median"], 2)
-        for key in with_summary
-        for p in ("p50", "p99")
-    }
-    # The job's own effect: ticks while it trains and no request arrives.
-    tick_p99 = _over_repeats(job_idle)["p99"]["median"]
+    goals: dict[str, Any] = {}
+    if "job_only" in result:
+        tick_p99 = result["job_only"]["tick_ms"]["p99"]["median"]
+        goals["tick_while_training"] = {
+            "tick_p99_ms_at_most": TICK_P99_GOAL_MS,
+            "tick_p99_ms_job_only": tick_p99,
+            "tick_p99_ms_with_job_and_requests": result["with_job"]["tick_ms"]["p99"]["median"],
+            "met": tick_p99 <= TICK_P99_GOAL_MS,
+        }
+    if "state_polling" in result:
+        fifty = result["state_polling"]["shared"][str(CLIENTS[-1])]
+        worst_tick = max(
+            [run["tick_p99_ms"]["median"] for run in result["state_polling"]["shared"].values()]
+            + [run["tick_p99_ms"]["median"] for run in result["state_stream"].values()]
+        )
+        goals["state_under_load"] = {
+            "clients": CLIENTS[-1],
+            "get_state_p99_ms_at_most": STATE_P99_GOAL_MS,
+            "get_state_p99_ms": fifty["p99"]["median"],
+            "tick_p99_ms_at_most": TICK_P99_GOAL_MS,
+            "worst_tick_p99_ms_under_load": worst_tick,
+            "met": fifty["p99"]["median"] <= STATE_P99_GOAL_MS and worst_tick <= TICK_P99_GOAL_MS,
+        }
+    command = "python bench/api.py"
+    for flag, default in (("repeats", 3), ("requests", 200), ("seconds", 5.0), ("poll_hz", 10.0)):
+        if getattr(args, flag) != default:
+            command += f" --{flag.replace('_', '-')} {getattr(args, flag)}"
+    if args.only:
+        command += f" --only {args.only}"
     print(
         json.dumps(
             {
                 "benchmark": "api",
-                "command": "python bench/api.py"
-                + ("" if args.repeats == 3 else f" --repeats {args.repeats}")
-                + ("" if args.requests == 200 else f" --requests {args.requests}"),
+                "command": command,
                 "machine": {
                     "python": platform.python_version(),
                     "cpus": os.cpu_count(),
@@ -265,24 +568,10 @@ def main() -> None:
                 },
                 "controller_rate_hz": settings.rate_hz,
                 "repeats": args.repeats,
-                "requests_per_repeat": {
-                    "get_state": args.requests,
-                    "ik_1": args.requests,
-                    "ik_1000": max(10, args.requests // 10),
-                },
-                "idle": {"tick_ms": _over_repeats(idle)},
-                "job_only": {"tick_ms": _over_repeats(job_idle)},
-                "without_job": without_summary,
-                "with_job": with_summary,
-                "ratios_with_over_without_job": ratios,
-                "job_running_throughout": job_ok,
-                "jobs_started": jobs_started,
-                "goal": {
-                    "tick_p99_ms_at_most": TICK_P99_GOAL_MS,
-                    "tick_p99_ms_job_only": tick_p99,
-                    "tick_p99_ms_with_job_and_requests": with_summary["tick_ms"]["p99"]["median"],
-                    "met": tick_p99 <= TICK_P99_GOAL_MS,
-                },
+                "seconds_per_load_phase": args.seconds,
+                "poll_hz_per_client": args.poll_hz,
+                **result,
+                "goals": goals,
             },
             indent=2,
         )

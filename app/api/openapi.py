@@ -3,8 +3,9 @@
 FastAPI describes each route's success and its declared errors. `complete_openapi` adds,
 for every operation: every error answered as `application/problem+json` (the `Problem`
 schema); 401 and 403 where a role is needed, 413 where a body is taken, 422 where input
-is validated, 503 where the controller's state is needed; and the two credentials as
-security schemes (a bearer token, the session cookie), open routes marked so.
+is validated, 503 where the controller's state is needed; the two credentials as security
+schemes (a bearer token, the session cookie), open routes marked so; and links from the
+answers that name a job or a table to the operations on it.
 """
 
 from __future__ import annotations
@@ -19,6 +20,29 @@ from app.api.problems import PROBLEM_MEDIA_TYPE, Problem
 OPEN = {("get", "/api/v1/health"), ("post", "/api/v1/estop"), ("get", "/api/v1/me")}
 """Operations that need no credential."""
 WITHOUT_CONTROLLER = {("get", "/api/v1/health"), ("get", "/api/v1/me"), ("get", "/api/v1/audit")}
+LINKS: dict[tuple[str, str, str], dict[str, tuple[str, str, str]]] = {
+    ("post", "/api/v1/training-jobs", "202"): {
+        "job": ("get", "/api/v1/training-jobs/{job_id}", "$response.body#/id"),
+        "cancel": ("post", "/api/v1/training-jobs/{job_id}/cancel", "$response.body#/id"),
+    },
+    ("get", "/api/v1/training-jobs/{job_id}", "200"): {
+        "cancel": ("post", "/api/v1/training-jobs/{job_id}/cancel", "$response.body#/id"),
+    },
+    ("get", "/api/v1/tables", "200"): {
+        "table": ("get", "/api/v1/tables/{name}", "$response.body#/0/name"),
+        "plot": ("get", "/api/v1/tables/{name}/plot.png", "$response.body#/0/name"),
+    },
+    ("get", "/api/v1/controller/table", "200"): {
+        "table": ("get", "/api/v1/tables/{name}", "$response.body#/name"),
+    },
+}
+"""OpenAPI links: (method, path, status) -> name -> (the operation it leads to, the value of
+its one path parameter). None to a job's event stream: it lasts as long as the job."""
+STREAM_DATA = {
+    "/api/v1/state/stream": "StateOut",
+    "/api/v1/training-jobs/{job_id}/events": "TrainingJobOut",
+}
+"""The model of each event stream's data."""
 REASONS = {
     401: "Not signed in (a bearer token or the session cookie is needed).",
     403: "The role does not allow it, or the request comes from another site.",
@@ -78,10 +102,42 @@ def complete_openapi(app: FastAPI) -> dict[str, Any]:
             for status in statuses:
                 responses.setdefault(str(status), {"description": REASONS[status]})
             for status, response in responses.items():
+                _event_stream_as_text(response, STREAM_DATA.get(path))
                 if status.isdigit() and int(status) >= 400:
                     response["content"] = problem
                     response.setdefault("description", REASONS.get(int(status), "An error."))
+    _add_links(schema)
     components["schemas"].pop("HTTPValidationError", None)
     components["schemas"].pop("ValidationError", None)
     app.openapi_schema = schema
     return schema
+
+
+def _add_links(schema: dict[str, Any]) -> None:
+    """The `LINKS` on their responses, naming operations by their operationId."""
+    paths = schema.get("paths", {})
+    for (method, path, status), links in LINKS.items():
+        response = paths[path][method]["responses"][status]
+        for name, (to_method, to_path, value) in links.items():
+            parameter = to_path.rsplit("{", 1)[1].split("}", 1)[0]
+            response.setdefault("links", {})[name] = {
+                "operationId": paths[to_path][to_method]["operationId"],
+                "parameters": {parameter: value},
+            }
+
+
+def _event_stream_as_text(response: dict[str, Any], data_model: str | None) -> None:
+    """An event stream's `itemSchema` (OpenAPI 3.2, which FastAPI writes) as a `schema` of
+    the 3.1 this description declares (one event, as schemathesis reads it), its data the
+    JSON of `data_model`."""
+    stream = response.get("content", {}).get("text/event-stream")
+    if stream is None or "itemSchema" not in stream:
+        return
+    event = stream.pop("itemSchema")
+    if data_model is not None:
+        event["properties"]["data"] = {
+            "type": "string",
+            "contentMediaType": "application/json",
+            "contentSchema": {"$ref": f"#/components/schemas/{data_model}"},
+        }
+    stream["schema"] = {**event, "description": "One server-sent event."}

@@ -33,7 +33,18 @@ StatusFilter = Literal["queued", "running", "succeeded", "failed", "cancelled", 
     "",
     status_code=status.HTTP_202_ACCEPTED,
     summary="Start training a table (engineer; queued when every slot is busy)",
-    responses=problem_responses(409, 422),
+    responses={
+        202: {
+            "description": "Accepted: the job, queued or running.",
+            "headers": {
+                "Location": {
+                    "description": "The job's URL.",
+                    "schema": {"type": "string", "format": "uri-reference"},
+                }
+            },
+        },
+        **problem_responses(409, 422),
+    },
 )
 def create_job(
     station: StationDep, actor: Actor, body: TrainingJobIn, response: Response
@@ -66,7 +77,14 @@ def get_job(job: JobDep) -> TrainingJobOut:
     "/{job_id}/cancel",
     summary="Cancel a queued or running job (engineer)",
     status_code=status.HTTP_202_ACCEPTED,
-    responses=problem_responses(404, 409),
+    responses={
+        200: {
+            "model": TrainingJobOut,
+            "description": "Cancelled already (a queued job at once, or a job cancelled before).",
+        },
+        202: {"description": "Accepted: the worker stops at its next progress report."},
+        **problem_responses(404, 409),
+    },
 )
 def cancel_job(
     station: StationDep, actor: Actor, job: JobDep, response: Response

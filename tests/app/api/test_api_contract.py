@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 from _station_helpers import assert_problem
 from fastapi.testclient import TestClient
+from openapi_spec_validator import validate as validate_openapi
 
 JSON = {"content-type": "application/json"}
 
@@ -101,6 +102,11 @@ def test_the_description_has_the_credentials_and_problems_of_every_operation(
                         path,
                         status,
                     )
+    validate_openapi(schema)  # a valid OpenAPI 3.1 description, by a third-party validator
+    created = schema["paths"]["/api/v1/training-jobs"]["post"]["responses"]["202"]
+    assert "Location" in created["headers"] and "cancel" in created["links"]
+    cancel = schema["paths"]["/api/v1/training-jobs/{job_id}/cancel"]["post"]["responses"]
+    assert {"200", "202", "404", "409"} <= set(cancel)
     joints = schema["components"]["schemas"]["JointsIn"]["properties"]["angles_deg"]
     assert joints["properties"]["stage1_pitch"] == {
         "type": "number",
