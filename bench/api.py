@@ -16,10 +16,11 @@ Requests (`--repeats` times each):
 concurrent clients (keep-alive connections from one client process, a minimal HTTP/1.1
 client so that the client's own cost stays small), each polling at `--poll-hz` (10 Hz,
 random phases), for `--seconds`; latency from the moment a request was due (so a server
-that falls behind is charged for it). `per_request` serialises the state for every request
-(the way the station answered before); `shared` is the station's `StateFeed`, one
-serialisation per tick for every reader. The two alternate within each repeat. `saturated`
-is the throughput with 50 clients that poll back to back.
+that falls behind is charged for it). `per_request` is the route as it was before the shared
+feed (the state converted and serialised through the response model for each request,
+mounted by the bench beside the real one); `shared` is `GET /state` now (the station's
+`StateFeed`: one serialisation per tick for every reader). The two alternate within each
+repeat. `50_back_to_back` is 50 clients polling with no pause: the throughput.
 
 `GET /state/stream` (server-sent events at the tick rate, 50 Hz): 1, 10 and 50 subscribers;
 events a second per subscriber, ticks missed, and the delay from the tick's start
@@ -125,13 +126,12 @@ async def _read_response(reader: asyncio.StreamReader) -> tuple[int, bytes]:
 
 
 async def _poll_state(
-    host: str, port: int, token: str, clients: int, seconds: float, poll_hz: float
+    host: str, port: int, token: str, clients: int, seconds: float, poll_hz: float, path: str
 ) -> dict[str, Any]:
-    """`clients` keep-alive connections polling GET /state at `poll_hz` each (0: back to
+    """`clients` keep-alive connections polling GET `path` at `poll_hz` each (0: back to
     back) for `seconds`; latencies (ms) from when each request was due."""
     request = (
-        f"GET /api/v1/state HTTP/1.1\r\nHost: {host}:{port}\r\n"
-        f"Authorization: Bearer {token}\r\n\r\n"
+        f"GET {path} HTTP/1.1\r\nHost: {host}:{port}\r\nAuthorization: Bearer {token}\r\n\r\n"
     ).encode()
     loop = asyncio.get_running_loop()
     latencies: list[float] = []
@@ -164,12 +164,12 @@ async def _poll_state(
 
 
 async def _subscribe(
-    host: str, port: int, token: str, clients: int, seconds: float, rate_hz: float
+    host: str, port: int, token: str, clients: int, seconds: float, rate_hz: float, path: str
 ) -> dict[str, Any]:
     """`clients` subscribers of GET /state/stream for `seconds`: per subscriber its events
     a second and ticks missed; every event's delay (ms) from its tick's start."""
     request = (
-        f"GET /api/v1/state/stream?rate_hz={rate_hz} HTTP/1.1\r\nHost: {host}:{port}\r\n"
+        f"GET {path}?rate_hz={rate_hz} HTTP/1.1\r\nHost: {host}:{port}\r\n"
         f"Authorization: Bearer {token}\r\nAccept: text/event-stream\r\n\r\n"
     ).encode()
     loop = asyncio.get_running_loop()
@@ -221,11 +221,13 @@ async def _subscribe(
     return {"delays_ms": delays, "events_per_s": rates, "ticks_missed": missed}
 
 
-def load_client(kind: str, url: str, token: str, clients: int, seconds: float, hz: float) -> None:
+def load_client(
+    kind: str, url: str, token: str, clients: int, seconds: float, hz: float, path: str
+) -> None:
     """Prints the JSON of one `_poll_state` ("poll") or `_subscribe` ("stream") run."""
     host, port = url.removeprefix("http://").rsplit(":", 1)
     run = _poll_state if kind == "poll" else _subscribe
-    print(json.dumps(asyncio.run(run(host, int(port), token, clients, seconds, hz))))
+    print(json.dumps(asyncio.run(run(host, int(port), token, clients, seconds, hz, path))))
 
 
 # ---------------------------------------------------------------------- the station side
@@ -279,12 +281,19 @@ def measure(url: str, token: str, ticks: TickRecorder, requests: int) -> dict[st
 
 
 def load(
-    kind: str, url: str, token: str, ticks: TickRecorder, clients: int, seconds: float, hz: float
+    kind: str,
+    url: str,
+    path: str,
+    token: str,
+    ticks: TickRecorder,
+    clients: int,
+    seconds: float,
+    hz: float,
 ) -> dict[str, Any]:
-    """One poll or stream run of `clients` clients, with the ticks it overlapped."""
+    """One poll or stream run of `clients` clients on `path`, with the ticks it overlapped."""
     ticks.start()
     found = _subprocess(
-        "--load", kind, url, "--token", token, "--clients", str(clients),
+        "--load", kind, url, "--path", path, "--token", token, "--clients", str(clients),
         "--seconds", str(seconds), "--hz", str(hz),
     )  # fmt: skip
     found["tick_ms"] = _percentiles(ticks.stop())
@@ -301,21 +310,24 @@ def keep_moving(station: Any, stop: threading.Event) -> None:
         stop.wait(3.0)
 
 
-def _per_request_feed(station: Any) -> Any:
-    """A StateFeed that serialises the state for every request (the station before it
-    shared one serialisation per tick)."""
-    from app.api.feed import StateFeed
+PER_REQUEST_PATH = "/api/v1/bench/state-per-request"
 
-    class PerRequestFeed(StateFeed):
-        def latest(self) -> tuple[int, bytes]:
-            from app.api.convert import state_out
 
-            state = self._station.controller.state
-            with self._lock:
-                self.builds += 1
-            return state.tick, state_out(self._station, state=state).model_dump_json().encode()
+def add_per_request_route(app: Any) -> None:
+    """`GET /state` as the station answered it before the shared feed (issue 14), at
+    PER_REQUEST_PATH: the state converted and serialised through the response model for
+    every request, behind the same door and role check."""
+    from app.api.convert import state_out
+    from app.api.deps import StationDep, Watch
+    from app.api.schemas.responses import StateOut
 
-    return PerRequestFeed(station)
+    async def get_state_per_request(station: StationDep) -> StateOut:
+        return state_out(station)
+
+    # This file's annotations are strings; the names they need are local to this function.
+    get_state_per_request.__annotations__ = {"station": StationDep, "return": StateOut}
+
+    app.add_api_route(PER_REQUEST_PATH, get_state_per_request, dependencies=[Watch])
 
 
 def requests_phases(
@@ -405,31 +417,28 @@ def state_phases(
 ) -> dict[str, Any]:
     """GET /state under 1, 10 and 50 pollers and back-to-back, per-request against shared
     serialisation, alternating within each repeat."""
-    shared = app.state.feed
-    feeds = {"per_request": _per_request_feed(shared._station), "shared": shared}
-    runs: dict[str, dict[str, list[dict[str, Any]]]] = {name: {} for name in feeds}
+    feed = app.state.feed
+    paths = {"per_request": PER_REQUEST_PATH, "shared": "/api/v1/state"}
+    runs: dict[str, dict[str, list[dict[str, Any]]]] = {name: {} for name in paths}
     for repeat in range(args.repeats):
-        order = list(feeds) if repeat % 2 == 0 else list(reversed(feeds))
+        order = list(paths) if repeat % 2 == 0 else list(reversed(paths))
         # (label, clients, each one's rate; 0 Hz: back to back)
         loads = [(str(n), n, args.poll_hz) for n in CLIENTS]
         loads.append((f"{SATURATED_CLIENTS}_back_to_back", SATURATED_CLIENTS, 0.0))
         for label, clients, hz in loads:
             for name in order:
-                feed = feeds[name]
-                app.state.feed = feed
                 builds = feed.builds
-                found = load("poll", url, token, ticks, clients, args.seconds, hz)
-                app.state.feed = shared
+                found = load("poll", url, paths[name], token, ticks, clients, args.seconds, hz)
                 count = len(found["latencies_ms"])
-                runs[name].setdefault(label, []).append(
-                    {
-                        **_percentiles(found["latencies_ms"]),
-                        "requests_per_s": count / found["elapsed_s"],
-                        "serialisations_per_request": (feed.builds - builds) / max(1, count),
-                        "errors": found["errors"],
-                        "tick_p99_ms": found["tick_ms"]["p99"],
-                    }
-                )
+                run = {
+                    **_percentiles(found["latencies_ms"]),
+                    "requests_per_s": count / found["elapsed_s"],
+                    "errors": found["errors"],
+                    "tick_p99_ms": found["tick_ms"]["p99"],
+                }
+                if name == "shared":
+                    run["serialisations_per_request"] = (feed.builds - builds) / max(1, count)
+                runs[name].setdefault(label, []).append(run)
     return {
         name: {
             label: {figure: _median_of([run[figure] for run in rs]) for figure in rs[0]}
@@ -445,7 +454,9 @@ def stream_phases(
     runs: dict[int, list[dict[str, Any]]] = {}
     for _ in range(args.repeats):
         for clients in CLIENTS:
-            found = load("stream", url, token, ticks, clients, args.seconds, rate_hz)
+            found = load(
+                "stream", url, "/api/v1/state/stream", token, ticks, clients, args.seconds, rate_hz
+            )
             delays = _percentiles(found["delays_ms"])
             runs.setdefault(clients, []).append(
                 {
@@ -475,12 +486,15 @@ def main() -> None:
     parser.add_argument("--token", help=argparse.SUPPRESS)
     parser.add_argument("--clients", type=int, help=argparse.SUPPRESS)
     parser.add_argument("--hz", type=float, help=argparse.SUPPRESS)
+    parser.add_argument("--path", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.client:
         client(args.client, args.token, args.requests)
         return
     if args.load:
-        load_client(args.load[0], args.load[1], args.token, args.clients, args.seconds, args.hz)
+        load_client(
+            args.load[0], args.load[1], args.token, args.clients, args.seconds, args.hz, args.path
+        )
         return
 
     import uvicorn
@@ -504,6 +518,7 @@ def main() -> None:
     mover.start()
 
     app = create_app(station)
+    add_per_request_route(app)
     config = uvicorn.Config(app, host="127.0.0.1", port=0, log_level="warning")
     server = uvicorn.Server(config)
     serving = threading.Thread(target=server.run, daemon=True)

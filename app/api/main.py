@@ -12,6 +12,8 @@ apply the role policy to it.
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import AsyncIterator
 from pathlib import Path
 
 import anyio
@@ -39,7 +41,15 @@ def create_app(station: Station, *, ui: bool = True) -> FastAPI:
     ui: serve the 3-D UI at `/` (False: `/` goes to the page)."""
     # /docs and /redoc with their assets served from the station (fastapi-offline): they
     # work on a machine without internet.
+    feed = StateFeed(station)
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        yield
+        feed.close()
+
     app = FastAPIOffline(
+        lifespan=lifespan,
         title="EMMA station",
         version=station_version(),
         summary="Control the EMMA arm, query its table IK and train tables.",
@@ -54,7 +64,7 @@ def create_app(station: Station, *, ui: bool = True) -> FastAPI:
     app.state.station = station
     app.state.ui = None
     app.state.ik_limiter = anyio.CapacityLimiter(station.settings.ik_concurrency)
-    app.state.feed = StateFeed(station)
+    app.state.feed = feed
     install_problem_handlers(app)
     api = APIRouter(prefix=API_PREFIX)
     for module in (health, access, robot, control, ik, tables, jobs):

@@ -65,14 +65,26 @@ def test_page_lists_tables_and_trains_a_job_from_the_form(
 
 
 def test_docs_render_offline(station_server: Any, browser_context: Any) -> None:
+    """/docs and /redoc render with every request outside the station refused, as on a
+    plant network with no internet."""
     page = browser_context.new_page()
     outside: list[str] = []
-    page.on(
-        "request", lambda r: None if r.url.startswith(station_server.api) else outside.append(r.url)
-    )
+
+    def only_the_station(route: Any) -> None:
+        if route.request.url.startswith(station_server.api):
+            route.continue_()
+        else:
+            outside.append(route.request.url)
+            route.abort()
+
+    page.route("**/*", only_the_station)
     page.goto(station_server.api + "/docs")
     page.wait_for_function("document.querySelectorAll('.opblock').length > 20", timeout=60_000)
-    assert outside == []
     SCREENSHOTS.mkdir(exist_ok=True)
     page.screenshot(path=str(SCREENSHOTS / "docs.png"))
+    page.goto(station_server.api + "/redoc")
+    page.wait_for_function(
+        "document.querySelectorAll('[data-section-id]').length > 20", timeout=60_000
+    )
+    assert outside == []
     page.close()

@@ -9,7 +9,7 @@ command answers the first state published after it took effect (the next tick).
 
 from __future__ import annotations
 
-import asyncio
+import math
 from collections.abc import AsyncIterator, Callable
 from typing import Annotated, Any
 
@@ -19,6 +19,7 @@ from fastapi.sse import EventSourceResponse, ServerSentEvent
 from app.access.roles import Action
 from app.api.convert import state_out, timing_out
 from app.api.deps import Actor, StationDep, Watch
+from app.api.feed import STREAM_POLL_S
 from app.api.problems import problem_responses
 from app.api.schemas.requests import JointsIn, ModeIn, SpeedIn, TargetIn
 from app.api.schemas.responses import StateOut, TimingOut
@@ -50,8 +51,7 @@ def _command(
 @reads.get("/state", summary="The controller's latest state", response_model=StateOut)
 async def get_state(request: Request) -> Response:
     # On the event loop, and serialised once per tick for every client (StateFeed).
-    _, body = request.app.state.feed.latest()
-    return Response(body, media_type="application/json")
+    return Response(request.app.state.feed.latest().json, media_type="application/json")
 
 
 @reads.get(
@@ -67,23 +67,24 @@ async def stream_state(
         float, Query(gt=0.0, le=50.0, description="Events a second at most (default 10).")
     ] = 10.0,
 ) -> AsyncIterator[ServerSentEvent]:
-    """Event `state`, data a `StateOut`, id the tick: each new state, at most `rate_hz` a
-    second. The stream ends when the station shuts down."""
+    """Event `state`, data a `StateOut`, id the tick: each new state as soon as it is
+    published, at most `rate_hz` a second (every tick at 50 Hz, every fifth at 10 Hz). The
+    stream ends when the station shuts down."""
     feed = request.app.state.feed
-    period = 1.0 / min(rate_hz, station.settings.rate_hz)
-    last = -1
-    loop = asyncio.get_running_loop()
-    due = loop.time()
+    tick_s = 1.0 / station.settings.rate_hz
+    # Ticks are `tick_s` apart: half a tick's slack keeps 50 Hz at every tick, not every other.
+    spacing_s = max(1.0 / rate_hz, tick_s) - tick_s / 2.0
+    last_tick, last_time_s = -1, -math.inf
     while not station.closing.is_set():
-        tick, body = feed.latest()
-        if tick != last:
-            last = tick
-            yield ServerSentEvent(raw_data=body.decode(), event="state", id=str(tick))
-            due += period
-            await asyncio.sleep(max(0.0, due - loop.time()))
-            due = max(due, loop.time() - period)
-        else:
-            await asyncio.sleep(min(period, 0.005))
+        item = await feed.next_after(last_tick, timeout_s=STREAM_POLL_S)
+        if item is None:
+            continue  # no new state in that time: look again whether the station closes
+        last_tick = item.tick
+        if item.time_s < last_time_s:
+            last_time_s = -math.inf  # a clock that went back (a fake clock restarted)
+        if item.time_s - last_time_s >= spacing_s:
+            last_time_s = item.time_s
+            yield ServerSentEvent(raw_data=item.json.decode(), event="state", id=str(item.tick))
 
 
 @reads.get(

@@ -11,6 +11,7 @@ from fastapi.sse import EventSourceResponse, ServerSentEvent
 
 from app.api.convert import job_out, job_url
 from app.api.deps import Actor, JobDep, StationDep, Watch
+from app.api.feed import STREAM_POLL_S
 from app.api.problems import problem_responses
 from app.api.schemas.requests import TrainingJobIn
 from app.api.schemas.responses import TrainingJobListOut, TrainingJobOut
@@ -22,9 +23,6 @@ router = APIRouter(
     dependencies=[Watch],
     responses=problem_responses(401, 403),
 )
-
-STREAM_POLL_S = 0.5
-"""How often an idle event stream looks whether the station is shutting down."""
 
 StatusFilter = Literal["queued", "running", "succeeded", "failed", "cancelled", "interrupted"]
 

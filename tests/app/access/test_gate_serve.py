@@ -3,6 +3,7 @@ HTTP with foreign Origins, wrong Hosts and no credentials, and TLS."""
 
 from __future__ import annotations
 
+import itertools
 import ssl
 from collections.abc import Iterator
 from pathlib import Path
@@ -146,12 +147,16 @@ def test_the_client_drives_the_station_and_raises_its_problems(serve: Serve) -> 
         with pytest.raises(StationProblemError) as wrong:
             station.set_joints({"stage1_pitch": "30"})  # type: ignore[dict-item]
         assert wrong.value.slug == "validation-error"
-        ticks = []
-        for state in station.stream(rate_hz=20):
-            ticks.append(state.tick)
-            if len(ticks) == 5:
+        states = []
+        for state in station.stream(rate_hz=10):
+            states.append(state)
+            if len(states) == 5:
                 break
+        ticks = [s.tick for s in states]
         assert ticks == sorted(ticks) and len(set(ticks)) == 5
+        # At most 10 a second: states at least 5 ticks of 20 ms apart (minus half a tick).
+        gaps_s = [b.time_s - a.time_s for a, b in itertools.pairwise(states)]
+        assert min(gaps_s) >= 0.1 - 0.01 - 1e-6, gaps_s
         assert station.plan(25.0, 0.0, 15.0).duration_s >= 0
         assert len(station.ik([[25.0, 0.0, 15.0]]).ok) == 1
         assert "default" in [t.name for t in station.tables()]
