@@ -63,6 +63,13 @@ class Settings(BaseSettings):
         default=12 * 3600.0, gt=0.0, le=7 * 24 * 3600.0, description="How long a sign-in lasts."
     )
     table: str = Field(default="default", description="Table activated at start.")
+    world: Path | None = Field(
+        default=None,
+        description=(
+            "World model file (TOML): the tank's contents, objects and the waste surface. "
+            "Default: the empty tank."
+        ),
+    )
     data: Path = Field(
         default=Path("data"), description="Folder for the job database and trained tables."
     )

@@ -77,7 +77,8 @@ class Station:
     """Model, controller, tables and jobs of one station.
 
     settings: the station's settings (ports are not used here, only by `emma serve`).
-    model: the robot and tank (default: `emma.default_model()`).
+    model: the robot and tank (default: `emma.default_model()`), holding the world of
+      `settings.world` when one is given.
     clock: with a clock (tests: a FakeClock), the controller runs in this process on it and
       is stepped by the caller; without, in its own process on the real clock.
     """
@@ -85,10 +86,16 @@ class Station:
     def __init__(
         self, settings: Settings, *, model: Model | None = None, clock: Clock | None = None
     ) -> None:
-        from emma import default_model
+        from emma.world import EMPTY, load_world
 
         self.settings = settings
-        self.model = model if model is not None else default_model()
+        self.world = EMPTY if settings.world is None else load_world(settings.world)
+        """The tank's contents (`emma serve --world`)."""
+        if model is None:
+            model = self.world.model()
+        elif settings.world is not None:
+            model = self.world.model(model)
+        self.model = model
         self.tables = TableRegistry(
             self.model, committed_dir=settings.tables_dir, trained_dir=settings.data_tables_dir
         )

@@ -229,6 +229,12 @@ def jacobian_kernel(q, ops, z_top, columns, tcp, jac):
 @jit
 def _segment_distance(p0x, p0y, p0z, p1x, p1y, p1z, q0x, q0y, q0z, q1x, q1y, q1z):
     """Exact distance between segments [p0, p1] and [q0, q1] (Ericson, RTCD 5.1.9)."""
+    return _segment_closest(p0x, p0y, p0z, p1x, p1y, p1z, q0x, q0y, q0z, q1x, q1y, q1z)[0]
+
+
+@jit
+def _segment_closest(p0x, p0y, p0z, p1x, p1y, p1z, q0x, q0y, q0z, q1x, q1y, q1z):
+    """`_segment_distance` and the closest points' parameters s on [p0, p1], t on [q0, q1]."""
     dx = p1x - p0x
     dy = p1y - p0y
     dz = p1z - p0z
@@ -267,7 +273,7 @@ def _segment_distance(p0x, p0y, p0z, p1x, p1y, p1z, q0x, q0y, q0z, q1x, q1y, q1z
     wx = rx + s * dx - t * ex
     wy = ry + s * dy - t * ey
     wz = rz + s * dz - t * ez
-    return math.sqrt(wx * wx + wy * wy + wz * wz)
+    return math.sqrt(wx * wx + wy * wy + wz * wz), s, t
 
 
 @jit

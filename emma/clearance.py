@@ -11,8 +11,10 @@ pipe only the mast fits in: the other links must stay below its opening, which l
 dome, so their riser clearance is their dome clearance (reported as "riser" when the
 nearest dome point is inside the opening). The mast itself is not checked against the tank.
 
-Obstacles (boxes and cylinders on the floor) are convex solids: the distance from a
-segment to one is convex along the segment and is minimised by golden-section search.
+The tank's contents (`emma.model`: boxes and cylinders anywhere, the waste surface) are
+handled by the compiled loops of `emma._world_kernels`: objects are convex solids, whose
+distance along a segment is convex and is minimised by golden-section search; the waste
+surface is a height map of triangles, whose distance from a segment is exact.
 
 Self. Exact segment-to-segment distances between non-adjacent links (the mast included),
 minus both radii.
@@ -27,9 +29,18 @@ from functools import lru_cache
 
 import numpy as np
 
-from emma import _kernels
+from emma import _kernels, _world_kernels
 from emma.errors import ClearanceError, ShapeError
-from emma.model import LINK_NAMES, N_JOINTS, N_LINKS, N_POINTS, BoxObstacle, Model, TankConfig
+from emma.model import (
+    LINK_NAMES,
+    N_JOINTS,
+    N_LINKS,
+    N_POINTS,
+    Box,
+    Model,
+    Obstacle,
+    TankConfig,
+)
 from emma.validate import as_points
 
 FLOOR, WALL, DOME, RISER = 0, 1, 2, 3
@@ -37,11 +48,14 @@ FIRST_OBSTACLE = 4
 
 
 def surface_name(tank: TankConfig, surface: int) -> str:
-    """Name of a tank surface index: floor, wall, dome, riser or obstacle k (box/cylinder)."""
+    """Name of a surface index: floor, wall, dome, riser, an object by its name and kind
+    (FIRST_OBSTACLE + k for object k) or the waste surface (FIRST_OBSTACLE + objects)."""
     if surface < FIRST_OBSTACLE:
         return ("floor", "wall", "dome", "riser")[surface]
     k = surface - FIRST_OBSTACLE
-    return f"obstacle {k} ({tank.obstacles[k].kind})"
+    if k == len(tank.obstacles):
+        return "waste surface"
+    return f"{tank.obstacles[k].name} ({tank.obstacles[k].kind})"
 
 
 @lru_cache(maxsize=1)
@@ -97,57 +111,150 @@ def _point_tank_distance(tank: TankConfig, points: np.ndarray) -> tuple[np.ndarr
     return distance, np.where(under_riser, RISER, surface)
 
 
-def _obstacle_sdf(obstacle: BoxObstacle | object, p: np.ndarray) -> np.ndarray:
-    """Signed distance from points `(..., 3)` to a solid obstacle (negative inside)."""
-    if isinstance(obstacle, BoxObstacle):
-        center = np.array([obstacle.center_x_ft, obstacle.center_y_ft, obstacle.height_ft / 2.0])
-        half = np.array([obstacle.size_x_ft, obstacle.size_y_ft, obstacle.height_ft]) / 2.0
-        d = np.abs(p - center) - half
+@dataclass(frozen=True)
+class WorldParameters:
+    """The tank's contents packed for `emma._world_kernels` (see its docstring)."""
+
+    objects: np.ndarray
+    bounds: np.ndarray
+    heights: np.ndarray
+    cell_max: np.ndarray
+    grid: np.ndarray
+
+    @property
+    def empty(self) -> bool:
+        return len(self.objects) == 0 and self.heights.size == 0
+
+
+_WORLD_CACHE: dict[int, tuple[TankConfig, WorldParameters]] = {}
+
+
+def world_parameters(tank: TankConfig) -> WorldParameters:
+    """The contents of `tank` as the kernels read them (cached by identity)."""
+    entry = _WORLD_CACHE.get(id(tank))
+    if entry is not None and entry[0] is tank:
+        return entry[1]
+    objects = np.zeros((len(tank.obstacles), 9))
+    bounds = np.zeros((len(tank.obstacles), 10))
+    for m, obstacle in enumerate(tank.obstacles):
+        if isinstance(obstacle, Box):
+            yaw = math.radians(obstacle.yaw_deg)
+            half = np.asarray(obstacle.size_ft) / 2.0
+            objects[m] = (
+                _world_kernels.BOX,
+                *obstacle.center_ft,
+                *half,
+                math.cos(yaw),
+                math.sin(yaw),
+            )
+            corners = np.array([[sx, sy] for sx in (-1, 1) for sy in (-1, 1)]) * half[:2]
+            turned = corners @ np.array(
+                [[math.cos(yaw), math.sin(yaw)], [-math.sin(yaw), math.cos(yaw)]]
+            )
+            reach = np.abs(turned).max(axis=0)
+            low = np.array(
+                [*(np.array(obstacle.center_ft[:2]) - reach), obstacle.center_ft[2] - half[2]]
+            )
+            high = np.array(
+                [*(np.array(obstacle.center_ft[:2]) + reach), obstacle.center_ft[2] + half[2]]
+            )
+            bounds[m] = (*obstacle.center_ft, obstacle.bounding_radius_ft, *low, *high)
+        else:
+            objects[m] = (
+                _world_kernels.CYLINDER,
+                *obstacle.start_ft,
+                *obstacle.end_ft,
+                obstacle.radius_ft,
+                0.0,
+            )
+            ends = np.array([obstacle.start_ft, obstacle.end_ft])
+            low, high = ends.min(axis=0) - obstacle.radius_ft, ends.max(axis=0) + obstacle.radius_ft
+            bounds[m] = (*obstacle.center_ft, obstacle.bounding_radius_ft, *low, *high)
+    waste = tank.waste
+    if waste is None:
+        heights = np.zeros((0, 0))
+        cell_max = np.zeros((0, 0))
+        grid = np.array([0.0, 0.0, 1.0, 0.0])
     else:
-        from emma.model import CylinderObstacle
-
-        assert isinstance(obstacle, CylinderObstacle)
-        radial = np.hypot(p[..., 0] - obstacle.center_x_ft, p[..., 1] - obstacle.center_y_ft)
-        d = np.stack(
-            [
-                radial - obstacle.radius_ft,
-                np.abs(p[..., 2] - obstacle.height_ft / 2.0) - obstacle.height_ft / 2.0,
-            ],
-            axis=-1,
+        heights = np.ascontiguousarray(waste.heights_ft, dtype=np.float64)
+        cell_max = np.maximum.reduce(
+            [heights[:-1, :-1], heights[1:, :-1], heights[:-1, 1:], heights[1:, 1:]]
         )
-    outside = np.linalg.norm(np.maximum(d, 0.0), axis=-1)
-    return outside + np.minimum(d.max(axis=-1), 0.0)
+        grid = np.array([*waste.origin_ft, waste.spacing_ft, float(heights.max())])
+    parameters = WorldParameters(objects, bounds, heights, np.ascontiguousarray(cell_max), grid)
+    if len(_WORLD_CACHE) > 64:
+        _WORLD_CACHE.clear()
+    _WORLD_CACHE[id(tank)] = (tank, parameters)
+    return parameters
 
 
-_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+def segment_object_distance(obstacle: Obstacle, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Smallest signed distance `(...)` from segments [a, b] `(..., 3)` to one object."""
+    a, b = np.broadcast_arrays(as_points(a, "a"), as_points(b, "b"))
+    packed = world_parameters(TankConfig(obstacles=(obstacle,))).objects[0]
+    flat_a = np.ascontiguousarray(a.reshape(-1, 3))
+    flat_b = np.ascontiguousarray(b.reshape(-1, 3))
+    out = np.empty(len(flat_a))
+    _world_kernels.segment_object_kernel(packed, flat_a, flat_b, out)
+    return out.reshape(a.shape[:-1])
 
 
-def segment_obstacle_distance(obstacle: object, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Smallest signed distance from segments [a, b] `(..., 3)` to a convex solid `(...)`.
+def contents_distance(tank: TankConfig, points: np.ndarray, limit_ft: float = 1e3) -> np.ndarray:
+    """Signed distance `(...)` of world points `(..., 3)` to the nearest object or the waste
+    (negative inside), capped at `limit_ft`; `limit_ft` everywhere for an empty tank."""
+    p = as_points(points)
+    world = world_parameters(tank)
+    flat = np.ascontiguousarray(p.reshape(-1, 3))
+    out = np.full(len(flat), float(limit_ft))
+    if not world.empty:
+        _world_kernels.world_point_kernel(
+            flat, world.objects, world.heights, world.cell_max, world.grid, float(limit_ft), out
+        )
+    return out.reshape(p.shape[:-1])
 
-    The signed distance of a convex solid is convex, so golden-section search on the
-    segment parameter converges to the minimum (to about 1e-12 of the segment length).
-    """
-    lo = np.zeros(a.shape[:-1])
-    hi = np.ones(a.shape[:-1])
-    direction = b - a
 
-    def f(t: np.ndarray) -> np.ndarray:
-        return _obstacle_sdf(obstacle, a + t[..., None] * direction)
+def _lower_by_contents(
+    model: Model,
+    points: np.ndarray,
+    links: tuple[int, int],
+    tank_ft: np.ndarray,
+    tank_link: np.ndarray,
+    tank_surface: np.ndarray,
+    cap_ft: float = math.inf,
+) -> None:
+    """Lower flat per-configuration tank clearances `(N,)` in place where a link of
+    `links` is nearer the tank's contents (an empty tank: nothing to do). Distances to the
+    contents are exact below `cap_ft`; above it, at least `cap_ft`."""
+    world = world_parameters(model.tank)
+    if world.empty:
+        return
+    radii, _ = _kernel_parameters(model)
+    _world_kernels.world_clearance_kernel(
+        np.ascontiguousarray(points.reshape(-1, N_POINTS, 3), dtype=np.float64),
+        radii,
+        world.objects,
+        world.bounds,
+        world.heights,
+        world.cell_max,
+        world.grid,
+        np.array(links, dtype=np.int64),
+        float(cap_ft),
+        tank_ft,
+        tank_link,
+        tank_surface,
+    )
 
-    t1 = hi - _GOLDEN * (hi - lo)
-    t2 = lo + _GOLDEN * (hi - lo)
-    f1, f2 = f(t1), f(t2)
-    for _ in range(60):
-        left = f1 < f2  # the minimum lies in [lo, t2]
-        hi = np.where(left, t2, hi)
-        lo = np.where(left, lo, t1)
-        t_new = np.where(left, hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo))
-        f_new = f(t_new)
-        t1, t2 = np.where(left, t_new, t2), np.where(left, t1, t_new)
-        f1, f2 = np.where(left, f_new, f2), np.where(left, f1, f_new)
-    ends = np.minimum(f(np.zeros_like(lo)), f(np.ones_like(lo)))
-    return np.minimum(np.minimum(f1, f2), ends)
+
+def _empty_tank_link_clearances(model: Model, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`link_tank_clearances` from the floor, wall and dome only."""
+    distance, surface = _point_tank_distance(model.tank, points)
+    start, end = distance[..., :-1], distance[..., 1:]
+    link_distance = np.minimum(start, end)
+    link_surface = np.where(start <= end, surface[..., :-1], surface[..., 1:])
+    radii = np.asarray(model.arm.link_radii_ft)
+    clearance = link_distance - radii
+    clearance[..., 0] = np.inf  # the mast hangs in the riser: not checked against the tank
+    return clearance, link_surface
 
 
 def link_tank_clearances(model: Model, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -155,20 +262,27 @@ def link_tank_clearances(model: Model, points: np.ndarray) -> tuple[np.ndarray, 
 
     points: chain points `(..., 13, 3)`.
     """
-    tank = model.tank
-    distance, surface = _point_tank_distance(tank, points)
-    start, end = distance[..., :-1], distance[..., 1:]
-    link_distance = np.minimum(start, end)
-    link_surface = np.where(start <= end, surface[..., :-1], surface[..., 1:])
-    for k, obstacle in enumerate(tank.obstacles):
-        d = segment_obstacle_distance(obstacle, points[..., :-1, :], points[..., 1:, :])
-        closer = d < link_distance
-        link_distance = np.where(closer, d, link_distance)
-        link_surface = np.where(closer, FIRST_OBSTACLE + k, link_surface)
-    radii = np.asarray(model.arm.link_radii_ft)
-    clearance = link_distance - radii
-    clearance[..., 0] = np.inf  # the mast hangs in the riser: not checked against the tank
+    clearance, link_surface = _empty_tank_link_clearances(model, points)
+    if not model.tank.is_empty:
+        batch = clearance.shape[:-1]
+        clearance = clearance.reshape(-1, N_LINKS).copy()
+        link_surface = link_surface.reshape(-1, N_LINKS).copy()
+        ignored = np.empty(len(clearance), dtype=np.int64)
+        for k in range(1, N_LINKS):
+            column, surfaces = clearance[:, k].copy(), link_surface[:, k].copy()
+            _lower_by_contents(model, points, (k, k + 1), column, ignored, surfaces)
+            clearance[:, k], link_surface[:, k] = column, surfaces
+        clearance = clearance.reshape(*batch, N_LINKS)
+        link_surface = link_surface.reshape(*batch, N_LINKS)
     return clearance, link_surface
+
+
+def tank_clearances(model: Model, points: np.ndarray) -> np.ndarray:
+    """Smallest tank clearance `(...)` (feet) of chain points `(..., 13, 3)`: the tank and
+    its contents, the per-configuration minimum of `link_tank_clearances`, faster."""
+    if model.tank.is_empty:
+        return _empty_tank_link_clearances(model, points)[0].min(axis=-1)
+    return _clearance_of_points(model, points).tank_ft
 
 
 # ------------------------------------------------------------------ self
@@ -288,7 +402,25 @@ _NUMPY_CHUNK = 1024
 
 
 def _clearance_of_points(model: Model, points: np.ndarray) -> Clearance:
-    if _kernels.AVAILABLE and not model.tank.obstacles:
+    result = _clearance_of_tank(model, points)
+    if not model.tank.is_empty:
+        tank_ft = np.array(result.tank_ft, dtype=np.float64).reshape(-1)
+        link = np.array(result.tank_link, dtype=np.int64).reshape(-1)
+        surface = np.array(result.tank_surface, dtype=np.int64).reshape(-1)
+        _lower_by_contents(model, points, (1, N_LINKS), tank_ft, link, surface)
+        batch = points.shape[:-2]
+        result = dataclasses.replace(
+            result,
+            tank_ft=tank_ft.reshape(batch),
+            tank_link=link.reshape(batch),
+            tank_surface=surface.reshape(batch),
+        )
+    return result
+
+
+def _clearance_of_tank(model: Model, points: np.ndarray) -> Clearance:
+    """Clearance from the tank's own surfaces and self, without its contents."""
+    if _kernels.AVAILABLE:
         return _clearance_compiled(model, points)
     batch = points.shape[:-2]
     flat = points.reshape(-1, N_POINTS, 3)
@@ -306,8 +438,8 @@ def _clearance_of_points(model: Model, points: np.ndarray) -> Clearance:
 
 
 def _clearance_numpy(model: Model, points: np.ndarray) -> Clearance:
-    """`clearance_from_points` in numpy (and with obstacles), for points (..., 13, 3)."""
-    tank, surface = link_tank_clearances(model, points)
+    """`_clearance_of_tank` in numpy, for points (..., 13, 3)."""
+    tank, surface = _empty_tank_link_clearances(model, points)
     pairs = pair_clearances(model, points)
     link = np.argmin(tank, axis=-1)
     pair = np.argmin(pairs, axis=-1)

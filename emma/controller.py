@@ -48,7 +48,7 @@ from typing import TYPE_CHECKING, Literal, NamedTuple
 
 import numpy as np
 
-from emma.clearance import link_tank_clearances, pair_clearances
+from emma.clearance import pair_clearances, tank_clearances
 from emma.clock import Clock, RealClock
 from emma.errors import ConfigurationError, EmmaError, NonFiniteError, ShapeError
 from emma.follower import PathFollower
@@ -980,7 +980,7 @@ class Controller:
     ) -> ControllerState:
         q_commanded = self._expand(self._q11)
         both = self.model.chain_points(np.stack([self._q_measured, q_commanded]))
-        tank = float(link_tank_clearances(self.model, both[0])[0].min())
+        tank = float(tank_clearances(self.model, both[0]))
         self_ft = float(pair_clearances(self.model, both[0]).min())
         follower = self._follower
         targets = self._joint_targets if self._mode == "teleop" else self._q11

@@ -17,21 +17,21 @@ import numpy as np
 
 from emma import _kernels
 from emma._kernels import _segment_distance, jit
-from emma.clearance import (
-    link_tank_clearances,
-    pair_clearances,
-    segment_obstacle_distance,
-    self_pairs,
-)
+from emma.clearance import _lower_by_contents, link_tank_clearances, pair_clearances, self_pairs
 from emma.kinematics import chain_ops
 from emma.model import N_LINKS, N_POINTS, Model
 
 SELF_CAP_FT = 1.0
 """Self clearances above this are reported as this (feet)."""
+CONTENTS_CAP_FT = 1.0
+"""Distances to the tank's contents (objects, waste) are exact below this (feet); a link
+farther than this from every object and the waste is not measured against them. The
+trainer only penalises a clearance below the legal one (0.25 ft) plus a margin."""
 
 
 class PointsAndClearance(NamedTuple):
-    """points `(N, 13, 3)` ft; tank_ft `(N,)` smallest link-to-tank clearance (mast excluded);
+    """points `(N, 13, 3)` ft; tank_ft `(N,)` smallest link-to-tank clearance (mast excluded;
+    the contents measured up to `CONTENTS_CAP_FT`);
     self_ft `(N,)` smallest clearance between non-adjacent links, capped at `SELF_CAP_FT`."""
 
     points: np.ndarray
@@ -100,9 +100,11 @@ def points_and_clearance(model: Model, q: np.ndarray) -> PointsAndClearance:
         half = 0.5 * np.asarray(arm.link_lengths_ft, dtype=np.float64)
         shape = np.array([tank.radius_ft, tank.dome_center_z_ft, tank.dome_radius_ft])
         _clearance_kernel(points, radii, half, shape, self_pairs(), SELF_CAP_FT, tank_ft, self_ft)
-        for obstacle in tank.obstacles:
-            d = segment_obstacle_distance(obstacle, points[:, 1:-1, :], points[:, 2:, :])
-            tank_ft = np.minimum(tank_ft, (d - radii[1:]).min(axis=-1))
+        if not tank.is_empty:
+            scratch = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+            _lower_by_contents(
+                model, points, (1, N_LINKS), tank_ft, *scratch, cap_ft=CONTENTS_CAP_FT
+            )
     else:
         points = model.chain_points(q)
         tank_ft = link_tank_clearances(model, points)[0].min(axis=-1)

@@ -279,15 +279,15 @@ def inside_tank(model: Model, points: np.ndarray, margin_ft: float | None = None
     The margin defaults to `tank_margin_ft(model)`: the gripper's tip is the end of its
     capsule, so a target closer to the floor, wall, dome or an obstacle cannot be legal.
     """
-    from emma.clearance import _obstacle_sdf, _point_tank_distance
+    from emma.clearance import _point_tank_distance, contents_distance
     from emma.validate import as_points
 
     p = as_points(points)
     margin = tank_margin_ft(model) if margin_ft is None else float(margin_ft)
     distance, _ = _point_tank_distance(model.tank, p)
     ok = distance >= margin
-    for obstacle in model.tank.obstacles:
-        ok &= _obstacle_sdf(obstacle, p) >= margin
+    if not model.tank.is_empty:
+        ok &= contents_distance(model.tank, p, limit_ft=margin + 1.0) >= margin
     return np.asarray(ok)
 
 

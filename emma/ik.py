@@ -762,8 +762,8 @@ class TableIK:
         self._seam_deg = float(seam_deg)
         self._cells = _build_cells(table, math.radians(seam_deg))
         self._kernels = use
-        # Obstacles need the golden-section search of emma.clearance: the numpy check.
-        self._numpy_check = not use or bool(model.tank.obstacles)
+        # The tank's contents are checked by emma.clearance's world kernels: the numpy path.
+        self._numpy_check = not use or not model.tank.is_empty
         free = np.ones(N_POSITIONING, dtype=bool)
         free[0] = not self._plane  # a plane table's mast is the target's azimuth
         ops = chain_ops(model.arm)

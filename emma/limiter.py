@@ -31,7 +31,7 @@ from typing import NamedTuple
 import numpy as np
 
 from emma._kernels import jit
-from emma.clearance import link_tank_clearances, pair_clearances
+from emma.clearance import pair_clearances, tank_clearances
 from emma.errors import ConfigurationError
 from emma.model import (
     INDEPENDENT_JOINT_NAMES,
@@ -251,7 +251,7 @@ class Limiter:
         """Tank and self clearance above the legal minimum `(..., 2)` ft of `q11` `(..., 11)`."""
         q11 = np.asarray(q11, dtype=float)
         points = self.model.chain_points(q11[..., self._expand])
-        tank = link_tank_clearances(self.model, points)[0].min(axis=-1)
+        tank = tank_clearances(self.model, points)
         pairs = pair_clearances(self.model, points).min(axis=-1)
         return np.stack([tank, pairs], axis=-1) - self._legal
 
@@ -278,7 +278,7 @@ class Limiter:
         out[..., 0] = lower
         near = lower < (self._band[0] if exact_below is None else exact_below)
         if near.any():
-            tank = link_tank_clearances(self.model, points[near])[0].min(axis=-1)
+            tank = tank_clearances(self.model, points[near])
             out[near, 0] = tank - self._legal[0]
         return out
 

@@ -54,8 +54,8 @@ def mirror(q10: np.ndarray, plane_rad: float | np.ndarray = 0.0) -> np.ndarray:
 
 
 def mirror_preserves_legality(model: Model) -> bool:
-    """True when the mirror keeps every clearance: the tank has no obstacles."""
-    return not model.tank.obstacles
+    """True when the mirror keeps every clearance: the tank is empty (axisymmetric)."""
+    return model.tank.is_empty
 
 
 def twins(

@@ -27,7 +27,7 @@ import numpy as np
 
 from emma.errors import ConfigurationError, ModelMismatchError, ShapeError, TableError
 from emma.grid import AXIS_NAMES, Grid
-from emma.model import INDEPENDENT_OF_JOINT, N_POSITIONING
+from emma.model import INDEPENDENT_OF_JOINT, N_POSITIONING, contents_hash
 
 if TYPE_CHECKING:
     from emma.model import Model
@@ -231,12 +231,17 @@ def neighbour_step_deg(grid: Grid, q10: np.ndarray, active: np.ndarray) -> np.nd
 # ------------------------------------------------------------------ metadata helpers
 
 
+EMPTY_CONTENTS_HASH = contents_hash((), None)
+"""The world hash of the empty tank, also that of tables older than the world model."""
+
+
 def model_meta(model: Model) -> dict[str, Any]:
     """The metadata entries that tie a table to its model: configuration and hash."""
     return {
         "model_hash": model.hash,
         "model": thaw(model.to_dict()),
         "obstacles": len(model.tank.obstacles),
+        "world_hash": model.tank.contents_hash,
     }
 
 
@@ -430,6 +435,14 @@ def load_table(path: str | os.PathLike[str], model: Model | None = None) -> Tabl
             arrays[name] = array
     if arrays_checksum(arrays) != meta.get("checksum_sha256"):
         raise TableError(f"{p}: the arrays fail their SHA-256 checksum (corrupt or altered file)")
+    world = str(meta.get("world_hash", EMPTY_CONTENTS_HASH))
+    if world != model.tank.contents_hash:
+        raise ModelMismatchError(
+            f"{p} was trained for another world (the tank's contents): its world hash is "
+            f"{world[:12]}..., the station's world is {model.tank.contents_hash[:12]}...; a table "
+            "is only used in the world it was trained in: train one for this world "
+            "(emma train --world FILE)"
+        )
     if meta.get("model_hash") != model.hash:
         where = _model_difference(meta.get("model"), thaw(model.to_dict()))
         detail = f" (first difference: {where})" if where else ""

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from emma._kernels import specializations
-from emma.clearance import link_tank_clearances, pair_clearances
+from emma.clearance import link_tank_clearances, pair_clearances, tank_clearances
 from emma.clock import FakeClock
 from emma.errors import EmmaError
 from emma.kinematics import tcp_and_jacobian
@@ -50,6 +50,7 @@ def warm_up(model: Model, ik: TableIK | None, *, large_batches: bool = False) ->
     for batch in (q, np.stack([q, q])):
         points = model.chain_points(batch)
         link_tank_clearances(model, points)
+        tank_clearances(model, points)
         pair_clearances(model, points)
         model.link_frames(batch)
         model.tcp(batch)

@@ -44,6 +44,11 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--host", help="address to bind (default 127.0.0.1)")
     parser.add_argument("--port", type=int, help="the station's one port (default 8080)")
     parser.add_argument("--table", help="table to activate at start (default: default)")
+    parser.add_argument(
+        "--world",
+        type=Path,
+        help="world model file (TOML): the tank's contents (default: the empty tank)",
+    )
     parser.add_argument("--data", type=Path, help="folder for users, audit, jobs and tables")
     parser.add_argument("--tls-cert", type=Path, help="TLS certificate (PEM): serve HTTPS")
     parser.add_argument("--tls-key", type=Path, help="TLS private key (PEM)")
@@ -67,6 +72,15 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument("--log-level", default="info", help="uvicorn log level (default info)")
     parser.set_defaults(handler=run)
+
+
+def _world_words(station: Any) -> str:
+    """The world, for the start-up line: "world example-tank (5 objects, waste), hash ..."."""
+    world = station.world
+    if world.is_empty:
+        return "world: the empty tank"
+    parts = [f"{len(world.objects)} objects"] + (["a waste surface"] if world.waste else [])
+    return f"world {world.name!r} ({', '.join(parts)}; hash {world.hash[:12]})"
 
 
 def _say(message: str) -> None:
@@ -103,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
             host=args.host,
             port=args.port,
             table=args.table,
+            world=args.world,
             data=args.data,
             ui=args.ui,
             tls_cert=args.tls_cert,
@@ -128,7 +143,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         station = Station(settings)
     except (EmmaError, StationError) as error:
-        _say(f"cannot start (table {settings.table!r}, data {settings.data}): {error}")
+        world = f", world {settings.world}" if settings.world else ""
+        _say(f"cannot start (table {settings.table!r}{world}, data {settings.data}): {error}")
         return 2
 
     logging.basicConfig(level=logging.INFO, format="emma serve: %(message)s")
@@ -160,7 +176,7 @@ def run(args: argparse.Namespace) -> int:
         _say(
             f"station {base}/ (REST {base}/api/v1, docs {base}/docs; /api/v1/health says "
             f"'starting' until the kernels are ready), table {station.active_table.name!r}, "
-            f"data {settings.data}"
+            f"{_world_words(station)}, data {settings.data}"
         )
         _say(f"sign in (once) at {base}/login?ticket={station.gate.login_ticket()}")
         with contextlib.suppress(KeyboardInterrupt, _TerminatedError):

@@ -1,4 +1,5 @@
-"""Geometry of the scene, built with trimesh: arm links, couplings, tank, dome, riser.
+"""Geometry of the scene, built with trimesh: arm links, couplings, tank, dome, riser, and
+the tank's contents (objects, the waste surface).
 
 Every builder returns a `trimesh.Trimesh` in feet. Link meshes are in the link's own frame
 (`Model.link_frames`): origin at the link's start, the link along local +z.
@@ -11,7 +12,7 @@ import math
 import numpy as np
 import trimesh
 
-from emma.model import ArmConfig, TankConfig
+from emma.model import ArmConfig, Box, Obstacle, TankConfig, WasteSurface
 
 # Links with a hinge (pure pitch) at their start: the three stages. Links 4-9 start at a
 # two-axis coupling (pitch and yaw); link 10 (wrist) at the roll-pitch wrist joint.
@@ -119,3 +120,41 @@ def dome_outline(
         circle(dome_r * math.sin(t), center_z + dome_r * math.cos(t))
     circle(tank.radius_ft, 0.0)
     return np.concatenate(segments, axis=0)
+
+
+def object_mesh(obstacle: Obstacle) -> trimesh.Trimesh:
+    """A solid for one object of the tank's contents (world frame, feet)."""
+    if isinstance(obstacle, Box):
+        turn = trimesh.transformations.rotation_matrix(math.radians(obstacle.yaw_deg), (0, 0, 1))
+        turn[:3, 3] = obstacle.center_ft
+        return trimesh.creation.box(extents=obstacle.size_ft, transform=turn)
+    return trimesh.creation.cylinder(
+        radius=obstacle.radius_ft, segment=(obstacle.start_ft, obstacle.end_ft), sections=32
+    )
+
+
+def waste_mesh(waste: WasteSurface, tank: TankConfig) -> trimesh.Trimesh:
+    """The waste surface inside the tank's wall, coloured by height (low blue, high red)."""
+    from app.ui._palette import ramp_colors
+
+    ny, nx = waste.shape
+    x0, y0 = waste.origin_ft
+    xs = x0 + np.arange(nx) * waste.spacing_ft
+    ys = y0 + np.arange(ny) * waste.spacing_ft
+    X, Y = np.meshgrid(xs, ys)
+    # Nodes outside the wall are pulled onto it, so the surface ends at the wall.
+    radial = np.hypot(X, Y)
+    scale = np.where(radial > tank.radius_ft, tank.radius_ft / np.maximum(radial, 1e-9), 1.0)
+    Xc, Yc = X * scale, Y * scale
+    Z = waste.height_at(Xc, Yc)
+    vertices = np.column_stack([Xc.ravel(), Yc.ravel(), Z.ravel()])
+    index = np.arange(nx * ny).reshape(ny, nx)
+    a, b, c, d = index[:-1, :-1], index[:-1, 1:], index[1:, :-1], index[1:, 1:]
+    faces = np.concatenate([np.stack([a, b, d], -1), np.stack([a, d, c], -1)]).reshape(-1, 3)
+    inside = (np.hypot(X, Y) <= tank.radius_ft + waste.spacing_ft).ravel()
+    faces = faces[inside[faces].all(axis=1)]
+    colors = ramp_colors(
+        Z.ravel(), low=float(Z.min()), high=max(float(Z.max()), float(Z.min()) + 1e-6)
+    )
+    rgba = np.column_stack([colors, np.full(len(colors), 255)]).astype(np.uint8)
+    return trimesh.Trimesh(vertices, faces, vertex_colors=rgba, process=False)

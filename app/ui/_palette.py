@@ -35,6 +35,8 @@ TANK_WALL: Rgb = (170, 180, 190)
 TANK_FLOOR: Rgb = (120, 110, 95)
 DOME_OUTLINE: Rgb = (90, 100, 110)
 RISER: Rgb = (110, 115, 120)
+CONTENTS: Rgb = (140, 120, 100)
+"""Objects in the tank (pipes, circulators, trees): solid, a dull bronze."""
 
 _LINK_STAGE: tuple[Rgb, ...] = (
     MAST,

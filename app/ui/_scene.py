@@ -209,19 +209,19 @@ class StationScene:
             thickness_units="screen",
         )
         _add_mesh(scene, "/tank/riser", _meshes.riser(tank), color=_palette.RISER)
-        for k, obstacle in enumerate(tank.obstacles):
-            if obstacle.kind == "box":
-                mesh = trimesh.creation.box(
-                    extents=(obstacle.size_x_ft, obstacle.size_y_ft, obstacle.height_ft)
-                )
-            else:
-                mesh = trimesh.creation.cylinder(
-                    radius=obstacle.radius_ft, height=obstacle.height_ft, sections=32
-                )
-            mesh.apply_translation(
-                (obstacle.center_x_ft, obstacle.center_y_ft, obstacle.height_ft / 2.0)
+        # The tank's contents: objects solid (each by its name), the waste coloured by height.
+        for obstacle in tank.obstacles:
+            _add_mesh(
+                scene,
+                f"/world/{obstacle.name}",
+                _meshes.object_mesh(obstacle),
+                color=_palette.CONTENTS,
             )
-            _add_mesh(scene, f"/tank/obstacle{k}", mesh, color=_palette.TANK_FLOOR)
+        if tank.waste is not None:
+            scene.add_mesh_trimesh(
+                "/world/waste", _meshes.waste_mesh(tank.waste, tank), cast_shadow=False,
+                receive_shadow=False,
+            )  # fmt: skip
 
     # ------------------------------------------------------------------ live parts
 

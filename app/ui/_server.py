@@ -1040,6 +1040,7 @@ def view_from_state(
         pending_text=None if pending is None else pending.text,
         pending_owner=None if pending is None else pending.owner,
         resync_sliders=resync_sliders,
+        tank_clearance_ft=float(state.tank_clearance_ft),
     )
 
 

@@ -6,6 +6,7 @@ the station's table and jobs) put in the operator's units and words.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -71,6 +72,8 @@ class StationView:
     """The browser whose command waits for Go."""
     resync_sliders: bool = False
     """A joint move waits for Go or was just cancelled: the sliders show the targets."""
+    tank_clearance_ft: float = math.inf
+    """The measured arm's clearance from the tank and its contents (feet)."""
 
     @property
     def arm_status(self) -> Literal["ok", "limited", "stopped"]:
@@ -86,8 +89,13 @@ class StationView:
             return "stopped"
         if any(is_warning_limit(text) for text in self.limits):
             return "limited"
+        if self.tank_clearance_ft < NEAR_FT:
+            return "limited"  # amber: near the tank or something in it
         return "ok"
 
+
+NEAR_FT = 1.0
+"""The arm is painted amber when its clearance from the tank or its contents is below this."""
 
 NOMINAL_LIMITS: tuple[str, ...] = ("TCP speed limit",)
 """Limits that shape every normal move (the TCP speed cap): not a warning."""

@@ -19,9 +19,9 @@ from scipy.spatial import cKDTree
 from emma import (
     JOINT_NAMES,
     ArmConfig,
-    BoxObstacle,
+    Box,
     ClearanceError,
-    CylinderObstacle,
+    Cylinder,
     JointLimitError,
     JointSpec,
     Model,
@@ -36,7 +36,7 @@ from emma.clearance import (
     WALL,
     link_tank_clearances,
     pair_clearances,
-    segment_obstacle_distance,
+    segment_object_distance,
     self_pairs,
 )
 from emma.model import LINK_NAMES
@@ -174,21 +174,31 @@ def _brute_segment_distances(
 # ------------------------------------------------------------------ brute force: obstacles
 
 
-def _obstacle_surface(obstacle: BoxObstacle | CylinderObstacle, spacing_ft: float) -> np.ndarray:
-    """Points on the surface of an obstacle, about `spacing_ft` apart: (S, 3)."""
+def _object_frame(obstacle: Box | Cylinder) -> tuple[np.ndarray, np.ndarray]:
+    """Origin and rotation (columns: the object's own axes) of an object's frame; a
+    cylinder's own z is its axis, from its start."""
+    if isinstance(obstacle, Box):
+        yaw = math.radians(obstacle.yaw_deg)
+        c, s = math.cos(yaw), math.sin(yaw)
+        return np.array(obstacle.center_ft), np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+    a, b = np.array(obstacle.start_ft), np.array(obstacle.end_ft)
+    w = (b - a) / np.linalg.norm(b - a)
+    helper = np.array([1.0, 0, 0]) if abs(w[0]) < 0.9 else np.array([0, 1.0, 0])
+    u = np.cross(w, helper)
+    u /= np.linalg.norm(u)
+    return a, np.column_stack([u, np.cross(w, u), w])
+
+
+def _obstacle_surface(obstacle: Box | Cylinder, spacing_ft: float) -> np.ndarray:
+    """Points on the surface of an object, about `spacing_ft` apart: (S, 3)."""
 
     def span(lo: float, hi: float) -> np.ndarray:
         return np.linspace(lo, hi, max(int((hi - lo) / spacing_ft), 2) + 1)
 
-    if isinstance(obstacle, BoxObstacle):
-        lo = np.array(
-            [
-                obstacle.center_x_ft - obstacle.size_x_ft / 2,
-                obstacle.center_y_ft - obstacle.size_y_ft / 2,
-                0.0,
-            ]
-        )
-        hi = lo + np.array([obstacle.size_x_ft, obstacle.size_y_ft, obstacle.height_ft])
+    origin, rotation = _object_frame(obstacle)
+    if isinstance(obstacle, Box):
+        hi = np.array(obstacle.size_ft) / 2
+        lo = -hi
         faces = []
         for axis in range(3):
             u, v = [k for k in range(3) if k != axis]
@@ -197,37 +207,45 @@ def _obstacle_surface(obstacle: BoxObstacle | CylinderObstacle, spacing_ft: floa
                 face = np.empty((U.size, 3))
                 face[:, axis], face[:, u], face[:, v] = level, U.ravel(), V.ravel()
                 faces.append(face)
-        return np.concatenate(faces)
-    r, h = obstacle.radius_ft, obstacle.height_ft
-    center = np.array([obstacle.center_x_ft, obstacle.center_y_ft])
-    angles = span(0.0, 2 * math.pi * r)[:-1] / r
-    A, Z = np.meshgrid(angles, span(0.0, h), indexing="ij")
-    side = np.stack(
-        [center[0] + r * np.cos(A.ravel()), center[1] + r * np.sin(A.ravel()), Z.ravel()], 1
+        local = np.concatenate(faces)
+    else:
+        r, h = obstacle.radius_ft, obstacle.length_ft
+        angles = span(0.0, 2 * math.pi * r)[:-1] / r
+        A, Z = np.meshgrid(angles, span(0.0, h), indexing="ij")
+        side = np.stack([r * np.cos(A.ravel()), r * np.sin(A.ravel()), Z.ravel()], 1)
+        caps = []
+        for radius in span(0.0, r):
+            around = np.linspace(
+                0, 2 * math.pi, max(int(2 * math.pi * radius / spacing_ft), 1), endpoint=False
+            )
+            ring = np.stack([radius * np.cos(around), radius * np.sin(around)], 1)
+            for z in (0.0, h):
+                caps.append(np.column_stack([ring, np.full(len(ring), z)]))
+        local = np.concatenate([side, *caps])
+    return origin + local @ rotation.T
+
+
+def _inside_obstacle(obstacle: Box | Cylinder, p: np.ndarray) -> np.ndarray:
+    origin, rotation = _object_frame(obstacle)
+    local = (p - origin) @ rotation
+    if isinstance(obstacle, Box):
+        return np.all(np.abs(local) <= np.array(obstacle.size_ft) / 2, axis=-1)
+    radial = np.hypot(local[..., 0], local[..., 1])
+    return (
+        (radial <= obstacle.radius_ft)
+        & (local[..., 2] >= 0)
+        & (local[..., 2] <= obstacle.length_ft)
     )
-    caps = []
-    for radius in span(0.0, r):
-        around = np.linspace(
-            0, 2 * math.pi, max(int(2 * math.pi * radius / spacing_ft), 1), endpoint=False
-        )
-        ring = np.stack(
-            [center[0] + radius * np.cos(around), center[1] + radius * np.sin(around)], 1
-        )
-        for z in (0.0, h):
-            caps.append(np.column_stack([ring, np.full(len(ring), z)]))
-    return np.concatenate([side, *caps])
 
 
-def _inside_obstacle(obstacle: BoxObstacle | CylinderObstacle, p: np.ndarray) -> np.ndarray:
-    if isinstance(obstacle, BoxObstacle):
-        return (
-            (np.abs(p[..., 0] - obstacle.center_x_ft) <= obstacle.size_x_ft / 2)
-            & (np.abs(p[..., 1] - obstacle.center_y_ft) <= obstacle.size_y_ft / 2)
-            & (p[..., 2] >= 0)
-            & (p[..., 2] <= obstacle.height_ft)
-        )
-    radial = np.hypot(p[..., 0] - obstacle.center_x_ft, p[..., 1] - obstacle.center_y_ft)
-    return (radial <= obstacle.radius_ft) & (p[..., 2] >= 0) & (p[..., 2] <= obstacle.height_ft)
+def _floor_box(name: str, x: float, y: float, sx: float, sy: float, h: float) -> Box:
+    """A box of sizes sx, sy, h standing on the floor at (x, y)."""
+    return Box(name, (x, y, h / 2), (sx, sy, h))
+
+
+def _floor_cylinder(name: str, x: float, y: float, r: float, h: float) -> Cylinder:
+    """A vertical cylinder of radius r from the floor up to h at (x, y)."""
+    return Cylinder(name, (x, y, 0.0), (x, y, h), r)
 
 
 # ------------------------------------------------------------------ hand-computed cases
@@ -313,7 +331,7 @@ def test_the_mast_is_not_checked_against_the_tank() -> None:
     assert tank[0] == math.inf and np.isfinite(tank[1:]).all()
 
 
-def _short_arm_model(*obstacles: BoxObstacle | CylinderObstacle) -> Model:
+def _short_arm_model(*obstacles: Box | Cylinder) -> Model:
     # Stages of 4 ft: hanging straight, the TCP is at z = 42 - 13 - 12 - 14 = 3 ft.
     return Model(
         arm=ArmConfig(stage_lengths_ft=(4.0, 4.0, 4.0)), tank=TankConfig(obstacles=obstacles)
@@ -322,16 +340,16 @@ def _short_arm_model(*obstacles: BoxObstacle | CylinderObstacle) -> Model:
 
 def test_box_below_the_hanging_arm_is_the_nearest_surface() -> None:
     # Box x 0.5..2.5, top 1 ft: its nearest point to the TCP (0, 0, 3) is the edge (0.5, 0, 1).
-    model = _short_arm_model(BoxObstacle(1.5, 0.0, 2.0, 2.0, 1.0))
+    model = _short_arm_model(_floor_box("crate", 1.5, 0.0, 2.0, 2.0, 1.0))
     c = model.clearance(np.zeros(20))
     assert float(c.tank_ft) == pytest.approx(math.hypot(0.5, 2.0) - 0.2, abs=1e-9)
     assert (int(c.tank_link), int(c.tank_surface)) == (LINK_NAMES.index("gripper"), FIRST_OBSTACLE)
-    assert "obstacle 0 (box)" in c.describe(model.tank)
+    assert "gripper to crate (box)" in c.describe(model.tank)
 
 
 def test_cylinder_under_the_arm_beats_the_floor_and_a_farther_box() -> None:
     model = _short_arm_model(
-        BoxObstacle(10.0, 10.0, 1.0, 1.0, 1.0), CylinderObstacle(0.2, 0.0, 1.0, 2.0)
+        _floor_box("far", 10.0, 10.0, 1.0, 1.0, 1.0), _floor_cylinder("post", 0.2, 0.0, 1.0, 2.0)
     )
     c = model.clearance(np.zeros(20))
     assert float(c.tank_ft) == pytest.approx(3.0 - 2.0 - 0.2, abs=1e-9)  # TCP to the flat top
@@ -342,7 +360,7 @@ def test_cylinder_under_the_arm_beats_the_floor_and_a_farther_box() -> None:
 
 
 def test_arm_through_an_obstacle_has_negative_clearance() -> None:
-    model = _short_arm_model(CylinderObstacle(0.0, 0.0, 1.0, 5.0))  # top at z = 5 ft
+    model = _short_arm_model(_floor_cylinder("post", 0.0, 0.0, 1.0, 5.0))  # top at z = 5 ft
     c = model.clearance(np.zeros(20))
     # The wrist (z 5 -> 4) ends 1 ft under the top and 1 ft from the side: 1 ft deep, and of
     # radius 0.25; the gripper (z 4 -> 3), as deep, is thinner (0.2).
@@ -411,13 +429,23 @@ def test_self_clearance_matches_brute_force_sampling(spread: float) -> None:
 @pytest.mark.parametrize(
     "make",
     [
-        lambda x, y, rng: BoxObstacle(x, y, *rng.uniform(0.5, 1.5, 2), rng.uniform(0.5, 2.0)),
-        lambda x, y, rng: CylinderObstacle(x, y, rng.uniform(0.3, 1.0), rng.uniform(0.5, 2.0)),
+        lambda x, y, rng: _floor_box("b", x, y, *rng.uniform(0.5, 1.5, 2), rng.uniform(0.5, 2)),
+        lambda x, y, rng: _floor_cylinder("c", x, y, rng.uniform(0.3, 1.0), rng.uniform(0.5, 2)),
+        # A box turned about z and lifted off the floor; a slanted pipe through the TCP's area.
+        lambda x, y, rng: Box(
+            "turned", (x, y, rng.uniform(1, 3)), rng.uniform(0.5, 2.0, 3), rng.uniform(-180, 180)
+        ),
+        lambda x, y, rng: Cylinder(
+            "slanted",
+            (x - 4, y + rng.uniform(-2, 2), rng.uniform(0.5, 4)),
+            (x + 4, y + rng.uniform(-2, 2), rng.uniform(0.5, 4)),
+            rng.uniform(0.3, 1.0),
+        ),
     ],
-    ids=["box", "cylinder"],
+    ids=["box", "cylinder", "turned-box", "slanted-cylinder"],
 )
 def test_obstacle_distance_matches_brute_force_sampling(
-    make: Callable[[float, float, np.random.Generator], BoxObstacle | CylinderObstacle],
+    make: Callable[[float, float, np.random.Generator], Box | Cylinder],
 ) -> None:
     rng = np.random.default_rng(5)
     q = _random_q(200, seed=6)
@@ -430,7 +458,7 @@ def test_obstacle_distance_matches_brute_force_sampling(
         coarse = _obstacle_surface(obstacle, coarse_ft)
         # Only near queries go to the fine k-d tree: a far one would visit most of it.
         fine = cKDTree(_obstacle_surface(obstacle, fine_ft))
-        exact = segment_obstacle_distance(obstacle, points[n, :-1], points[n, 1:])
+        exact = segment_object_distance(obstacle, points[n, :-1], points[n, 1:])
         for k in range(12):
             samples = _axis_samples(points[n, k], points[n, k + 1], 201)
             d = np.linalg.norm(samples[:, None] - coarse[None], axis=-1).min(axis=1)

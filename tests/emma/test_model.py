@@ -17,16 +17,17 @@ from emma import (
     INDEPENDENT_JOINT_NAMES,
     JOINT_NAMES,
     ArmConfig,
-    BoxObstacle,
+    Box,
     ConfigurationError,
     CouplingError,
-    CylinderObstacle,
+    Cylinder,
     JointLimitError,
     JointSpec,
     Model,
     NonFiniteError,
     ShapeError,
     TankConfig,
+    WasteSurface,
     default_model,
 )
 from emma.model import FIRST_JOINT_OF_INDEPENDENT, INDEPENDENT_OF_JOINT
@@ -121,7 +122,9 @@ def _changed(value: object) -> object:
     if isinstance(value, tuple) and value and isinstance(value[0], JointSpec):
         return (dataclasses.replace(value[0], velocity=value[0].velocity * 2), *value[1:])
     if value == ():
-        return (BoxObstacle(10.0, 0.0, 2.0, 2.0, 3.0),)
+        return (Box("crate", (10.0, 0.0, 1.5), (2.0, 2.0, 3.0)),)
+    if value is None:  # the waste surface
+        return WasteSurface((-38.0, -38.0), 38.0, np.full((3, 3), 1.0))
     raise AssertionError(f"no change defined for {value!r}")
 
 
@@ -137,10 +140,12 @@ def test_hash_changes_when_any_field_changes(part: str, name: str) -> None:
 
 
 def test_hash_tells_obstacles_apart() -> None:
-    box = Model(tank=TankConfig(obstacles=(BoxObstacle(10.0, 0.0, 2.0, 2.0, 3.0),)))
-    cylinder = Model(tank=TankConfig(obstacles=(CylinderObstacle(10.0, 0.0, 2.0, 3.0),)))
-    moved = Model(tank=TankConfig(obstacles=(BoxObstacle(10.0, 1e-12, 2.0, 2.0, 3.0),)))
-    assert len({MODEL.hash, box.hash, cylinder.hash, moved.hash}) == 4
+    box = Model(tank=TankConfig(obstacles=(Box("a", (10.0, 0.0, 1.5), (2.0, 2.0, 3.0)),)))
+    cylinder = Model(tank=TankConfig(obstacles=(Cylinder("a", (10.0, 0, 0), (10.0, 0, 3), 2.0),)))
+    moved = Model(tank=TankConfig(obstacles=(Box("a", (10.0, 1e-12, 1.5), (2.0, 2.0, 3.0)),)))
+    renamed = Model(tank=TankConfig(obstacles=(Box("b", (10.0, 0.0, 1.5), (2.0, 2.0, 3.0)),)))
+    hashes = {MODEL.hash, box.hash, cylinder.hash, moved.hash, renamed.hash}
+    assert len(hashes) == 5
 
 
 def test_to_dict_holds_arm_and_tank_in_plain_data() -> None:
@@ -220,8 +225,8 @@ def test_within_limits_and_require_within_limits_name_the_joint() -> None:
         (MODEL.arm, "z_top_ft"),
         (MODEL.tank, "radius_ft"),
         (MODEL.arm.joints[0], "upper"),
-        (BoxObstacle(1.0, 1.0, 1.0, 1.0, 1.0), "height_ft"),
-        (CylinderObstacle(1.0, 1.0, 1.0, 1.0), "radius_ft"),
+        (Box("b", (1.0, 1.0, 1.0), (1.0, 1.0, 1.0)), "yaw_deg"),
+        (Cylinder("c", (1.0, 1.0, 0.0), (1.0, 1.0, 1.0), 1.0), "radius_ft"),
     ],
 )
 def test_configuration_dataclasses_are_frozen(value: object, field: str) -> None:
@@ -265,8 +270,13 @@ def _joints_with(index: int, **changes: float) -> tuple[JointSpec, ...]:
         (lambda: TankConfig(dome_apex_ft=29.0), "dome apex must be above the wall top"),
         (lambda: TankConfig(riser_radius_ft=40.0), "riser radius"),
         (lambda: TankConfig(riser_top_ft=38.0), "riser top must be above the dome apex"),
-        (lambda: BoxObstacle(0.0, 0.0, 1.0, 0.0, 1.0), "must be positive"),
-        (lambda: CylinderObstacle(0.0, 0.0, 1.0, -1.0), "must be positive"),
+        (lambda: Box("b", (0.0, 0.0, 1.0), (1.0, 0.0, 1.0)), "must be three positive"),
+        (lambda: Cylinder("c", (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), -1.0), "must be a positive"),
+        (lambda: Cylinder("c", (0.0, 0.0, 1.0), (0.0, 0.0, 1.0), 1.0), "must differ"),
+        (lambda: Box("b", (0.0, 0.0), (1.0, 1.0, 1.0)), "three numbers"),  # type: ignore[arg-type]
+        (lambda: WasteSurface((0.0, 0.0), 1.0, np.ones(4)), "2-D grid"),
+        (lambda: WasteSurface((0.0, 0.0), 1.0, -np.ones((2, 2))), ">= 0 ft"),
+        (lambda: TankConfig(obstacles=(Box("b", (0, 0, 1), (1, 1, 1)),) * 2), "unique"),
         (lambda: Model(arm=ArmConfig(z_top_ft=38.0)), "must be above the dome apex"),
         (lambda: Model(tank=TankConfig(riser_radius_ft=0.4)), "must fit in the riser"),
     ],

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from emma import default_model
 from emma.coevolution import Neighbourhood, twin_pass
 from emma.es import Batch, polish
-from emma.model import BoxObstacle, Model, TankConfig
+from emma.model import Box, Model, TankConfig, WasteSurface
 from emma.profiles import expand10, get_profile
 from emma.symmetry import (
     MAST,
@@ -96,10 +96,10 @@ def test_twins_are_the_configuration_its_flip_its_mirror_and_their_mirror() -> N
 
 def test_mirror_is_offered_only_in_a_tank_without_obstacles() -> None:
     assert mirror_preserves_legality(MODEL)
-    box = BoxObstacle(
-        center_x_ft=20.0, center_y_ft=5.0, size_x_ft=2.0, size_y_ft=2.0, height_ft=3.0
-    )
+    box = Box("crate", (20.0, 5.0, 1.5), (2.0, 2.0, 3.0))
     assert not mirror_preserves_legality(Model(tank=TankConfig(obstacles=(box,))))
+    waste = WasteSurface((-38.0, -38.0), 38.0, np.ones((3, 3)))
+    assert not mirror_preserves_legality(Model(tank=TankConfig(waste=waste)))
 
 
 def three_nodes_out_of_the_plane() -> Batch:
