@@ -48,6 +48,7 @@ from typing import TYPE_CHECKING, Literal, NamedTuple
 
 import numpy as np
 
+from emma.clearance import clearance as clearance_of
 from emma.clearance import pair_clearances, tank_clearances
 from emma.clock import Clock, RealClock
 from emma.errors import ConfigurationError, EmmaError, NonFiniteError, ShapeError
@@ -103,8 +104,9 @@ class OutOfWorkspaceError(CommandError):
     """A robotic target the table IK cannot serve within its tolerance; nothing moves.
 
     reason: "out of workspace" (outside the reached cells), another `emma.ik` reason
-    (e.g. "error above tolerance"), or "path error above tolerance" (the path to it
-    passes where the IK is off by more than the tolerance). nearest_ft: (3,) the nearest
+    (e.g. "error above tolerance"), "path error above tolerance" (the path to it
+    passes where the IK is off by more than the tolerance) or "no way round the contents"
+    (every path found brings the arm too near an object or the waste). nearest_ft: (3,) the nearest
     reachable point (the target itself when the reason is not "out of workspace").
     """
 
@@ -748,6 +750,22 @@ class Controller:
                 "in); nothing moved (a finer table, or another target)",
                 target,
                 "path error above tolerance",
+            )
+        path = follower.path
+        clearance = float(getattr(path, "min_tank_clearance_ft", math.inf))
+        legal = self.model.arm.tank_clearance_ft
+        if clearance < legal and not self.model.tank.is_empty:
+            # No way round the tank's contents: say where the arm would come too near.
+            q = np.asarray(path.waypoints_q)
+            c = clearance_of(self.model, q)
+            worst = int(np.argmin(c.tank_ft))
+            raise self._refuse(
+                f"no way round to target {_point(target)}: along every path the planner "
+                f"found, the arm comes within {clearance:.2f} ft (legal {legal:.2f} ft): "
+                f"{c.describe(self.model.tank, (worst,))} near {_point(path.waypoints_ft[worst])}; "
+                "nothing moved (another target, or a table trained for this world)",
+                target,
+                "no way round the contents",
             )
         return follower, float(answer.error_ft[0])
 

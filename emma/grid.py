@@ -331,6 +331,29 @@ def volume_grid(
     return grid.with_inside(inside_tank(model, grid.nodes))
 
 
+def annulus_grid(
+    r_range_ft: Sequence[float] = (15.0, 36.0),
+    z_range_ft: Sequence[float] = (1.0, 29.0),
+    spacing_ft: float = 2.0,
+    *,
+    model: Model | None = None,
+    name: str = "",
+) -> Grid:
+    """A 3-D grid over the ring of the tank the plane table's cross-section sweeps round
+    the mast: nodes with r_range_ft[0] <= hypot(x, y) <= r_range_ft[1], z in z_range_ft
+    (feet); with a model, only those inside the tank and clear of its contents."""
+    r_lo, r_hi = (float(v) for v in r_range_ft)
+    if not 0 <= r_lo < r_hi:
+        raise ConfigurationError(f"r_range_ft must be 0 <= start < stop; got {r_range_ft}")
+    grid = volume_grid((-r_hi, r_hi), (-r_hi, r_hi), z_range_ft, spacing_ft, name=name)
+    nodes = grid.nodes
+    radial = np.hypot(nodes[..., 0], nodes[..., 1])
+    ring = (radial >= r_lo - 1e-9) & (radial <= r_hi + 1e-9)
+    if model is not None:
+        ring &= inside_tank(model, nodes)
+    return grid.with_inside(ring)
+
+
 DEFAULT_PLANE_X_FT = (15.0, 36.0)
 DEFAULT_PLANE_Z_FT = (1.0, 29.0)
 DEFAULT_DOME_X_FT = (1.0, 37.0)

@@ -74,7 +74,7 @@ from emma._ik_kernels import (
     STATUS_SEAM,
 )
 from emma._kernels import OP_KIND, ROT_X, ROT_Y, ROT_Z, TRANS_Z
-from emma.clearance import clearance_from_points, self_pairs
+from emma.clearance import clearance_from_points, self_pairs, tank_clearances
 from emma.errors import ConfigurationError, ModelMismatchError, ShapeError
 from emma.es import CLEARANCE_MARGIN_FT
 from emma.kinematics import chain_ops, tcp_and_jacobian
@@ -324,29 +324,106 @@ def _boundary(
     return np.ascontiguousarray(segments), np.ascontiguousarray(coordinates[box_pairs])
 
 
-def _nearest_in_grid(cells: _Cells, coords: np.ndarray) -> np.ndarray:
-    """Nearest point of the reached region to each point `(M, d)` (grid coordinates)."""
-    out = np.empty_like(coords)
-    count = max(len(cells.segments) + len(cells.boxes), 1)
+_NEAREST_INDEX: dict[int, tuple[_Cells, Any, float]] = {}
+_BRUTE_FORCE_PIECES = 4096
+_NEAREST_PIECES = (64, 512, 4096)
+"""Pieces measured per point with the k-d tree: 64, then more where 64 cannot be sure,
+then all of them."""
+"""Up to this many boundary pieces (a plane table's), measuring them all is faster."""
+
+
+def _primitive_index(cells: _Cells) -> tuple[Any, float]:
+    """A k-d tree over the centres of the reached region's boundary pieces (segments, then
+    boxes) and the largest half-extent of one piece (cached per table)."""
+    entry = _NEAREST_INDEX.get(id(cells))
+    if entry is not None and entry[0] is cells:
+        return entry[1], entry[2]
+    from scipy.spatial import cKDTree
+
+    pieces = [p for p in (cells.segments, cells.boxes) if len(p)]
+    ends = np.concatenate(pieces) if pieces else np.zeros((1, 2, cells.axes.shape[0]))
+    centres = ends.mean(axis=1)
+    half = float(np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1).max() / 2.0)
+    tree = cKDTree(centres)
+    if len(_NEAREST_INDEX) > 16:
+        _NEAREST_INDEX.clear()
+    _NEAREST_INDEX[id(cells)] = (cells, tree, half)
+    return tree, half
+
+
+def _nearest_on_pieces(
+    cells: _Cells, p: np.ndarray, segments: np.ndarray, boxes: np.ndarray
+) -> np.ndarray:
+    """Nearest point to each of p `(M, d)` on the given segments `(S, 2, d)` and boxes."""
+    out = np.empty_like(p)
+    count = max(len(segments) + len(boxes), 1)
     chunk = max(1, 2_000_000 // count)
-    for start in range(0, len(coords), chunk):
-        p = coords[start : start + chunk, None, :]
+    for start in range(0, len(p), chunk):
+        q = p[start : start + chunk, None, :]
         candidates = []
-        if len(cells.segments):
-            a = cells.segments[None, :, 0]
-            ab = cells.segments[None, :, 1] - a
+        if len(segments):
+            a = segments[None, :, 0]
+            ab = segments[None, :, 1] - a
             length2 = np.einsum("...i,...i", ab, ab)
-            t = np.einsum("...i,...i", p - a, ab) / np.where(length2 > 0, length2, 1.0)
+            t = np.einsum("...i,...i", q - a, ab) / np.where(length2 > 0, length2, 1.0)
             candidates.append(a + np.clip(t, 0.0, 1.0)[..., None] * ab)
-        if len(cells.boxes):
-            candidates.append(np.clip(p, cells.boxes[None, :, 0], cells.boxes[None, :, 1]))
-        if not candidates:
-            raise ConfigurationError("the table has no reached node: nothing is reachable")
+        if len(boxes):
+            candidates.append(np.clip(q, boxes[None, :, 0], boxes[None, :, 1]))
         candidate = np.concatenate(candidates, axis=1)
-        distance2 = np.einsum("...i,...i", candidate - p, candidate - p)
+        distance2 = np.einsum("...i,...i", candidate - q, candidate - q)
         best = np.argmin(distance2, axis=1)
         out[start : start + chunk] = candidate[np.arange(len(best)), best]
     return out
+
+
+def _nearest_in_grid(cells: _Cells, coords: np.ndarray) -> np.ndarray:
+    """Nearest point of the reached region to each point `(M, d)` (grid coordinates).
+
+    Exact: a k-d tree over the pieces' centres bounds the search. The piece with the
+    nearest centre (at d0) has a point within d0 + h (h: the largest half-extent of a
+    piece), so the nearest piece has its centre within d0 + 2h: the 64 pieces with the
+    nearest centres are measured, then 512 and 4096, then all of them, for a point where a
+    piece left out could still have its centre that near. Repeated points are solved once.
+    """
+    if not len(cells.segments) and not len(cells.boxes):
+        raise ConfigurationError("the table has no reached node: nothing is reachable")
+    if len(cells.segments) + len(cells.boxes) <= _BRUTE_FORCE_PIECES:
+        return _nearest_on_pieces(cells, coords, cells.segments, cells.boxes)
+    unique, inverse = np.unique(coords, axis=0, return_inverse=True)
+    if len(unique) < len(coords):
+        return _nearest_in_grid(cells, unique)[inverse.reshape(-1)]
+    tree, half = _primitive_index(cells)
+    pieces = np.concatenate([p for p in (cells.segments, cells.boxes) if len(p)])
+    out = np.empty_like(coords)
+    todo = np.arange(len(coords))
+    for k in _NEAREST_PIECES:
+        k = min(k, tree.n)
+        distance, index = tree.query(coords[todo], k=k)
+        distance, index = distance.reshape(len(todo), k), index.reshape(len(todo), k)
+        out[todo] = _nearest_of(coords[todo], pieces[index], index < len(cells.segments))
+        if k == tree.n:
+            return out
+        # Exact where every piece left out has its centre beyond d0 + 2h.
+        todo = todo[distance[:, -1] < distance[:, 0] + 2.0 * half + 1e-9]
+        if not len(todo):
+            return out
+    out[todo] = _nearest_on_pieces(cells, coords[todo], cells.segments, cells.boxes)
+    return out
+
+
+def _nearest_of(coords: np.ndarray, ends: np.ndarray, is_segment: np.ndarray) -> np.ndarray:
+    """Nearest point to each point `(M, d)` on its own pieces `(M, k, 2, d)`: segments
+    where is_segment `(M, k)`, else boxes (corner to corner)."""
+    a, b = ends[:, :, 0], ends[:, :, 1]
+    q = coords[:, None, :]
+    ab = b - a
+    length2 = np.einsum("...i,...i", ab, ab)
+    t = np.clip(np.einsum("...i,...i", q - a, ab) / np.where(length2 > 0, length2, 1.0), 0, 1)
+    on_segment = a + t[..., None] * ab
+    in_box = np.clip(q, np.minimum(a, b), np.maximum(a, b))
+    candidate = np.where(is_segment[..., None], on_segment, in_box)
+    distance2 = np.einsum("...i,...i", candidate - q, candidate - q)
+    return candidate[np.arange(len(coords)), np.argmin(distance2, axis=1)]
 
 
 # ------------------------------------------------------------------ numpy versions
@@ -762,8 +839,10 @@ class TableIK:
         self._seam_deg = float(seam_deg)
         self._cells = _build_cells(table, math.radians(seam_deg))
         self._kernels = use
-        # The tank's contents are checked by emma.clearance's world kernels: the numpy path.
-        self._numpy_check = not use or not model.tank.is_empty
+        # The compiled check knows the tank, not its contents: with contents, every answer
+        # it passes is checked again by emma.clearance's world kernels (`_contents_check`).
+        self._numpy_check = not use
+        self._contents = not model.tank.is_empty
         free = np.ones(N_POSITIONING, dtype=bool)
         free[0] = not self._plane  # a plane table's mast is the target's azimuth
         ops = chain_ops(model.arm)
@@ -1046,6 +1125,8 @@ class TableIK:
         )
         if outside:
             return None
+        if self._contents:
+            self._contents_check(out)
         return IKResult(
             q=out.q.reshape(N_JOINTS),
             error_ft=out.error.reshape(()),
@@ -1086,7 +1167,19 @@ class TableIK:
             self._check_args,
             *out,
         )
+        if self._contents:
+            self._contents_check(out)
         return out, int(outside)
+
+    def _contents_check(self, out: _Raw) -> None:
+        """Mark answers that come too near the tank's contents as not legal (in place)."""
+        check = np.flatnonzero(out.reason != R_OUT)
+        if check.size == 0:
+            return
+        model = self._model
+        clearance = tank_clearances(model, model.chain_points(out.q[check]))
+        bad = check[clearance < model.arm.tank_clearance_ft]
+        out.reason[bad] = R_ILLEGAL
 
     def _place_numpy(
         self, raw10: np.ndarray, p: np.ndarray, mast: np.ndarray, offset: np.ndarray

@@ -31,7 +31,9 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from emma._kernels import jit
+from emma.clearance import contents_distance, tank_clearances
 from emma.errors import ConfigurationError, ShapeError
+from emma.grid import tank_margin_ft
 from emma.ik import TableIK
 from emma.model import FIRST_JOINT_OF_INDEPENDENT, N_JOINTS, N_POSITIONING, Model
 from emma.validate import as_angles, as_points
@@ -42,6 +44,7 @@ DEFAULT_TCP_SPEED_FT_S = 0.75
 _POSITIONING = list(FIRST_JOINT_OF_INDEPENDENT[:N_POSITIONING])
 _ARC_SAMPLE_FT = 0.02  # arc-length table resolution (ft); the s -> t map is linear between
 _CHECK_CELLS = 1.0 / 16.0  # segment membership checks every 1/16 of the grid spacing
+_REPLANS = 8  # plans round cells where the arm came too near the tank's contents
 
 
 # ------------------------------------------------------------------ geometry
@@ -82,6 +85,8 @@ class Path:
     which a start configuration that differs from the table's answer is blended out.
     waypoints_s `(M,)`, waypoints_ft `(M, 3)`, waypoints_q `(M, 20)`: samples of the path.
     max_error_ft: largest TCP error of the waypoints' configurations after the entry.
+    min_tank_clearance_ft: smallest clearance of the waypoints' configurations from the
+    tank and its contents (the limiter enforces it in between).
     """
 
     ik: TableIK
@@ -101,6 +106,7 @@ class Path:
     waypoints_ft: np.ndarray
     waypoints_q: np.ndarray
     max_error_ft: float
+    min_tank_clearance_ft: float = math.inf
 
     @property
     def length_ft(self) -> float:
@@ -158,11 +164,17 @@ class _Rules(NamedTuple):
     step: float
     seam_rad: float
     exempt: frozenset[int]
+    blocked: frozenset[int] = frozenset()
+    """Cells where a planned configuration came out illegal (the arm, not the TCP, near the
+    contents): the next plan goes round them."""
 
     def usable(self, coords: np.ndarray) -> np.ndarray:
-        """Per grid coordinate `(n, d)`: inside the reached cells and off the seams."""
+        """Per grid coordinate `(n, d)`: inside the reached cells, off the seams and, for a
+        volume table in a tank with contents, clear of them by the TCP's margin."""
         ik = self.ik
-        inside = ik.contains_grid(coords)
+        inside = ik.contains_grid(coords) & _clear_of_contents(ik, coords)
+        if self.blocked:
+            inside &= ~np.isin(ik.cell_index(coords), list(self.blocked))
         if not math.isfinite(self.seam_rad):
             return inside
         cells = ik.cell_index(coords)
@@ -185,7 +197,17 @@ class _Rules(NamedTuple):
             samples = ik.grid_coordinates(from_cylindrical(ca + t * (cb - ca)))
         if seams:
             return bool(self.usable(samples).all())
-        return bool(ik.contains_grid(samples).all())
+        return bool((ik.contains_grid(samples) & _clear_of_contents(ik, samples)).all())
+
+
+def _clear_of_contents(ik: TableIK, coords: np.ndarray) -> np.ndarray:
+    """Per grid coordinate `(n, d)`: the TCP there keeps its margin from the tank's contents
+    (objects, waste). Always true for a plane table (a symmetric tank) or an empty tank."""
+    tank = ik.model.tank
+    if ik.is_plane or tank.is_empty:
+        return np.ones(len(coords), dtype=bool)
+    margin = tank_margin_ft(ik.model)
+    return np.asarray(contents_distance(tank, coords, limit_ft=margin + 1.0) >= margin)
 
 
 def _grid_graph(rules: _Rules) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -206,22 +228,64 @@ def _grid_graph(rules: _Rules) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     strides = np.array([math.prod(grid.shape[a + 1 :]) for a in range(d)])
     unit = np.array([[(k >> a) & 1 for a in range(d)] for k in range(2**d)])
     cell_nodes = lo[:, None] + (unit @ strides)[None, :]  # (cells, 2^d)
-    smooth_cell = (
-        ik.cell_spread(coordinates[lo] + 0.5 * np.array(grid.spacing_ft)) <= rules.seam_rad
-    )
+    centres = coordinates[lo] + 0.5 * np.array(grid.spacing_ft)
+    smooth_cell = ik.cell_spread(centres) <= rules.seam_rad
+    open_cell = ~np.isin(ik.cell_index(centres), list(rules.blocked))
     pairs = []
     for i in range(2**d):
         for j in range(i + 1, 2**d):
             a, b = cell_nodes[:, i], cell_nodes[:, j]
-            keep = reached[a] & reached[b]
+            keep = reached[a] & reached[b] & open_cell
             if np.abs(unit[i] - unit[j]).sum() == 1:  # an edge of the grid
                 keep &= np.abs(q10[a, joints] - q10[b, joints]).max(axis=1) <= rules.seam_rad
             else:
                 keep &= smooth_cell
             pairs.append(np.stack([a[keep], b[keep]], axis=1))
     edges = np.unique(np.concatenate(pairs), axis=0)
+    if not ik.is_plane and not ik.model.tank.is_empty:
+        blocked = _blocked_edges(ik, cell_nodes, unit, reached, coordinates)
+        edges = edges[~np.isin(edges[:, 0] * grid.size + edges[:, 1], blocked)]
     lengths = np.linalg.norm(coordinates[edges[:, 1]] - coordinates[edges[:, 0]], axis=1)
     return edges, lengths, coordinates
+
+
+_EDGE_STEP_FT = 0.25
+"""Sampling of graph edges against the contents: finer than the thinnest object's keep-out
+zone (its diameter plus twice the TCP's margin, 1.4 ft for a 0.5-ft tree)."""
+
+_BLOCKED: dict[int, tuple[TableIK, np.ndarray]] = {}
+
+
+def _blocked_edges(
+    ik: TableIK,
+    cell_nodes: np.ndarray,
+    unit: np.ndarray,
+    reached: np.ndarray,
+    coordinates: np.ndarray,
+) -> np.ndarray:
+    """Sorted codes (a * nodes + b, a < b) of the edges between reached corners of a cell
+    of a volume table that pass the tank's contents closer than the TCP's margin (two
+    reached nodes can lie either side of a thin pipe). Computed once per table IK."""
+    entry = _BLOCKED.get(id(ik))
+    if entry is not None and entry[0] is ik:
+        return entry[1]
+    pairs = []
+    for i in range(len(unit)):
+        for j in range(i + 1, len(unit)):
+            a, b = cell_nodes[:, i], cell_nodes[:, j]
+            keep = reached[a] & reached[b]
+            pairs.append(np.stack([a[keep], b[keep]], axis=1))
+    edges = np.unique(np.concatenate(pairs), axis=0)
+    pa, pb = coordinates[edges[:, 0]], coordinates[edges[:, 1]]
+    n = max(2, math.ceil(float(np.linalg.norm(pb - pa, axis=1).max()) / _EDGE_STEP_FT) + 1)
+    t = np.linspace(0.0, 1.0, n)[None, :, None]
+    samples = (pa[:, None, :] + t * (pb - pa)[:, None, :]).reshape(-1, 3)
+    clear = _clear_of_contents(ik, samples).reshape(len(edges), n).all(axis=1)
+    blocked = np.sort(edges[~clear, 0] * len(coordinates) + edges[~clear, 1])
+    if len(_BLOCKED) > 8:
+        _BLOCKED.clear()
+    _BLOCKED[id(ik)] = (ik, blocked)
+    return blocked
 
 
 def _cell_corners(ik: TableIK, c: np.ndarray) -> np.ndarray:
@@ -366,7 +430,55 @@ def plan_path(
     end_c = ik.nearest_grid(ik.grid_coordinates(target))
     reaches = bool(np.allclose(end_c, ik.grid_coordinates(target), atol=1e-9, rtol=0.0))
     ends = ik.cell_index(np.stack([entry_c, end_c]))
-    rules = _Rules(ik, grid_step, math.radians(seam_deg), frozenset(int(c) for c in ends))
+    exempt = frozenset(int(c) for c in ends)
+    rules = _Rules(ik, grid_step, math.radians(seam_deg), exempt)
+    path = _plan_once(ik, rules, q0, target, p0, start_c, entry_c, end_c, entry_ft, reaches,
+                      blend_ft, waypoint_spacing_ft)  # fmt: skip
+    if ik.is_plane or model.tank.is_empty:
+        return path
+    # Lazy checking (as lazy PRM): the route keeps the TCP off the contents; where the arm's
+    # other links come too near them, block those cells and plan again round them.
+    for _ in range(_REPLANS):
+        clearance = tank_clearances(model, model.chain_points(path.waypoints_q))
+        bad = (clearance < model.arm.tank_clearance_ft) & (path.waypoints_s >= path.entry_ft)
+        if not bad.any():
+            break
+        new_cells = _cells_touching(ik, ik.grid_coordinates(path.waypoints_ft[bad]))
+        new_cells = new_cells - exempt - rules.blocked
+        if not new_cells:
+            break  # only in the cells of the path's ends: nothing to go round
+        rules = rules._replace(blocked=rules.blocked | new_cells)
+        path = _plan_once(ik, rules, q0, target, p0, start_c, entry_c, end_c, entry_ft,
+                          reaches, blend_ft, waypoint_spacing_ft)  # fmt: skip
+    return path
+
+
+def _cells_touching(ik: TableIK, coords: np.ndarray) -> set[int]:
+    """Every cell that holds or touches one of the grid coordinates `(n, d)` (a point on a
+    face or an edge of the grid belongs to all the cells around it)."""
+    step = 1e-6 * np.asarray(ik.table.grid.spacing_ft)
+    cells: set[int] = set()
+    for signs in np.ndindex(*(2,) * coords.shape[-1]):
+        offset = np.where(np.array(signs) == 1, step, -step)
+        cells.update(int(c) for c in ik.cell_index(coords + offset))
+    return cells
+
+
+def _plan_once(
+    ik: TableIK,
+    rules: _Rules,
+    q0: np.ndarray,
+    target: np.ndarray,
+    p0: np.ndarray,
+    start_c: np.ndarray,
+    entry_c: np.ndarray,
+    end_c: np.ndarray,
+    entry_ft: float,
+    reaches: bool,
+    blend_ft: float,
+    waypoint_spacing_ft: float,
+) -> Path:
+    """One plan of `plan_path` under `rules`."""
     corners, routed, found = _plan_corners(rules, entry_c, end_c)
     reaches = reaches and found
     if entry_ft > 0:
@@ -444,8 +556,10 @@ def _with_waypoints(path: Path, spacing_ft: float) -> Path:
     points = path.point_at(s)
     q = path.q_at(s)
     after_entry = s >= path.entry_ft
-    error = np.linalg.norm(path.ik.model.tcp(q) - points, axis=-1)
+    model = path.ik.model
+    error = np.linalg.norm(model.tcp(q) - points, axis=-1)
     max_error = float(error[after_entry].max()) if after_entry.any() else 0.0
+    clearance = float(tank_clearances(model, model.chain_points(q)).min())
     return Path(
         **{
             **{f: getattr(path, f) for f in path.__dataclass_fields__},
@@ -453,6 +567,7 @@ def _with_waypoints(path: Path, spacing_ft: float) -> Path:
             "waypoints_ft": _readonly(points),
             "waypoints_q": _readonly(q),
             "max_error_ft": max_error,
+            "min_tank_clearance_ft": clearance,
         }
     )
 

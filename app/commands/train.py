@@ -28,6 +28,7 @@ from emma.grid import (
     DEFAULT_PLANE_X_FT,
     DEFAULT_PLANE_Z_FT,
     Grid,
+    annulus_grid,
     plane_grid,
 )
 from emma.model import Model
@@ -35,7 +36,7 @@ from emma.profiles import PROFILES
 from emma.table import save_table
 from emma.trainer import SCHEDULES, TrainerSettings, TrainingProgress, train
 
-DEFAULT_NAMES = {"plane": "default", "dome": "dome"}
+DEFAULT_NAMES = {"plane": "default", "dome": "dome", "volume": "volume"}
 
 
 def register(subparsers: Any) -> None:
@@ -51,11 +52,28 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument(
         "--grid",
-        choices=("plane", "dome"),
+        choices=("plane", "dome", "volume"),
         default="plane",
-        help="plane: the default cross-section; dome: z 30..38 ft under the dome",
+        help=(
+            "plane: the default cross-section; dome: z 30..38 ft under the dome; volume: the "
+            "3-D ring the plane sweeps round the mast (r 15..36, z 1..29 ft), for a world "
+            "whose contents break the tank's symmetry"
+        ),
     )
-    parser.add_argument("--spacing", type=float, default=1.0, metavar="FT", help="node spacing")
+    parser.add_argument(
+        "--world",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="world model file (the tank's contents) the table is trained in; default: empty",
+    )
+    parser.add_argument(
+        "--spacing",
+        type=float,
+        default=None,
+        metavar="FT",
+        help="node spacing (default 1 ft; 2 ft for --grid volume)",
+    )
     parser.add_argument(
         "--x-range", type=float, nargs=2, metavar=("START", "STOP"), help="radial extent, ft"
     )
@@ -88,6 +106,14 @@ def register(subparsers: Any) -> None:
 
 def build_grid(args: argparse.Namespace, model: Model) -> Grid:
     """The grid the options describe."""
+    if args.grid == "volume":
+        return annulus_grid(
+            args.x_range or DEFAULT_PLANE_X_FT,
+            args.z_range or DEFAULT_PLANE_Z_FT,
+            2.0 if args.spacing is None else args.spacing,
+            model=model,
+            name=DEFAULT_NAMES[args.grid],
+        )
     x_default, z_default = (
         (DEFAULT_PLANE_X_FT, DEFAULT_PLANE_Z_FT)
         if args.grid == "plane"
@@ -96,7 +122,7 @@ def build_grid(args: argparse.Namespace, model: Model) -> Grid:
     return plane_grid(
         args.x_range or x_default,
         args.z_range or z_default,
-        args.spacing,
+        1.0 if args.spacing is None else args.spacing,
         model=model,
         name=DEFAULT_NAMES[args.grid],
     )
@@ -168,8 +194,10 @@ class _Bar:
 
 
 def run(args: argparse.Namespace) -> int:
-    model = default_model()
+    from emma.world import load_world
+
     try:
+        model = default_model() if args.world is None else load_world(args.world).model()
         grid = build_grid(args, model)
         settings = build_settings(args)
     except EmmaError as error:

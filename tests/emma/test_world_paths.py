@@ -1,0 +1,67 @@
+"""Paths in a tank with contents: round a pipe that stands in the way, clear at every
+sample; tables and grids that know the contents."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from emma.clearance import contents_distance, tank_clearances
+from emma.grid import tank_margin_ft, volume_grid
+from emma.ik import TableIK
+from emma.model import Cylinder, Model, TankConfig
+from emma.paths import plan_path
+from emma.table import Table
+from emma.trainer import train
+
+PIPE = Cylinder("pipe", (23.0, 0.0, 4.0), (23.0, 0.0, 24.0), 0.15)
+"""A thin vertical pipe in the way of a straight move from x 21 to x 27 at y 0, z 13. It
+stands between grid nodes (2 ft apart, none within the TCP's margin of it), so only the
+planner's own check of the contents keeps the path off it."""
+
+
+@pytest.fixture(scope="module")
+def pipe_world() -> tuple[Model, Table]:
+    model = Model(tank=TankConfig(obstacles=(PIPE,)))
+    grid = volume_grid((20.0, 28.0), (-4.0, 4.0), (11.0, 15.0), 2.0, model=model, name="pipe")
+    return model, train(model, grid, seed=0)
+
+
+def test_no_table_node_is_illegal_for_its_world(pipe_world: tuple[Model, Table]) -> None:
+    model, table = pipe_world
+    assert table.meta["world_hash"] == model.tank.contents_hash
+    q = table.q[table.reached]
+    assert len(q) > 0.8 * table.grid.n_inside
+    assert model.is_legal(q).all()
+    # The nodes inside the pipe's keep-out zone are not targets at all.
+    nodes = table.grid.nodes[table.grid.inside]
+    assert (contents_distance(model.tank, nodes) >= tank_margin_ft(model)).all()
+
+
+def test_a_path_that_would_cross_a_pipe_goes_round_it(pipe_world: tuple[Model, Table]) -> None:
+    model, table = pipe_world
+    ik = TableIK(model, table)
+    start = ik.solve(np.array([21.0, 0.0, 13.0]))
+    assert bool(start.ok)
+    path = plan_path(ik, start.q, np.array([27.0, 0.0, 13.0]))
+    assert path.routed and path.reaches_target
+    # The TCP keeps its margin from the pipe all along the path (a dense check) ...
+    s = np.linspace(0.0, path.length_ft, 2000)
+    tcp_margin = contents_distance(model.tank, path.point_at(s)).min()
+    assert tcp_margin >= tank_margin_ft(model) - 1e-9
+    # ... and every waypoint's whole arm its legal clearance from the tank and the pipe.
+    arm = model.arm
+    assert path.min_tank_clearance_ft >= arm.tank_clearance_ft
+    clearances = tank_clearances(model, model.chain_points(path.waypoints_q))
+    assert clearances.min() == pytest.approx(path.min_tank_clearance_ft)
+    # Going round costs some length, but it is a detour, not a wander.
+    assert 6.0 < path.length_ft < 6.0 * 1.6
+
+
+def test_without_the_pipe_the_same_move_is_straight() -> None:
+    model = Model()
+    grid = volume_grid((20.0, 28.0), (-2.0, 2.0), (11.0, 15.0), 2.0, model=model, name="free")
+    ik = TableIK(model, train(model, grid, seed=0))
+    start = ik.solve(np.array([21.0, 0.0, 13.0]))
+    path = plan_path(ik, start.q, np.array([27.0, 0.0, 13.0]))
+    assert not path.routed and path.length_ft == pytest.approx(6.0, abs=1e-6)
