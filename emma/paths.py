@@ -210,7 +210,25 @@ def _clear_of_contents(ik: TableIK, coords: np.ndarray) -> np.ndarray:
     return np.asarray(contents_distance(tank, coords, limit_ft=margin + 1.0) >= margin)
 
 
+_GRAPHS: dict[tuple[int, float, frozenset[int]], tuple[TableIK, tuple[np.ndarray, ...]]] = {}
+
+
 def _grid_graph(rules: _Rules) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`_build_graph`, kept for the next plans with the same table and rules (a volume
+    table's graph takes about a second to build)."""
+    key = (id(rules.ik), rules.seam_rad, rules.blocked)
+    entry = _GRAPHS.get(key)
+    if entry is not None and entry[0] is rules.ik:
+        edges, lengths, coordinates = entry[1]
+        return edges, lengths, coordinates
+    graph = _build_graph(rules)
+    if len(_GRAPHS) >= 16:
+        _GRAPHS.pop(next(iter(_GRAPHS)))
+    _GRAPHS[key] = (rules.ik, graph)
+    return graph
+
+
+def _build_graph(rules: _Rules) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Edges between the reached corners of every cell: (pairs (E, 2), lengths (E,),
     node coordinates (nodes, d)). The hull of a cell's reached corners is convex, so
     each such edge stays in the reached cells. Off the seams: an edge of the grid only

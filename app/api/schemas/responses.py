@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -253,3 +253,41 @@ class PlanOut(Response):
     joints: list[JointMotionOut] = Field(description="Each independent joint along the path.")
     largest_joint: str
     largest_motion_deg: float
+
+
+class CylinderOut(Response):
+    kind: Literal["cylinder"] = "cylinder"
+    name: str
+    start_ft: list[float] = Field(description="One end of its axis (x, y, z).")
+    end_ft: list[float] = Field(description="The other end of its axis.")
+    radius_ft: float
+
+
+class BoxOut(Response):
+    kind: Literal["box"] = "box"
+    name: str
+    center_ft: list[float]
+    size_ft: list[float] = Field(description="Sizes along its own axes (x, y, z).")
+    yaw_deg: float = Field(description="Turned about z.")
+
+
+class WasteOut(Response):
+    origin_ft: list[float] = Field(description="(x, y) of the height map's first node.")
+    spacing_ft: float
+    shape: list[int] = Field(description="(ny, nx) nodes.")
+    min_ft: float
+    max_ft: float
+    source: str = Field(description="'grid', or the scanned file's name.")
+    sha256: str
+
+
+class WorldOut(Response):
+    name: str
+    revision: int
+    hash: str = Field(
+        description="SHA-256 of the geometry; a table records the one it was trained in."
+    )
+    description: str
+    objects: list[Annotated[CylinderOut | BoxOut, Field(discriminator="kind")]]
+    waste: WasteOut | None = Field(description="The waste surface (None: none).")
+    active_table_fits: bool = Field(description="The active table was trained in this world.")

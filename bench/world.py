@@ -1,0 +1,180 @@
+"""The tank's contents: clearance speed, the world table's training, paths round hardware.
+
+Prints one JSON object (bench/results/world.json). In one run, on the example world
+(worlds/example-tank.toml: five pipes and trees, a scanned waste surface) and, as the
+peer in the same process, the empty tank:
+
+- clearance: configurations per second in batches of 1 000 and the latency of one
+  configuration (the tick's call), for the empty tank, the objects alone, the waste alone
+  and the whole world; medians of `--repeats`;
+- training: the example world's 3-D table (the ring r 15..36 ft, z 1..29 ft at 2 ft) from
+  scratch: time, nodes reached, TCP error, neighbour steps (`--skip-training` to leave it);
+- planning: a move whose straight line crosses a pipe, planned round it with the committed
+  table: the first plan (which builds the table's contents-checked graph) and the median
+  of the next ones; the path's length against the straight distance and its smallest
+  clearance.
+
+    python bench/world.py [--repeats 5] [--skip-training]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from emma.clearance import clearance_from_points, contents_distance  # noqa: E402
+from emma.grid import annulus_grid, tank_margin_ft  # noqa: E402
+from emma.ik import TableIK  # noqa: E402
+from emma.model import Model  # noqa: E402
+from emma.paths import plan_path  # noqa: E402
+from emma.table import load_table  # noqa: E402
+from emma.trainer import train  # noqa: E402
+from emma.world import load_world  # noqa: E402
+
+WORLD = ROOT / "worlds" / "example-tank.toml"
+TABLE = ROOT / "tables" / "example-tank.npz"
+MOVE = (np.array([18.79, 8.03, 18.0]), np.array([25.94, 11.61, 18.0]))
+"""A move whose straight line runs through the slanted inlet pipe (its axis passes
+(22.36, 9.82) at z 18 ft); both ends are answered by the table."""
+
+
+def _summary(values: list[float], digits: int = 3) -> dict[str, float]:
+    return {
+        "median": round(statistics.median(values), digits),
+        "min": round(min(values), digits),
+        "max": round(max(values), digits),
+    }
+
+
+def _configurations(model: Model, n: int) -> np.ndarray:
+    """Chain points of n random legal-range configurations with the TCP low in the tank
+    (where the contents are near), as the trainer and the limiter see them."""
+    rng = np.random.default_rng(0)
+    kept: list[np.ndarray] = []
+    while sum(len(k) for k in kept) < n:
+        q = rng.uniform(model.lower, model.upper, size=(4 * n, 20))
+        points = model.chain_points(q)
+        tcp = points[:, -1]
+        keep = (tcp[:, 2] > 0.5) & (tcp[:, 2] < 15.0) & (np.hypot(tcp[:, 0], tcp[:, 1]) < 36)
+        kept.append(points[keep])
+    return np.ascontiguousarray(np.concatenate(kept)[:n])
+
+
+def clearance_speed(repeats: int) -> dict[str, Any]:
+    world = load_world(WORLD)
+    models = {
+        "empty": Model(),
+        "objects": replace(world, waste=None).model(),
+        "waste": replace(world, objects=()).model(),
+        "world": world.model(),
+    }
+    points = _configurations(models["world"], 1000)
+    out: dict[str, Any] = {}
+    for name, model in models.items():
+        clearance_from_points(model, points[:8])  # compile / warm up
+        rates, single = [], []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            clearance_from_points(model, points)
+            rates.append(len(points) / (time.perf_counter() - start))
+            times = []
+            for k in range(200):
+                one = points[k : k + 1]
+                start = time.perf_counter()
+                clearance_from_points(model, one)
+                times.append(time.perf_counter() - start)
+            single.append(statistics.median(times) * 1e6)
+        out[name] = {"per_s_batch_1000": _summary(rates, 0), "single_us": _summary(single, 2)}
+    out["world_over_empty_batch"] = round(
+        out["empty"]["per_s_batch_1000"]["median"] / out["world"]["per_s_batch_1000"]["median"],
+        2,
+    )
+    return out
+
+
+def training() -> dict[str, Any]:
+    model = load_world(WORLD).model()
+    grid = annulus_grid(model=model, name="example-tank")
+    start = time.perf_counter()
+    table = train(model, grid, seed=0)
+    seconds = time.perf_counter() - start
+    stats = table.stats()
+    return {
+        "nodes_inside": int(grid.n_inside),
+        "nodes_reached": int(stats["n_reached"]),
+        "seconds": round(seconds, 1),
+        "nodes_per_s": round(grid.n_inside / seconds, 1),
+        "tcp_error_max_in": round(float(stats["tcp_error_max_in"]), 3),
+        "neighbour_step_mean_deg": round(float(stats["neighbour_step_mean_deg"]), 2),
+        "neighbour_step_max_deg": round(float(stats["neighbour_step_max_deg"]), 1),
+        "illegal_nodes": int((~model.is_legal(table.q[table.reached])).sum()),
+    }
+
+
+def planning(repeats: int) -> dict[str, Any]:
+    model = load_world(WORLD).model()
+    ik = TableIK(model, load_table(TABLE, model))
+    start_point, target = MOVE
+    start_q = ik.solve(start_point).q
+    began = time.perf_counter()
+    path = plan_path(ik, start_q, target)
+    first = time.perf_counter() - began
+    times = []
+    for _ in range(max(repeats, 5)):
+        began = time.perf_counter()
+        path = plan_path(ik, start_q, target)
+        times.append((time.perf_counter() - began) * 1000)
+    s = np.linspace(0.0, path.length_ft, 4000)
+    tcp_margin = float(contents_distance(model.tank, path.point_at(s)).min())
+    return {
+        "move_ft": [start_point.tolist(), target.tolist()],
+        "straight_ft": round(float(np.linalg.norm(target - start_point)), 3),
+        "path_ft": round(path.length_ft, 3),
+        "routed": bool(path.routed),
+        "reaches_target": bool(path.reaches_target),
+        "first_plan_ms": round(first * 1000, 1),
+        "plan_ms": _summary(times, 1),
+        "min_tank_clearance_ft": round(path.min_tank_clearance_ft, 3),
+        "legal_clearance_ft": model.arm.tank_clearance_ft,
+        "tcp_to_contents_min_ft": round(tcp_margin, 3),
+        "tcp_margin_ft": round(tank_margin_ft(model), 3),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--skip-training", action="store_true")
+    args = parser.parse_args()
+    result: dict[str, Any] = {
+        "benchmark": "world",
+        "command": "python bench/world.py" + (" --skip-training" if args.skip_training else ""),
+        "machine": {
+            "python": platform.python_version(),
+            "cpus": os.cpu_count(),
+            "load_average_1min": round(os.getloadavg()[0], 2),
+        },
+        "repeats": args.repeats,
+        "clearance": clearance_speed(args.repeats),
+        "planning": planning(args.repeats),
+    }
+    if not args.skip_training:
+        result["training"] = training()
+    print(json.dumps(result, indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,60 @@
+"""The station in a world with contents: `GET /world`, the committed example world and its
+table, and a table of another world refused."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+from _station_helpers import REPO, signed_in_client
+
+from app.settings import Settings
+from app.station import Station
+from emma.clock import FakeClock
+from emma.errors import ModelMismatchError
+
+EXAMPLE_WORLD = REPO / "worlds" / "example-tank.toml"
+
+
+def test_the_empty_tank_is_the_default_world(client: Any) -> None:
+    world = client.get("/api/v1/world").json()
+    assert (world["name"], world["objects"], world["waste"]) == ("empty", [], None)
+    assert world["active_table_fits"] is True
+
+
+def test_the_example_world_runs_on_its_committed_table(
+    make_settings: Callable[..., Settings], clock: FakeClock
+) -> None:
+    settings = make_settings(world=EXAMPLE_WORLD, tables_dir=REPO / "tables", table="example-tank")
+    with Station(settings, clock=clock) as station, signed_in_client(station, "viewer") as c:
+        world = c.get("/api/v1/world").json()
+        assert world["name"] == "example-tank" and world["active_table_fits"] is True
+        kinds = {o["name"]: o["kind"] for o in world["objects"]}
+        assert kinds["airlift-circulator"] == "cylinder" and len(kinds) == 5
+        assert world["waste"]["source"] == "example-waste.stl"
+        assert world["hash"] == station.model.tank.contents_hash
+        # The limiter and the state know the contents: the arm's clearance is from them too.
+        station.controller.run_for(0.1)
+        state = c.get("/api/v1/state").json()
+        assert state["clearance"]["tank_ft"] > 0
+
+
+def test_a_table_of_another_world_is_refused_at_start(
+    make_settings: Callable[..., Settings], clock: FakeClock
+) -> None:
+    settings = make_settings(world=EXAMPLE_WORLD)  # the default table: the empty tank's
+    with pytest.raises(ModelMismatchError, match="trained for another world"):
+        Station(settings, clock=clock)
+
+
+def test_a_bad_world_file_stops_the_start_with_its_line(
+    make_settings: Callable[..., Settings], clock: FakeClock, tmp_path: Path
+) -> None:
+    bad = tmp_path / "w.toml"
+    bad.write_text('format = "emma-world/1"\nname = "w"\n\n[[object]]\nname = "x"\nkind = "cone"\n')
+    from emma.world import WorldFileError
+
+    with pytest.raises(WorldFileError, match=r"w\.toml:6: object\[0\]\.kind"):
+        Station(make_settings(world=bad), clock=clock)
