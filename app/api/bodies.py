@@ -149,3 +149,35 @@ async def _problem(
         }
     )
     await send({"type": "http.response.body", "body": body})
+
+
+DOCS_PATHS = frozenset({"/docs", "/redoc"})
+DOCS_POLICY = (
+    "default-src 'self'; script-src 'self' 'unsafe-inline'; style-src 'self' 'unsafe-inline'; "
+    "img-src 'self' data:; font-src 'self' data:; worker-src 'self' blob:; "
+    "connect-src 'self'; frame-ancestors 'none'"
+)
+"""The docs pages load nothing from outside the station: their scripts and styles are the
+station's (fastapi-offline), and the one image ReDoc's bundle names on a CDN (its logo) is
+not fetched at all."""
+
+
+class DocsPolicy:
+    """A Content-Security-Policy on /docs and /redoc: everything from the station only."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http" or scope["path"] not in DOCS_PATHS:
+            await self.app(scope, receive, send)
+            return
+
+        async def with_policy(message: Message) -> None:
+            if message["type"] == "http.response.start":
+                headers = list(message.get("headers", []))
+                headers.append((b"content-security-policy", DOCS_POLICY.encode()))
+                message = {**message, "headers": headers}
+            await send(message)
+
+        await self.app(scope, receive, with_policy)

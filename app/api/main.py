@@ -24,7 +24,7 @@ from fastapi_offline import FastAPIOffline
 
 from app.access.web import GateMiddleware, identity_of
 from app.api import session
-from app.api.bodies import BodyGuard
+from app.api.bodies import BodyGuard, DocsPolicy
 from app.api.convert import API_PREFIX, station_version
 from app.api.feed import StateFeed
 from app.api.openapi import complete_openapi
@@ -92,5 +92,6 @@ def create_app(station: Station, *, ui: bool = True) -> FastAPI:
     app.openapi = lambda: complete_openapi(app)  # type: ignore[method-assign]
     # Last added runs first: the door, then the body checks, then the routes.
     app.add_middleware(BodyGuard)
+    app.add_middleware(DocsPolicy)
     app.add_middleware(GateMiddleware, gate=station.gate)
     return app

@@ -79,12 +79,11 @@ def test_docs_render_offline(station_server: Any, browser_context: Any) -> None:
 
     page.route("**/*", only_the_station)
     page.goto(station_server.api + "/docs")
-    page.wait_for_function("document.querySelectorAll('.opblock').length > 20", timeout=60_000)
+    # Locators, not page scripts: the docs' Content-Security-Policy forbids eval.
+    page.locator(".opblock").nth(20).wait_for(state="attached", timeout=60_000)
     SCREENSHOTS.mkdir(exist_ok=True)
     page.screenshot(path=str(SCREENSHOTS / "docs.png"))
     page.goto(station_server.api + "/redoc")
-    page.wait_for_function(
-        "document.querySelectorAll('[data-section-id]').length > 20", timeout=60_000
-    )
+    page.locator("[data-section-id]").nth(20).wait_for(state="attached", timeout=60_000)
     assert outside == []
     page.close()

@@ -112,3 +112,11 @@ def test_docs_and_redoc_load_nothing_from_another_site(client: TestClient) -> No
         for url in urls:
             if url.startswith("/static-offline-docs/"):
                 assert client.get(url).status_code == 200, url
+
+
+def test_the_docs_pages_forbid_the_browser_any_other_site(client: TestClient) -> None:
+    # ReDoc's bundle names its logo on a CDN: the policy keeps the browser from fetching it.
+    for page in ("/docs", "/redoc"):
+        policy = client.get(page).headers["content-security-policy"]
+        assert "default-src 'self'" in policy and "img-src 'self' data:" in policy
+    assert "content-security-policy" not in client.get("/api/v1/health").headers
