@@ -12,7 +12,10 @@ peer in the same process, the empty tank:
 - planning: a move whose straight line crosses a pipe, planned round it with the committed
   table: the first plan (which builds the table's contents-checked graph) and the median
   of the next ones; the path's length against the straight distance and its smallest
-  clearance.
+  clearance;
+- ticks: the controller's computing time per tick following the same robotic moves in the
+  empty tank and in the example world (in this process, stepped; bench/controller.py
+  measures the real controller process).
 
     python bench/world.py [--repeats 5] [--skip-training]
 """
@@ -154,6 +157,47 @@ def planning(repeats: int) -> dict[str, Any]:
     }
 
 
+def ticks(repeats: int) -> dict[str, Any]:
+    """The controller's tick computing time (ms) following the same robotic moves in the
+    empty tank (default table) and in the example world (its table), same process."""
+    from emma.clock import FakeClock
+    from emma.controller import Controller
+    from emma.warmup import warm_up
+    from emma.world import EMPTY
+
+    cases = {
+        "empty": (EMPTY, ROOT / "tables" / "default.npz"),
+        "world": (load_world(WORLD), TABLE),
+    }
+    out: dict[str, Any] = {}
+    for name, (world, table_path) in cases.items():
+        model = world.model()
+        ik = TableIK(model, load_table(table_path, model))
+        warm_up(model, ik)
+        p50, p99 = [], []
+        for _ in range(repeats):
+            clock = FakeClock()
+            controller = Controller(model, ik, clock=clock)
+            controller.run_ticks(5)
+            controller.set_mode("robotic")
+            tcp = np.asarray(controller.state.tcp_commanded_ft)
+            times = []
+            for k in range(6):
+                controller.set_target(tcp + np.array([2.0 * (-1) ** k, 1.0, -1.5 * (k % 2)]))
+                for _ in range(150):
+                    clock.advance(0.02)
+                    began = time.perf_counter()
+                    controller.step()
+                    times.append((time.perf_counter() - began) * 1000)
+            p50.append(float(np.median(times)))
+            p99.append(float(np.percentile(times, 99)))
+        out[name] = {"tick_ms_p50": _summary(p50), "tick_ms_p99": _summary(p99)}
+    out["world_over_empty_p50"] = round(
+        out["world"]["tick_ms_p50"]["median"] / out["empty"]["tick_ms_p50"]["median"], 2
+    )
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
@@ -170,6 +214,7 @@ def main() -> None:
         "repeats": args.repeats,
         "clearance": clearance_speed(args.repeats),
         "planning": planning(args.repeats),
+        "ticks": ticks(args.repeats),
     }
     if not args.skip_training:
         result["training"] = training()

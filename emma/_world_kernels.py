@@ -311,8 +311,9 @@ def world_clearance_kernel(
 
     points (N, 13, 3); surfaces written: FIRST_OBSTACLE + k for object k, FIRST_OBSTACLE + M
     for the waste (an empty heights (0, 0) means no waste). tank_link and tank_surface
-    follow the minimum. A distance to the contents is exact below `cap` (feet); above it,
-    a value at least `cap` (the trainer needs no more: `emma.evaluation`).
+    follow the minimum. With a finite `cap` (feet) the result is min(clearance, cap):
+    exact below the cap, the cap above it (the trainer and the limiter need no more), so it
+    is never more than the true clearance.
     """
     first = 4
     n_objects = objects.shape[0]
@@ -355,7 +356,7 @@ def world_clearance_kernel(
                     best = value
                     tank_link[n] = k
                     tank_surface[n] = first + n_objects
-        tank_ft[n] = best
+        tank_ft[n] = min(best, cap)
 
 
 @jit

@@ -277,12 +277,20 @@ def link_tank_clearances(model: Model, points: np.ndarray) -> tuple[np.ndarray, 
     return clearance, link_surface
 
 
-def tank_clearances(model: Model, points: np.ndarray) -> np.ndarray:
+def tank_clearances(model: Model, points: np.ndarray, cap_ft: float = math.inf) -> np.ndarray:
     """Smallest tank clearance `(...)` (feet) of chain points `(..., 13, 3)`: the tank and
-    its contents, the per-configuration minimum of `link_tank_clearances`, faster."""
+    its contents, the per-configuration minimum of `link_tank_clearances`, faster.
+
+    cap_ft: the answer is min(clearance, cap_ft), exact below the cap (never more than the
+    true clearance); a low cap saves the contents' search far from them.
+    """
     if model.tank.is_empty:
-        return _empty_tank_link_clearances(model, points)[0].min(axis=-1)
-    return _clearance_of_points(model, points).tank_ft
+        return np.minimum(_empty_tank_link_clearances(model, points)[0].min(axis=-1), cap_ft)
+    base = _clearance_of_tank(model, points)
+    tank_ft = np.array(base.tank_ft, dtype=np.float64).reshape(-1)
+    scratch = np.empty(len(tank_ft), dtype=np.int64), np.empty(len(tank_ft), dtype=np.int64)
+    _lower_by_contents(model, points, (1, N_LINKS), tank_ft, *scratch, cap_ft=cap_ft)
+    return np.minimum(tank_ft, cap_ft).reshape(points.shape[:-2])
 
 
 # ------------------------------------------------------------------ self

@@ -1177,8 +1177,10 @@ class TableIK:
         if check.size == 0:
             return
         model = self._model
-        clearance = tank_clearances(model, model.chain_points(out.q[check]))
-        bad = check[clearance < model.arm.tank_clearance_ft]
+        legal = model.arm.tank_clearance_ft
+        # Only below the legal clearance does it matter: measure no farther than that.
+        clearance = tank_clearances(model, model.chain_points(out.q[check]), cap_ft=legal + 0.5)
+        bad = check[clearance < legal]
         out.reason[bad] = R_ILLEGAL
 
     def _place_numpy(

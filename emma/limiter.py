@@ -42,6 +42,8 @@ from emma.model import (
 )
 
 _SLACK = 1e-9
+TANK_CAP_EXTRA_FT = 1.0
+"""The limiter measures the tank's contents up to this far above its slow-down band (ft)."""
 """Relative slack on velocity and acceleration checks (floating point, not physics)."""
 _POSITION_SLACK_RAD = 1e-10
 """How far (rad) a stopping point may pass a limit by rounding; the clamp removes it."""
@@ -242,6 +244,13 @@ class Limiter:
         self._band = np.array([s.tank_slowdown_ft, s.self_slowdown_ft])
         self._approach = np.array([s.tank_approach_ft_s, s.self_approach_ft_s])
         self._legal = np.array([model.arm.tank_clearance_ft, model.arm.self_clearance_ft])
+        # Clearances far above the slow-down band change nothing here: measure the tank's
+        # contents no farther (min(clearance, cap), never more than the truth).
+        self._tank_cap_ft = (
+            math.inf
+            if model.tank.is_empty
+            else model.arm.tank_clearance_ft + s.tank_slowdown_ft + TANK_CAP_EXTRA_FT
+        )
         self._expand = list(INDEPENDENT_OF_JOINT)
         self._reach = reach_ft_per_rad(model)
 
@@ -251,7 +260,7 @@ class Limiter:
         """Tank and self clearance above the legal minimum `(..., 2)` ft of `q11` `(..., 11)`."""
         q11 = np.asarray(q11, dtype=float)
         points = self.model.chain_points(q11[..., self._expand])
-        tank = tank_clearances(self.model, points)
+        tank = tank_clearances(self.model, points, self._tank_cap_ft)
         pairs = pair_clearances(self.model, points).min(axis=-1)
         return np.stack([tank, pairs], axis=-1) - self._legal
 
@@ -278,7 +287,7 @@ class Limiter:
         out[..., 0] = lower
         near = lower < (self._band[0] if exact_below is None else exact_below)
         if near.any():
-            tank = tank_clearances(self.model, points[near])
+            tank = tank_clearances(self.model, points[near], self._tank_cap_ft)
             out[near, 0] = tank - self._legal[0]
         return out
 

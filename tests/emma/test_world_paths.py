@@ -65,3 +65,19 @@ def test_without_the_pipe_the_same_move_is_straight() -> None:
     start = ik.solve(np.array([21.0, 0.0, 13.0]))
     path = plan_path(ik, start.q, np.array([27.0, 0.0, 13.0]))
     assert not path.routed and path.length_ft == pytest.approx(6.0, abs=1e-6)
+
+
+def test_moving_the_pipe_invalidates_the_nodes_next_to_it(pipe_world: tuple[Model, Table]) -> None:
+    from emma.world import table_impact
+
+    model, table = pipe_world
+    assert table_impact(table, model).invalidated == 0
+    moved = Model(tank=TankConfig(obstacles=(PIPE.moved((2.0, 0.0, 0.0)),)))
+    impact = table_impact(table, moved)
+    assert 0 < impact.invalidated < impact.reached
+    nodes = table.grid.nodes.reshape(-1, 3)[impact.nodes]
+    # Every invalidated node is near the pipe's new place (x 25), none near its old one only.
+    assert (np.hypot(nodes[:, 0] - 25.0, nodes[:, 1]) < 6.0).all()
+    assert not moved.is_legal(table.q.reshape(-1, 20)[impact.nodes]).all()
+    gone = Model()
+    assert table_impact(table, gone).invalidated == 0  # nothing in the way: all still legal
