@@ -15,7 +15,10 @@ peer in the same process, the empty tank:
   clearance;
 - ticks: the controller's computing time per tick following the same robotic moves in the
   empty tank and in the example world (in this process, stepped; bench/controller.py
-  measures the real controller process).
+  measures the real controller process);
+- sweep: a raster over a 14 x 16 ft patch of the waste at standoffs of 2.5, 3 and 4 ft:
+  lines, length, estimated duration, coverage, the line left out where the table cannot
+  serve, the largest standoff error along the path.
 
     python bench/world.py [--repeats 5] [--skip-training]
 """
@@ -157,6 +160,37 @@ def planning(repeats: int) -> dict[str, Any]:
     }
 
 
+SWEEP_REGION = (16.0, 30.0, -8.0, 8.0)
+"""A 14 x 16 ft patch of the waste, clear of the pipes."""
+
+
+def sweep() -> dict[str, Any]:
+    """A sweep over a patch of the example world's waste with the committed table."""
+    from emma.sweep import plan_sweep, surface_height
+
+    model = load_world(WORLD).model()
+    ik = TableIK(model, load_table(TABLE, model))
+    out: dict[str, Any] = {"region_ft": list(SWEEP_REGION)}
+    for standoff in (2.5, 3.0, 4.0):
+        began = time.perf_counter()
+        plan = plan_sweep(ik, SWEEP_REGION, spacing_ft=1.0, standoff_ft=standoff)
+        seconds = time.perf_counter() - began
+        p = plan.points_ft
+        t = np.linspace(0.0, 1.0, 40)[None, :, None]
+        dense = (p[:-1, None] + t * (p[1:] - p[:-1])[:, None]).reshape(-1, 3)
+        along = dense[:, 2] - surface_height(model.tank.waste, dense[:, 0], dense[:, 1])
+        out[f"standoff_{standoff:g}_ft"] = {
+            "lines": plan.lines,
+            "length_ft": round(plan.length_ft, 1),
+            "duration_s": round(plan.duration_s, 1),
+            "coverage": round(plan.coverage, 4),
+            "skipped_ft": round(plan.skipped_ft, 1),
+            "standoff_error_max_in": round(float(np.abs(along - standoff).max()) * 12, 3),
+            "plan_s": round(seconds, 2),
+        }
+    return out
+
+
 def ticks(repeats: int) -> dict[str, Any]:
     """The controller's tick computing time (ms) following the same robotic moves in the
     empty tank (default table) and in the example world (its table), same process."""
@@ -215,6 +249,7 @@ def main() -> None:
         "clearance": clearance_speed(args.repeats),
         "planning": planning(args.repeats),
         "ticks": ticks(args.repeats),
+        "sweep": sweep(),
     }
     if not args.skip_training:
         result["training"] = training()
