@@ -28,6 +28,8 @@ from emma.model import WasteSurface
 from emma.paths import DEFAULT_TCP_SPEED_FT_S
 
 COVERAGE_RASTER_FT = 0.1
+MAX_POINTS = 50_000
+"""A sweep's points at most (a 75 x 75 ft floor at 1-ft lines every 0.25 ft: 23 000)."""
 
 
 @dataclass(frozen=True)
@@ -114,10 +116,22 @@ def plan_sweep(
         raise ConfigurationError(f"spacing_ft must be 0.1 .. 10 ft; got {spacing_ft}")
     if not (0.25 <= standoff_ft <= 10.0):
         raise ConfigurationError(f"standoff_ft must be 0.25 .. 10 ft; got {standoff_ft}")
-    if not (0.01 <= step_ft <= spacing_ft):
-        raise ConfigurationError(f"step_ft must be 0.01 ft .. the spacing; got {step_ft}")
-    waste = ik.model.tank.waste
+    if not (0.01 <= step_ft <= 1.0):
+        raise ConfigurationError(f"step_ft must be 0.01 .. 1 ft; got {step_ft}")
+    radius = ik.model.tank.radius_ft
+    if min(x_min, y_min) < -radius or max(x_max, y_max) > radius:
+        raise ConfigurationError(
+            f"region_ft must lie over the tank's floor, x and y within -{radius:g}..{radius:g} "
+            f"ft; got {region_ft}"
+        )
     count = max(1, math.ceil((y_max - y_min) / spacing_ft))
+    planned = count * (math.ceil((x_max - x_min) / step_ft) + 1)
+    if planned > MAX_POINTS:
+        raise ConfigurationError(
+            f"the sweep would take about {planned} points ({count} lines every "
+            f"{step_ft:g} ft); at most {MAX_POINTS}: a smaller region or a wider spacing"
+        )
+    waste = ik.model.tank.waste
     pitch = (y_max - y_min) / count
     ys = y_min + pitch * (np.arange(count) + 0.5)
     pieces: list[np.ndarray] = []

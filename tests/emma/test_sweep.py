@@ -59,6 +59,8 @@ def test_a_wider_spacing_makes_fewer_lines_and_still_covers(sloped: TableIK) -> 
         ({"spacing_ft": 0.0}, "spacing_ft must be"),
         ({"standoff_ft": 0.1}, "standoff_ft must be"),
         ({"region_ft": (-5.0, -1.0, -2.0, 2.0)}, "can be reached"),
+        ({"region_ft": (22.0, 60.0, -2.0, 2.0)}, "over the tank's floor"),
+        ({"region_ft": (-37.0, 37.0, -37.0, 37.0), "spacing_ft": 0.1}, "at most 50000"),
     ],
 )
 def test_bad_sweeps_are_refused(sloped: TableIK, kwargs: dict[str, object], message: str) -> None:

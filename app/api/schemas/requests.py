@@ -95,6 +95,24 @@ class JointsIn(Request):
     )
 
 
+class RegionIn(Request):
+    """A rectangle of the tank's floor (ft, world x and y)."""
+
+    x_min_ft: Coordinate
+    x_max_ft: Coordinate
+    y_min_ft: Coordinate
+    y_max_ft: Coordinate
+
+
+class SweepIn(Request):
+    """A sweep over the waste: a raster of lines over `region`, at `standoff_ft` above the
+    surface, lines at most `spacing_ft` apart."""
+
+    region: RegionIn
+    spacing_ft: Number = Field(default=1.0, ge=0.1, le=10.0)
+    standoff_ft: Number = Field(default=1.0, ge=0.25, le=10.0)
+
+
 class SpeedIn(Request):
     speed_scale: Number = Field(
         gt=0.0, le=1.0, description="Fraction of the velocity limits and TCP speed, (0, 1]."

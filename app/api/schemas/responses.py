@@ -291,3 +291,16 @@ class WorldOut(Response):
     objects: list[Annotated[CylinderOut | BoxOut, Field(discriminator="kind")]]
     waste: WasteOut | None = Field(description="The waste surface (None: none).")
     active_table_fits: bool = Field(description="The active table was trained in this world.")
+
+
+class SweepOut(Response):
+    region_ft: list[float] = Field(description="(x_min, x_max, y_min, y_max).")
+    spacing_ft: float = Field(description="The lines' spacing (at most the one asked for).")
+    standoff_ft: float
+    lines: int
+    points: int
+    length_ft: float
+    duration_s: float = Field(description="Estimated at the TCP speed limit.")
+    coverage: float = Field(description="Share of the region within half a spacing of a line.")
+    skipped_ft: float = Field(description="Raster line left out: the table cannot serve it.")
+    path_ft: list[list[float]] = Field(description="The TCP's points, in order (x, y, z).")

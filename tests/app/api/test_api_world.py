@@ -39,6 +39,21 @@ def test_the_example_world_runs_on_its_committed_table(
         station.controller.run_for(0.1)
         state = c.get("/api/v1/state").json()
         assert state["clearance"]["tank_ft"] > 0
+        # A sweep over a patch of the waste, planned and previewed (no motion).
+        region = {"x_min_ft": 18.0, "x_max_ft": 24.0, "y_min_ft": -3.0, "y_max_ft": 3.0}
+        sweep = c.post("/api/v1/tasks/sweep", json={"region": region, "standoff_ft": 3.0})
+        assert sweep.status_code == 200, sweep.text
+        plan = sweep.json()
+        assert plan["lines"] == 6 and plan["points"] == len(plan["path_ft"]) > 20
+        assert 0 < plan["coverage"] <= 1 and plan["duration_s"] > plan["length_ft"]
+        far = {**region, "x_min_ft": -3.0, "x_max_ft": 3.0}
+        refused = c.post("/api/v1/tasks/sweep", json={"region": far, "standoff_ft": 3.0})
+        assert refused.status_code == 422 and "can be reached" in refused.json()["detail"]
+        upside = {**region, "x_max_ft": 10.0}
+        refused = c.post("/api/v1/tasks/sweep", json={"region": upside})
+        assert refused.status_code == 422 and "min < max" in refused.json()["detail"]
+        bad = c.post("/api/v1/tasks/sweep", json={"region": region, "spacing_ft": "1"})
+        assert bad.status_code == 422  # strict: a string is not a number
 
 
 def test_a_table_of_another_world_is_refused_at_start(
