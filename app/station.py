@@ -266,9 +266,33 @@ class Station:
         return self._listeners.subscribe(listener)
 
     def _load_active(self, name: str) -> ActiveTable:
-        table = self.tables.load(name)
+        from emma.errors import ModelMismatchError
+
+        try:
+            table = self.tables.load(name)
+        except ModelMismatchError as error:
+            fitting = self._tables_for_this_world()
+            hint = (
+                f"; tables trained for this world: {', '.join(fitting)} (--table {fitting[0]})"
+                if fitting
+                else "; no table here was trained for this world"
+            )
+            raise ModelMismatchError(f"{error}{hint}") from None
         path = self.tables.entry(name).path
         return ActiveTable(name=name, path=path, table=table, ik=TableIK(self.model, table))
+
+    def _tables_for_this_world(self) -> list[str]:
+        """Names of the tables that load for this station's model (and so its world)."""
+        from emma.errors import EmmaError
+
+        fitting = []
+        for entry in self.tables.entries():
+            try:
+                self.tables.load(entry.name)
+            except EmmaError:
+                continue
+            fitting.append(entry.name)
+        return fitting
 
     # ------------------------------------------------------------------ rules
 

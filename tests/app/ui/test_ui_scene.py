@@ -106,3 +106,23 @@ def test_path_is_drawn_replaced_and_removed(server):
     assert scene._path.points.shape == (1, 2, 3)
     scene.set_path(None)
     assert scene._path is None
+
+
+def test_the_contents_are_drawn_where_they_are_and_the_waste_by_height():
+    from emma.model import Box, Cylinder, TankConfig, WasteSurface
+
+    pipe = Cylinder("pipe", (10.0, -5.0, 20.0), (10.0, 5.0, 20.0), 0.5)
+    crate = Box("crate", (-15.0, 5.0, 2.0), (2.0, 4.0, 4.0), 90.0)
+    pipe_mesh, crate_mesh = _meshes.object_mesh(pipe), _meshes.object_mesh(crate)
+    np.testing.assert_allclose(pipe_mesh.bounds, [[9.5, -5.0, 19.5], [10.5, 5.0, 20.5]], atol=1e-6)
+    # Turned a quarter round: its 2-ft side now lies along y.
+    np.testing.assert_allclose(crate_mesh.bounds, [[-17.0, 4.0, 0.0], [-13.0, 6.0, 4.0]], atol=1e-9)
+    axis = np.arange(-38.0, 38.0 + 1e-9, 2.0)
+    X, Y = np.meshgrid(axis, axis)
+    waste = WasteSurface((-38.0, -38.0), 2.0, 1.0 + 0.05 * (X + 38.0))
+    tank = TankConfig(waste=waste)
+    mesh = _meshes.waste_mesh(waste, tank)
+    assert np.hypot(mesh.vertices[:, 0], mesh.vertices[:, 1]).max() <= tank.radius_ft + 1e-9
+    colours = np.asarray(mesh.visual.vertex_colors)[:, :3].astype(float)
+    low, high = np.argmin(mesh.vertices[:, 2]), np.argmax(mesh.vertices[:, 2])
+    assert colours[low][2] > colours[low][0] and colours[high][0] > colours[high][2]  # blue, red

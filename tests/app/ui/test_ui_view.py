@@ -29,6 +29,12 @@ def test_tcp_speed_cap_is_not_a_warning_but_joint_limits_are():
     assert limited.arm_status == "limited"
 
 
+def test_the_arm_turns_amber_near_the_tank_or_its_contents():
+    assert _view(tank_clearance_ft=1.5).arm_status == "ok"
+    assert _view(tank_clearance_ft=0.9).arm_status == "limited"  # amber
+    assert _view(tank_clearance_ft=0.9, estopped=True).arm_status == "stopped"
+
+
 def test_job_progress_is_the_share_of_nodes_reached():
     job = job_view(
         "abc",
