@@ -60,7 +60,7 @@ def test_a_table_of_another_world_is_refused_at_start(
     make_settings: Callable[..., Settings], clock: FakeClock
 ) -> None:
     settings = make_settings(world=EXAMPLE_WORLD)  # the default table: the empty tank's
-    with pytest.raises(ModelMismatchError, match="trained for another world.*no table here"):
+    with pytest.raises(ModelMismatchError, match=r"trained for another world.*no table here"):
         Station(settings, clock=clock)
     # With the repository's tables, the refusal names the one that fits.
     settings = make_settings(world=EXAMPLE_WORLD, tables_dir=REPO / "tables")

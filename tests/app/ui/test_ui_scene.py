@@ -118,7 +118,7 @@ def test_the_contents_are_drawn_where_they_are_and_the_waste_by_height():
     # Turned a quarter round: its 2-ft side now lies along y.
     np.testing.assert_allclose(crate_mesh.bounds, [[-17.0, 4.0, 0.0], [-13.0, 6.0, 4.0]], atol=1e-9)
     axis = np.arange(-38.0, 38.0 + 1e-9, 2.0)
-    X, Y = np.meshgrid(axis, axis)
+    X, _ = np.meshgrid(axis, axis)
     waste = WasteSurface((-38.0, -38.0), 2.0, 1.0 + 0.05 * (X + 38.0))
     tank = TankConfig(waste=waste)
     mesh = _meshes.waste_mesh(waste, tank)
