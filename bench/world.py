@@ -8,7 +8,9 @@ peer in the same process, the empty tank:
   configuration (the tick's call), for the empty tank, the objects alone, the waste alone
   and the whole world; medians of `--repeats`;
 - training: the example world's 3-D table (the ring r 15..36 ft, z 1..29 ft at 2 ft) from
-  scratch: time, nodes reached, TCP error, neighbour steps (`--skip-training` to leave it);
+  scratch: time, nodes reached, TCP error, neighbour steps; then one pipe moved 2 ft and
+  the table retrained in full and incrementally (`emma.trainer.retrain_for_world`), the
+  time ratio and both tables' figures (`--skip-training` to leave all that out);
 - planning: a move whose straight line crosses a pipe, planned round it with the committed
   table: the first plan (which builds the table's contents-checked graph) and the median
   of the next ones; the path's length against the straight distance and its smallest
@@ -47,11 +49,14 @@ from emma.ik import TableIK  # noqa: E402
 from emma.model import Model  # noqa: E402
 from emma.paths import plan_path  # noqa: E402
 from emma.table import load_table  # noqa: E402
-from emma.trainer import train  # noqa: E402
+from emma.trainer import retrain_for_world, train  # noqa: E402
 from emma.world import load_world  # noqa: E402
 
 WORLD = ROOT / "worlds" / "example-tank.toml"
 TABLE = ROOT / "tables" / "example-tank.npz"
+MOVED_PIPE = "transfer-pipe"
+MOVED_BY_FT = (2.0, 0.0, 0.0)
+"""The edit whose retraining is timed: one pipe moved 2 ft."""
 MOVE = (np.array([18.79, 8.03, 18.0]), np.array([25.94, 11.61, 18.0]))
 """A move whose straight line runs through the slanted inlet pipe (its axis passes
 (22.36, 9.82) at z 18 ft); both ends are answered by the table."""
@@ -117,12 +122,33 @@ def training() -> dict[str, Any]:
     start = time.perf_counter()
     table = train(model, grid, seed=0)
     seconds = time.perf_counter() - start
+    full = _figures(model, table, seconds)
+    # Move one pipe 2 ft and retrain: in full, and incrementally from the table above.
+    world = load_world(WORLD)
+    moved_world = world.with_object(world.object(MOVED_PIPE).moved(MOVED_BY_FT))
+    moved = moved_world.model()
+    start = time.perf_counter()
+    retrained = train(moved, annulus_grid(model=moved, name="moved"), seed=0)
+    full_moved = _figures(moved, retrained, time.perf_counter() - start)
+    start = time.perf_counter()
+    incremental, report = retrain_for_world(model, moved, table, seed=0)
+    inc = _figures(moved, incremental, time.perf_counter() - start)
+    return {
+        "full": full,
+        "moved_pipe": {"name": MOVED_PIPE, "by_ft": list(MOVED_BY_FT)},
+        "full_after_move": full_moved,
+        "incremental_after_move": {**inc, "report": report.to_dict()},
+        "full_over_incremental_time": round(full_moved["seconds"] / inc["seconds"], 1),
+    }
+
+
+def _figures(model: Model, table: Any, seconds: float) -> dict[str, Any]:
     stats = table.stats()
     return {
-        "nodes_inside": int(grid.n_inside),
+        "nodes_inside": int(stats["n_inside"]),
         "nodes_reached": int(stats["n_reached"]),
         "seconds": round(seconds, 1),
-        "nodes_per_s": round(grid.n_inside / seconds, 1),
+        "nodes_per_s": round(stats["n_inside"] / seconds, 1),
         "tcp_error_max_in": round(float(stats["tcp_error_max_in"]), 3),
         "neighbour_step_mean_deg": round(float(stats["neighbour_step_mean_deg"]), 2),
         "neighbour_step_max_deg": round(float(stats["neighbour_step_max_deg"]), 1),

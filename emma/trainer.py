@@ -285,6 +285,17 @@ def _steps_over(
     return ((step > bound_rad) & valid).sum(axis=1).astype(np.float64)
 
 
+@dataclass(frozen=True)
+class WarmStart:
+    """Configurations to start from (incremental retraining): per grid node, `q10`
+    `grid.shape + (10,)` (rad) where `given` `grid.shape`; nodes where `fixed` keep theirs
+    through every phase (the boundary the others are trained against)."""
+
+    q10: np.ndarray
+    given: np.ndarray
+    fixed: np.ndarray
+
+
 class _Run:
     """The state of one training run (the only stateful part of training)."""
 
@@ -297,8 +308,10 @@ class _Run:
         seed: int,
         progress: ProgressCallback | None,
         cancel: CancelCallback | None,
+        warm: WarmStart | None = None,
     ) -> None:
         self.model, self.grid, self.profile, self.settings = model, grid, profile, settings
+        self.warm = warm
         self.seed = seed
         self.progress, self.cancel = progress, cancel
         self.rng = np.random.default_rng(seed)
@@ -336,6 +349,11 @@ class _Run:
         self.seams = 0
         self.branch_moves = 0
         self.region = np.full(len(self.nodes), -1, dtype=np.int64)
+        self.fixed = np.zeros(len(self.nodes), dtype=bool)
+        self.fixed_q = np.zeros((0, N_POSITIONING))
+        if warm is not None:
+            self.fixed = warm.fixed.reshape(-1)[self.nodes] & warm.given.reshape(-1)[self.nodes]
+            self.fixed_q = warm.q10.reshape(-1, N_POSITIONING)[self.nodes][self.fixed].copy()
 
     # ------------------------------------------------------------------ reporting
 
@@ -348,6 +366,7 @@ class _Run:
 
     def report(self, phase: str) -> None:
         """Count a pass, tell the caller where we are, and honour a cancel request."""
+        self._hold_fixed()
         self.pass_number += 1
         if self.progress is not None:
             reached = self.reached()
@@ -374,6 +393,28 @@ class _Run:
             raise CancelledError(
                 f"training cancelled during {phase} after {self.pass_number} passes"
             )
+
+    def _hold_fixed(self) -> None:
+        """Put the fixed nodes of a warm start back where they were (after every pass:
+        they are the boundary the other nodes are trained against, never trained)."""
+        index = np.flatnonzero(self.fixed)
+        if index.size == 0:
+            return
+        moved = np.flatnonzero((self.batch.q[index] != self.fixed_q).any(axis=1))
+        if moved.size:
+            result = self.batch.evaluate(self.fixed_q[moved], index[moved])
+            self.batch.commit(index[moved], self.fixed_q[moved], result, np.ones(moved.size, bool))
+
+    def warm_start(self) -> None:
+        """Start every node that has one from its given configuration; the others take
+        their reached neighbours' in the solve passes."""
+        assert self.warm is not None
+        given = np.flatnonzero(self.warm.given.reshape(-1)[self.nodes])
+        q = self.warm.q10.reshape(-1, N_POSITIONING)[self.nodes][given]
+        result = self.batch.evaluate(q, given)
+        self.batch.commit(given, q, result, np.ones(given.size, bool))
+        self.region[:] = 0  # one region: the old table's branch
+        self.report("seed")
 
     def _max_step(self, members: np.ndarray) -> float:
         nb = self.hood.neighbours
@@ -573,7 +614,9 @@ class _Run:
     def solve(self) -> None:
         """Distance passes of the (1+1)-ES until every node is reached or progress stalls."""
         s = self.settings
-        if s.seeding == "walk":
+        if self.warm is not None:
+            self.warm_start()
+        elif s.seeding == "walk":
             self.walk()
         else:
             random_configurations(
@@ -583,6 +626,7 @@ class _Run:
         best_reached, stalled = int(self.reached().sum()), 0
         for _ in range(s.solve_passes):
             converged = self.batch.hard_ok & (self.batch.distance_ft <= s.converged_ft)
+            converged |= self.fixed
             if converged.all():
                 break
             if s.seeding != "random":
@@ -797,8 +841,12 @@ def train(
     seed: int = 0,
     progress: ProgressCallback | None = None,
     cancel: CancelCallback | None = None,
+    warm_start: WarmStart | None = None,
 ) -> Table:
     """Train an IK table for `grid` (see the module's docstring for the phases).
+
+    warm_start: start from given configurations instead of seeding, and keep the fixed
+    ones (incremental retraining: `retrain_for_world`).
 
     progress: called with a `TrainingProgress` at least once per pass. cancel: polled
     between passes; when it returns True, `CancelledError` is raised and nothing is kept.
@@ -809,8 +857,139 @@ def train(
         raise ConfigurationError(f"seed must be a whole number >= 0; got {seed!r}")
     if grid.n_inside == 0:
         raise ConfigurationError("the grid has no node inside the tank; nothing to train")
-    run = _Run(model, grid, chosen, chosen_settings, seed, progress, cancel)
+    run = _Run(model, grid, chosen, chosen_settings, seed, progress, cancel, warm_start)
     run.solve()
     run.prove()
     run.coevolve()
     return run.finish()
+
+
+# ------------------------------------------------------------------ incremental retraining
+
+
+@dataclass(frozen=True)
+class RetrainReport:
+    """What `retrain_for_world` did: nodes invalidated by the change, newly free, newly
+    blocked, retrained, held fixed as their boundary, and kept from the old table."""
+
+    invalidated: int
+    freed: int
+    blocked: int
+    retrained: int
+    fixed: int
+    kept: int
+    seconds: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _dilate(neighbours: np.ndarray, mask: np.ndarray, rings: int) -> np.ndarray:
+    out = mask.copy()
+    for _ in range(rings):
+        grown = out.copy()
+        valid = neighbours >= 0
+        grown |= (out[np.maximum(neighbours, 0)] & valid).any(axis=1)
+        out = grown
+    return out
+
+
+def retrain_for_world(
+    old_model: Model,
+    model: Model,
+    old: Table,
+    *,
+    profile: str | Profile = "default",
+    settings: TrainerSettings | None = None,
+    seed: int = 0,
+    halo: int = 1,
+    progress: ProgressCallback | None = None,
+    cancel: CancelCallback | None = None,
+) -> tuple[Table, RetrainReport]:
+    """The table `old` (trained for `old_model`) retrained for `model`, another world of
+    the same arm and tank: only the nodes whose legality or neighbourhood changed.
+
+    Changed: the reached nodes the new contents invalidate (`emma.world.table_impact`),
+    the nodes the old contents blocked and the new ones free, the nodes the new ones block.
+    Retrained: those and `halo` rings of neighbours round them (and old unreached nodes
+    there), started from the old configurations where those are still legal, trained
+    against one more ring of old nodes held fixed; every other node keeps its old answer,
+    which stays legal. Returns the table and a report.
+    """
+    from emma.grid import inside_tank
+    from emma.world import table_impact
+
+    started = time.perf_counter()
+    grid = old.grid
+    nodes = grid.nodes.reshape(-1, 3)
+    if grid.kind == "plane":
+        raise ConfigurationError("incremental retraining is for 3-D (volume) tables")
+    base = old.grid.inside.reshape(-1) | ~inside_tank(old_model, nodes)
+    inside = base & inside_tank(model, nodes)
+    every = grid.with_inside(np.ones(grid.shape, dtype=bool)).neighbour_table
+    reached_old = old.reached.reshape(-1)
+    invalid = np.zeros(grid.size, dtype=bool)
+    invalid[table_impact(old, model).nodes] = True
+    freed = inside & ~old.grid.inside.reshape(-1)
+    blocked = old.grid.inside.reshape(-1) & ~inside
+    changed = invalid | freed | blocked
+    retrain = _dilate(every, changed, halo) & inside
+    retrain |= _dilate(every, changed, halo + 1) & inside & ~reached_old
+    usable = reached_old & ~invalid & inside
+    fixed = _dilate(every, retrain, 1) & ~retrain & usable
+    warm = WarmStart(
+        q10=old.q10,
+        given=(usable & (retrain | fixed)).reshape(grid.shape),
+        fixed=fixed.reshape(grid.shape),
+    )
+    part = train(
+        model,
+        grid.with_inside((retrain | fixed).reshape(grid.shape)),
+        profile=profile,
+        settings=settings,
+        seed=seed,
+        progress=progress,
+        cancel=cancel,
+        warm_start=warm,
+    )
+    q10 = old.q10.reshape(-1, N_POSITIONING).copy()
+    reached = usable.copy()
+    error = old.error_ft.reshape(-1).copy()
+    reason = old.reason.reshape(-1).copy()
+    reason[~inside] = Reason.OUTSIDE_TANK
+    error[~inside] = np.nan
+    reason[invalid] = Reason.TANK_CLEARANCE
+    take = np.flatnonzero(retrain)
+    q10[take] = part.q10.reshape(-1, N_POSITIONING)[take]
+    reached[take] = part.reached.reshape(-1)[take]
+    error[take] = part.error_ft.reshape(-1)[take]
+    reason[take] = part.reason.reshape(-1)[take]
+    new_grid = grid.with_inside(inside.reshape(grid.shape))
+    reached_grid = reached.reshape(grid.shape)
+    q10_grid = q10.reshape(*grid.shape, N_POSITIONING)
+    seconds = time.perf_counter() - started
+    report = RetrainReport(
+        invalidated=int(invalid.sum()),
+        freed=int(freed.sum()),
+        blocked=int(blocked.sum()),
+        retrained=int(retrain.sum()),
+        fixed=int(fixed.sum()),
+        kept=int((usable & ~retrain).sum()),
+        seconds=seconds,
+    )
+    meta = {
+        **old.meta,
+        **model_meta(model),
+        "duration_s": seconds,
+        "incremental": {**report.to_dict(), "from_checksum": old.meta.get("checksum_sha256")},
+    }
+    table = Table(
+        grid=new_grid,
+        q10=q10_grid,
+        reached=reached_grid,
+        error_ft=error.reshape(grid.shape),
+        penalty=neighbour_penalty(new_grid, q10_grid, reached_grid),
+        reason=reason.reshape(grid.shape).astype(np.int8),
+        meta=meta,
+    )
+    return table, report

@@ -81,3 +81,33 @@ def test_moving_the_pipe_invalidates_the_nodes_next_to_it(pipe_world: tuple[Mode
     assert not moved.is_legal(table.q.reshape(-1, 20)[impact.nodes]).all()
     gone = Model()
     assert table_impact(table, gone).invalidated == 0  # nothing in the way: all still legal
+
+
+def test_incremental_retraining_after_moving_a_pipe_is_as_good_as_a_full_retrain() -> None:
+    from emma.table import Reason
+    from emma.trainer import retrain_for_world
+
+    pipe = Cylinder("pipe", (24.0, 0.0, 4.0), (24.0, 0.0, 24.0), 0.5)
+    old_model = Model(tank=TankConfig(obstacles=(pipe,)))
+    new_model = Model(tank=TankConfig(obstacles=(pipe.moved((0.0, 2.0, 0.0)),)))
+
+    def grid_for(model: Model):  # type: ignore[no-untyped-def]
+        return volume_grid((18.0, 30.0), (-6.0, 6.0), (9.0, 17.0), 2.0, model=model, name="p")
+
+    old = train(old_model, grid_for(old_model), seed=0)
+    full = train(new_model, grid_for(new_model), seed=0)
+    table, report = retrain_for_world(old_model, new_model, old, seed=0)
+    assert np.array_equal(table.grid.inside, full.grid.inside)
+    assert report.invalidated > 0 and report.freed > 0 and report.kept > 0
+    assert report.retrained < table.grid.n_inside  # only a part of the table
+    # As good as the full retrain: nodes reached, TCP error, neighbour steps.
+    ours, theirs = table.stats(), full.stats()
+    assert ours["n_reached"] >= theirs["n_reached"] - 0.01 * theirs["n_inside"]
+    assert ours["tcp_error_max_in"] <= 1.0
+    assert ours["neighbour_step_mean_deg"] <= 1.25 * theirs["neighbour_step_mean_deg"] + 0.5
+    assert ours["neighbour_step_max_deg"] <= theirs["neighbour_step_max_deg"] + 10.0
+    # Every reached node is legal in the new world; the kept ones are the old answers.
+    assert new_model.is_legal(table.q[table.reached]).all()
+    kept = old.reached & table.reached & (table.reason == Reason.REACHED)
+    same = (table.q10 == old.q10).all(axis=-1)
+    assert same[kept].mean() > 0.5 and table.meta["incremental"]["retrained"] == report.retrained
