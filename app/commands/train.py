@@ -33,8 +33,8 @@ from emma.grid import (
 )
 from emma.model import Model
 from emma.profiles import PROFILES
-from emma.table import save_table
-from emma.trainer import SCHEDULES, TrainerSettings, TrainingProgress, train
+from emma.table import Table, load_table, save_table
+from emma.trainer import SCHEDULES, TrainerSettings, TrainingProgress, retrain_for_world, train
 
 DEFAULT_NAMES = {"plane": "default", "dome": "dome", "volume": "volume"}
 
@@ -66,6 +66,23 @@ def register(subparsers: Any) -> None:
         default=None,
         metavar="FILE",
         help="world model file (the tank's contents) the table is trained in; default: empty",
+    )
+    parser.add_argument(
+        "--from-table",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help=(
+            "retrain incrementally: start from this 3-D table (trained in --from-world) and "
+            "retrain only the nodes the change of world touches"
+        ),
+    )
+    parser.add_argument(
+        "--from-world",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="the world --from-table was trained in (default: the empty tank)",
     )
     parser.add_argument(
         "--spacing",
@@ -126,6 +143,20 @@ def build_grid(args: argparse.Namespace, model: Model) -> Grid:
         model=model,
         name=DEFAULT_NAMES[args.grid],
     )
+
+
+def _old_table(args: argparse.Namespace) -> tuple[Model, Table] | None:
+    """The table to retrain incrementally and the model it was trained for, or None."""
+    from emma.world import load_world
+
+    if args.from_table is None:
+        if args.from_world is not None:
+            raise EmmaError("--from-world goes with --from-table (the table trained in it)")
+        return None
+    if args.grid != "volume":
+        raise EmmaError("incremental retraining (--from-table) is for --grid volume tables")
+    old_model = default_model() if args.from_world is None else load_world(args.from_world).model()
+    return old_model, load_table(args.from_table, old_model)
 
 
 def build_settings(args: argparse.Namespace) -> TrainerSettings:
@@ -198,7 +229,8 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         model = default_model() if args.world is None else load_world(args.world).model()
-        grid = build_grid(args, model)
+        old = _old_table(args)
+        grid = old[1].grid if old is not None else build_grid(args, model)
         settings = build_settings(args)
     except EmmaError as error:
         raise SystemExit(f"emma train: {error}") from None
@@ -217,15 +249,33 @@ def run(args: argparse.Namespace) -> int:
     previous = signal.signal(signal.SIGINT, on_interrupt)
     bar = _Bar(args.quiet)
     try:
-        table = train(
-            model,
-            grid,
-            profile=args.profile,
-            settings=settings,
-            seed=args.seed,
-            progress=bar,
-            cancel=lambda: stop["asked"],
-        )
+        if old is None:
+            table = train(
+                model,
+                grid,
+                profile=args.profile,
+                settings=settings,
+                seed=args.seed,
+                progress=bar,
+                cancel=lambda: stop["asked"],
+            )
+        else:
+            table, report = retrain_for_world(
+                old[0],
+                model,
+                old[1],
+                profile=args.profile,
+                settings=settings,
+                seed=args.seed,
+                progress=bar,
+                cancel=lambda: stop["asked"],
+            )
+            print(
+                f"incremental: {report.invalidated} nodes invalidated, {report.freed} freed, "
+                f"{report.blocked} blocked; {report.retrained} retrained against "
+                f"{report.fixed} held fixed, {report.kept} kept",
+                file=sys.stderr,
+            )
     except (CancelledError, KeyboardInterrupt):
         bar.close()
         print("emma train: cancelled; nothing was written", file=sys.stderr)

@@ -41,3 +41,33 @@ def test_train_never_writes_into_the_committed_tables_by_default(
         assert "a committed table; add --force" in capsys.readouterr().err
     assert committed.stat().st_mtime_ns == before
     assert not (COMMITTED_TABLES_DIR / "new.npz").exists()
+
+
+def test_train_retrains_a_world_table_incrementally_after_a_pipe_moves(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from emma.table import load_table
+    from emma.world import load_world, save_world
+
+    repo = COMMITTED_TABLES_DIR.parent
+    example = repo / "worlds" / "example-tank.toml"
+    world = load_world(example)
+    moved = world.with_object(world.object("transfer-pipe").moved((2.0, 0.0, 0.0)))
+    (tmp_path / "example-waste.stl").write_bytes(
+        (repo / "worlds" / "example-waste.stl").read_bytes()
+    )
+    save_world(moved, tmp_path / "moved.toml")
+    out = tmp_path / "moved.npz"
+    args = ["train", "--grid", "volume", "--world", str(tmp_path / "moved.toml"), "--quiet"]
+    args += ["--from-table", str(COMMITTED_TABLES_DIR / "example-tank.npz")]
+    args += ["--from-world", str(example), "--output", str(out)]
+    assert main(args) == 0
+    err = capsys.readouterr().err
+    assert "incremental:" in err and "retrained against" in err
+    table = load_table(out, load_world(tmp_path / "moved.toml").model())  # fits the new world
+    assert table.meta["incremental"]["retrained"] > 0
+    # Without the world it was trained in, the old table is refused, saying why.
+    alone = ["train", "--grid", "volume", "--world", str(tmp_path / "moved.toml"), "--quiet"]
+    alone += ["--from-table", str(COMMITTED_TABLES_DIR / "example-tank.npz")]
+    with pytest.raises(SystemExit, match="trained for another world"):
+        main([*alone, "--output", str(tmp_path / "x.npz")])
