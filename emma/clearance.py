@@ -218,16 +218,19 @@ def _lower_by_contents(
     points: np.ndarray,
     links: tuple[int, int],
     tank_ft: np.ndarray,
-    tank_link: np.ndarray,
-    tank_surface: np.ndarray,
+    tank_link: np.ndarray | None = None,
+    tank_surface: np.ndarray | None = None,
     cap_ft: float = math.inf,
 ) -> None:
     """Lower flat per-configuration tank clearances `(N,)` in place where a link of
-    `links` is nearer the tank's contents (an empty tank: nothing to do). Distances to the
-    contents are exact below `cap_ft`; above it, at least `cap_ft`."""
+    `links` is nearer the tank's contents (an empty tank: nothing to do), and the nearest
+    link and surface with them when given. With a finite `cap_ft`: min(clearance, cap)."""
     world = world_parameters(model.tank)
     if world.empty:
         return
+    if tank_link is None or tank_surface is None:
+        tank_link = np.empty(len(tank_ft), dtype=np.int64)
+        tank_surface = np.empty(len(tank_ft), dtype=np.int64)
     radii, _ = _kernel_parameters(model)
     _world_kernels.world_clearance_kernel(
         np.ascontiguousarray(points.reshape(-1, N_POINTS, 3), dtype=np.float64),
@@ -288,8 +291,7 @@ def tank_clearances(model: Model, points: np.ndarray, cap_ft: float = math.inf) 
         return np.minimum(_empty_tank_link_clearances(model, points)[0].min(axis=-1), cap_ft)
     base = _clearance_of_tank(model, points)
     tank_ft = np.array(base.tank_ft, dtype=np.float64).reshape(-1)
-    scratch = np.empty(len(tank_ft), dtype=np.int64), np.empty(len(tank_ft), dtype=np.int64)
-    _lower_by_contents(model, points, (1, N_LINKS), tank_ft, *scratch, cap_ft=cap_ft)
+    _lower_by_contents(model, points, (1, N_LINKS), tank_ft, cap_ft=cap_ft)
     return np.minimum(tank_ft, cap_ft).reshape(points.shape[:-2])
 
 

@@ -101,10 +101,7 @@ def points_and_clearance(model: Model, q: np.ndarray) -> PointsAndClearance:
         shape = np.array([tank.radius_ft, tank.dome_center_z_ft, tank.dome_radius_ft])
         _clearance_kernel(points, radii, half, shape, self_pairs(), SELF_CAP_FT, tank_ft, self_ft)
         if not tank.is_empty:
-            scratch = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
-            _lower_by_contents(
-                model, points, (1, N_LINKS), tank_ft, *scratch, cap_ft=CONTENTS_CAP_FT
-            )
+            _lower_by_contents(model, points, (1, N_LINKS), tank_ft, cap_ft=CONTENTS_CAP_FT)
     else:
         points = model.chain_points(q)
         tank_ft = link_tank_clearances(model, points)[0].min(axis=-1)

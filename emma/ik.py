@@ -351,28 +351,19 @@ def _primitive_index(cells: _Cells) -> tuple[Any, float]:
     return tree, half
 
 
-def _nearest_on_pieces(
-    cells: _Cells, p: np.ndarray, segments: np.ndarray, boxes: np.ndarray
-) -> np.ndarray:
-    """Nearest point to each of p `(M, d)` on the given segments `(S, 2, d)` and boxes."""
+def _nearest_on_pieces(p: np.ndarray, segments: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """Nearest point to each of p `(M, d)` on the given segments `(S, 2, d)` and boxes
+    (corner to corner), measuring every piece for every point."""
+    pieces = np.concatenate([segments, boxes])
+    is_segment = np.arange(len(pieces)) < len(segments)
     out = np.empty_like(p)
-    count = max(len(segments) + len(boxes), 1)
-    chunk = max(1, 2_000_000 // count)
+    chunk = max(1, 2_000_000 // max(len(pieces), 1))
     for start in range(0, len(p), chunk):
-        q = p[start : start + chunk, None, :]
-        candidates = []
-        if len(segments):
-            a = segments[None, :, 0]
-            ab = segments[None, :, 1] - a
-            length2 = np.einsum("...i,...i", ab, ab)
-            t = np.einsum("...i,...i", q - a, ab) / np.where(length2 > 0, length2, 1.0)
-            candidates.append(a + np.clip(t, 0.0, 1.0)[..., None] * ab)
-        if len(boxes):
-            candidates.append(np.clip(q, boxes[None, :, 0], boxes[None, :, 1]))
-        candidate = np.concatenate(candidates, axis=1)
-        distance2 = np.einsum("...i,...i", candidate - q, candidate - q)
-        best = np.argmin(distance2, axis=1)
-        out[start : start + chunk] = candidate[np.arange(len(best)), best]
+        q = p[start : start + chunk]
+        shape = (len(q), *pieces.shape)
+        out[start : start + chunk] = _nearest_of(
+            q, np.broadcast_to(pieces, shape), np.broadcast_to(is_segment, shape[:2])
+        )
     return out
 
 
@@ -388,7 +379,7 @@ def _nearest_in_grid(cells: _Cells, coords: np.ndarray) -> np.ndarray:
     if not len(cells.segments) and not len(cells.boxes):
         raise ConfigurationError("the table has no reached node: nothing is reachable")
     if len(cells.segments) + len(cells.boxes) <= _BRUTE_FORCE_PIECES:
-        return _nearest_on_pieces(cells, coords, cells.segments, cells.boxes)
+        return _nearest_on_pieces(coords, cells.segments, cells.boxes)
     unique, inverse = np.unique(coords, axis=0, return_inverse=True)
     if len(unique) < len(coords):
         return _nearest_in_grid(cells, unique)[inverse.reshape(-1)]
@@ -407,7 +398,7 @@ def _nearest_in_grid(cells: _Cells, coords: np.ndarray) -> np.ndarray:
         todo = todo[distance[:, -1] < distance[:, 0] + 2.0 * half + 1e-9]
         if not len(todo):
             return out
-    out[todo] = _nearest_on_pieces(cells, coords[todo], cells.segments, cells.boxes)
+    out[todo] = _nearest_on_pieces(coords[todo], cells.segments, cells.boxes)
     return out
 
 

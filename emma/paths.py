@@ -23,6 +23,7 @@ passes over samples of the path, the classic time-optimal path parameterisation)
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -249,22 +250,38 @@ def _build_graph(rules: _Rules) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     centres = coordinates[lo] + 0.5 * np.array(grid.spacing_ft)
     smooth_cell = ik.cell_spread(centres) <= rules.seam_rad
     open_cell = ~np.isin(ik.cell_index(centres), list(rules.blocked))
-    pairs = []
-    for i in range(2**d):
-        for j in range(i + 1, 2**d):
-            a, b = cell_nodes[:, i], cell_nodes[:, j]
-            keep = reached[a] & reached[b] & open_cell
-            if np.abs(unit[i] - unit[j]).sum() == 1:  # an edge of the grid
-                keep &= np.abs(q10[a, joints] - q10[b, joints]).max(axis=1) <= rules.seam_rad
-            else:
-                keep &= smooth_cell
-            pairs.append(np.stack([a[keep], b[keep]], axis=1))
-    edges = np.unique(np.concatenate(pairs), axis=0)
+
+    def rule(i: int, j: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        if np.abs(unit[i] - unit[j]).sum() == 1:  # an edge of the grid
+            steps = np.abs(q10[a, joints] - q10[b, joints]).max(axis=1)
+            return open_cell & (steps <= rules.seam_rad)
+        return open_cell & smooth_cell
+
+    edges = _corner_edges(cell_nodes, unit, reached, rule)
     if not ik.is_plane and not ik.model.tank.is_empty:
         blocked = _blocked_edges(ik, cell_nodes, unit, reached, coordinates)
         edges = edges[~np.isin(edges[:, 0] * grid.size + edges[:, 1], blocked)]
     lengths = np.linalg.norm(coordinates[edges[:, 1]] - coordinates[edges[:, 0]], axis=1)
     return edges, lengths, coordinates
+
+
+def _corner_edges(
+    cell_nodes: np.ndarray,
+    unit: np.ndarray,
+    reached: np.ndarray,
+    rule: Callable[[int, int, np.ndarray, np.ndarray], np.ndarray] | None = None,
+) -> np.ndarray:
+    """Unique node pairs `(E, 2)` between reached corners of each cell `(cells, 2^d)`
+    (corners i < j, in the order of `unit`), kept where `rule(i, j, a, b)` also holds."""
+    pairs = []
+    for i in range(len(unit)):
+        for j in range(i + 1, len(unit)):
+            a, b = cell_nodes[:, i], cell_nodes[:, j]
+            keep = reached[a] & reached[b]
+            if rule is not None:
+                keep &= rule(i, j, a, b)
+            pairs.append(np.stack([a[keep], b[keep]], axis=1))
+    return np.unique(np.concatenate(pairs), axis=0)
 
 
 _EDGE_STEP_FT = 0.25
@@ -287,13 +304,7 @@ def _blocked_edges(
     entry = _BLOCKED.get(id(ik))
     if entry is not None and entry[0] is ik:
         return entry[1]
-    pairs = []
-    for i in range(len(unit)):
-        for j in range(i + 1, len(unit)):
-            a, b = cell_nodes[:, i], cell_nodes[:, j]
-            keep = reached[a] & reached[b]
-            pairs.append(np.stack([a[keep], b[keep]], axis=1))
-    edges = np.unique(np.concatenate(pairs), axis=0)
+    edges = _corner_edges(cell_nodes, unit, reached)
     pa, pb = coordinates[edges[:, 0]], coordinates[edges[:, 1]]
     n = max(2, math.ceil(float(np.linalg.norm(pb - pa, axis=1).max()) / _EDGE_STEP_FT) + 1)
     t = np.linspace(0.0, 1.0, n)[None, :, None]
