@@ -188,3 +188,36 @@ class DamagedStoreError(StationError):
     status = 500
     slug = "damaged-store"
     title = "Damaged store"
+
+
+class UnknownObjectError(StationError, LookupError):
+    """No object of that name in the world model."""
+
+    status = 404
+    slug = "unknown-object"
+    title = "Unknown object"
+
+
+class TableNotForWorldError(StationError):
+    """The active table was trained for another world (the world was edited since)."""
+
+    status = 409
+    slug = "table-not-for-world"
+    title = "Active table trained for another world"
+
+
+class WorldEditRefusedError(StationError):
+    """A world edit the station refuses: the object would overlap the arm where it stands,
+    or the world would not fit the tank."""
+
+    status = 409
+    slug = "world-edit-refused"
+    title = "World edit refused"
+
+
+class InvalidObjectNameError(StationError, ValueError):
+    """An object name outside the world file's pattern."""
+
+    status = 422
+    slug = "invalid-object-name"
+    title = "Invalid object name"

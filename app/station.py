@@ -36,11 +36,19 @@ from app.access.roles import Action, Identity, refusal, require
 from app.access.store import AccessStore
 from app.access.web import Gate
 from app.control.port import ControllerHealth, ControllerPort
-from app.errors import NotStoppedError, OperatorHoldsControlError, StationError
+from app.errors import (
+    NotStoppedError,
+    OperatorHoldsControlError,
+    StationError,
+    TableNotForWorldError,
+    UnknownObjectError,
+    WorldEditRefusedError,
+)
 from app.jobs import JobRunner
 from app.listeners import Listeners
 from app.tables import ActiveTable, TableRegistry
-from emma.controller import CommandError, ControllerSettings, ControllerState
+from app.worlds import WorldArchive, WorldChange, table_world_hash
+from emma.controller import CommandError, ControllerSettings, ControllerState, ModeError
 from emma.errors import EmmaError, JointLimitError
 from emma.ik import TableIK
 from emma.limiter import Limiter
@@ -50,7 +58,8 @@ from emma.preview import PlanPreview, preview_target
 if TYPE_CHECKING:
     from app.settings import Settings
     from emma.clock import Clock
-    from emma.model import Model
+    from emma.model import Model, Obstacle
+    from emma.world import World
 
 log = logging.getLogger(__name__)
 
@@ -96,6 +105,10 @@ class Station:
         elif settings.world is not None:
             model = self.world.model(model)
         self.model = model
+        self.worlds = WorldArchive(settings.data / "worlds")
+        """The edited world's file and every world this station ran, by hash."""
+        self._world_listeners: Listeners[WorldChange] = Listeners("world change")
+        self._table_fits = True
         self.tables = TableRegistry(
             self.model, committed_dir=settings.tables_dir, trained_dir=settings.data_tables_dir
         )
@@ -129,7 +142,8 @@ class Station:
                 rate_hz=settings.rate_hz,
                 plan_delay_s=settings.plan_delay_s,
             )
-        self._limiter = Limiter(self.model, 1.0 / settings.rate_hz, controller_settings.limiter)
+        self._limiter = self._web_limiter()
+        self.worlds.keep(self.world)
         self.jobs = JobRunner(settings, model=self.model, tables=self.tables)
         self.access = AccessStore(settings.store_path)
         """Users, tokens and sessions."""
@@ -150,6 +164,11 @@ class Station:
         """The 3-D UI's address, set by whoever starts the UI (`emma serve`)."""
         self.closing = threading.Event()
         """Set when the station begins to shut down: long-lived streams end on it."""
+
+    def _web_limiter(self) -> Limiter:
+        """The controller's limiter, for previews in this process."""
+        rate = self.settings.rate_hz
+        return Limiter(self.model, 1.0 / rate, self.controller_settings.limiter)
 
     # ------------------------------------------------------------------ life cycle
 
@@ -258,8 +277,33 @@ class Station:
             self.require_stopped("activating a table")
             self.controller.set_table(active)
             self._active = active
+            self._table_fits = True
         self._listeners.notify(active)
         return active
+
+    @property
+    def table_fits(self) -> bool:
+        """The active table was trained in the world the station runs (False after an edit
+        of the world, until a table trained for it is activated)."""
+        with self._lock:
+            return self._table_fits
+
+    def require_table(self, action: str) -> ActiveTable:
+        """The active table, for `action` that needs its IK; `TableNotForWorldError` while
+        it was trained for another world."""
+        with self._lock:
+            if not self._table_fits:
+                raise TableNotForWorldError(f"{action} needs the table IK: {self._why_no_table()}")
+            return self._active
+
+    def _why_no_table(self) -> str:
+        name = self._active.name
+        return (
+            f"the active table {name!r} was trained for another world (the station runs "
+            f"world {self.world.name!r} revision {self.world.revision} now); retrain it for "
+            f"this world (POST /api/v1/jobs with from_table {name!r}) and activate the new "
+            "table, or undo the edit"
+        )
 
     def subscribe_table(self, listener: TableListener) -> Callable[[], None]:
         """Call `listener(active)` after each table activation; returns `unsubscribe`."""
@@ -293,6 +337,77 @@ class Station:
                 continue
             fitting.append(entry.name)
         return fitting
+
+    # ------------------------------------------------------------------ the world
+
+    def subscribe_world(self, listener: Callable[[WorldChange], None]) -> Callable[[], None]:
+        """Call `listener(change)` after each edit of the world; returns `unsubscribe`."""
+        return self._world_listeners.subscribe(listener)
+
+    def put_object(self, obstacle: Obstacle) -> WorldChange:
+        """Add `obstacle` to the world, or replace the object of its name (a move or a
+        resize): see `edit_world`."""
+        created = obstacle.name not in {o.name for o in self.world.objects}
+        return self.edit_world(self.world.with_object(obstacle), created=created)
+
+    def object(self, name: str) -> Obstacle:
+        """The world's object `name` (`UnknownObjectError` if there is none)."""
+        world = self.world
+        try:
+            return world.object(name)
+        except KeyError:
+            names = ", ".join(o.name for o in world.objects) or "none"
+            raise UnknownObjectError(
+                f"the world has no object {name!r}; its objects: {names}"
+            ) from None
+
+    def delete_object(self, name: str) -> WorldChange:
+        """Remove object `name` from the world (`UnknownObjectError` if there is none)."""
+        self.object(name)
+        return self.edit_world(self.world.without_object(name))
+
+    def edit_world(self, world: World, *, created: bool = False) -> WorldChange:
+        """Run `world` from now on: only while the arm is stopped at rest.
+
+        The controller's limiter, the web tier's IK checks and the training jobs take the
+        new contents; the active table keeps serving only if it was trained for them (an
+        undo), else robotic mode and the IK routes are refused until a table trained for
+        this world is activated. The change reports the table's nodes it invalidates. The
+        world is saved to `<data>/worlds/<name>.toml` and kept in the history. Refused
+        with nothing changed: `NotStoppedError`, `WorldEditRefusedError` (the contents
+        would come within the legal clearance of the arm where it stands), an
+        `emma.WorldFileError` (an object that does not fit the tank).
+        """
+        from emma.world import table_impact
+
+        with self._lock:
+            self.require_stopped("editing the world")
+            model = world.model(self.model)
+            active = self._active
+            fits = table_world_hash(active.table) == world.hash
+            impact = table_impact(active.table, model)
+            serving = (
+                ActiveTable(active.name, active.path, active.table, TableIK(model, active.table))
+                if fits
+                else None
+            )
+            previous = (self.world, self.model, self._table_fits)
+            self.world, self.model, self._table_fits = world, model, fits
+            try:
+                self.controller.set_world(model, serving, self._why_no_table())
+            except EmmaError as error:
+                self.world, self.model, self._table_fits = previous
+                if isinstance(error, ModeError):  # it started moving since the check
+                    raise NotStoppedError(f"editing the world: {error}") from None
+                raise WorldEditRefusedError(str(error)) from None
+            self._active = serving or active
+            self.tables.set_model(model)
+            self.jobs.model = model
+            self._limiter = self._web_limiter()
+            saved = self.worlds.save_current(world)
+            change = WorldChange(world, created, impact, fits, saved)
+        self._world_listeners.notify(change)
+        return change
 
     # ------------------------------------------------------------------ rules
 
@@ -371,7 +486,7 @@ class Station:
         state = self.controller.state
         settings = self.controller_settings
         return preview_target(
-            self.active_table.ik,
+            self.require_table("a preview").ik,
             self._limiter,
             q11=np.asarray(state.q11_commanded),
             target_ft=np.asarray(target_ft, dtype=float),

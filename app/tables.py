@@ -120,6 +120,12 @@ class TableRegistry:
             raise TableNameTakenError(f"a table named {name!r} exists already; choose another name")
         return self.trained_dir / f"{name}{TABLE_SUFFIX}"
 
+    def set_model(self, model: Model) -> None:
+        """Check tables against `model` from now on (the world was edited)."""
+        with self._lock:
+            self.model = model
+            self._tables.clear()
+
     # ------------------------------------------------------------------ loading
 
     def load(self, name: str) -> Table:

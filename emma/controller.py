@@ -49,7 +49,7 @@ from typing import TYPE_CHECKING, Literal, NamedTuple
 import numpy as np
 
 from emma.clearance import clearance as clearance_of
-from emma.clearance import pair_clearances, tank_clearances
+from emma.clearance import pair_clearances, surface_name, tank_clearances
 from emma.clock import Clock, RealClock
 from emma.errors import ConfigurationError, EmmaError, NonFiniteError, ShapeError
 from emma.follower import PathFollower
@@ -59,6 +59,7 @@ from emma.model import (
     INDEPENDENT_JOINT_NAMES,
     INDEPENDENT_OF_JOINT,
     JOINT_NAMES,
+    LINK_NAMES,
     N_INDEPENDENT,
     N_JOINTS,
     Model,
@@ -308,6 +309,7 @@ class Controller:
         self.dt = 1.0 / self.rate_hz
         self._clock: Clock = clock if clock is not None else RealClock()
         self._ik = ik
+        self._no_ik: str | None = None  # why there is no IK, when there is none
         self._limiter = Limiter(model, self.dt, self.settings.limiter)
         q0 = home_q(model) if initial_q is None else np.asarray(initial_q, dtype=float)
         q11 = self._reduce(q0)
@@ -694,7 +696,8 @@ class Controller:
                     NonFiniteError,
                 )
             if self._ik is None:
-                raise self._reject("robotic targets need an IK table; none is active", ModeError)
+                why = self._no_ik or "none is active"
+                raise self._reject(f"robotic targets need an IK table; {why}", ModeError)
             # A newer target makes every plan still in progress stale.
             self._epoch += 1
             epoch, ik = self._epoch, self._ik
@@ -825,14 +828,49 @@ class Controller:
             self._follower = None
             return self._tick
 
-    def set_ik(self, ik: TableIK | None) -> int:
-        """Use another IK table (only when stopped and at rest)."""
+    def set_ik(self, ik: TableIK | None, *, why_none: str | None = None) -> int:
+        """Use another IK table (only when stopped and at rest). With `ik` None, robotic
+        targets are refused, saying `why_none`."""
         with self._lock:
-            if self._mode != "stopped" or self._dq11.any():
-                raise ModeError("the IK table can change only when the arm is stopped at rest")
+            self._require_at_rest("the IK table")
             self._epoch += 1
             self._ik = ik
+            self._no_ik = why_none
             return self._tick
+
+    def set_model(self, model: Model, ik: TableIK | None, *, why_none: str | None = None) -> int:
+        """Run another world: `model` (the same arm and tank, other contents) with its IK
+        table, or None (robotic targets refused, saying `why_none`), only when stopped at
+        rest. The limiter is rebuilt on the new contents. Refused (`CommandError`, nothing
+        changes) when the arm where it stands is nearer the new contents than the legal
+        clearance: the model would then forbid every move out."""
+        if model.arm != self.model.arm or model.tank.radius_ft != self.model.tank.radius_ft:
+            raise ConfigurationError("set_model changes the tank's contents only, not the arm")
+        with self._lock:
+            self._require_at_rest("the world")
+            c = clearance_of(model, self._expand(self._q11))
+            legal = model.arm.tank_clearance_ft
+            if float(c.tank_ft) < legal:
+                link = LINK_NAMES[int(c.tank_link)]
+                surface = surface_name(model.tank, int(c.tank_surface))
+                raise self._reject(
+                    f"the arm where it stands would be {float(c.tank_ft):.2f} ft from the "
+                    f"{surface} ({link}; legal {legal:.2f} ft): the world is unchanged; "
+                    "move the arm clear first, or place the object elsewhere"
+                )
+            self._epoch += 1
+            self.model = model
+            self._limiter = Limiter(model, self.dt, self.settings.limiter)
+            self._margins = None
+            self._ik = ik
+            self._no_ik = why_none
+            self._target_ft = None
+            self._follower = None
+            return self._tick
+
+    def _require_at_rest(self, what: str) -> None:
+        if self._mode != "stopped" or self._dq11.any():
+            raise ModeError(f"{what} can change only when the arm is stopped at rest")
 
     # ------------------------------------------------------------------ one tick
 

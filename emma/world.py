@@ -165,8 +165,10 @@ class World:
 
     # ---------------------------------------------------------------- files
 
-    def to_toml(self) -> str:
-        """The world as a world file's text (a mesh waste keeps its file reference)."""
+    def to_toml(self, *, self_contained: bool = False) -> str:
+        """The world as a world file's text. A waste surface built from a mesh keeps its
+        file reference, unless `self_contained` (its heights written out: the file then
+        reads the same anywhere)."""
         lines = [
             "# EMMA world model: the tank's contents (feet). See emma/world.py for the format.",
             f'format = "{FORMAT}"',
@@ -190,7 +192,7 @@ class World:
                 lines.append(f"yaw_deg = {o.yaw_deg!r}")
         if self.waste is not None:
             lines += ["", "[waste]"]
-            if "mesh" in self.waste_source:
+            if "mesh" in self.waste_source and not self_contained:
                 lines += [
                     f"mesh = {json.dumps(self.waste_source['mesh'])}",
                     f"spacing_ft = {self.waste_source['spacing_ft']!r}",
@@ -559,11 +561,12 @@ def _bin_points(points: np.ndarray, xs: np.ndarray, ys: np.ndarray, heights: np.
     np.maximum.at(heights, (j[keep], i[keep]), points[keep, 2])
 
 
-def save_world(world: World, path: str | Path) -> None:
-    """Write `world` as a world file (atomically: a temporary file renamed over it)."""
+def save_world(world: World, path: str | Path, *, self_contained: bool = False) -> None:
+    """Write `world` as a world file (atomically: a temporary file renamed over it);
+    `self_contained`: see `World.to_toml`."""
     path = Path(path)
     temporary = path.with_name(f".{path.name}.tmp")
-    temporary.write_text(world.to_toml(), encoding="utf-8")
+    temporary.write_text(world.to_toml(self_contained=self_contained), encoding="utf-8")
     temporary.replace(path)
 
 

@@ -45,6 +45,7 @@ from app.control.messages import (
     Reply,
     Report,
     SetTable,
+    SetWorld,
     Shutdown,
     Timing,
     estop_address,
@@ -137,7 +138,8 @@ class ProcessController:
         self.model = model
         self._settings = settings if settings is not None else ControllerSettings()
         self._rate_hz = float(rate_hz)
-        self._table = table
+        self._table: ActiveTable | None = table
+        self._why_no_table: str | None = None
         self._address = estop_address(data)
         self._plan_delay_s = float(plan_delay_s)
         self._board = StateBoard.create()
@@ -331,7 +333,16 @@ class ProcessController:
         """Make the controller load `active`'s file and use it (only when stopped at rest)."""
         tick = int(self._request(lambda id: SetTable(id, active.path)))
         with self._lock:
-            self._table = active
+            self._table, self._why_no_table = active, None
+        return tick
+
+    def set_world(self, model: Model, active: ActiveTable | None, why_none: str | None) -> int:
+        """Make the controller run `model` with `active`'s table or none (only when stopped
+        at rest); a restart after a loss starts on them."""
+        path = None if active is None else active.path
+        tick = int(self._request(lambda id: SetWorld(id, model, path, why_none)))
+        with self._lock:
+            self.model, self._table, self._why_no_table = model, active, why_none
         return tick
 
     def estop(self, reason: str = "operator", *, client_id: str | None = None) -> int:
@@ -410,7 +421,8 @@ class ProcessController:
     ) -> ControllerConfig:
         return ControllerConfig(
             model=self.model,
-            table_path=self._table.path,
+            table_path=None if self._table is None else self._table.path,
+            why_no_table=self._why_no_table,
             rate_hz=self._rate_hz,
             settings=self._settings,
             estop_address=self._address,

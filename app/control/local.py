@@ -17,6 +17,7 @@ from emma.controller import Controller, ControllerState
 
 if TYPE_CHECKING:
     from app.tables import ActiveTable
+    from emma.model import Model
 
 
 class ThreadController(Controller):
@@ -37,6 +38,9 @@ class ThreadController(Controller):
 
     def set_table(self, active: ActiveTable) -> int:
         return self.set_ik(active.ik)
+
+    def set_world(self, model: Model, active: ActiveTable | None, why_none: str | None) -> int:
+        return self.set_model(model, None if active is None else active.ik, why_none=why_none)
 
     def wait_state(
         self,

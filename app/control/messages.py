@@ -59,20 +59,22 @@ class ControllerConfig:
     """What a controller process is started with.
 
     model: the robot and tank. table_path: the active table's file (loaded and checked
-    again by the controller). rate_hz, settings: the loop's. initial_q: (20,) rad where
+    again by the controller; None: no table fits the world, robotic targets are refused
+    saying `why_no_table`). rate_hz, settings: the loop's. initial_q: (20,) rad where
     the arm is (None: home). estop_reason: start latched (a restart after a loss).
     estop_address: the e-stop socket's name. plan_delay_s: an artificial delay of every
     plan (tests and benchmarks only: shows that a slow plan holds up nothing).
     """
 
     model: Model
-    table_path: Path
+    table_path: Path | None
     rate_hz: float
     settings: ControllerSettings
     estop_address: bytes
     initial_q: tuple[float, ...] | None = None
     estop_reason: str | None = None
     plan_delay_s: float = 0.0
+    why_no_table: str | None = None
 
 
 @dataclass(frozen=True)
@@ -92,6 +94,17 @@ class SetTable:
 
     id: int
     path: Path
+
+
+@dataclass(frozen=True)
+class SetWorld:
+    """Run `model` (other tank contents) with the table at `table_path` (loaded and checked
+    for that world), or with none (robotic targets refused, saying `why_none`)."""
+
+    id: int
+    model: Model
+    table_path: Path | None
+    why_none: str | None = None
 
 
 @dataclass(frozen=True)
@@ -223,6 +236,7 @@ __all__ = [
     "Reply",
     "Report",
     "SetTable",
+    "SetWorld",
     "Shutdown",
     "Timing",
     "estop_address",

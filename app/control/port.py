@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Literal, Protocol
 if TYPE_CHECKING:
     from app.tables import ActiveTable
     from emma.controller import ControllerSettings, ControllerState, TickTiming
+    from emma.model import Model
 
 ControllerStatus = Literal["not started", "starting", "running", "lost", "restarting", "stopped"]
 
@@ -100,6 +101,11 @@ class ControllerPort(Protocol):
     def reset(self, *, client_id: str | None = None) -> int: ...
 
     def set_table(self, active: ActiveTable) -> int: ...
+
+    def set_world(self, model: Model, active: ActiveTable | None, why_none: str | None) -> int:
+        """Run `model`'s contents with `active`'s table, or with no IK (robotic targets
+        refused, saying `why_none`); only when stopped at rest (`Controller.set_model`)."""
+        ...
 
 
 __all__ = ["ControllerHealth", "ControllerPort", "ControllerStatus"]

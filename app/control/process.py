@@ -48,6 +48,7 @@ from app.control.messages import (
     Reply,
     Report,
     SetTable,
+    SetWorld,
     Shutdown,
     Timing,
 )
@@ -141,7 +142,8 @@ class _Host:
         self._reasons: tuple[str, ...] = ()
 
         model = config.model
-        ik = TableIK(model, load_table(config.table_path, model))
+        path = config.table_path
+        ik = None if path is None else TableIK(model, load_table(path, model))
         warm = warm_up(model, ik)
         initial_q = None if config.initial_q is None else np.asarray(config.initial_q, dtype=float)
         self.controller = Controller(
@@ -154,6 +156,8 @@ class _Host:
             estop_reason=config.estop_reason,
             planner=self._delayed_planner() if config.plan_delay_s > 0 else None,
         )
+        if ik is None:
+            self.controller.set_ik(None, why_none=config.why_no_table)
         self._ready_specializations = specializations()
         self._warm_up_s = warm.seconds
         self._publish(self.controller.state)
@@ -283,6 +287,8 @@ class _Host:
             return self._reply(message.id, value) if message.reply else None
         if isinstance(message, SetTable):
             return self._reply(message.id, self._set_table(message))
+        if isinstance(message, SetWorld):
+            return self._reply(message.id, self._set_world(message))
         if isinstance(message, Inspect):
             from emma._kernels import specializations
 
@@ -301,8 +307,17 @@ class _Host:
         from emma.ik import TableIK
         from emma.table import load_table
 
-        model = self._config.model
+        model = self.controller.model
         return self.controller.set_ik(TableIK(model, load_table(message.path, model)))
+
+    def _set_world(self, message: SetWorld) -> int:
+        from emma.ik import TableIK
+        from emma.table import load_table
+
+        model = message.model
+        path = message.table_path
+        ik = None if path is None else TableIK(model, load_table(path, model))
+        return self.controller.set_model(model, ik, why_none=message.why_none)
 
     def _stop_for_shutdown(self) -> None:
         from emma.errors import EmmaError

@@ -40,7 +40,8 @@ async def solve_ik(station: StationDep, request: Request) -> Response:
 
 def _solve(station: Station, raw: bytes) -> Response:
     body = parse_body(IKIn, raw)
-    result = station.active_table.ik.solve(np.asarray(body.points_ft), refine=body.refine)
+    ik = station.require_table("IK").ik
+    result = ik.solve(np.asarray(body.points_ft), refine=body.refine)
     return Response(ik_json(result, include_raw=body.include_raw), media_type="application/json")
 
 

@@ -2,40 +2,150 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import asdict
+from typing import Annotated
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Path, Response, status
 
-from app.api.deps import StationDep, Watch
+from app.api.deps import Actor, StationDep, Watch
 from app.api.problems import problem_responses
-from app.api.schemas.requests import SweepIn
-from app.api.schemas.responses import BoxOut, CylinderOut, SweepOut, WasteOut, WorldOut
-from emma.model import Box
-from emma.table import EMPTY_CONTENTS_HASH
+from app.api.schemas.requests import BoxIn, ObjectIn, SweepIn
+from app.api.schemas.responses import (
+    BoxOut,
+    CylinderOut,
+    SweepOut,
+    TableImpactOut,
+    WasteOut,
+    WorldChangeOut,
+    WorldOut,
+    WorldRevisionOut,
+)
+from app.errors import InvalidObjectNameError
+from app.worlds import WorldChange
+from emma.model import Box, Cylinder, Obstacle
+from emma.world import NAME_PATTERN
 
 router = APIRouter(tags=["world"], dependencies=[Watch], responses=problem_responses(401, 403))
+
+
+def object_out(o: Obstacle) -> CylinderOut | BoxOut:
+    return BoxOut(**asdict(o)) if isinstance(o, Box) else CylinderOut(**asdict(o))
 
 
 @router.get("/world", summary="The tank's contents: objects and the waste surface")
 def get_world(station: StationDep) -> WorldOut:
     world = station.world
-    objects: list[CylinderOut | BoxOut] = [
-        BoxOut(**asdict(o)) if isinstance(o, Box) else CylinderOut(**asdict(o))
-        for o in world.objects
-    ]
     waste = None if world.waste is None else WasteOut(**world.waste.describe())  # type: ignore[arg-type]
-    table_world = str(station.active_table.table.meta.get("world_hash", EMPTY_CONTENTS_HASH))
     return WorldOut(
         name=world.name,
         revision=world.revision,
         hash=world.hash,
         description=world.description,
-        objects=objects,
+        objects=[object_out(o) for o in world.objects],
         waste=waste,
-        active_table_fits=table_world in (None, world.hash)
-        if world.is_empty
-        else table_world == world.hash,
+        active_table_fits=station.table_fits,
     )
+
+
+def object_name(
+    name: Annotated[
+        str,
+        Path(
+            description="An object's name: letters, digits, '_', '.' or '-'.",
+            json_schema_extra={"pattern": NAME_PATTERN},
+        ),
+    ],
+) -> str:
+    if not re.match(NAME_PATTERN, name):
+        raise InvalidObjectNameError(
+            f"object name {name!r} is not allowed: use 1 to 64 letters, digits, '_', '.' "
+            "or '-', starting with a letter or digit"
+        )
+    return name
+
+
+ObjectName = Annotated[str, Path(description="An object's name.")]
+
+
+@router.get(
+    "/world/objects/{name}",
+    summary="One object of the world",
+    responses=problem_responses(404, 422),
+)
+def get_object(station: StationDep, name: ObjectName) -> CylinderOut | BoxOut:
+    return object_out(station.object(object_name(name)))
+
+
+def change_out(station: StationDep, change: WorldChange, name: str) -> WorldChangeOut:
+    world = change.world
+    impact = change.impact
+    described = impact.describe() if impact is not None else {}
+    present = {o.name: o for o in world.objects}.get(name)
+    return WorldChangeOut(
+        object=None if present is None else object_out(present),
+        created=change.created,
+        world=WorldRevisionOut(name=world.name, revision=world.revision, hash=world.hash),
+        table=TableImpactOut(
+            name=station.active_table.name,
+            fits=change.table_fits,
+            nodes_reached=int(described.get("nodes_reached", 0)),
+            nodes_invalidated=int(described.get("nodes_invalidated", 0)),
+            share=float(described.get("share", 0.0)),
+        ),
+        saved_to=str(change.saved_to),
+    )
+
+
+_EDIT = (
+    " (engineer; 409 unless the arm is stopped at rest, or when the object would come "
+    "within the legal clearance of the arm where it stands)"
+)
+
+
+@router.put(
+    "/world/objects/{name}",
+    summary="Add, move or resize an object" + _EDIT,
+    responses={
+        201: {"description": "The object was added.", "model": WorldChangeOut},
+        **problem_responses(409, 422),
+    },
+)
+def put_object(
+    station: StationDep, actor: Actor, name: ObjectName, body: ObjectIn, response: Response
+) -> WorldChangeOut:
+    name = object_name(name)
+    values = body.model_dump()
+    obstacle: Obstacle = (
+        Box(name, tuple(body.center_ft), tuple(body.size_ft), body.yaw_deg)  # type: ignore[arg-type]
+        if isinstance(body, BoxIn)
+        else Cylinder(name, tuple(body.start_ft), tuple(body.end_ft), body.radius_ft)  # type: ignore[arg-type]
+    )
+
+    def run() -> WorldChange:
+        station.require_rest_control()
+        return station.put_object(obstacle)
+
+    change = station.command(actor, "rest", "world", "world", {"name": name, **values}, run)
+    if change.created:
+        response.status_code = status.HTTP_201_CREATED
+    return change_out(station, change, name)
+
+
+@router.delete(
+    "/world/objects/{name}",
+    summary="Remove an object" + _EDIT,
+    responses=problem_responses(404, 409, 422),
+)
+def delete_object(station: StationDep, actor: Actor, name: ObjectName) -> WorldChangeOut:
+    name = object_name(name)
+
+    def run() -> WorldChange:
+        station.require_rest_control()
+        return station.delete_object(name)
+
+    change = station.command(actor, "rest", "world", "world", {"name": name, "removed": True}, run)
+    return change_out(station, change, name)
 
 
 @router.post(
@@ -48,7 +158,7 @@ def plan_sweep_route(station: StationDep, body: SweepIn) -> SweepOut:
 
     r = body.region
     plan = plan_sweep(
-        station.active_table.ik,
+        station.require_table("a sweep").ik,
         (r.x_min_ft, r.x_max_ft, r.y_min_ft, r.y_max_ft),
         spacing_ft=body.spacing_ft,
         standoff_ft=body.standoff_ft,

@@ -113,6 +113,33 @@ class SweepIn(Request):
     standoff_ft: Number = Field(default=1.0, ge=0.25, le=10.0)
 
 
+Vector = Annotated[list[Coordinate], Field(min_length=3, max_length=3)]
+Size = Annotated[Number, Field(gt=0.0, le=100.0)]
+
+
+class CylinderIn(Request):
+    """A cylinder of any axis (a pipe, a riser, a thermocouple tree), flat ends (ft)."""
+
+    kind: Literal["cylinder"]
+    start_ft: Vector = Field(description="One end of its axis (x, y, z).")
+    end_ft: Vector = Field(description="The other end of its axis (not the same point).")
+    radius_ft: Size
+
+
+class BoxIn(Request):
+    """A box, turned about z by `yaw_deg` (ft)."""
+
+    kind: Literal["box"]
+    center_ft: Vector
+    size_ft: Annotated[list[Size], Field(min_length=3, max_length=3)] = Field(
+        description="Sizes along its own axes (x, y, z)."
+    )
+    yaw_deg: Annotated[Number, Field(ge=-360.0, le=360.0)] = 0.0
+
+
+ObjectIn = Annotated[CylinderIn | BoxIn, Field(discriminator="kind")]
+
+
 class SpeedIn(Request):
     speed_scale: Number = Field(
         gt=0.0, le=1.0, description="Fraction of the velocity limits and TCP speed, (0, 1]."

@@ -293,6 +293,38 @@ class WorldOut(Response):
     active_table_fits: bool = Field(description="The active table was trained in this world.")
 
 
+class WorldRevisionOut(Response):
+    name: str
+    revision: int
+    hash: str
+
+
+class TableImpactOut(Response):
+    name: str = Field(description="The active table.")
+    fits: bool = Field(
+        description="It was trained in the edited world (an undo); else robotic mode and "
+        "the IK routes are refused until a table trained for it is activated."
+    )
+    nodes_reached: int
+    nodes_invalidated: int = Field(
+        description="Reached nodes the change makes unusable (an arm link too near the "
+        "new contents, or a target inside their keep-out)."
+    )
+    share: float = Field(description="nodes_invalidated / nodes_reached.")
+
+
+class WorldChangeOut(Response):
+    object: Annotated[CylinderOut | BoxOut, Field(discriminator="kind")] | None = Field(
+        description="The object as it is now (None after a removal)."
+    )
+    created: bool
+    world: WorldRevisionOut
+    table: TableImpactOut
+    saved_to: str = Field(
+        description="The edited world's file: `emma serve --world` it to start on it again."
+    )
+
+
 class SweepOut(Response):
     region_ft: list[float] = Field(description="(x_min, x_max, y_min, y_max).")
     spacing_ft: float = Field(description="The lines' spacing (at most the one asked for).")
