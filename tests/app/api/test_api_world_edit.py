@@ -16,7 +16,12 @@ from emma.world import load_world
 
 # A vertical pipe in the plane the arm works in at home (mast angle 0): clear of the arm
 # where it stands, but in the way of many of the table's configurations.
-PIPE = {"kind": "cylinder", "start_ft": [30.0, 0.0, 0.0], "end_ft": [30.0, 0.0, 28.0], "radius_ft": 0.5}
+PIPE = {
+    "kind": "cylinder",
+    "start_ft": [30.0, 0.0, 0.0],
+    "end_ft": [30.0, 0.0, 28.0],
+    "radius_ft": 0.5,
+}
 BOX = {"kind": "box", "center_ft": [-20.0, 5.0, 3.0], "size_ft": [2.0, 3.0, 4.0], "yaw_deg": 30.0}
 
 
