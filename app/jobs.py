@@ -40,6 +40,7 @@ from app.errors import (
     InvalidJobError,
     JobFinishedError,
     JobQueueFullError,
+    StationError,
     TableNameTakenError,
     UnknownJobError,
 )
@@ -49,6 +50,7 @@ from app.worker import grid_from_spec, planned_node_count, run_training_job
 
 if TYPE_CHECKING:
     from app.settings import Settings
+    from app.worlds import WorldArchive
     from emma.model import Model
 
 JobStatus = Literal["queued", "running", "succeeded", "failed", "cancelled", "interrupted"]
@@ -75,8 +77,16 @@ DEFAULT_SPEC: dict[str, Any] = {
     "profile": "default",
     "seed": 0,
     "settings": {},
+    "from_table": None,
 }
 """A job spec's defaults (every field but `name`); the grid is the SPEC's default grid."""
+GRID_DEFAULTS: dict[str, dict[str, Any]] = {
+    "plane": DEFAULT_PLANE_GRID,
+    "dome": {"kind": "dome", "spacing_ft": 1.0},
+    "volume": {"kind": "volume", "r_range_ft": [15.0, 36.0], "z_range_ft": [1.0, 29.0],
+               "spacing_ft": 2.0},
+}  # fmt: skip
+"""Each grid kind's fields and their defaults."""
 
 
 @dataclass(frozen=True)
@@ -251,6 +261,8 @@ class JobRunner:
         self.settings = settings
         self.model = model
         self.tables = tables
+        self.worlds: WorldArchive | None = None
+        """Where the worlds of tables to retrain are found (set by the station)."""
         # One station per data folder: a second one would mark the first one's running
         # jobs interrupted. The lock goes with the process, however it ends.
         self._folder_lock = _lock_folder(Path(settings.data))
@@ -285,9 +297,11 @@ class JobRunner:
         """Check a job spec without queueing it; returns it with its defaults filled in.
 
         spec: {"name": table name, "grid": {"kind": "plane", "x_range_ft", "z_range_ft",
-        "spacing_ft"} or {"kind": "dome", "spacing_ft"}, "profile": "default", "seed": 0,
-        "settings": {TrainerSettings fields}}; all but the name have defaults. Raises the
-        named error that says why not.
+        "spacing_ft"} or {"kind": "dome", "spacing_ft"} or {"kind": "volume", "r_range_ft",
+        "z_range_ft", "spacing_ft"}, "profile": "default", "seed": 0, "settings":
+        {TrainerSettings fields}, "from_table": a volume table to retrain incrementally for
+        the running world, or None}; all but the name have defaults. Raises the named error
+        that says why not.
         """
         from emma.errors import EmmaError
 
@@ -298,11 +312,22 @@ class JobRunner:
             )
         full = {**DEFAULT_SPEC, **spec}
         check_table_name(full.get("name"))  # type: ignore[arg-type]
-        grid = {**DEFAULT_PLANE_GRID, **full["grid"]} if isinstance(full["grid"], dict) else None
-        if grid is None or grid.get("kind") not in ("plane", "dome"):
-            raise InvalidJobError("grid must be {'kind': 'plane' | 'dome', 'spacing_ft': ...}")
-        if grid["kind"] == "dome":
-            grid = {"kind": "dome", "spacing_ft": grid["spacing_ft"]}
+        if full["from_table"] is not None:
+            # The grid is the old table's: shown, not built.
+            full["grid"] = self._retrain_source(full["from_table"])[2]
+            try:
+                _check_trainer_inputs(full)
+            except (EmmaError, ValueError, TypeError, KeyError) as error:
+                raise InvalidJobError(str(error)) from None
+            return full
+        grid = full["grid"] if isinstance(full["grid"], dict) else None
+        kind = None if grid is None else grid.get("kind")
+        if grid is None or kind not in GRID_DEFAULTS:
+            raise InvalidJobError(
+                "grid must be {'kind': 'plane' | 'dome' | 'volume', 'spacing_ft': ...}"
+            )
+        defaults = GRID_DEFAULTS[kind]
+        grid = {**defaults, **{k: v for k, v in grid.items() if k in defaults}}
         full["grid"] = grid
         try:
             nodes = planned_node_count(grid)
@@ -321,6 +346,34 @@ class JobRunner:
         if built.n_inside == 0:
             raise InvalidJobError("the grid has no node inside the tank; move its ranges")
         return full
+
+    def _retrain_source(self, name: str) -> tuple[Model, Path, dict[str, Any]]:
+        """For retraining table `name`: the model of the world it was trained in, its file
+        and its grid spec; `InvalidJobError` when it cannot be retrained here."""
+        from emma.errors import EmmaError
+        from emma.table import read_table_meta
+
+        entry = self.tables.entry(name)
+        try:
+            meta = read_table_meta(entry.path)
+        except EmmaError as error:
+            raise InvalidJobError(f"table {name!r} cannot be read: {error}") from None
+        grid = meta.get("grid") or {}
+        if grid.get("kind") != "volume":
+            raise InvalidJobError(
+                f"table {name!r} is a {grid.get('kind')} table; incremental retraining "
+                "(from_table) is for volume tables: train a volume grid for this world"
+            )
+        world_hash = str(meta.get("world_hash") or "")
+        world = None if self.worlds is None else self.worlds.find(world_hash)
+        if world is None:
+            raise InvalidJobError(
+                f"table {name!r} was trained in a world this station has not run (hash "
+                f"{world_hash[:12]}...): retrain it with emma train --from-table "
+                "--from-world, or train a volume grid for this world"
+            )
+        shown = {"kind": "volume", "from_table": name, "nodes": grid.get("n_inside")}
+        return world.model(self.model), entry.path, shown
 
     def submit(self, spec: dict[str, Any]) -> JobRecord:
         """Queue a job (and start it if a slot is free). Returns its record."""
@@ -440,9 +493,18 @@ class JobRunner:
         path = self.tables.trained_dir / f"{record.name}.npz"
         events = self._context.Queue()
         cancel = self._context.Event()
+        old = None
+        if record.spec.get("from_table") is not None:
+            try:
+                old_model, old_path, _ = self._retrain_source(record.spec["from_table"])
+            except StationError as error:  # the table went while the job was queued
+                record = replace(record, status="failed", finished_at=time.time(), error=str(error))
+                self.store.update(record)
+                return record
+            old = (old_model, str(old_path))
         process = self._context.Process(
             target=run_training_job,
-            args=(self.model, record.spec, str(path), events, cancel, os.getpid()),
+            args=(self.model, record.spec, str(path), events, cancel, os.getpid(), old),
             name=f"emma-train-{record.name}",
             daemon=True,
         )
@@ -497,7 +559,16 @@ class JobRunner:
         with self._lock:
             record = self.get(job_id)
             if kind == "succeeded":
-                record = replace(record, status="succeeded", finished_at=now, table=record.name)
+                progress = record.progress
+                if "retrain" in payload:  # what incremental retraining did
+                    progress = {**(progress or {}), "retrain": payload["retrain"]}
+                record = replace(
+                    record,
+                    status="succeeded",
+                    finished_at=now,
+                    table=record.name,
+                    progress=progress,
+                )
             else:
                 status: JobStatus = "cancelled" if kind == "cancelled" else "failed"
                 record = replace(

@@ -135,7 +135,7 @@ class Settings(BaseSettings):
         default=8, ge=0, le=1000, description="Jobs that may wait; beyond that, 409."
     )
     max_grid_nodes: int = Field(
-        default=5000, ge=1, le=1_000_000, description="Largest grid a training job may have."
+        default=25_000, ge=1, le=1_000_000, description="Largest grid a training job may have."
     )
     cancel_grace_s: float = Field(
         default=10.0,

@@ -145,6 +145,7 @@ class Station:
         self._limiter = self._web_limiter()
         self.worlds.keep(self.world)
         self.jobs = JobRunner(settings, model=self.model, tables=self.tables)
+        self.jobs.worlds = self.worlds
         self.access = AccessStore(settings.store_path)
         """Users, tokens and sessions."""
         self.audit = AuditTrail(settings.data)

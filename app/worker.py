@@ -56,9 +56,13 @@ def grid_from_spec(model: Model, spec: dict[str, Any]) -> Grid:
         )
     if kind == "dome":
         return grids.default_dome_grid(model, spacing)
+    if kind == "volume":
+        return grids.annulus_grid(
+            spec["r_range_ft"], spec["z_range_ft"], spacing, model=model, name="volume"
+        )
     from emma.errors import ConfigurationError
 
-    raise ConfigurationError(f"grid kind must be 'plane' or 'dome'; got {kind!r}")
+    raise ConfigurationError(f"grid kind must be 'plane', 'dome' or 'volume'; got {kind!r}")
 
 
 def planned_node_count(spec: dict[str, Any]) -> int:
@@ -66,6 +70,8 @@ def planned_node_count(spec: dict[str, Any]) -> int:
     from emma import grid as grids
 
     spacing = float(spec["spacing_ft"])
+    if spec["kind"] == "volume":
+        return int(grids.annulus_grid(spec["r_range_ft"], spec["z_range_ft"], spacing).n_inside)
     if spec["kind"] == "dome":
         ranges = (grids.DEFAULT_DOME_X_FT, grids.DEFAULT_DOME_Z_FT)
     else:
@@ -106,9 +112,12 @@ def run_training_job(
     events: _Queue,
     cancel: _Event,
     parent_pid: int,
+    old: tuple[Model, str] | None = None,
 ) -> None:
     """Train the table a job spec describes and write it atomically to `table_path`.
 
+    old: (the model of an earlier world, the file of a volume table trained in it): retrain
+    that table incrementally for `model` (`emma.trainer.retrain_for_world`) instead.
     Never raises: every outcome is sent on `events`. The job also counts as cancelled when
     the station process (`parent_pid`) has gone, so an orphan never writes a table.
     """
@@ -121,10 +130,9 @@ def run_training_job(
         return cancel.is_set() or os.getppid() != parent_pid
 
     try:
-        from emma.table import save_table
-        from emma.trainer import TrainerSettings, train
+        from emma.table import load_table, save_table
+        from emma.trainer import TrainerSettings, retrain_for_world, train
 
-        grid = grid_from_spec(model, spec["grid"])
         settings = TrainerSettings.from_dict(spec.get("settings") or {})
         last_sent = 0.0
 
@@ -136,21 +144,27 @@ def run_training_job(
                 last_sent = now
                 events.put(("progress", plain(update)))
 
-        table = train(
-            model,
-            grid,
-            profile=spec.get("profile", "default"),
-            settings=settings,
-            seed=int(spec.get("seed", 0)),
-            progress=progress,
-            cancel=cancelled,
-        )
+        options: dict[str, Any] = {
+            "profile": spec.get("profile", "default"),
+            "settings": settings,
+            "seed": int(spec.get("seed", 0)),
+            "progress": progress,
+            "cancel": cancelled,
+        }
+        summary: dict[str, Any] = {}
+        if old is None:
+            table = train(model, grid_from_spec(model, spec["grid"]), **options)
+        else:
+            old_model, old_path = old
+            old_table = load_table(old_path, old_model)
+            table, report = retrain_for_world(old_model, model, old_table, **options)
+            summary = {"retrain": plain(report)}
         if cancelled():
             raise CancelledError("cancelled before the table was written")
         path = Path(table_path)
         path.parent.mkdir(parents=True, exist_ok=True)
         save_table(table, path)
-        events.put(("succeeded", {"path": str(path)}))
+        events.put(("succeeded", {"path": str(path), **summary}))
     except CancelledError as error:
         events.put(("cancelled", {"message": str(error) or "cancelled"}))
     except (EmmaError, ValueError, KeyError, TypeError) as error:

@@ -8,27 +8,29 @@ surface):
 - volume: the ring r 15..36 ft, z 1..29 ft at 2 ft (`emma.grid.annulus_grid`), trained
   from scratch in this process (the committed tables/example-tank.npz is compared with it);
 - sectors, for each K of `--sectors`: the mast angle split into K sectors of equal width,
-  each served by its own plane table (x 15..36 ft, z 1..29 ft at `--spacing`), the plane's
-  mast carried to the target's azimuth within the sector. A sector's plane is trained
-  against the contents the arm meets at `--samples` mast angles spread over the sector:
-  the world turned so that the sector's centre lies at mast angle 0, one copy of every
-  object per sampled angle, the waste the highest of the turned surfaces (resampled on its
-  own grid). Every reached node is then checked in the true world at those angles (its
-  configuration turned by the mast, its target's margin from the contents): one that is
-  illegal at any of them is dropped. The IK of a sector is `emma.ik.TableIK` on its plane
-  with the true world's model (the table's model fields relabelled to it: the plane's
-  joints other than the mast do not depend on the angle), so the contents are checked at
-  the target's own azimuth, as the station would.
+  each served by its own plane table (x 15..36 ft, z 1..29 ft at `--spacing`; x runs on to
+  the next node past 36 ft: 37 ft at 2 ft), its mast carried to the target's azimuth
+  within the sector. A sector's plane is trained against the contents the arm meets at
+  `--samples` mast angles spread over the sector: the world turned so that the sector's
+  centre lies at mast angle 0, one copy of every object per sampled angle, the waste the
+  highest of the turned surfaces (resampled on its own grid). Every reached node is then
+  checked in the true world at those angles (its configuration turned by the mast, its
+  target's margin from the contents): one that is illegal at any of them is dropped. The
+  IK of a sector is `emma.ik.TableIK` on its plane with the true world's model (the
+  table's model fields relabelled to it: the plane's joints other than the mast do not
+  depend on the angle), so the contents are checked at the target's own azimuth, as the
+  station would.
 
 For each: training time (all K planes together) and nodes; coverage: the share of
 `--targets` targets drawn uniformly in the ring (every azimuth, inside the tank and clear
 of the contents by the TCP margin, `emma.grid.inside_tank`) answered with a legal
-configuration within 1 inch (the IK's answer checked again by `model.is_legal` and the FK);
-continuity: the largest joint change (deg, any joint) between answers to targets 0.1 ft
-apart, and, for the sectors, between the two planes' answers to one target on a sector
-boundary (a jump the TCP does not move for); memory: the table arrays and the table files.
-For scale, the arm's own reach over the same targets: one plane table of the empty tank,
-checked in the empty tank.
+configuration within 1 inch (the IK's answer checked again by `model.is_legal` and the
+FK), also over the targets at r 16..35 ft alone, away from the ring's edges where a grid's
+outer cells lose corners; continuity: the largest joint change (deg, any joint) between
+answers to targets 0.1 ft apart, and, for the sectors, between the two planes' answers to
+one target on a sector boundary (a jump the TCP does not move for); memory: the table
+arrays and the table files. For scale, the arm's own reach over the same targets: one
+plane table of the empty tank, checked in the empty tank.
 
     python bench/sectors.py [--sectors 12,24,36,72] [--targets 20000] [--seed 0]
         [--spacing 2] [--samples 5] [--out bench/results/sectors.json]
@@ -124,6 +126,13 @@ def sector_world(world: World, angles: np.ndarray) -> World:
     return replace(world, objects=objects, waste=waste)
 
 
+def plane_x_range(spacing: float) -> tuple[float, float]:
+    """The planes' x axis: from 15 ft to the first node at or beyond 36 ft, so that a plane
+    spans the ring's radii (15..36 ft at 2 ft would stop at 35 ft)."""
+    count = math.ceil((R_FT[1] - R_FT[0]) / spacing - 1e-9)
+    return (R_FT[0], R_FT[0] + count * spacing)
+
+
 def _wrap(angle: float) -> float:
     return math.remainder(angle, 2.0 * math.pi)
 
@@ -137,7 +146,8 @@ def sector_table(
     """The plane table of the sector round `centre` (rad), for `model` (the true world),
     and the number of reached nodes dropped by the check in the true world."""
     seen = sector_world(world, centre + offsets).model()
-    grid = plane_grid(R_FT, Z_FT, spacing, model=seen, name=f"sector {math.degrees(centre):g}")
+    name = f"sector {math.degrees(centre):g}"
+    grid = plane_grid(plane_x_range(spacing), Z_FT, spacing, model=seen, name=name)
     table = train(seen, grid, seed=0)
     index = np.flatnonzero(table.reached.reshape(-1))
     q = table.q.reshape(-1, N_JOINTS)[index].copy()
@@ -254,11 +264,13 @@ def coverage(model: Model, solver: Any, targets: np.ndarray) -> dict[str, Any]:
     q, reason = solver.solve(targets)
     seconds = time.perf_counter() - started
     good = _good(model, targets, q, reason)
+    inner = np.abs(np.hypot(targets[:, 0], targets[:, 1]) - 25.5) <= 9.5
     missed = {str(r): int((reason == r).sum()) for r in np.unique(reason[reason != ""])}
     return {
         "targets": len(targets),
         "answered": int(good.sum()),
         "share": round(float(good.mean()), 4),
+        "share_r16_35": round(float(good[inner].mean()), 4),
         "missed_by_reason": missed,
         "ik_ok_but_check_fails": int(((reason == "") & ~good).sum()),
         "solve_us_per_target": round(seconds / len(targets) * 1e6, 2),
@@ -343,12 +355,13 @@ def reach_without_contents(targets: np.ndarray, spacing: float) -> dict[str, Any
     """The arm's own reach over the same targets, for scale: one plane table of the empty
     tank, its answers checked in the empty tank (no contents to keep clear of)."""
     empty = default_model()
-    grid = plane_grid(R_FT, Z_FT, spacing, model=empty, name="empty")
+    grid = plane_grid(plane_x_range(spacing), Z_FT, spacing, model=empty, name="empty")
     started = time.perf_counter()
     table = train(empty, grid, seed=0)
     seconds = time.perf_counter() - started
     return {
         "spacing_ft": spacing,
+        "plane_x_ft": list(plane_x_range(spacing)),
         "train_s": round(seconds, 1),
         **_counts([table]),
         "coverage": coverage(empty, OneTable(empty, table), targets),
@@ -378,6 +391,7 @@ def sectors(
         "sectors": k,
         "width_deg": round(math.degrees(width), 3),
         "spacing_ft": spacing,
+        "plane_x_ft": list(plane_x_range(spacing)),
         "samples_per_sector": samples,
         "train_s": round(sum(seconds), 1),
         "train_s_per_plane_median": round(float(np.median(seconds)), 2),

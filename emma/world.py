@@ -199,6 +199,8 @@ class World:
                     f"units = {json.dumps(self.waste_source.get('units', 'ft'))}",
                 ]
             else:
+                if self.waste.source != "grid":  # where the heights came from
+                    lines.append(f"source = {json.dumps(self.waste.source)}")
                 lines += [
                     f"origin_ft = {_numbers(self.waste.origin_ft)}",
                     f"spacing_ft = {self.waste.spacing_ft!r}",
@@ -437,7 +439,10 @@ def _read_waste(
         except WorldFileError as error:
             reader.fail(f"waste.mesh: {error}", "waste", 0, "mesh")
         return surface, {"mesh": mesh, "spacing_ft": spacing, "units": units}
-    reader.keys(raw, _WASTE_GRID_KEYS, _WASTE_GRID_KEYS, "waste")
+    reader.keys(raw, _WASTE_GRID_KEYS | {"source"}, _WASTE_GRID_KEYS, "waste")
+    source = raw.get("source", "grid")
+    if not isinstance(source, str) or not 0 < len(source) <= 200:
+        reader.fail("waste.source must be a name (1 to 200 characters)", "waste", 0, "source")
     origin = reader.vector(raw, "origin_ft", "waste", 0, 2)
     spacing = reader.number(raw, "spacing_ft", "waste")
     rows = raw["heights_ft"]
@@ -456,7 +461,9 @@ def _read_waste(
     if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in flat):
         reader.fail("waste.heights_ft must hold only numbers (feet)", "waste", 0, "heights_ft")
     try:
-        surface = WasteSurface((origin[0], origin[1]), spacing, np.array(rows, dtype=float))
+        surface = WasteSurface(
+            (origin[0], origin[1]), spacing, np.array(rows, dtype=float), source=source
+        )
     except ConfigurationError as error:
         reader.fail(f"waste: {error}", "waste", 0, "heights_ft")
     _require_covers_floor(reader, surface)

@@ -263,3 +263,20 @@ def test_a_world_whose_waste_reaches_the_wall_top_does_not_fit() -> None:
     tall = WasteSurface((-38.0, -38.0), 19.0, np.full((len(axis), len(axis)), 30.5))
     with pytest.raises(WorldFileError, match="below the wall top"):
         World(name="tall", waste=tall).model()
+
+
+def test_a_self_contained_copy_of_a_scanned_world_is_the_same_model(tmp_path: Path) -> None:
+    world = load_world(EXAMPLE)
+    save_world(world, tmp_path / "copy.toml", self_contained=True)
+    text = (tmp_path / "copy.toml").read_text()
+    assert "mesh =" not in text and 'source = "example-waste.stl"' in text
+    copy = load_world(tmp_path / "copy.toml")  # reads without the mesh next to it
+    assert copy.hash == world.hash and copy.model().hash == world.model().hash
+
+
+def test_an_object_wholly_outside_the_tank_does_not_fit() -> None:
+    far = Cylinder("far", (50.0, 0.0, 0.0), (50.0, 0.0, 9.0), 0.5)
+    with pytest.raises(WorldFileError, match="wholly outside the tank"):
+        World(name="far", objects=(far,)).model()
+    grazing = Cylinder("grazing", (37.9, 0.0, 0.0), (37.9, 0.0, 9.0), 0.5)
+    World(name="grazing", objects=(grazing,)).model()  # reaches in: accepted

@@ -22,7 +22,6 @@ from pydantic import (
     StrictBool,
     StrictInt,
     create_model,
-    field_validator,
 )
 
 from app.tables import TABLE_NAME_PATTERN, check_table_name
@@ -163,20 +162,23 @@ class ActivateTableIn(Request):
     name: TableName
 
 
+def _increasing(value: tuple[float, float]) -> tuple[float, float]:
+    if value[0] > value[1]:
+        raise ValueError("a range is [start_ft, stop_ft] with start_ft <= stop_ft")
+    return value
+
+
+Range = Annotated[tuple[Coordinate, Coordinate], AfterValidator(_increasing)]
+"""[start_ft, stop_ft], start <= stop."""
+
+
 class PlaneGridIn(Request):
     """A grid in the mast-angle-0 plane: x radial from the axis, z up (ft)."""
 
     kind: Literal["plane"]
-    x_range_ft: tuple[Coordinate, Coordinate] = (15.0, 36.0)
-    z_range_ft: tuple[Coordinate, Coordinate] = (1.0, 29.0)
+    x_range_ft: Range = (15.0, 36.0)
+    z_range_ft: Range = (1.0, 29.0)
     spacing_ft: Number = Field(default=1.0, gt=0.0, le=50.0)
-
-    @field_validator("x_range_ft", "z_range_ft")
-    @classmethod
-    def _increasing(cls, value: tuple[float, float]) -> tuple[float, float]:
-        if value[0] > value[1]:
-            raise ValueError("a range is [start_ft, stop_ft] with start_ft <= stop_ft")
-        return value
 
 
 class DomeGridIn(Request):
@@ -210,10 +212,26 @@ def _trainer_settings_model() -> type[BaseModel]:
 TrainerSettingsIn = _trainer_settings_model()
 
 
+class VolumeGridIn(Request):
+    """A 3-D grid over the ring the arm reaches (r, z ranges, ft), nodes inside the tank
+    and clear of its contents: the table for a tank with contents."""
+
+    kind: Literal["volume"]
+    r_range_ft: Range = (15.0, 36.0)
+    z_range_ft: Range = (1.0, 29.0)
+    spacing_ft: Number = Field(default=2.0, gt=0.0, le=50.0)
+
+
 class TrainingJobIn(Request):
     name: TableName = Field(description="Name of the table the job writes.")
-    grid: PlaneGridIn | DomeGridIn = Field(
+    grid: PlaneGridIn | DomeGridIn | VolumeGridIn = Field(
         default_factory=lambda: PlaneGridIn(kind="plane"), discriminator="kind"
+    )
+    from_table: TableName | None = Field(
+        default=None,
+        description="Incremental retraining: the volume table to start from, trained in an "
+        "earlier world this station ran; only the nodes the world's changes touch are "
+        "retrained (the grid is that table's).",
     )
     profile: Literal[tuple(PROFILES)] = Field(  # type: ignore[valid-type]
         default="default", description="Constraint profile (emma.profiles)."

@@ -5,15 +5,20 @@ active table was trained for another world (until an undo or a fitting table).""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from _station_helpers import signed_in_client
+from _station_helpers import REPO, signed_in_client
+from test_api_jobs import events
 
+from app.settings import Settings
 from app.station import Station
+from emma.clock import FakeClock
 from emma.clearance import tank_clearances
 from emma.world import load_world
 
+EXAMPLE_WORLD = REPO / "worlds" / "example-tank.toml"
 # A vertical pipe in the plane the arm works in at home (mast angle 0): clear of the arm
 # where it stands, but in the way of many of the table's configurations.
 PIPE = {
@@ -136,3 +141,34 @@ def test_bad_objects_are_refused_with_what_is_wrong(client: Any) -> None:
     outside = put(client, "far", {**PIPE, "start_ft": [50.0, 0.0, 0.0], "end_ft": [50.0, 0.0, 9.0]})
     assert outside.status_code == 422, outside.text
     assert client.get("/api/v1/world").json()["revision"] == 0
+
+
+def test_after_moving_a_pipe_a_retraining_job_gives_a_table_that_fits(
+    make_settings: Callable[..., Settings], clock: FakeClock
+) -> None:
+    settings = make_settings(world=EXAMPLE_WORLD, tables_dir=REPO / "tables", table="example-tank")
+    with Station(settings, clock=clock) as station, signed_in_client(station, "engineer") as c:
+        pipe = c.get("/api/v1/world/objects/transfer-pipe").json()
+        moved = {k: v for k, v in pipe.items() if k != "name"}
+        moved["start_ft"] = [pipe["start_ft"][0] + 2.0, *pipe["start_ft"][1:]]
+        moved["end_ft"] = [pipe["end_ft"][0] + 2.0, *pipe["end_ft"][1:]]
+        change = put(c, "transfer-pipe", moved).json()
+        assert change["table"]["fits"] is False and change["table"]["nodes_invalidated"] > 0
+        # A volume table can only be retrained from a table of a world the station ran.
+        plane = c.post("/api/v1/training-jobs", json={"name": "p", "from_table": "default"})
+        assert plane.status_code == 422 and "volume tables" in plane.json()["detail"]
+        job = c.post("/api/v1/training-jobs", json={"name": "moved", "from_table": "example-tank"})
+        assert job.status_code == 202, job.text
+        assert job.json()["request"]["grid"]["from_table"] == "example-tank"
+        final = [body for _, body in events(c, job.json()["links"]["events"])][-1]
+        assert final["status"] == "succeeded", final
+        report = final["progress"]["retrain"]
+        assert 0 < report["retrained"] < report["kept"]
+        activated = c.put("/api/v1/controller/table", json={"name": "moved"})
+        assert activated.status_code == 200, activated.text
+        assert c.get("/api/v1/world").json()["active_table_fits"] is True
+        answer = c.post("/api/v1/ik", json={"points_ft": [[-8.0, 24.0, 12.0]]})
+        assert answer.status_code == 200, answer.text
+        # The table of the world before the edit is refused now.
+        old = c.put("/api/v1/controller/table", json={"name": "example-tank"})
+        assert old.status_code == 422 and "another world" in old.json()["detail"]

@@ -220,3 +220,34 @@ def test_emma_estop_reaches_the_controller_without_the_web_tier(
     assert any(r.startswith("e-stop (test) by ") for r in state.stop_reasons)
     assert main(["estop", "--data", str(tmp_path / "nobody")]) == 1
     assert "no controller serves" in capsys.readouterr().err
+
+
+def test_a_new_world_reaches_the_controller_process_and_survives_its_restart(
+    start: Callable[..., ProcessController],
+) -> None:
+    from emma.model import Cylinder
+    from emma.world import World
+
+    controller = start()
+    before = controller.wait_state(-1, timeout_s=10.0).tank_clearance_ft
+    pipe = Cylinder("pipe", (16.0, 2.5, 0.0), (16.0, 2.5, 10.0), 0.5)  # by the arm at home
+    model = World(name="with-pipe", objects=(pipe,)).model(MODEL)
+    why = "the active table was trained for another world"
+    tick = controller.set_world(model, None, why)
+    near = controller.wait_state(tick, timeout_s=10.0).tank_clearance_ft
+    assert near < before - 1.0
+    controller.set_mode("robotic")
+    with pytest.raises(ModeError, match=why):
+        controller.set_target((25.0, 0.0, 16.0))
+    controller.set_mode("stopped")
+    pid = controller.health().pid
+    assert pid is not None
+    os.kill(pid, signal.SIGKILL)
+    wait_for(lambda: controller.health().restarts == 1, "the loss noticed")
+    wait_for(lambda: controller.health().status == "running", "the restart", READY_S)
+    state = controller.wait_state(-1, timeout_s=10.0, until=lambda s: s.estopped)
+    assert abs(state.tank_clearance_ft - near) < 0.05  # the pipe is still there
+    controller.reset()
+    controller.set_mode("robotic")
+    with pytest.raises(ModeError, match=why):
+        controller.set_target((25.0, 0.0, 16.0))
