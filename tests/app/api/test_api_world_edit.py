@@ -14,8 +14,8 @@ from test_api_jobs import events
 
 from app.settings import Settings
 from app.station import Station
-from emma.clock import FakeClock
 from emma.clearance import tank_clearances
+from emma.clock import FakeClock
 from emma.world import load_world
 
 EXAMPLE_WORLD = REPO / "worlds" / "example-tank.toml"
