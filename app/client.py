@@ -32,17 +32,22 @@ from app.api.schemas.responses import (
     ActiveTableOut,
     AuditListOut,
     AuditRecordOut,
+    BoxOut,
+    CylinderOut,
     HealthOut,
     IKOut,
     MeOut,
     PlanOut,
     RobotOut,
     StateOut,
+    SweepOut,
     TableDetailOut,
     TableOut,
     TimingOut,
     TrainingJobListOut,
     TrainingJobOut,
+    WorldChangeOut,
+    WorldOut,
 )
 
 API = "/api/v1"
@@ -212,6 +217,39 @@ class StationClient:
     def activate_table(self, name: str) -> ActiveTableOut:
         return self._as(ActiveTableOut, "PUT", "/controller/table", {"name": name})
 
+    # ------------------------------------------------------------------ the world
+
+    def world(self) -> WorldOut:
+        return self._as(WorldOut, "GET", "/world")
+
+    def world_object(self, name: str) -> CylinderOut | BoxOut:
+        found = self._call("GET", f"/world/objects/{name}")
+        return (BoxOut if found["kind"] == "box" else CylinderOut).model_validate(found)
+
+    def put_object(self, name: str, shape: Mapping[str, Any]) -> WorldChangeOut:
+        """Add, move or resize object `name`: `shape` is {"kind": "cylinder", "start_ft",
+        "end_ft", "radius_ft"} or {"kind": "box", "center_ft", "size_ft", "yaw_deg"}."""
+        return self._as(WorldChangeOut, "PUT", f"/world/objects/{name}", dict(shape))
+
+    def delete_object(self, name: str) -> WorldChangeOut:
+        return self._as(WorldChangeOut, "DELETE", f"/world/objects/{name}")
+
+    def plan_sweep(
+        self,
+        region_ft: tuple[float, float, float, float],
+        *,
+        spacing_ft: float = 1.0,
+        standoff_ft: float = 1.0,
+    ) -> SweepOut:
+        """Plan a sweep over the floor rectangle (x_min, x_max, y_min, y_max) ft."""
+        keys = ("x_min_ft", "x_max_ft", "y_min_ft", "y_max_ft")
+        body = {
+            "region": dict(zip(keys, region_ft, strict=True)),
+            "spacing_ft": spacing_ft,
+            "standoff_ft": standoff_ft,
+        }
+        return self._as(SweepOut, "POST", "/tasks/sweep", body)
+
     # ------------------------------------------------------------------ training
 
     def start_training(
@@ -223,13 +261,17 @@ class StationClient:
         profile: str = "default",
         seed: int = 0,
         settings: Mapping[str, Any] | None = None,
+        from_table: str | None = None,
     ) -> TrainingJobOut:
+        """A training job; with `from_table`, that volume table retrained incrementally for
+        the world the station runs (its grid; `grid` and `spacing_ft` unused)."""
         body = {
             "name": name,
             "grid": dict(grid) if grid is not None else {"kind": "plane", "spacing_ft": spacing_ft},
             "profile": profile,
             "seed": seed,
             "settings": dict(settings or {}),
+            "from_table": from_table,
         }
         return self._as(TrainingJobOut, "POST", "/training-jobs", body)
 

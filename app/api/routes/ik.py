@@ -27,7 +27,7 @@ router = APIRouter(tags=["ik"], dependencies=[Watch])
     "/ik",
     summary="Joint angles for a batch of TCP targets from the active table (no motion)",
     response_model=IKOut,
-    responses=problem_responses(401, 403, 422),
+    responses=problem_responses(401, 403, 409, 422),
     openapi_extra=request_body_schema(IKIn),
 )
 async def solve_ik(station: StationDep, request: Request) -> Response:
@@ -48,7 +48,7 @@ def _solve(station: Station, raw: bytes) -> Response:
 @router.post(
     "/plan",
     summary="What a robotic target would do: path, length, duration, joint motion (no motion)",
-    responses=problem_responses(401, 403, 422),
+    responses=problem_responses(401, 403, 409, 422),
 )
 def plan(station: StationDep, body: TargetIn) -> PlanOut:
     return plan_out(station.preview_target((body.x_ft, body.y_ft, body.z_ft)))

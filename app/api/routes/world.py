@@ -151,7 +151,7 @@ def delete_object(station: StationDep, actor: Actor, name: ObjectName) -> WorldC
 @router.post(
     "/tasks/sweep",
     summary="Plan a sweep over the waste: its raster path, length, duration, coverage (no motion)",
-    responses=problem_responses(401, 403, 422),
+    responses=problem_responses(401, 403, 409, 422),
 )
 def plan_sweep_route(station: StationDep, body: SweepIn) -> SweepOut:
     from emma.sweep import plan_sweep

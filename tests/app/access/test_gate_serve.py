@@ -139,6 +139,17 @@ def test_the_client_drives_the_station_and_raises_its_problems(serve: Serve) -> 
         assert station.me().role == "engineer"
         assert station.health().status == "ready"
         station.reset() if station.state().estop else None
+        # The world, edited while the arm is at rest, and the edit undone.
+        crate = {"kind": "box", "center_ft": [-20.0, 5.0, 3.0], "size_ft": [2.0, 3.0, 4.0]}
+        added = station.put_object("crate", crate)
+        assert added.created and added.world.revision == 1 and not added.table.fits
+        assert station.world().objects[0].name == "crate"
+        assert station.world_object("crate").kind == "box"
+        with pytest.raises(StationProblemError) as parked:
+            station.plan_sweep((18.0, 24.0, -3.0, 3.0))
+        assert parked.value.slug == "table-not-for-world"
+        assert station.delete_object("crate").table.fits
+        assert station.plan_sweep((18.0, 24.0, -3.0, 3.0), standoff_ft=3.0).lines > 0
         state = station.set_mode("teleop")
         assert isinstance(state, StateOut) and state.mode == "teleop"
         with pytest.raises(StationProblemError) as refused:
