@@ -43,7 +43,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Literal, NamedTuple
 
 import numpy as np
@@ -64,6 +64,7 @@ from emma.model import (
     N_JOINTS,
     Model,
 )
+from emma.paths import JoinedPath, PolylinePath
 from emma.plant import Plant, SimulatedPlant
 
 if TYPE_CHECKING:
@@ -194,6 +195,7 @@ class ControllerState:
     late_ticks, missed_ticks: since start, ticks later than `late_tick_s` and tick slots
       skipped because the loop was late.
     worst_tick_s, worst_period_s: since start, the longest tick computing time and period.
+    task: the task in robotic mode (a sweep), running or the last one, or None.
     """
 
     tick: int
@@ -230,6 +232,7 @@ class ControllerState:
     missed_ticks: int = 0
     worst_tick_s: float = 0.0
     worst_period_s: float = 0.0
+    task: TaskState | None = None
 
     def __setstate__(self, values: dict[str, object]) -> None:
         # Unpickled arrays come back writable: a state stays read-only across processes.
@@ -242,6 +245,29 @@ class ControllerState:
     def at_rest(self) -> bool:
         """No commanded motion and the measured joints still (below 1e-4 rad/s)."""
         return not self.dq_commanded.any() and float(np.max(np.abs(self.dq_measured))) < 1e-4
+
+
+TaskStatus = Literal["approaching", "running", "pausing", "paused", "finished", "ended"]
+
+
+@dataclass(frozen=True)
+class TaskState:
+    """A task the arm runs in robotic mode (a sweep): its path after an approach to its
+    first point. status: approaching (the way to its first point), running, pausing
+    (slowing down along the path), paused (at rest on it), finished, or ended (stopped,
+    cancelled, given up, or replaced: `note` says which and why). progress_ft, length_ft:
+    along the task itself; approach_ft: the approach's length."""
+
+    kind: str
+    status: TaskStatus
+    progress_ft: float
+    length_ft: float
+    approach_ft: float
+    note: str | None = None
+
+    @property
+    def active(self) -> bool:
+        return self.status not in ("finished", "ended")
 
 
 TIMING_TICKS = 3000
@@ -332,6 +358,8 @@ class Controller:
         self._target_ft: np.ndarray | None = None
         self._ik_error_ft: float | None = None
         self._follower: PathFollower | None = None
+        self._task: TaskState | None = None  # the follower's task, when it follows one
+        self._task_cancel = False
         self._planner = planner if planner is not None else PathFollower.plan
         # Bumped by everything that makes a plan in progress stale (see `set_target`).
         self._epoch = 0
@@ -636,6 +664,8 @@ class Controller:
             return self._tick
 
     def _enter_mode(self, mode: Mode) -> None:
+        why = [r for r in (self._estop, self._fault) if r is not None]
+        self._end_task("; ".join(["stopped", *why]) if mode == "stopped" else f"mode {mode!r}")
         self._epoch += 1  # a plan in progress is stale now
         self._mode = mode
         self._stop_note = None
@@ -703,18 +733,147 @@ class Controller:
             epoch, ik = self._epoch, self._ik
             q11, dq11 = self._q11.copy(), self._dq11.copy()
         follower, answer_error = self._plan(ik, target, q11, dq11)
+        return self._install(follower, target, answer_error, epoch, None)
+
+    def _install(
+        self,
+        follower: PathFollower,
+        target: np.ndarray,
+        answer_error: float,
+        epoch: int,
+        task: TaskState | None,
+    ) -> int:
+        """Follow a plan made off the lock, unless something made it stale meanwhile."""
         with self._lock:
             if self._epoch != epoch:
+                what = "target" if task is None else f"{task.kind} starting at"
                 raise StalePlanError(
-                    f"target {_point(target)} dropped: a stop, a mode change or a newer "
-                    "target came in while its path was planned; nothing moved for it"
+                    f"{what} {_point(target)} dropped: a stop, a mode change or a newer "
+                    "command came in while its path was planned; nothing moved for it"
                 )
+            self._end_task(
+                "replaced by a new target" if task is None else f"replaced by a new {task.kind}"
+            )
             self._epoch += 1
             self._follower = follower
             self._target_ft = target
             self._ik_error_ft = answer_error
             self._rejected = None
+            self._task, self._task_cancel = task, False
             return self._tick
+
+    # ------------------------------------------------------------------ tasks
+
+    def start_sweep(self, points_ft: object, *, client_id: str | None = None) -> int:
+        """Run a sweep (robotic mode): a path planned from the commanded state to the
+        first of `points_ft` `(N, 3)` ft, then along the points (straight between them,
+        configurations from the table IK) under every limit, at the TCP speed limit times
+        the speed scale. Planned like `set_target` (no lock held; `StalePlanError` if
+        something made it stale); a point the table cannot serve refuses the whole sweep
+        (`CommandError`), and nothing moves."""
+        try:
+            points = np.array(points_ft, dtype=float)
+        except (TypeError, ValueError) as error:
+            raise CommandError(f"a sweep is (N, 3) points (x, y, z ft): {error}") from None
+        with self._lock:
+            self._require_control(client_id)
+            self._require_mode("robotic", "a sweep")
+            if points.ndim != 2 or points.shape[1] != 3 or len(points) < 2:
+                raise self._reject(f"a sweep is 2 or more points (x, y, z ft); got {points.shape}")
+            if not np.all(np.isfinite(points)):
+                raise self._reject("a sweep with NaN or infinite points: rejected", NonFiniteError)
+            if self._ik is None:
+                why = self._no_ik or "none is active"
+                raise self._reject(f"a sweep needs an IK table; {why}", ModeError)
+            self._epoch += 1
+            epoch, ik = self._epoch, self._ik
+            q11, dq11 = self._q11.copy(), self._dq11.copy()
+        approach, answer_error = self._plan(ik, points[0], q11, dq11)
+        try:
+            task_path = PolylinePath(ik, points, self._expand(q11))
+        except ConfigurationError as error:
+            raise self._reject(f"sweep refused: {error}; nothing moved") from None
+        if task_path.max_error_ft > ik.tolerance_ft:
+            raise self._reject(
+                f"sweep refused: the table IK is {task_path.max_error_ft * 12:.2f} in off "
+                f"along it (allowed {ik.tolerance_ft * 12:.2f} in); nothing moved"
+            )
+        legal = self.model.arm.tank_clearance_ft
+        if task_path.min_tank_clearance_ft < legal:
+            raise self._reject(
+                f"sweep refused: along it the arm comes within "
+                f"{task_path.min_tank_clearance_ft:.2f} ft of the tank or its contents (legal "
+                f"{legal:.2f} ft); nothing moved (a higher standoff, or another region)"
+            )
+        joined = JoinedPath(approach.path, task_path)
+        follower = PathFollower(
+            joined,
+            self._limiter,
+            tcp_speed_ft_s=self.settings.tcp_speed_ft_s,
+            tcp_acceleration_ft_s2=self.settings.tcp_acceleration_ft_s2,
+            sdot_ft_s=approach.sdot_ft_s,
+            ik_error_ft=answer_error,
+            tolerance_ft=ik.tolerance_ft,
+        )
+        task = TaskState("sweep", "approaching", 0.0, task_path.length_ft, joined.split_ft)
+        return self._install(follower, points[-1], answer_error, epoch, task)
+
+    def _require_task(self, client_id: str | None, action: str) -> PathFollower:
+        self._require_control(client_id)
+        task, follower = self._task, self._follower
+        if task is None or not task.active or follower is None:
+            raise self._reject(f"{action}: no task is running", ModeError)
+        return follower
+
+    def pause_task(self, *, client_id: str | None = None) -> int:
+        """Pause the running task: the arm slows down along its path and rests on it."""
+        with self._lock:
+            self._require_task(client_id, "pause").pause()
+            return self._tick
+
+    def resume_task(self, *, client_id: str | None = None) -> int:
+        """Go on with a paused task from where it rests (refused under an e-stop)."""
+        with self._lock:
+            follower = self._require_task(client_id, "resume")
+            self._require_unlatched("resuming a task")
+            if self._task_cancel:
+                raise self._reject("resume: the task is being cancelled", ModeError)
+            follower.resume()
+            return self._tick
+
+    def cancel_task(self, *, client_id: str | None = None) -> int:
+        """Stop the running task: the arm slows down along its path, rests on it, and
+        robotic mode holds there."""
+        with self._lock:
+            self._require_task(client_id, "cancel").pause()
+            self._task_cancel = True
+            return self._tick
+
+    def _end_task(self, note: str) -> None:
+        """The task (if one runs) ends, saying why."""
+        task = self._task
+        if task is not None and task.active:
+            self._task = replace(task, status="ended", note=note)
+
+    def _update_task(self) -> None:
+        """After a tick: the task's status and progress from its follower."""
+        task, follower = self._task, self._follower
+        if task is None or not task.active:
+            return
+        if follower is None:
+            return
+        done = max(0.0, follower.progress_ft - task.approach_ft)
+        if self._task_cancel and follower.holding:
+            self._task = replace(task, status="ended", progress_ft=done, note="cancelled")
+            self._follower = None
+            return
+        if follower.arrived:
+            status: TaskStatus = "finished"
+        elif follower.paused:
+            status = "paused" if follower.holding else "pausing"
+        else:
+            status = "approaching" if follower.progress_ft < task.approach_ft else "running"
+        self._task = replace(task, status=status, progress_ft=min(done, task.length_ft))
 
     def _plan(
         self, ik: TableIK, target: np.ndarray, q11: np.ndarray, dq11: np.ndarray
@@ -899,6 +1058,8 @@ class Controller:
             self._margins = limited.margins_ft
             if self._follower is not None:
                 self._follower.advance(limited.q11)
+                self._update_task()
+            if self._follower is not None:
                 if self._follower.arrived and not self._dq11.any():
                     self._follower = None  # arrived: hold there, the target stays shown
                 elif self._follower.failure is not None or self._follower.stalled:
@@ -907,6 +1068,7 @@ class Controller:
                         f"path given up {where:.2f} ft along its "
                         f"{self._follower.length_ft:.2f} ft: the limits hold the arm there"
                     )
+                    self._end_task(f"given up: {self._rejected}")
                     self._follower = None  # robotic mode holds: set another target
             q_commanded = self._expand(self._q11)
             previous = self._q_measured
@@ -1070,6 +1232,7 @@ class Controller:
             path_progress_ft=None if follower is None else follower.progress_ft,
             following_error_rad=following_error,
             rejected=self._rejected,
+            task=self._task,
             tick_duration_s=0.0 if started is None else time.perf_counter() - started,
             tick_period_s=period,
             late_ticks=self._late_ticks,
@@ -1091,6 +1254,7 @@ __all__ = [
     "ModeError",
     "OutOfWorkspaceError",
     "StalePlanError",
+    "TaskState",
     "TickTiming",
     "home_q",
 ]

@@ -189,6 +189,7 @@ class PathFollower:
         self.progress_ft = 0.0
         self.sdot_ft_s = max(0.0, float(sdot_ft_s))
         self._pending: float | None = None  # progress once the limiter has applied it
+        self._hold_ft: float | None = None  # paused: where along the path it comes to rest
         self._bridge: tuple[float, np.ndarray] | None = None  # (s, q11) to slew to
         self._still_s = 0.0
         self._v_max = limiter.velocity_limits[:N_POSITIONING]
@@ -316,6 +317,29 @@ class PathFollower:
         """At the end of the path and at rest along it."""
         return self.progress_ft >= self.length_ft and self.sdot_ft_s == 0.0
 
+    @property
+    def paused(self) -> bool:
+        """Asked to pause: it slows down along the path and rests on it until resumed."""
+        return self._hold_ft is not None
+
+    @property
+    def holding(self) -> bool:
+        """Paused and at rest on the path."""
+        return self._hold_ft is not None and self.sdot_ft_s == 0.0 and self._bridge is None
+
+    def pause(self) -> None:
+        """Slow down along the path at the path deceleration and rest on it (the TCP stays
+        on the path; `resume` goes on from there)."""
+        if self._hold_ft is None:
+            v = self.sdot_ft_s
+            stop = v * v / (2.0 * self._a_path) + v * self.limiter.dt  # the ticks' way to rest
+            self._hold_ft = min(self.length_ft, self.progress_ft + stop)
+
+    def resume(self) -> None:
+        """Go on along the path after a pause."""
+        self._hold_ft = None
+        self._still_s = 0.0
+
     def request(
         self, q11: np.ndarray, dq11: np.ndarray, speed_scale: float, margins_now: np.ndarray
     ) -> tuple[np.ndarray, tuple[str, ...]]:
@@ -334,11 +358,13 @@ class PathFollower:
         s, sdot = self.progress_ft, self.sdot_ft_s
         profile, lowest, highest, _ = self._profile_at(s, sdot)
         cap = self.tcp_speed_ft_s * speed_scale
-        end = float(stopping_speed(L - s, self._a_path, dt))
+        stop_at = L if self._hold_ft is None else max(self._hold_ft, s)
+        end = float(stopping_speed(stop_at - s, self._a_path, dt))
         # Never slower than a creep short of the end: where the table IK jumps between arm
         # shapes the profile falls to zero, and a creep lets the limiter bridge the jump.
         wish = min(cap, sdot + self.tcp_acceleration_ft_s2 * dt, profile)
-        desired = max(0.0, min(max(wish, min(_CREEP_FT_S, cap)), end))
+        creep = min(_CREEP_FT_S, cap) if self._hold_ft is None else 0.0
+        desired = max(0.0, min(max(wish, creep), end))
         notes: tuple[str, ...] = ()
         if profile < min(cap, end) and desired == profile:
             notes = ("path slowed by joint velocity and acceleration limits",)
@@ -450,4 +476,5 @@ class PathFollower:
         self._pending = None
         self.progress_ft = s_next
         self.sdot_ft_s = (s_next - s) / self.limiter.dt
-        self._still_s = 0.0 if s_next > s or self.arrived else self._still_s + self.limiter.dt
+        resting = self.arrived or self.holding
+        self._still_s = 0.0 if s_next > s or resting else self._still_s + self.limiter.dt

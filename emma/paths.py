@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -146,9 +146,12 @@ class Path:
                 f = (s / self.entry_ft)[..., None]
                 entry = (1.0 - f) * self.start_q + f * self.entry_q
                 q = np.where(inside[..., None], entry, q)
-        q[..., 18:] = self.start_q[18:]
+        q[..., _FIRST_JAW:] = self.start_q[_FIRST_JAW:]
         return q
 
+
+_FIRST_JAW = 18
+"""The jaws' joints (18, 19): a path keeps their opening."""
 
 # ------------------------------------------------------------------ planning
 
@@ -605,6 +608,124 @@ def _readonly(array: np.ndarray) -> np.ndarray:
     array = np.asarray(array, dtype=np.float64)
     array.flags.writeable = False
     return array
+
+
+# ------------------------------------------------------------------ given paths
+
+
+class PolylinePath:
+    """A TCP path given point by point (a task's: a sweep's raster), straight between the
+    points, the arm's configuration the table IK's answer at every position.
+
+    ik: the table IK; points_ft `(N, 2+, 3)` ft, each served by the table (refused
+    otherwise: `ConfigurationError`); start_q `(20,)`: whose jaw opening it keeps. The
+    follower's interface: `length_ft`, `point_at`, `q_at`, `waypoints_*`, the largest IK
+    error and the smallest tank clearance of the waypoints.
+    """
+
+    def __init__(self, ik: TableIK, points_ft: np.ndarray, start_q: np.ndarray) -> None:
+        points = np.asarray(as_points(points_ft, "points_ft"), dtype=np.float64).reshape(-1, 3)
+        step = np.linalg.norm(np.diff(points, axis=0), axis=1)
+        points = points[np.concatenate([[True], step > 1e-9])]
+        if len(points) < 2:
+            raise ConfigurationError("a path needs at least two distinct points")
+        answer = ik.solve(points)
+        if not bool(np.all(answer.ok)):
+            k = int(np.argmin(answer.ok))
+            raise ConfigurationError(
+                f"point {k} of the path, {np.round(points[k], 3).tolist()} ft, is refused by "
+                f"the table IK ({answer.reason[k]})"
+            )
+        self.ik = ik
+        self._jaws = np.asarray(start_q, dtype=np.float64)[_FIRST_JAW:].copy()
+        self.arc_s = _readonly(
+            np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+        )
+        self.waypoints_s = self.arc_s
+        self.waypoints_ft = _readonly(points)
+        self.waypoints_q = _readonly(self._with_jaws(np.asarray(answer.q)))
+        self.max_error_ft = float(np.max(answer.error_ft))
+        chains = ik.model.chain_points(self.waypoints_q)
+        self.min_tank_clearance_ft = float(np.min(tank_clearances(ik.model, chains)))
+
+    @property
+    def length_ft(self) -> float:
+        return float(self.arc_s[-1])
+
+    def _with_jaws(self, q: np.ndarray) -> np.ndarray:
+        q = np.array(q, dtype=np.float64)
+        q[..., _FIRST_JAW:] = self._jaws
+        return q
+
+    def point_at(self, s: np.ndarray | float) -> np.ndarray:
+        s = np.clip(np.asarray(s, dtype=np.float64), 0.0, self.length_ft)
+        return np.stack(
+            [np.interp(s, self.arc_s, self.waypoints_ft[:, k]) for k in range(3)], axis=-1
+        )
+
+    def q_at(self, s: np.ndarray | float) -> np.ndarray:
+        points = self.point_at(s)
+        flat = self.ik.solve(points.reshape(-1, 3)).q
+        return self._with_jaws(np.asarray(flat).reshape(*points.shape[:-1], N_JOINTS))
+
+
+class FollowedPath(Protocol):
+    """What the path follower follows (`Path`, `PolylinePath`, `JoinedPath`)."""
+
+    waypoints_s: np.ndarray
+    waypoints_ft: np.ndarray
+    waypoints_q: np.ndarray
+    max_error_ft: float
+    min_tank_clearance_ft: float
+
+    @property
+    def length_ft(self) -> float: ...
+
+    def point_at(self, s: np.ndarray | float) -> np.ndarray: ...
+
+    def q_at(self, s: np.ndarray | float) -> np.ndarray: ...
+
+
+class JoinedPath:
+    """Two paths one after the other (the first must end where the second starts, in the
+    same configuration: an approach planned to a task's first point, then the task)."""
+
+    def __init__(self, first: FollowedPath, second: FollowedPath) -> None:
+        self.first, self.second = first, second
+        self._split = float(first.length_ft)
+        self.waypoints_s = _readonly(
+            np.concatenate([first.waypoints_s, self._split + second.waypoints_s[1:]])
+        )
+        self.waypoints_ft = _readonly(np.concatenate([first.waypoints_ft, second.waypoints_ft[1:]]))
+        self.waypoints_q = _readonly(np.concatenate([first.waypoints_q, second.waypoints_q[1:]]))
+        self.max_error_ft = max(first.max_error_ft, second.max_error_ft)
+        self.min_tank_clearance_ft = min(first.min_tank_clearance_ft, second.min_tank_clearance_ft)
+
+    @property
+    def split_ft(self) -> float:
+        """Where the second path begins (ft along the whole)."""
+        return self._split
+
+    @property
+    def length_ft(self) -> float:
+        return self._split + float(self.second.length_ft)
+
+    def _both(self, s: np.ndarray | float, what: str) -> np.ndarray:
+        """`first.<what>` or `second.<what>` at each position, each asked only for its own."""
+        s = np.asarray(s, dtype=np.float64)
+        flat = s.reshape(-1)
+        early = flat <= self._split
+        a = np.asarray(getattr(self.first, what)(flat[early]))
+        b = np.asarray(getattr(self.second, what)(flat[~early] - self._split))
+        out = np.empty((flat.size, a.shape[-1]))
+        out[early], out[~early] = a, b
+        return out.reshape(*s.shape, a.shape[-1])
+
+    def point_at(self, s: np.ndarray | float) -> np.ndarray:
+        return self._both(s, "point_at")
+
+    def q_at(self, s: np.ndarray | float) -> np.ndarray:
+        return self._both(s, "q_at")
 
 
 # ------------------------------------------------------------------ time scaling

@@ -3,10 +3,13 @@ region and is served by the table IK everywhere."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 
-from emma.errors import ConfigurationError
+from emma.controller import CommandError, Controller, ControllerState, ModeError
+from emma.errors import ConfigurationError, NonFiniteError
 from emma.grid import volume_grid
 from emma.ik import TableIK
 from emma.model import Model, TankConfig, WasteSurface
@@ -69,3 +72,108 @@ def test_bad_sweeps_are_refused(sloped: TableIK, kwargs: dict[str, object], mess
     region = options.pop("region_ft")
     with pytest.raises(ConfigurationError, match=message):
         plan_sweep(sloped, region, **options)  # type: ignore[arg-type]
+
+
+# ------------------------------------------------------------------ running a sweep
+
+
+def run_sweep(sloped: TableIK) -> tuple[Controller, np.ndarray]:
+    from emma.clock import FakeClock
+
+    plan = plan_sweep(sloped, REGION, spacing_ft=1.0, standoff_ft=2.0)
+    # The small table does not reach home: start where it serves, 2 ft off the raster.
+    start = sloped.solve(np.array([[24.0, 1.0, 7.0]])).q[0]
+    c = Controller(sloped.model, sloped, clock=FakeClock(), initial_q=start)
+    c.set_mode("robotic")
+    c.start_sweep(plan.points_ft)
+    return c, plan.points_ft
+
+
+def ticks_until(
+    c: Controller, done: Callable[[ControllerState], bool], limit_s: float
+) -> list[ControllerState]:
+    states = [c.state]
+    for _ in range(round(limit_s * c.rate_hz)):
+        states.append(c.run_ticks(1))
+        if done(states[-1]):
+            return states
+    raise AssertionError(f"not within {limit_s} s: {states[-1].task}")
+
+
+def test_a_sweep_runs_its_raster_under_every_limit_keeping_the_standoff(sloped: TableIK) -> None:
+    c, points = run_sweep(sloped)
+    states = ticks_until(c, lambda s: s.task is not None and s.task.status == "finished", 300.0)
+    statuses = [s.task.status for s in states if s.task is not None]
+    assert statuses[0] == "approaching" and "running" in statuses and statuses[-1] == "finished"
+    task = states[-1].task
+    assert task is not None and task.progress_ft == pytest.approx(task.length_ft)
+    # Under every limit: joint speeds and accelerations within theirs, the TCP speed too.
+    q = np.array([s.q_commanded for s in states])
+    v = np.diff(q, axis=0) * c.rate_hz
+    assert np.all(np.abs(v) <= np.asarray(c.model.velocity_limits) * (1 + 1e-9) + 1e-12)
+    a = np.diff(v, axis=0) * c.rate_hz
+    assert np.all(np.abs(a) <= np.asarray(c.model.acceleration_limits) * (1 + 1e-6) + 1e-9)
+    running = [s for s in states if s.task is not None and s.task.status == "running"]
+    tcp = np.array([s.tcp_commanded_ft for s in running])
+    speed = np.linalg.norm(np.diff(tcp, axis=0), axis=1) * c.rate_hz
+    assert speed.max() <= c.settings.tcp_speed_ft_s * (1 + 1e-6)
+    # The commanded TCP keeps to the raster, so the standoff holds within half an inch.
+    dense = (
+        points[:-1, None] + np.linspace(0, 1, 50)[None, :, None] * np.diff(points, axis=0)[:, None]
+    ).reshape(-1, 3)
+    off = np.array([np.min(np.linalg.norm(dense - p, axis=1)) for p in tcp[::5]])
+    assert off.max() <= 0.5 / 12.0
+    assert min(s.tank_clearance_ft for s in states) >= c.model.arm.tank_clearance_ft
+
+
+def test_a_sweep_pauses_on_its_path_resumes_and_cancels(sloped: TableIK) -> None:
+    c, _ = run_sweep(sloped)
+    ticks_until(c, lambda s: s.task is not None and s.task.status == "running", 120.0)
+    c.run_for(2.0)
+    c.pause_task()
+    states = ticks_until(c, lambda s: s.task.status == "paused" and s.at_rest, 20.0)  # type: ignore[union-attr]
+    assert "pausing" in [s.task.status for s in states]  # type: ignore[union-attr]
+    held = states[-1]
+    c.run_for(6.0)  # longer than the follower's stall time: a pause is not a stall
+    assert c.state.task.status == "paused" and c.state.at_rest  # type: ignore[union-attr]
+    assert c.state.task.progress_ft == held.task.progress_ft  # type: ignore[union-attr]
+    c.resume_task()
+    ticks_until(c, lambda s: s.task.progress_ft > held.task.progress_ft + 0.5, 20.0)  # type: ignore[union-attr]
+    c.cancel_task()
+    states = ticks_until(c, lambda s: not s.task.active, 20.0)  # type: ignore[union-attr]
+    end = states[-1]
+    assert end.task.note == "cancelled" and end.mode == "robotic"  # type: ignore[union-attr]
+    c.run_for(1.0)
+    assert c.state.at_rest and c.state.path_ft is None
+    with pytest.raises(ModeError, match="no task is running"):
+        c.resume_task()
+
+
+def test_an_estop_ends_a_sweep_and_it_cannot_be_resumed(sloped: TableIK) -> None:
+    c, _ = run_sweep(sloped)
+    ticks_until(c, lambda s: s.task is not None and s.task.status == "running", 120.0)
+    c.estop("test")
+    c.run_for(0.1)
+    task = c.state.task
+    assert task is not None and task.status == "ended" and "e-stop (test)" in str(task.note)
+    with pytest.raises(ModeError):
+        c.resume_task()
+
+
+def test_a_sweep_the_table_cannot_serve_is_refused_and_nothing_moves(sloped: TableIK) -> None:
+    from emma.clock import FakeClock
+
+    start = sloped.solve(np.array([[24.0, 1.0, 7.0]])).q[0]
+    c = Controller(sloped.model, sloped, clock=FakeClock(), initial_q=start)
+    with pytest.raises(ModeError, match="robotic"):
+        c.start_sweep([[24.0, 0.0, 5.0], [25.0, 0.0, 5.0]])
+    c.set_mode("robotic")
+    far = [[24.0, 0.0, 5.0], [35.0, 0.0, 5.0]]  # beyond the small table
+    with pytest.raises(CommandError, match="refused"):
+        c.start_sweep(far)
+    with pytest.raises(CommandError, match="2 or more points"):
+        c.start_sweep([[24.0, 0.0, 5.0]])
+    with pytest.raises(NonFiniteError):
+        c.start_sweep([[24.0, 0.0, 5.0], [float("nan"), 0.0, 5.0]])
+    c.run_for(0.5)
+    assert c.state.at_rest and c.state.task is None

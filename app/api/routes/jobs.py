@@ -41,7 +41,7 @@ StatusFilter = Literal["queued", "running", "succeeded", "failed", "cancelled", 
                 }
             },
         },
-        **problem_responses(409, 422),
+        **problem_responses(404, 409, 422),
     },
 )
 def create_job(

@@ -6,7 +6,7 @@ import re
 from dataclasses import asdict
 from typing import Annotated
 
-from fastapi import APIRouter, Path, Response, status
+from fastapi import APIRouter, Depends, Path, Response, status
 
 from app.api.deps import Actor, StationDep, Watch
 from app.api.problems import problem_responses
@@ -65,7 +65,7 @@ def object_name(
     return name
 
 
-ObjectName = Annotated[str, Path(description="An object's name.")]
+ObjectName = Annotated[str, Depends(object_name)]
 
 
 @router.get(
@@ -74,7 +74,7 @@ ObjectName = Annotated[str, Path(description="An object's name.")]
     responses=problem_responses(404, 422),
 )
 def get_object(station: StationDep, name: ObjectName) -> CylinderOut | BoxOut:
-    return object_out(station.object(object_name(name)))
+    return object_out(station.object(name))
 
 
 def change_out(station: StationDep, change: WorldChange, name: str) -> WorldChangeOut:
@@ -114,7 +114,6 @@ _EDIT = (
 def put_object(
     station: StationDep, actor: Actor, name: ObjectName, body: ObjectIn, response: Response
 ) -> WorldChangeOut:
-    name = object_name(name)
     values = body.model_dump()
     obstacle: Obstacle = (
         Box(name, tuple(body.center_ft), tuple(body.size_ft), body.yaw_deg)  # type: ignore[arg-type]
@@ -138,7 +137,6 @@ def put_object(
     responses=problem_responses(404, 409, 422),
 )
 def delete_object(station: StationDep, actor: Actor, name: ObjectName) -> WorldChangeOut:
-    name = object_name(name)
 
     def run() -> WorldChange:
         station.require_rest_control()
