@@ -242,13 +242,29 @@ class StationClient:
         standoff_ft: float = 1.0,
     ) -> SweepOut:
         """Plan a sweep over the floor rectangle (x_min, x_max, y_min, y_max) ft."""
-        keys = ("x_min_ft", "x_max_ft", "y_min_ft", "y_max_ft")
-        body = {
-            "region": dict(zip(keys, region_ft, strict=True)),
-            "spacing_ft": spacing_ft,
-            "standoff_ft": standoff_ft,
-        }
+        body = _sweep_body(region_ft, spacing_ft, standoff_ft)
         return self._as(SweepOut, "POST", "/tasks/sweep", body)
+
+    def start_sweep(
+        self,
+        region_ft: tuple[float, float, float, float],
+        *,
+        spacing_ft: float = 1.0,
+        standoff_ft: float = 1.0,
+    ) -> StateOut:
+        """Plan a sweep and run it (robotic mode); the state's `task` follows it."""
+        return self._as(
+            StateOut, "POST", "/tasks/sweep/start", _sweep_body(region_ft, spacing_ft, standoff_ft)
+        )
+
+    def pause_task(self) -> StateOut:
+        return self._as(StateOut, "POST", "/tasks/current/pause")
+
+    def resume_task(self) -> StateOut:
+        return self._as(StateOut, "POST", "/tasks/current/resume")
+
+    def cancel_task(self) -> StateOut:
+        return self._as(StateOut, "POST", "/tasks/current/cancel")
 
     # ------------------------------------------------------------------ training
 
@@ -318,6 +334,14 @@ class StationClient:
             limit=limit,
         )
         return list(found.records)
+
+
+def _sweep_body(
+    region_ft: tuple[float, float, float, float], spacing_ft: float, standoff_ft: float
+) -> dict[str, Any]:
+    keys = ("x_min_ft", "x_max_ft", "y_min_ft", "y_max_ft")
+    region = dict(zip(keys, region_ft, strict=True))
+    return {"region": region, "spacing_ft": spacing_ft, "standoff_ft": standoff_ft}
 
 
 def _answer(response: httpx.Response) -> Any:

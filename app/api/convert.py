@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
+from dataclasses import asdict
 from datetime import UTC, datetime
 from importlib import metadata
 from typing import Any
@@ -23,6 +24,7 @@ from app.api.schemas.responses import (
     StateOut,
     TableDetailOut,
     TableOut,
+    TaskOut,
     TimingOut,
     TrainingJobOut,
 )
@@ -172,6 +174,7 @@ def state_out(
         path_progress_ft=_finite_or_none(state.path_progress_ft),
         following_error_deg=math.degrees(state.following_error_rad),
         rejected=state.rejected,
+        task=None if state.task is None else TaskOut(**asdict(state.task)),
         operator=state.operator,
         active_table=station.active_table.name,
         tick_period_ms=state.tick_period_s * 1e3,

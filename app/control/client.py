@@ -329,6 +329,18 @@ class ProcessController:
     def reset(self, *, client_id: str | None = None) -> int:
         return int(self._call("reset", client_id=client_id))
 
+    def start_sweep(self, points_ft: object, *, client_id: str | None = None) -> int:
+        return int(self._call("start_sweep", _plain(points_ft), client_id=client_id))
+
+    def pause_task(self, *, client_id: str | None = None) -> int:
+        return int(self._call("pause_task", client_id=client_id))
+
+    def resume_task(self, *, client_id: str | None = None) -> int:
+        return int(self._call("resume_task", client_id=client_id))
+
+    def cancel_task(self, *, client_id: str | None = None) -> int:
+        return int(self._call("cancel_task", client_id=client_id))
+
     def set_table(self, active: ActiveTable) -> int:
         """Make the controller load `active`'s file and use it (only when stopped at rest)."""
         tick = int(self._request(lambda id: SetTable(id, active.path)))

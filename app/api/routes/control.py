@@ -29,7 +29,7 @@ reads = APIRouter(dependencies=[Watch], responses=problem_responses(401, 403))
 commands = APIRouter(responses=problem_responses(401, 403, 409, 422))
 
 
-def _command(
+def command_state(
     station: StationDep,
     actor: Actor,
     kind: str,
@@ -101,20 +101,22 @@ def get_timing(
 
 @commands.put("/mode", summary="Switch mode: robotic, teleop or stopped")
 def put_mode(station: StationDep, actor: Actor, body: ModeIn) -> StateOut:
-    return _command(station, actor, "mode", body.model_dump(), lambda: station.set_mode(body.mode))
+    return command_state(
+        station, actor, "mode", body.model_dump(), lambda: station.set_mode(body.mode)
+    )
 
 
 @commands.put("/target", summary="Set the TCP target (robotic mode moves there)")
 def put_target(station: StationDep, actor: Actor, body: TargetIn) -> StateOut:
     point = (body.x_ft, body.y_ft, body.z_ft)
-    return _command(
+    return command_state(
         station, actor, "target", body.model_dump(), lambda: station.set_target_ft(point)
     )
 
 
 @commands.put("/joints", summary="Set joint targets by name, degrees (teleop)")
 def put_joints(station: StationDep, actor: Actor, body: JointsIn) -> StateOut:
-    return _command(
+    return command_state(
         station,
         actor,
         "joints",
@@ -125,7 +127,7 @@ def put_joints(station: StationDep, actor: Actor, body: JointsIn) -> StateOut:
 
 @commands.put("/speed", summary="Set the speed scale (0..1 of the limits)")
 def put_speed(station: StationDep, actor: Actor, body: SpeedIn) -> StateOut:
-    return _command(
+    return command_state(
         station,
         actor,
         "speed",
@@ -157,7 +159,9 @@ async def post_estop(station: StationDep, actor: Actor) -> StateOut:
 
 @commands.post("/reset", summary="Clear the e-stop and faults (does not restart motion)")
 def post_reset(station: StationDep, actor: Actor) -> StateOut:
-    return _command(station, actor, "reset", {}, lambda: station.controller.reset(), action="reset")
+    return command_state(
+        station, actor, "reset", {}, lambda: station.controller.reset(), action="reset"
+    )
 
 
 router.include_router(reads)

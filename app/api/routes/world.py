@@ -10,10 +10,12 @@ from fastapi import APIRouter, Depends, Path, Response, status
 
 from app.api.deps import Actor, StationDep, Watch
 from app.api.problems import problem_responses
+from app.api.routes.control import command_state
 from app.api.schemas.requests import BoxIn, ObjectIn, SweepIn
 from app.api.schemas.responses import (
     BoxOut,
     CylinderOut,
+    StateOut,
     SweepOut,
     TableImpactOut,
     WasteOut,
@@ -24,9 +26,12 @@ from app.api.schemas.responses import (
 from app.errors import InvalidObjectNameError
 from app.worlds import WorldChange
 from emma.model import Box, Cylinder, Obstacle
+from emma.sweep import SweepPlan, plan_sweep
 from emma.world import NAME_PATTERN
 
 router = APIRouter(tags=["world"], dependencies=[Watch], responses=problem_responses(401, 403))
+tasks = APIRouter(tags=["tasks"], responses=problem_responses(401, 403, 409, 422))
+"""Running tasks: motion commands (an operator; 409 while a browser holds control)."""
 
 
 def object_out(o: Obstacle) -> CylinderOut | BoxOut:
@@ -152,15 +157,7 @@ def delete_object(station: StationDep, actor: Actor, name: ObjectName) -> WorldC
     responses=problem_responses(401, 403, 409, 422),
 )
 def plan_sweep_route(station: StationDep, body: SweepIn) -> SweepOut:
-    from emma.sweep import plan_sweep
-
-    r = body.region
-    plan = plan_sweep(
-        station.require_table("a sweep").ik,
-        (r.x_min_ft, r.x_max_ft, r.y_min_ft, r.y_max_ft),
-        spacing_ft=body.spacing_ft,
-        standoff_ft=body.standoff_ft,
-    )
+    plan = _sweep_plan(station, body)
     return SweepOut(
         region_ft=list(plan.region_ft),
         spacing_ft=plan.spacing_ft,
@@ -173,3 +170,46 @@ def plan_sweep_route(station: StationDep, body: SweepIn) -> SweepOut:
         skipped_ft=plan.skipped_ft,
         path_ft=plan.points_ft.tolist(),
     )
+
+
+def _sweep_plan(station: StationDep, body: SweepIn) -> SweepPlan:
+    r = body.region
+    return plan_sweep(
+        station.require_table("a sweep").ik,
+        (r.x_min_ft, r.x_max_ft, r.y_min_ft, r.y_max_ft),
+        spacing_ft=body.spacing_ft,
+        standoff_ft=body.standoff_ft,
+    )
+
+
+@tasks.post(
+    "/tasks/sweep/start",
+    summary="Plan a sweep and run it (robotic mode): an approach to its first point, then "
+    "the raster under every limit",
+)
+def start_sweep(station: StationDep, actor: Actor, body: SweepIn) -> StateOut:
+    def run() -> int:
+        return station.controller.start_sweep(_sweep_plan(station, body).points_ft)
+
+    return command_state(station, actor, "sweep", body.model_dump(), run)
+
+
+@tasks.post("/tasks/current/pause", summary="Pause the running task: it rests on its path")
+def pause_task(station: StationDep, actor: Actor) -> StateOut:
+    return command_state(station, actor, "task-pause", {}, station.controller.pause_task)
+
+
+@tasks.post("/tasks/current/resume", summary="Resume the paused task from where it rests")
+def resume_task(station: StationDep, actor: Actor) -> StateOut:
+    return command_state(station, actor, "task-resume", {}, station.controller.resume_task)
+
+
+@tasks.post(
+    "/tasks/current/cancel",
+    summary="Stop the running task: it slows down along its path and robotic mode holds",
+)
+def cancel_task(station: StationDep, actor: Actor) -> StateOut:
+    return command_state(station, actor, "task-cancel", {}, station.controller.cancel_task)
+
+
+router.include_router(tasks)

@@ -85,6 +85,19 @@ class ClearanceOut(Response):
     self_ft: float | None
 
 
+class TaskOut(Response):
+    kind: Literal["sweep"]
+    status: Literal["approaching", "running", "pausing", "paused", "finished", "ended"] = Field(
+        description="approaching its first point, running, pausing (slowing down along its "
+        "path), paused (at rest on it), finished, or ended (stopped, cancelled, given up, "
+        "replaced: see note)."
+    )
+    progress_ft: float = Field(description="Along the task itself (after the approach).")
+    length_ft: float
+    approach_ft: float = Field(description="Length of the approach to its first point.")
+    note: str | None = Field(description="Why it ended.")
+
+
 class StateOut(Response):
     tick: int
     time_s: float = Field(description="Controller clock (s).")
@@ -121,6 +134,9 @@ class StateOut(Response):
     missed_ticks: int = Field(description="Tick slots skipped since start (the loop was late).")
     worst_tick_ms: float = Field(description="Longest tick computing time since start.")
     worst_period_ms: float = Field(description="Longest time between two ticks since start.")
+    task: TaskOut | None = Field(
+        default=None, description="The task in robotic mode (a sweep), running or the last."
+    )
 
 
 class SpreadOut(Response):

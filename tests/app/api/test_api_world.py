@@ -77,3 +77,46 @@ def test_a_bad_world_file_stops_the_start_with_its_line(
 
     with pytest.raises(WorldFileError, match=r"w\.toml:6: object\[0\]\.kind"):
         Station(make_settings(world=bad), clock=clock)
+
+
+def test_a_sweep_runs_pauses_resumes_and_cancels_through_the_api(
+    make_settings: Callable[..., Settings], clock: FakeClock
+) -> None:
+    settings = make_settings(world=EXAMPLE_WORLD, tables_dir=REPO / "tables", table="example-tank")
+    with Station(settings, clock=clock) as station, signed_in_client(station, "operator") as c:
+        body = {
+            "region": {"x_min_ft": 18.0, "x_max_ft": 22.0, "y_min_ft": -2.0, "y_max_ft": 2.0},
+            "standoff_ft": 3.0,
+        }
+        refused = c.post("/api/v1/tasks/sweep/start", json=body)
+        assert refused.status_code == 409 and "robotic" in refused.json()["detail"]
+        assert c.put("/api/v1/mode", json={"mode": "robotic"}).status_code == 200
+        started = c.post("/api/v1/tasks/sweep/start", json=body)
+        assert started.status_code == 200, started.text
+        station.controller.run_ticks(1)  # a stepped clock: the command shows next tick
+        task = c.get("/api/v1/state").json()["task"]
+        assert task["kind"] == "sweep" and task["status"] == "approaching"
+        assert task["length_ft"] > 0 and task["approach_ft"] > 0
+        for _ in range(600):
+            station.controller.run_for(0.5)
+            if c.get("/api/v1/state").json()["task"]["status"] == "running":
+                break
+        assert c.post("/api/v1/tasks/current/pause").status_code == 200
+        station.controller.run_for(5.0)
+        paused = c.get("/api/v1/state").json()
+        assert paused["task"]["status"] == "paused" and paused["at_rest"]
+        assert c.post("/api/v1/tasks/current/resume").status_code == 200
+        station.controller.run_for(1.0)
+        assert c.get("/api/v1/state").json()["task"]["status"] == "running"
+        c.post("/api/v1/tasks/current/cancel")
+        station.controller.run_for(5.0)
+        ended = c.get("/api/v1/state").json()
+        assert ended["task"]["status"] == "ended" and ended["task"]["note"] == "cancelled"
+        assert ended["mode"] == "robotic" and ended["at_rest"]
+        again = c.post("/api/v1/tasks/current/resume")
+        assert again.status_code == 409 and "no task is running" in again.json()["detail"]
+        station.audit.flush()
+        kinds = [r.kind for r in station.audit.query(newest_first=False)]
+        assert kinds.count("sweep") == 2 and "task-pause" in kinds and "task-cancel" in kinds
+    with Station(settings, clock=clock) as station, signed_in_client(station, "viewer") as c:
+        assert c.post("/api/v1/tasks/current/pause").status_code == 403
