@@ -27,10 +27,11 @@ of the contents by the TCP margin, `emma.grid.inside_tank`) answered with a lega
 configuration within 1 inch (the IK's answer checked again by `model.is_legal` and the
 FK), also over the targets at r 16..35 ft alone, away from the ring's edges where a grid's
 outer cells lose corners; continuity: the largest joint change (deg, any joint) between
-answers to targets 0.1 ft apart, and, for the sectors, between the two planes' answers to
-one target on a sector boundary (a jump the TCP does not move for); memory: the table
-arrays and the table files. For scale, the arm's own reach over the same targets: one
-plane table of the empty tank, checked in the empty tank.
+answers to targets 0.1 ft apart (pairs across the mast's end stop at azimuth 180 deg
+counted apart), and, for the sectors, between the two planes' answers to one target on a
+sector boundary (a jump the TCP does not move for); memory: the table arrays and the
+table files. For scale, the arm's own reach over the same targets: one plane table of the
+empty tank, checked in the empty tank.
 
     python bench/sectors.py [--sectors 12,24,36,72] [--targets 20000] [--seed 0]
         [--spacing 2] [--samples 5] [--out bench/results/sectors.json]
@@ -75,6 +76,8 @@ TABLE = ROOT / "tables" / "example-tank.npz"
 OUT = ROOT / "bench" / "results" / "sectors.json"
 R_FT = (15.0, 36.0)
 Z_FT = (1.0, 29.0)
+INNER_R_FT = (16.0, 35.0)
+"""Radii away from the ring's edges, where a grid's outer cells lose corners."""
 TOLERANCE_FT = 1.0 / 12.0
 STEP_FT = 0.1
 """Distance between the two targets of a continuity pair."""
@@ -260,11 +263,14 @@ def ring_targets(model: Model, n: int, rng: np.random.Generator) -> np.ndarray:
 
 
 def coverage(model: Model, solver: Any, targets: np.ndarray) -> dict[str, Any]:
+    """The share of `targets` with a good answer (all, and at `INNER_R_FT`), the IK's
+    reasons for the others, and the IK's time per target."""
     started = time.perf_counter()
     q, reason = solver.solve(targets)
     seconds = time.perf_counter() - started
     good = _good(model, targets, q, reason)
-    inner = np.abs(np.hypot(targets[:, 0], targets[:, 1]) - 25.5) <= 9.5
+    radius = np.hypot(targets[:, 0], targets[:, 1])
+    inner = (radius >= INNER_R_FT[0]) & (radius <= INNER_R_FT[1])
     missed = {str(r): int((reason == r).sum()) for r in np.unique(reason[reason != ""])}
     return {
         "targets": len(targets),
@@ -297,7 +303,8 @@ def neighbour_steps(
     model: Model, solver: Any, targets: np.ndarray, rng: np.random.Generator
 ) -> dict[str, Any]:
     """Joint changes between answers to targets `STEP_FT` apart (both answered; for
-    sectors, both in one sector)."""
+    sectors, both in one sector). Pairs on either side of azimuth 180 deg are counted
+    apart: there the mast (-180 .. 180 deg) turns a whole turn whatever the table."""
     a = targets[rng.choice(len(targets), PAIRS, replace=False)]
     direction = rng.normal(size=a.shape)
     b = a + STEP_FT * direction / np.linalg.norm(direction, axis=-1, keepdims=True)
@@ -306,7 +313,12 @@ def neighbour_steps(
     both = good_a & good_b
     if isinstance(solver, Sectors):
         both &= solver.sector_of(a) == solver.sector_of(b)
-    return _steps_deg(q_a[both], q_b[both])
+    end_stop = (a[:, 0] < 0) & (b[:, 0] < 0) & (np.sign(a[:, 1]) != np.sign(b[:, 1]))
+    kept = both & ~end_stop
+    return {
+        **_steps_deg(q_a[kept], q_b[kept]),
+        "across_mast_end_stop": int((both & end_stop).sum()),
+    }
 
 
 def boundary_jumps(model: Model, sectors: Sectors, rng: np.random.Generator) -> dict[str, Any]:
@@ -325,6 +337,7 @@ def boundary_jumps(model: Model, sectors: Sectors, rng: np.random.Generator) -> 
 
 
 def _counts(tables: list[Table]) -> dict[str, int]:
+    """Nodes inside the tank and reached, over `tables`."""
     return {
         "nodes_inside": sum(t.grid.n_inside for t in tables),
         "nodes_reached": sum(int(t.reached.sum()) for t in tables),
@@ -332,6 +345,7 @@ def _counts(tables: list[Table]) -> dict[str, int]:
 
 
 def volume(model: Model, targets: np.ndarray, rng: np.random.Generator) -> dict[str, Any]:
+    """The world's volume table trained here, compared with the committed one, and measured."""
     grid = annulus_grid(R_FT, Z_FT, 2.0, model=model, name="example-tank")
     started = time.perf_counter()
     table = train(model, grid, seed=0)
@@ -377,6 +391,7 @@ def sectors(
     targets: np.ndarray,
     rng: np.random.Generator,
 ) -> dict[str, Any]:
+    """K sector planes (sector s centred at mast angle s * 360 / K deg), trained and measured."""
     width = 2.0 * math.pi / k
     offsets = np.linspace(-width / 2, width / 2, samples)
     tables, dropped, seconds = [], 0, []

@@ -176,7 +176,9 @@ def world_parameters(tank: TankConfig) -> WorldParameters:
         cell_max = np.zeros((0, 0))
         grid = np.array([0.0, 0.0, 1.0, 0.0])
     else:
-        heights = np.ascontiguousarray(waste.heights_ft, dtype=np.float64)
+        # A writable copy: the kernels are compiled once, for writable arrays only (a
+        # read-only one would compile them again, on whichever thread meets it first).
+        heights = np.array(waste.heights_ft, dtype=np.float64, order="C")
         cell_max = np.maximum.reduce(
             [heights[:-1, :-1], heights[1:, :-1], heights[:-1, 1:], heights[1:, 1:]]
         )

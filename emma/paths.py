@@ -643,10 +643,12 @@ class PolylinePath:
         )
         self.waypoints_s = self.arc_s
         self.waypoints_ft = _readonly(points)
-        self.waypoints_q = _readonly(self._with_jaws(np.asarray(answer.q)))
+        q = self._with_jaws(np.asarray(answer.q))
         self.max_error_ft = float(np.max(answer.error_ft))
-        chains = ik.model.chain_points(self.waypoints_q)
+        # (Before it is made read-only: the kernels are compiled for writable arrays.)
+        chains = ik.model.chain_points(q)
         self.min_tank_clearance_ft = float(np.min(tank_clearances(ik.model, chains)))
+        self.waypoints_q = _readonly(q)
 
     @property
     def length_ft(self) -> float:

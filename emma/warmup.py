@@ -56,9 +56,25 @@ def warm_up(model: Model, ik: TableIK | None, *, large_batches: bool = False) ->
         model.tcp(batch)
     tcp_and_jacobian(model.arm, q)
     _drive(Controller(model, ik, clock=FakeClock()), ik)
+    # The contents' kernels too, whatever the tank holds now: an engineer may put an
+    # object in it later (`Controller.set_model`), and the next tick must not compile.
+    _drive(Controller(sample_contents(model), None, clock=FakeClock()), None)
     if ik is not None:
         _query(ik, large_batches=large_batches)
     return WarmUp(time.perf_counter() - started, specializations())
+
+
+def sample_contents(model: Model) -> Model:
+    """`model` with a cylinder, a box and a waste surface in its tank (their kernels' types)."""
+    from emma.model import Box, Cylinder, WasteSurface
+    from emma.world import World
+
+    r = model.tank.radius_ft
+    axis = np.arange(-r - 1.0, r + 1.0 + 1e-9, 4.0)
+    waste = WasteSurface((axis[0], axis[0]), 4.0, np.full((len(axis), len(axis)), 0.5))
+    pipe = Cylinder("warm-up-pipe", (0.7 * r, 0.0, 1.0), (0.7 * r, 0.0, 10.0), 0.3)
+    box = Box("warm-up-box", (-0.7 * r, 0.0, 1.5), (1.0, 1.0, 1.0))
+    return World(name="warm-up", objects=(pipe, box), waste=waste).model(model)
 
 
 def _drive(controller: object, ik: TableIK | None) -> None:

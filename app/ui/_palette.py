@@ -36,6 +36,10 @@ TANK_FLOOR: Rgb = (120, 110, 95)
 DOME_OUTLINE: Rgb = (90, 100, 110)
 RISER: Rgb = (110, 115, 120)
 CONTENTS: Rgb = (140, 120, 100)
+CONTENTS_PREVIEW: Rgb = (230, 170, 60)
+"""An object being edited, where Apply would put it (translucent)."""
+SWEEP_PREVIEW: Rgb = (40, 160, 220)
+"""A planned sweep's raster."""
 """Objects in the tank (pipes, circulators, trees): solid, a dull bronze."""
 
 _LINK_STAGE: tuple[Rgb, ...] = (

@@ -32,6 +32,8 @@ SHOW_NODES_LABEL = "Show grid nodes"
 TABLE_PICK_LABEL = "Table"
 ACTIVATE_LABEL = "Activate table"
 TRAIN_LABEL = "Start training"
+RETRAIN = "retrain the active table"
+"""The training grid choice that retrains the active (volume) table for the world."""
 CANCEL_JOB_PREFIX = "Cancel job "
 DRAG_LABEL = "Gizmo"
 FOLLOW_LIVE, PREVIEW = "Follow live", "Preview"
@@ -125,6 +127,7 @@ class OperatorPanel:
         self._may_command = allowed(identity, "motion")
         self._may_engineer = allowed(identity, "training")
         self._is_holder = False
+        self._table_name = ""
         self._last_mode: Mode | None = None
         gui = client.gui
 
@@ -206,7 +209,13 @@ class OperatorPanel:
         self._training = gui.add_folder("Training", order=5, expand_by_default=False)
         with self._training:
             self.train_name = gui.add_text("New table name", initial_value="trained-1")
-            self.train_kind = gui.add_dropdown("Grid", ("plane", "dome"), initial_value="plane")
+            self.train_kind = gui.add_dropdown(
+                "Grid",
+                ("plane", "dome", "volume", RETRAIN),
+                initial_value="plane",
+                hint="volume: a 3-D table for a tank with contents. Retrain the active "
+                "table: only the nodes an edit of the world touched (a volume table).",
+            )
             self.train_spacing = gui.add_number(
                 "Spacing (ft)", initial_value=4.0, min=0.5, step=0.5
             )
@@ -314,6 +323,12 @@ class OperatorPanel:
         return None
 
     def _job_spec(self) -> dict[str, Any]:
+        if self.train_kind.value == RETRAIN:
+            return {
+                "name": self.train_name.value.strip(),
+                "from_table": self._table_name,
+                "seed": int(self.train_seed.value),
+            }
         spacing = float(self.train_spacing.value)
         grid: dict[str, Any] = {"kind": self.train_kind.value, "spacing_ft": spacing}
         if self.train_kind.value == "plane":
@@ -378,6 +393,7 @@ class OperatorPanel:
         self.readout.content = _readout_markdown(view)
 
         stopped = view.mode == "stopped"
+        self._table_name = view.table_name
         self.table_text.content = f"Active table: **{view.table_name}**" + (
             "" if stopped else "  \nSet the mode to *stopped* to change it."
         )

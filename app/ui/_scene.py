@@ -8,7 +8,7 @@ caller wraps one update in `server.atomic()` so a pose reaches the browser whole
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import trimesh
@@ -16,7 +16,7 @@ import viser
 import viser.transforms as vtf
 
 from app.ui import _meshes, _palette
-from emma.model import LINK_NAMES, Model
+from emma.model import LINK_NAMES, Model, TankConfig
 
 ArmStatus = Literal["ok", "limited", "stopped"]
 NodeColoring = Literal["error", "penalty"]
@@ -209,19 +209,26 @@ class StationScene:
             thickness_units="screen",
         )
         _add_mesh(scene, "/tank/riser", _meshes.riser(tank), color=_palette.RISER)
-        # The tank's contents: objects solid (each by its name), the waste coloured by height.
-        for obstacle in tank.obstacles:
-            _add_mesh(
-                scene,
-                f"/world/{obstacle.name}",
-                _meshes.object_mesh(obstacle),
-                color=_palette.CONTENTS,
-            )
+        self._contents: list[Any] = []
+        self.set_contents(tank)
+
+    def set_contents(self, tank: TankConfig) -> None:
+        """Draw the tank's contents (again, after an edit of the world): objects solid,
+        each by its name, the waste surface coloured by height."""
+        scene = self._server.scene
+        for handle in self._contents:
+            handle.remove()
+        self._contents = [
+            _add_mesh(scene, f"/world/{o.name}", _meshes.object_mesh(o), color=_palette.CONTENTS)
+            for o in tank.obstacles
+        ]
         if tank.waste is not None:
-            scene.add_mesh_trimesh(
-                "/world/waste", _meshes.waste_mesh(tank.waste, tank), cast_shadow=False,
-                receive_shadow=False,
-            )  # fmt: skip
+            waste = _meshes.waste_mesh(tank.waste, tank)
+            self._contents.append(
+                scene.add_mesh_trimesh(
+                    "/world/waste", waste, cast_shadow=False, receive_shadow=False
+                )
+            )
 
     # ------------------------------------------------------------------ live parts
 

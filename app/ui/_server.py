@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import viser
 
-from app.access.roles import ANONYMOUS, Action, Identity
+from app.access.roles import ANONYMOUS, Action, Identity, allowed
 from app.errors import ControlNotHeldError, ControlRequestError
 from app.ui import _view
 from app.ui._admission import Admission
@@ -31,12 +31,16 @@ from app.ui._pending import Pending, joint_pending, target_pending
 from app.ui._probe import LivenessProbe, ProbeTarget, viser_round_trip
 from app.ui._scene import StationScene
 from app.ui._view import Mode, StationView
+from app.ui._world import WorldPanel
 from emma.model import FIRST_JOINT_OF_INDEPENDENT, INDEPENDENT_JOINT_NAMES
 
 if TYPE_CHECKING:
     from app.control.port import ControllerHealth
     from app.station import ActiveTable, Station
+    from app.worlds import WorldChange
     from emma.controller import ControllerState
+    from emma.model import Obstacle
+    from emma.sweep import SweepPlan
 
 TARGET_NAME = "/target"
 OPERATOR_PREFIX = "browser-"
@@ -79,6 +83,7 @@ class _Session:
     client: viser.ClientHandle
     panel: OperatorPanel
     gizmo: viser.TransformControlsHandle
+    world: WorldPanel | None = None
     identity: Identity = ANONYMOUS
     dragging: bool = False
     gizmo_live: bool | None = None
@@ -138,6 +143,7 @@ class StationUi:
         self._wake = threading.Event()
         self._stopping = threading.Event()
         self._dirty_table = True
+        self._dirty_world = False
         self._dirty_jobs = True
         self._panels_due = True
         self._jobs: tuple[_view.JobView, ...] = ()
@@ -169,6 +175,7 @@ class StationUi:
         self._unsubscribe: list[Callable[[], None]] = [
             self._controller.subscribe(self._on_state),
             station.subscribe_table(self._on_table),
+            station.subscribe_world(self._on_world),
             station.jobs.subscribe(self._on_job),
         ]
         self._latest: ControllerState = self._controller.state
@@ -220,6 +227,12 @@ class StationUi:
         self._ghost_key = None
         self._wake.set()
 
+    def _on_world(self, change: WorldChange) -> None:
+        self._dirty_world = True
+        self._ghost_key = None
+        self._panels_due = True
+        self._wake.set()
+
     def _on_job(self, record: Any) -> None:
         self._dirty_jobs = True
         self._wake.set()
@@ -239,7 +252,14 @@ class StationUi:
             line_width=3.0,
             position=start,
         )
-        session = _Session(client=client, panel=panel, gizmo=gizmo, identity=identity)
+        world = WorldPanel(
+            client,
+            _WorldCommands(self),
+            may_edit=allowed(identity, "world"),
+            may_command=allowed(identity, "motion"),
+            order=4.5,
+        )
+        session = _Session(client=client, panel=panel, gizmo=gizmo, identity=identity, world=world)
         gizmo.on_update(lambda event: self._on_gizmo(session, event))
         # Drawn once before the UI thread knows the session (one thread per panel).
         self._refresh_panel(session, self._build_view(self._latest))
@@ -491,6 +511,10 @@ class StationUi:
         if self._dirty_table:
             self._dirty_table = False
             self._draw_table()
+        if self._dirty_world:
+            self._dirty_world = False
+            self._model = self._station.model
+            self.scene.set_contents(self._model.tank)
         view = _scene_inputs(state)
         status = view.status
         now = time.monotonic()
@@ -658,6 +682,14 @@ class StationUi:
 
     def _refresh_panel(self, session: _Session, view: StationView) -> None:
         session.panel.refresh(view)
+        if session.world is not None:
+            session.world.refresh(
+                self._station.world,
+                table_fits=self._station.table_fits,
+                stopped=view.mode == "stopped",
+                holder=view.holder == session.me,
+                task=self._latest.task,
+            )
 
     def _build_view(self, state: ControllerState) -> StationView:
         if self._dirty_jobs:
@@ -953,6 +985,72 @@ class _Commands:
     def set_node_view(self, *, visible: bool, coloring: str) -> None:
         self._ui.scene.set_nodes_visible(visible)
         self._ui.scene.set_node_coloring("penalty" if coloring == "penalty" else "error")
+
+
+class _WorldCommands:
+    """The Tank contents and Sweep folders' commands, through the station's one door."""
+
+    def __init__(self, ui: StationUi) -> None:
+        self._ui = ui
+
+    def _tell(self, client_id: int, title: str, text: str) -> None:
+        with self._ui._lock:
+            session = self._ui._sessions.get(client_id)
+        if session is not None:
+            session.panel.tell(title, text)
+
+    def _edit(
+        self, client_id: int, params: dict[str, Any], edit: Callable[[], WorldChange]
+    ) -> str | None:
+        changes: list[WorldChange] = []
+        message = self._ui._commands_call(
+            client_id, "world", "world", params, lambda me: changes.append(edit())
+        )
+        if message is None and changes:
+            self._tell(
+                client_id, "World changed", _view.world_change_text(changes[0], params["name"])
+            )
+        return message
+
+    def put_object(self, client_id: int, obstacle: Obstacle) -> str | None:
+        params = {"name": obstacle.name, **_view.object_params(obstacle)}
+        return self._edit(client_id, params, lambda: self._ui._station.put_object(obstacle))
+
+    def delete_object(self, client_id: int, name: str) -> str | None:
+        params = {"name": name, "removed": True}
+        return self._edit(client_id, params, lambda: self._ui._station.delete_object(name))
+
+    def plan_sweep(
+        self, client_id: int, region: tuple[float, ...], spacing: float, standoff: float
+    ) -> SweepPlan | str:
+        from emma.sweep import plan_sweep
+
+        try:
+            ik = self._ui._station.require_table("a sweep").ik
+            return plan_sweep(ik, region, spacing_ft=spacing, standoff_ft=standoff)  # type: ignore[arg-type]
+        except Exception as error:  # the planner's and the station's errors say what is wrong
+            return str(error) or type(error).__name__
+
+    def start_sweep(
+        self, client_id: int, region: tuple[float, ...], spacing: float, standoff: float
+    ) -> str | None:
+        plan = self.plan_sweep(client_id, region, spacing, standoff)
+        if isinstance(plan, str):
+            return plan
+        params = {"region_ft": list(region), "spacing_ft": spacing, "standoff_ft": standoff}
+        controller = self._ui._controller
+        return self._ui._commands_call(
+            client_id, "sweep", "motion", params,
+            lambda me: controller.start_sweep(plan.points_ft, client_id=me),
+        )  # fmt: skip
+
+    def task(self, client_id: int, action: str) -> str | None:
+        controller = self._ui._controller
+        run = {"pause": controller.pause_task, "resume": controller.resume_task,
+               "cancel": controller.cancel_task}[action]  # fmt: skip
+        return self._ui._commands_call(
+            client_id, f"task-{action}", "motion", {}, lambda me: run(client_id=me)
+        )
 
 
 def _connected_round_trip(*, timeout_s: float) -> None:

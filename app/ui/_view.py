@@ -7,10 +7,14 @@ the station's table and jobs) put in the operator's units and words.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Literal
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from app.worlds import WorldChange
+    from emma.model import Obstacle
 
 Mode = Literal["robotic", "teleop", "stopped"]
 MODES: tuple[Mode, ...] = ("robotic", "teleop", "stopped")
@@ -168,3 +172,29 @@ def format_length(length_ft: float | None) -> str:
     if length_ft is None or not np.isfinite(length_ft):
         return "–"
     return f"{length_ft:.3f} ft ({12.0 * length_ft:.2f} in)"
+
+
+def object_params(obstacle: Obstacle) -> dict[str, Any]:
+    """An object's fields as an audit record's parameters (as the REST API records them)."""
+    fields = asdict(obstacle)
+    fields.pop("name")
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in fields.items()}
+
+
+def world_change_text(change: WorldChange, name: str) -> str:
+    """What an edit of the world did, for the engineer who made it."""
+    present = name in {o.name for o in change.world.objects}
+    what = ("added" if change.created else "changed") if present else "removed"
+    text = f"{name} {what}: world revision {change.world.revision}."
+    impact = change.impact
+    if impact is not None and impact.reached:
+        text += (
+            f" {impact.invalidated} of the active table's {impact.reached} reached nodes are "
+            f"invalidated ({impact.invalidated / impact.reached:.1%})."
+        )
+    if change.table_fits:
+        return text + " The active table was trained in this world: it serves again."
+    return text + (
+        " The active table was trained for another world: robotic mode is refused until a "
+        "table for this one is active (Training: Retrain the active table, then activate it)."
+    )

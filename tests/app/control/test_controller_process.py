@@ -17,6 +17,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from app.cli import main
@@ -76,6 +77,14 @@ def test_the_first_commands_after_ready_compile_nothing(
     controller.set_mode("robotic")
     tcp = controller.state.tcp_commanded_ft
     tick = controller.set_target([tcp[0] + 1.0, tcp[1], tcp[2] - 0.5])
+    controller.wait_state(tick + 25, timeout_s=10.0)
+    # A sweep: a raster of points (a task's path, its pause and its stop) compiles nothing.
+    x, y, z = (float(v) for v in tcp)
+    raster = [[x + dx, y + dy, z - 1.0] for dy in (0.0, 0.5) for dx in np.linspace(0, 2, 9)]
+    tick = controller.start_sweep(raster)
+    controller.wait_state(tick + 25, timeout_s=10.0)
+    controller.pause_task()
+    tick = controller.cancel_task()
     controller.wait_state(tick + 25, timeout_s=10.0)
     controller.set_mode("teleop")
     tick = controller.jog({"mast_roll": 0.05})
@@ -236,17 +245,25 @@ def test_a_new_world_reaches_the_controller_process_and_survives_its_restart(
     tick = controller.set_world(model, None, why)
     near = controller.wait_state(tick, timeout_s=10.0).tank_clearance_ft
     assert near < before - 1.0
+    # Its ticks compile nothing (the warm-up covered the contents' kernels): none is late.
+    controller.set_mode("teleop")
+    tick = controller.jog({"mast_roll": 0.05})
+    controller.wait_state(tick + 25, timeout_s=10.0)
+    controller.set_mode("stopped")
+    assert controller.inspect().specializations_after_ready == 0
+    assert controller.health().restarts == 0
     controller.set_mode("robotic")
     with pytest.raises(ModeError, match=why):
         controller.set_target((25.0, 0.0, 16.0))
-    controller.set_mode("stopped")
+    tick = controller.set_mode("stopped")
+    here = controller.wait_state(tick, timeout_s=10.0, until=lambda s: s.at_rest)
     pid = controller.health().pid
     assert pid is not None
     os.kill(pid, signal.SIGKILL)
     wait_for(lambda: controller.health().restarts == 1, "the loss noticed")
     wait_for(lambda: controller.health().status == "running", "the restart", READY_S)
     state = controller.wait_state(-1, timeout_s=10.0, until=lambda s: s.estopped)
-    assert abs(state.tank_clearance_ft - near) < 0.05  # the pipe is still there
+    assert abs(state.tank_clearance_ft - here.tank_clearance_ft) < 0.05  # the pipe is there
     controller.reset()
     controller.set_mode("robotic")
     with pytest.raises(ModeError, match=why):

@@ -373,3 +373,63 @@ def test_step_points_move_along_each_axis() -> None:
     assert np.arctan2(arc[1], arc[0]) == pytest.approx(1.0 / 20.0)
     with pytest.raises(ValueError, match="not x, y, z"):
         step_point(base, "w", 1.0)
+
+
+def test_an_engineer_edits_the_world_from_the_ui_and_the_scene_redraws(ui, commands, connect):
+    from app.ui._server import _WorldCommands
+    from emma.model import Box
+
+    world = _WorldCommands(ui)
+    told: list[tuple[str, str]] = []
+    engineer = connect(1, "engineer")
+    engineer.panel.tell = lambda title, text: told.append((title, text))
+    connect(2, "operator")
+    crate = Box("crate", (-20.0, 5.0, 3.0), (2.0, 3.0, 4.0), 30.0)
+    assert "Take control first" in str(world.put_object(1, crate))
+    assert commands.take_control(1) is None
+    assert world.put_object(1, crate) is None
+    assert ui._station.world.object("crate") == crate
+    assert told and "crate added" in told[-1][1] and "trained for another world" in told[-1][1]
+    _wait(lambda: any(h.name == "/world/crate" for h in ui.scene._contents), "the crate drawn")
+    # Robotic mode is refused with the reason; the sweep's plan too.
+    plan = world.plan_sweep(1, (18.0, 24.0, -3.0, 3.0), 1.0, 3.0)
+    assert isinstance(plan, str) and "trained for another world" in plan
+    # An operator may not edit the world (the role policy's words).
+    assert commands.release_control(1) is None
+    assert commands.take_control(2) is None
+    refused = world.delete_object(2, "crate")
+    assert refused is not None and "engineer" in refused
+    assert commands.release_control(2) is None
+    assert commands.take_control(1) is None
+    assert world.delete_object(1, "crate") is None  # the undo: the table fits again
+    assert ui._station.table_fits and not ui._station.world.objects
+    _wait(lambda: not ui.scene._contents, "the crate gone from the scene")
+    assert "serves again" in told[-1][1]
+    ui._station.audit.flush()
+    records = ui._station.audit.query(kind="world", limit=10)
+    assert [(r.user, r.outcome) for r in records[:2]] == [
+        ("user1", "accepted"),
+        ("user2", "refused"),
+    ]
+
+
+def test_a_sweep_runs_from_the_ui_and_pauses_and_stops(ui, commands, connect):
+    from app.ui._server import _WorldCommands
+
+    world = _WorldCommands(ui)
+    controller = ui._controller
+    connect(1)
+    assert commands.take_control(1) is None
+    region = (18.0, 24.0, -3.0, 3.0)
+    plan = world.plan_sweep(1, region, 1.0, 3.0)
+    assert not isinstance(plan, str) and plan.lines == 6
+    assert "robotic" in str(world.start_sweep(1, region, 1.0, 3.0))
+    assert commands.set_mode(1, "robotic") is None
+    _wait(lambda: controller.state.mode == "robotic", "robotic mode")
+    assert world.start_sweep(1, region, 1.0, 3.0) is None
+    _wait(lambda: controller.state.task is not None and controller.state.task.active, "the sweep")
+    assert world.task(1, "pause") is None
+    _wait(lambda: controller.state.task.status == "paused", "the pause", 30.0)
+    assert world.task(1, "cancel") is None
+    _wait(lambda: not controller.state.task.active, "the stop", 30.0)
+    assert controller.state.task.note == "cancelled"
