@@ -18,9 +18,13 @@ peer in the same process, the empty tank:
 - ticks: the controller's computing time per tick following the same robotic moves in the
   empty tank and in the example world (in this process, stepped; bench/controller.py
   measures the real controller process);
-- sweep: a raster over a 14 x 16 ft patch of the waste at standoffs of 2.5, 3 and 4 ft:
-  lines, length, estimated duration, coverage, the line left out where the table cannot
-  serve, the largest standoff error along the path.
+- sweep: a raster over an 8 x 12 ft patch of the waste the arm reaches (and a wider
+  14 x 16 ft one that reaches in towards the mast, where the arm's elbow would meet the
+  waste) at standoffs of 2.5, 3 and 4 ft: lines, length, estimated duration, coverage,
+  the line left out where the table cannot serve, the largest standoff error along the
+  path, the gripper's angle from straight down; then the 2.5-ft sweep run by the
+  controller (stepped, simulated time): its duration, the commanded TCP's largest
+  distance from the raster, the smallest clearance.
 
     python bench/world.py [--repeats 5] [--skip-training]
 """
@@ -186,35 +190,92 @@ def planning(repeats: int) -> dict[str, Any]:
     }
 
 
-SWEEP_REGION = (16.0, 30.0, -8.0, 8.0)
-"""A 14 x 16 ft patch of the waste, clear of the pipes."""
+SWEEP_REGION = (22.0, 30.0, -6.0, 6.0)
+"""An 8 x 12 ft patch of the waste the arm reaches, clear of the pipes."""
+WIDE_REGION = (16.0, 30.0, -8.0, 8.0)
+"""A 14 x 16 ft patch reaching in towards the mast: low there, the arm's elbow would
+meet the waste, and the table leaves it out."""
 
 
 def sweep() -> dict[str, Any]:
-    """A sweep over a patch of the example world's waste with the committed table."""
-    from emma.sweep import plan_sweep, surface_height
+    """Sweeps over patches of the example world's waste with the committed table."""
+    from emma.sweep import plan_sweep
 
     model = load_world(WORLD).model()
     ik = TableIK(model, load_table(TABLE, model))
-    out: dict[str, Any] = {"region_ft": list(SWEEP_REGION)}
-    for standoff in (2.5, 3.0, 4.0):
-        began = time.perf_counter()
-        plan = plan_sweep(ik, SWEEP_REGION, spacing_ft=1.0, standoff_ft=standoff)
-        seconds = time.perf_counter() - began
-        p = plan.points_ft
-        t = np.linspace(0.0, 1.0, 40)[None, :, None]
-        dense = (p[:-1, None] + t * (p[1:] - p[:-1])[:, None]).reshape(-1, 3)
-        along = dense[:, 2] - surface_height(model.tank.waste, dense[:, 0], dense[:, 1])
-        out[f"standoff_{standoff:g}_ft"] = {
-            "lines": plan.lines,
-            "length_ft": round(plan.length_ft, 1),
-            "duration_s": round(plan.duration_s, 1),
-            "coverage": round(plan.coverage, 4),
-            "skipped_ft": round(plan.skipped_ft, 1),
-            "standoff_error_max_in": round(float(np.abs(along - standoff).max()) * 12, 3),
-            "plan_s": round(seconds, 2),
-        }
+    out: dict[str, Any] = {}
+    for name, region in (("patch", SWEEP_REGION), ("wide", WIDE_REGION)):
+        out[name] = {"region_ft": list(region)}
+        for standoff in (2.5, 3.0, 4.0):
+            began = time.perf_counter()
+            plan = plan_sweep(ik, region, spacing_ft=1.0, standoff_ft=standoff)
+            seconds = time.perf_counter() - began
+            out[name][f"standoff_{standoff:g}_ft"] = {
+                **_plan_figures(model, plan),
+                "plan_s": round(seconds, 2),
+            }
+    plan = plan_sweep(ik, SWEEP_REGION, spacing_ft=1.0, standoff_ft=2.5)
+    out["run_standoff_2.5_ft"] = _run_sweep(model, ik, plan)
     return out
+
+
+def _plan_figures(model: Model, plan: Any) -> dict[str, Any]:
+    from emma.sweep import surface_height
+
+    p = plan.points_ft
+    t = np.linspace(0.0, 1.0, 40)[None, :, None]
+    dense = (p[:-1, None] + t * (p[1:] - p[:-1])[:, None]).reshape(-1, 3)
+    along = dense[:, 2] - surface_height(model.tank.waste, dense[:, 0], dense[:, 1])
+    return {
+        "lines": plan.lines,
+        "length_ft": round(plan.length_ft, 1),
+        "duration_s": round(plan.duration_s, 1),
+        "coverage": round(plan.coverage, 4),
+        "skipped_ft": round(plan.skipped_ft, 1),
+        "standoff_error_max_in": round(float(np.abs(along - plan.standoff_ft).max()) * 12, 3),
+        "gripper_down_deg_median": round(plan.gripper_down_deg[0], 1),
+        "gripper_down_deg_max": round(plan.gripper_down_deg[1], 1),
+    }
+
+
+def _run_sweep(model: Model, ik: TableIK, plan: Any) -> dict[str, Any]:
+    """The controller runs `plan` from a point above its start (stepped, simulated time)."""
+    from emma.clock import FakeClock
+    from emma.controller import Controller
+
+    above = plan.points_ft[0] + np.array([0.0, 0.0, 2.0])
+    start_q = ik.solve(above[None]).q[0]
+    controller = Controller(model, ik, clock=FakeClock(), initial_q=start_q)
+    controller.set_mode("robotic")
+    controller.start_sweep(plan.points_ft)
+    began = time.perf_counter()
+    states = []
+    for _ in range(round(3 * plan.duration_s * controller.rate_hz) + 3000):
+        state = controller.run_ticks(1)
+        states.append(state)
+        if state.task is not None and not state.task.active:
+            break
+    seconds = time.perf_counter() - began
+    task = states[-1].task
+    running = [s for s in states if s.task is not None and s.task.status == "running"]
+    tcp = np.array([s.tcp_commanded_ft for s in running])
+    p = plan.points_ft
+    dense = p[:-1, None] + np.linspace(0, 1, 20)[None, :, None] * np.diff(p, axis=0)[:, None]
+    from scipy.spatial import cKDTree
+
+    off, _ = cKDTree(dense.reshape(-1, 3)).query(tcp)
+    return {
+        "status": None if task is None else task.status,
+        "note": None if task is None else task.note,
+        "task_length_ft": None if task is None else round(task.length_ft, 1),
+        "approach_ft": None if task is None else round(task.approach_ft, 1),
+        "run_s_simulated": round(len(running) / controller.rate_hz, 1),
+        "estimated_s": round(plan.duration_s, 1),
+        "tcp_off_raster_max_in": round(float(off.max()) * 12, 3),
+        "tank_clearance_min_ft": round(min(s.tank_clearance_ft for s in states), 3),
+        "ticks": len(states),
+        "tick_ms_mean": round(seconds / len(states) * 1000, 2),
+    }
 
 
 def ticks(repeats: int) -> dict[str, Any]:

@@ -66,6 +66,7 @@ from emma.model import (
 )
 from emma.paths import JoinedPath, PolylinePath
 from emma.plant import Plant, SimulatedPlant
+from emma.sweep import gripper_down
 
 if TYPE_CHECKING:
     from emma.ik import TableIK
@@ -246,6 +247,10 @@ class ControllerState:
         """No commanded motion and the measured joints still (below 1e-4 rad/s)."""
         return not self.dq_commanded.any() and float(np.max(np.abs(self.dq_measured))) < 1e-4
 
+
+APPROACH_LIFTS_FT = (0.0, 2.0, 4.0, 6.0, 8.0)
+"""How far above a sweep's first point its approach may end, to go straight down from
+there, where no path to the point itself keeps the arm clear of the waste."""
 
 TaskStatus = Literal["approaching", "running", "pausing", "paused", "finished", "ended"]
 
@@ -788,9 +793,11 @@ class Controller:
             self._epoch += 1
             epoch, ik = self._epoch, self._ik
             q11, dq11 = self._q11.copy(), self._dq11.copy()
-        approach, answer_error = self._plan(ik, points[0], q11, dq11)
+        approach, answer_error, descent = self._approach(ik, points, q11, dq11)
         try:
-            task_path = PolylinePath(ik, points, self._expand(q11))
+            task_path = PolylinePath(
+                ik, np.concatenate([descent, points]), self._expand(q11), turn=gripper_down
+            )
         except ConfigurationError as error:
             raise self._reject(f"sweep refused: {error}; nothing moved") from None
         if task_path.max_error_ft > ik.tolerance_ft:
@@ -815,8 +822,35 @@ class Controller:
             ik_error_ft=answer_error,
             tolerance_ft=ik.tolerance_ft,
         )
-        task = TaskState("sweep", "approaching", 0.0, task_path.length_ft, joined.split_ft)
+        down_ft = float(
+            np.linalg.norm(np.diff(np.concatenate([descent, points[:1]]), axis=0), axis=1).sum()
+        )
+        approach_ft = joined.split_ft + down_ft
+        task = TaskState("sweep", "approaching", 0.0, joined.length_ft - approach_ft, approach_ft)
         return self._install(follower, points[-1], answer_error, epoch, task)
+
+    def _approach(
+        self, ik: TableIK, points: np.ndarray, q11: np.ndarray, dq11: np.ndarray
+    ) -> tuple[PathFollower, float, np.ndarray]:
+        """A way to a task's first point: planned to it, or, where no plan keeps the arm
+        clear that low (near the waste), to a point above it and then straight down
+        (the descent's points, served by the table, come back: they start the task's
+        path). The lowest that works; the refusal of the plan to the point itself else."""
+        first = points[0]
+        refusal: EmmaError | None = None
+        for lift in APPROACH_LIFTS_FT:
+            above = first + np.array([0.0, 0.0, lift])
+            descent = np.linspace(above, first, max(2, math.ceil(lift / 0.25) + 1))[:-1]
+            if lift and not bool(np.all(ik.solve(descent).ok)):
+                continue
+            try:
+                follower, error = self._plan(ik, above, q11, dq11)
+            except EmmaError as error:
+                refusal = refusal or error
+                continue
+            return follower, error, descent.reshape(-1, 3)
+        assert refusal is not None
+        raise refusal
 
     def _require_task(self, client_id: str | None, action: str) -> PathFollower:
         self._require_control(client_id)

@@ -295,3 +295,9 @@ def tcp_and_jacobian(arm: ArmConfig, q: np.ndarray) -> tuple[np.ndarray, np.ndar
 def jacobian(arm: ArmConfig, q: np.ndarray) -> np.ndarray:
     """d TCP / d (10 positioning joints) `(..., 3, 10)` in ft/rad."""
     return tcp_and_jacobian(arm, q)[1]
+
+
+def damped_pinv(J: np.ndarray, damping: float) -> np.ndarray:
+    """The damped pseudo-inverse J^T (J J^T + damping^2 I)^-1 of a batch `(N, k, n)`."""
+    Jt = np.swapaxes(J, -1, -2)
+    return Jt @ np.linalg.inv(J @ Jt + damping**2 * np.eye(J.shape[-2]))

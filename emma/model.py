@@ -474,16 +474,6 @@ class TankConfig:
         if len(set(names)) != len(names):
             twice = sorted({n for n in names if names.count(n) > 1})
             raise ConfigurationError(f"object names must be unique; repeated: {twice}")
-        for o in self.obstacles:
-            x, y, z = o.center_ft
-            dr = max(math.hypot(x, y) - self.radius_ft, 0.0)
-            dz = max(-z, z - self.dome_apex_ft, 0.0)
-            if math.hypot(dr, dz) > o.bounding_radius_ft:
-                raise ConfigurationError(
-                    f"object {o.name!r} lies wholly outside the tank (radius "
-                    f"{self.radius_ft:g} ft, floor 0 to dome apex {self.dome_apex_ft:g} ft); "
-                    f"its centre is at ({x:g}, {y:g}, {z:g}) ft"
-                )
         if self.waste is not None and float(self.waste.heights_ft.max()) >= self.wall_height_ft:
             raise ConfigurationError(
                 f"the waste surface must stay below the wall top ({self.wall_height_ft} ft); "

@@ -36,7 +36,14 @@ from emma.clearance import contents_distance, tank_clearances
 from emma.errors import ConfigurationError, ShapeError
 from emma.grid import tank_margin_ft
 from emma.ik import TableIK
-from emma.model import FIRST_JOINT_OF_INDEPENDENT, N_JOINTS, N_POSITIONING, Model
+from emma.kinematics import damped_pinv, tcp_and_jacobian
+from emma.model import (
+    FIRST_JOINT_OF_INDEPENDENT,
+    INDEPENDENT_OF_JOINT,
+    N_JOINTS,
+    N_POSITIONING,
+    Model,
+)
 from emma.validate import as_angles, as_points
 
 DEFAULT_TCP_SPEED_FT_S = 0.75
@@ -623,7 +630,14 @@ class PolylinePath:
     error and the smallest tank clearance of the waypoints.
     """
 
-    def __init__(self, ik: TableIK, points_ft: np.ndarray, start_q: np.ndarray) -> None:
+    def __init__(
+        self,
+        ik: TableIK,
+        points_ft: np.ndarray,
+        start_q: np.ndarray,
+        *,
+        turn: Callable[[TableIK, np.ndarray], np.ndarray] | None = None,
+    ) -> None:
         points = np.asarray(as_points(points_ft, "points_ft"), dtype=np.float64).reshape(-1, 3)
         step = np.linalg.norm(np.diff(points, axis=0), axis=1)
         points = points[np.concatenate([[True], step > 1e-9])]
@@ -643,8 +657,13 @@ class PolylinePath:
         )
         self.waypoints_s = self.arc_s
         self.waypoints_ft = _readonly(points)
-        q = self._with_jaws(np.asarray(answer.q))
-        self.max_error_ft = float(np.max(answer.error_ft))
+        self._turned = turn is not None
+        q = self._with_jaws(np.asarray(answer.q) if turn is None else turn(ik, points))
+        self.max_error_ft = float(
+            np.max(np.linalg.norm(ik.model.tcp(q) - points, axis=1))
+            if turn
+            else np.max(answer.error_ft)
+        )
         # (Before it is made read-only: the kernels are compiled for writable arrays.)
         chains = ik.model.chain_points(q)
         self.min_tank_clearance_ft = float(np.min(tank_clearances(ik.model, chains)))
@@ -667,8 +686,17 @@ class PolylinePath:
 
     def q_at(self, s: np.ndarray | float) -> np.ndarray:
         points = self.point_at(s)
-        flat = self.ik.solve(points.reshape(-1, 3)).q
-        return self._with_jaws(np.asarray(flat).reshape(*points.shape[:-1], N_JOINTS))
+        flat_points = points.reshape(-1, 3)
+        if not self._turned:
+            flat = np.asarray(self.ik.solve(flat_points).q)
+        else:
+            # Between the waypoints' configurations, then onto the path (the TCP exact).
+            at = np.clip(np.asarray(s, dtype=np.float64).reshape(-1), 0.0, self.length_ft)
+            k = np.clip(np.searchsorted(self.arc_s, at, side="right") - 1, 0, len(self.arc_s) - 2)
+            f = ((at - self.arc_s[k]) / (self.arc_s[k + 1] - self.arc_s[k]))[:, None]
+            q = (1.0 - f) * self.waypoints_q[k] + f * self.waypoints_q[k + 1]
+            flat = onto_points(self.ik.model, q, flat_points)
+        return self._with_jaws(flat.reshape(*points.shape[:-1], N_JOINTS))
 
 
 class FollowedPath(Protocol):
@@ -686,6 +714,20 @@ class FollowedPath(Protocol):
     def point_at(self, s: np.ndarray | float) -> np.ndarray: ...
 
     def q_at(self, s: np.ndarray | float) -> np.ndarray: ...
+
+
+def onto_points(model: Model, q: np.ndarray, points: np.ndarray, steps: int = 2) -> np.ndarray:
+    """`q` `(N, 20)` moved (damped least squares on the 10 positioning joints, couplings
+    kept) so that the TCP lands on `points` `(N, 3)`: a few steps from nearby."""
+    independent = list(FIRST_JOINT_OF_INDEPENDENT)
+    expand = list(INDEPENDENT_OF_JOINT)
+    q11 = np.array(q[:, independent], dtype=np.float64)
+    for _ in range(steps):
+        q20 = q11[:, expand]
+        tcp, J = tcp_and_jacobian(model.arm, q20)
+        q11[:, :N_POSITIONING] += (damped_pinv(J, 0.02) @ (points - tcp)[:, :, None])[:, :, 0]
+    q11 = np.clip(q11, model.independent_lower, model.independent_upper)
+    return q11[:, expand]
 
 
 class JoinedPath:

@@ -100,6 +100,14 @@ class Profile:
         return cls(**data)
 
 
+def gripper_from_down_rad(points: np.ndarray) -> np.ndarray:
+    """The gripper's angle from straight down `(...)` rad, from the chain points
+    `(..., 13, 3)` of configurations (its axis: the last link)."""
+    axis = points[..., -1, :] - points[..., -2, :]
+    down = -axis[..., 2] / np.maximum(np.linalg.norm(axis, axis=-1), 1e-12)
+    return np.arccos(np.clip(down, -1.0, 1.0))
+
+
 PROFILES: dict[str, Profile] = {
     "default": Profile(),
     "no-margin": Profile(name="no-margin", stop_margin="off"),
@@ -175,9 +183,7 @@ def profile_terms(
         below = points[:, -1, 2] - points[:, 1:-1, 2].min(axis=-1)
         add(profile.tcp_lowest, np.maximum(below, 0.0), profile.tcp_lowest_weight_ft_per_ft)
     if profile.gripper_down != "off":
-        axis = points[:, -1] - points[:, -2]
-        down = -axis[:, 2] / np.maximum(np.linalg.norm(axis, axis=-1), 1e-12)
-        angle = np.arccos(np.clip(down, -1.0, 1.0))
+        angle = gripper_from_down_rad(points)
         excess = np.maximum(angle - math.radians(profile.gripper_down_deg), 0.0)
         add(profile.gripper_down, excess, profile.gripper_weight_ft_per_rad)
     return soft, hard

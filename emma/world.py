@@ -128,8 +128,19 @@ class World:
     # ---------------------------------------------------------------- use
 
     def tank(self, base: TankConfig | None = None) -> TankConfig:
-        """`base` (default: the SPEC's tank, empty) holding these contents."""
+        """`base` (default: the SPEC's tank, empty) holding these contents; an object
+        wholly outside the tank is refused."""
         base = TankConfig() if base is None else base
+        for o in self.objects:
+            x, y, z = o.center_ft
+            dr = max(math.hypot(x, y) - base.radius_ft, 0.0)
+            dz = max(-z, z - base.dome_apex_ft, 0.0)
+            if math.hypot(dr, dz) > o.bounding_radius_ft:
+                raise WorldFileError(
+                    f"object {o.name!r} lies wholly outside the tank (radius "
+                    f"{base.radius_ft:g} ft, floor 0 to dome apex {base.dome_apex_ft:g} ft); "
+                    f"its centre is at ({x:g}, {y:g}, {z:g}) ft"
+                )
         try:
             return replace(base, obstacles=self.objects, waste=self.waste)
         except ConfigurationError as error:

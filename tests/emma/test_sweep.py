@@ -13,7 +13,8 @@ from emma.errors import ConfigurationError, NonFiniteError
 from emma.grid import volume_grid
 from emma.ik import TableIK
 from emma.model import Model, TankConfig, WasteSurface
-from emma.sweep import plan_sweep, surface_height
+from emma.profiles import gripper_from_down_rad
+from emma.sweep import GRIPPER_RAMP_FT, JUMP_DEG_PER_FT, gripper_down, plan_sweep, surface_height
 from emma.trainer import train
 
 REGION = (22.0, 26.0, -2.0, 2.0)
@@ -124,6 +125,30 @@ def test_a_sweep_runs_its_raster_under_every_limit_keeping_the_standoff(sloped: 
     off = np.array([np.min(np.linalg.norm(dense - p, axis=1)) for p in tcp[::5]])
     assert off.max() <= 0.5 / 12.0
     assert min(s.tank_clearance_ft for s in states) >= c.model.arm.tank_clearance_ft
+    # The gripper points down where the arm allows: here, everywhere past the first turn.
+    q_run = np.array([s.q_commanded for s in running])
+    down = np.degrees(gripper_from_down_rad(c.model.chain_points(q_run)))
+    assert np.median(down) < 2.0, np.median(down)
+
+
+def test_the_gripper_turns_down_keeping_the_tcp_exact_legal_and_continuous(
+    sloped: TableIK,
+) -> None:
+    plan = plan_sweep(sloped, REGION, spacing_ft=1.0, standoff_ft=2.0)
+    points = plan.points_ft
+    q = gripper_down(sloped, points)
+    model = sloped.model
+    assert np.linalg.norm(model.tcp(q) - points, axis=1).max() <= 1e-3 / 12.0
+    assert model.is_legal(q).all()
+    down = np.degrees(gripper_from_down_rad(model.chain_points(q)))
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    assert down[0] == pytest.approx(
+        np.degrees(gripper_from_down_rad(model.chain_points(sloped.solve(points[:1]).q)))[0]
+    )  # it starts in the table's pose, where the approach ends
+    assert np.all(down[s >= GRIPPER_RAMP_FT] < 1.0)
+    assert plan.gripper_down_deg[0] < 1.0  # the plan says what the run will do
+    steps = np.degrees(np.abs(np.diff(q, axis=0)).max(axis=1)) / np.diff(s)
+    assert steps.max() <= JUMP_DEG_PER_FT
 
 
 def test_a_sweep_pauses_on_its_path_resumes_and_cancels(sloped: TableIK) -> None:

@@ -168,6 +168,7 @@ def plan_sweep_route(station: StationDep, body: SweepIn) -> SweepOut:
         duration_s=plan.duration_s,
         coverage=plan.coverage,
         skipped_ft=plan.skipped_ft,
+        gripper_down_deg=list(plan.gripper_down_deg),
         path_ft=plan.points_ft.tolist(),
     )
 

@@ -351,4 +351,8 @@ class SweepOut(Response):
     duration_s: float = Field(description="Estimated at the TCP speed limit.")
     coverage: float = Field(description="Share of the region within half a spacing of a line.")
     skipped_ft: float = Field(description="Raster line left out: the table cannot serve it.")
+    gripper_down_deg: list[float] = Field(
+        description="The gripper's angle from straight down along the path: median, largest "
+        "(a table trained with the 'sweep' profile points it down where the arm allows)."
+    )
     path_ft: list[list[float]] = Field(description="The TCP's points, in order (x, y, z).")
