@@ -23,8 +23,8 @@ peer in the same process, the empty tank:
   waste) at standoffs of 2.5, 3 and 4 ft: lines, length, estimated duration, coverage,
   the line left out where the table cannot serve, the largest standoff error along the
   path, the gripper's angle from straight down; then the 2.5-ft sweep run by the
-  controller (stepped, simulated time): its duration, the commanded TCP's largest
-  distance from the raster, the smallest clearance.
+  controller from home (stepped, simulated time): its duration, the commanded TCP's
+  largest distance from the raster, the gripper's angle, the smallest clearance.
 
     python bench/world.py [--repeats 5] [--skip-training]
 """
@@ -239,13 +239,14 @@ def _plan_figures(model: Model, plan: Any) -> dict[str, Any]:
 
 
 def _run_sweep(model: Model, ik: TableIK, plan: Any) -> dict[str, Any]:
-    """The controller runs `plan` from a point above its start (stepped, simulated time)."""
+    """The controller runs `plan` from home (stepped, simulated time)."""
+    from scipy.spatial import cKDTree
+
     from emma.clock import FakeClock
     from emma.controller import Controller
+    from emma.profiles import gripper_from_down_rad
 
-    above = plan.points_ft[0] + np.array([0.0, 0.0, 2.0])
-    start_q = ik.solve(above[None]).q[0]
-    controller = Controller(model, ik, clock=FakeClock(), initial_q=start_q)
+    controller = Controller(model, ik, clock=FakeClock())
     controller.set_mode("robotic")
     controller.start_sweep(plan.points_ft)
     began = time.perf_counter()
@@ -261,9 +262,10 @@ def _run_sweep(model: Model, ik: TableIK, plan: Any) -> dict[str, Any]:
     tcp = np.array([s.tcp_commanded_ft for s in running])
     p = plan.points_ft
     dense = p[:-1, None] + np.linspace(0, 1, 20)[None, :, None] * np.diff(p, axis=0)[:, None]
-    from scipy.spatial import cKDTree
 
     off, _ = cKDTree(dense.reshape(-1, 3)).query(tcp)
+    q = np.array([s.q_commanded for s in running])
+    down = np.degrees(gripper_from_down_rad(model.chain_points(q)))
     return {
         "status": None if task is None else task.status,
         "note": None if task is None else task.note,
@@ -272,6 +274,7 @@ def _run_sweep(model: Model, ik: TableIK, plan: Any) -> dict[str, Any]:
         "run_s_simulated": round(len(running) / controller.rate_hz, 1),
         "estimated_s": round(plan.duration_s, 1),
         "tcp_off_raster_max_in": round(float(off.max()) * 12, 3),
+        "gripper_down_deg_median": round(float(np.median(down)), 1),
         "tank_clearance_min_ft": round(min(s.tank_clearance_ft for s in states), 3),
         "ticks": len(states),
         "tick_ms_mean": round(seconds / len(states) * 1000, 2),

@@ -76,11 +76,23 @@ def register(subparsers: Any) -> None:
 
 def _world_words(station: Any) -> str:
     """The world, for the start-up line: "world example-tank (5 objects, waste), hash ..."."""
+    from emma.errors import EmmaError
+    from emma.world import load_world
+
     world = station.world
     if world.is_empty:
-        return "world: the empty tank"
-    parts = [f"{len(world.objects)} objects"] + (["a waste surface"] if world.waste else [])
-    return f"world {world.name!r} ({', '.join(parts)}; hash {world.hash[:12]})"
+        words = "world: the empty tank"
+    else:
+        parts = [f"{len(world.objects)} objects"] + (["a waste surface"] if world.waste else [])
+        words = f"world {world.name!r} ({', '.join(parts)}; hash {world.hash[:12]})"
+    edited = station.worlds.folder / f"{world.name}.toml"
+    try:
+        differs = edited.exists() and load_world(edited).hash != world.hash
+    except (EmmaError, OSError):
+        differs = False
+    if differs:  # an engineer's edits of this world, not the file given
+        words += f" (edited revision saved at {edited}: --world it to start on it)"
+    return words
 
 
 def _say(message: str) -> None:

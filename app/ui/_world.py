@@ -147,10 +147,10 @@ class WorldPanel:
             self.apply = gui.add_button(APPLY_LABEL, disabled=True, visible=may_edit)
             self.remove = gui.add_button(REMOVE_LABEL, color="red", disabled=True, visible=False)
         with gui.add_folder("Sweep", order=order + 0.1, expand_by_default=False):
-            self.region_x = gui.add_vector2("x range (ft)", (18.0, 24.0), step=0.5)
-            self.region_y = gui.add_vector2("y range (ft)", (-3.0, 3.0), step=0.5)
+            self.region_x = gui.add_vector2("x range (ft)", (22.0, 30.0), step=0.5)
+            self.region_y = gui.add_vector2("y range (ft)", (-6.0, 6.0), step=0.5)
             self.spacing = gui.add_number("Line spacing (ft)", 1.0, min=0.1, max=10.0, step=0.1)
-            self.standoff = gui.add_number("Standoff (ft)", 2.0, min=0.25, max=10.0, step=0.25)
+            self.standoff = gui.add_number("Standoff (ft)", 2.5, min=0.25, max=10.0, step=0.25)
             self.plan_button = gui.add_button(PLAN_LABEL)
             self.plan_text = gui.add_markdown("")
             self.start_sweep = gui.add_button(START_LABEL, color="green", disabled=True)

@@ -20,6 +20,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -101,8 +102,9 @@ class StationServer:
         return state
 
 
-@pytest.fixture(scope="module")
-def station_server() -> Iterator[StationServer]:
+@contextmanager
+def serve(*options: str) -> Iterator[StationServer]:
+    """`emma serve` on a free port with `options` (a world, a table), until the block ends."""
     if not CHROMIUM.exists():
         pytest.skip("Chromium is not installed (apt-get install chromium)")
     data = Path(tempfile.mkdtemp(prefix="emma-browser-"))
@@ -114,17 +116,9 @@ def station_server() -> Iterator[StationServer]:
     env = {**os.environ, "EMMA_DATA": str(data), "EMMA_OPERATOR_TIMEOUT_S": "5"}
     log_path = data / "serve.log"
     log = log_path.open("w")
+    command = [sys.executable, "-m", "app.cli", "serve", "--port", str(port)]
     process = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "app.cli",
-            "serve",
-            "--port",
-            str(port),
-            "--log-level",
-            "warning",
-        ],
+        [*command, "--log-level", "warning", *options],
         cwd=REPO,
         env=env,
         stdout=log,
@@ -161,6 +155,12 @@ def station_server() -> Iterator[StationServer]:
 
 
 @pytest.fixture(scope="module")
+def station_server() -> Iterator[StationServer]:
+    with serve() as server:
+        yield server
+
+
+@pytest.fixture(scope="module")
 def playwright_driver() -> Iterator[Any]:
     sync_api = pytest.importorskip("playwright.sync_api")
     with sync_api.sync_playwright() as playwright:
@@ -180,19 +180,25 @@ def launch(playwright: Any) -> tuple[Any, str]:
     return context, profile
 
 
-@pytest.fixture(scope="module")
-def browser_context(playwright_driver: Any, station_server: StationServer) -> Iterator[Any]:
-    """A Chromium signed in with the login URL `emma serve` printed (the local admin)."""
-    context, profile = launch(playwright_driver)
+@contextmanager
+def signed_in(playwright: Any, server: StationServer) -> Iterator[Any]:
+    """A Chromium signed in with the login URL `server` printed (the local admin)."""
+    context, profile = launch(playwright)
     try:
         page = context.new_page()
-        page.goto(station_server.login_url)
-        page.wait_for_url(station_server.ui, timeout=30_000)
+        page.goto(server.login_url)
+        page.wait_for_url(server.ui, timeout=30_000)
         page.close()
         yield context
     finally:
         context.close()
         shutil.rmtree(profile, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def browser_context(playwright_driver: Any, station_server: StationServer) -> Iterator[Any]:
+    with signed_in(playwright_driver, station_server) as context:
+        yield context
 
 
 @pytest.fixture
