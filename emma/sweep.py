@@ -10,9 +10,10 @@ standoff is the one asked for. Points the table IK cannot serve (out of reach, t
 the contents) split a line: the sweep skips them and says how much it left out.
 
 The plan's `coverage` is the share of the rectangle's area within half a line spacing of
-the swept lines (measured on a 0.1-ft raster); `duration_s` is estimated at the TCP speed
-limit. Running a plan is the controller's (a later part of the task): this module plans
-and previews.
+the swept lines (measured on a 0.1-ft raster); `duration_s` is estimated under the TCP
+speed limit and every joint's velocity and acceleration limits, for the configurations the
+controller will run (`gripper_down`). The controller runs a plan
+(`emma.controller.Controller.start_sweep`); this module plans and previews it.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from emma.model import (
     WasteSurface,
 )
 from emma.paths import DEFAULT_TCP_SPEED_FT_S
+from emma.preview import path_duration_s
 from emma.profiles import gripper_from_down_rad
 
 COVERAGE_RASTER_FT = 0.1
@@ -114,6 +116,7 @@ def plan_sweep(
     standoff_ft: float = 1.0,
     step_ft: float = 0.25,
     tcp_speed_ft_s: float = DEFAULT_TCP_SPEED_FT_S,
+    tcp_acceleration_ft_s2: float = 0.5,
 ) -> SweepPlan:
     """Plan a sweep over the rectangle region_ft = (x_min, x_max, y_min, y_max) (ft).
 
@@ -199,7 +202,18 @@ def plan_sweep(
     line_of_point = np.concatenate(line_of)
     length = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
     coverage = _coverage(points, line_of_point, (x_min, x_max, y_min, y_max), pitch)
-    down = np.degrees(gripper_from_down_rad(ik.model.chain_points(gripper_down(ik, points))))
+    model = ik.model
+    q = gripper_down(ik, points)
+    down = np.degrees(gripper_from_down_rad(model.chain_points(q)))
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    duration = path_duration_s(
+        s,
+        q[:, _POSITIONING],
+        v_max=np.asarray(model.independent_velocity_limits[:N_POSITIONING]),
+        a_max=np.asarray(model.independent_acceleration_limits[:N_POSITIONING]),
+        tcp_speed_ft_s=tcp_speed_ft_s,
+        tcp_acceleration_ft_s2=tcp_acceleration_ft_s2,
+    )
     points.flags.writeable = False
     line_of_point.flags.writeable = False
     return SweepPlan(
@@ -210,7 +224,7 @@ def plan_sweep(
         line_of_point=line_of_point,
         lines=count,
         length_ft=length,
-        duration_s=length / tcp_speed_ft_s,
+        duration_s=duration,
         coverage=coverage,
         skipped_ft=skipped,
         gripper_down_deg=(float(np.median(down)), float(down.max())),

@@ -47,7 +47,8 @@ def test_the_sweep_covers_its_region_at_its_standoff(sloped: TableIK) -> None:
     assert answer.ok.all() and sloped.model.is_legal(answer.q).all()
     starts = [p[plan.line_of_point == k][[0, -1], 0] for k in range(plan.lines)]
     assert all((s[1] > s[0]) == (k % 2 == 0) for k, s in enumerate(starts))
-    assert plan.duration_s == pytest.approx(plan.length_ft / 0.75)
+    # Under the joint limits too: no faster than the TCP speed limit allows.
+    assert plan.duration_s >= plan.length_ft / 0.75
 
 
 def test_a_wider_spacing_makes_fewer_lines_and_still_covers(sloped: TableIK) -> None:
