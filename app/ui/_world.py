@@ -105,7 +105,7 @@ def plan_markdown(plan: SweepPlan) -> str:
     minutes = plan.duration_s / 60.0
     skipped = f", {plan.skipped_ft:.1f} ft out of reach" if plan.skipped_ft > 0 else ""
     return (
-        f"{plan.lines} lines, {plan.length_ft:.1f} ft, about {minutes:.1f} min at full speed; "
+        f"{plan.lines} lines, {plan.length_ft:.1f} ft, about {minutes:.1f} min under the limits; "
         f"coverage {plan.coverage:.1%}{skipped}; gripper {plan.gripper_down_deg[0]:.0f}° "
         "from straight down (median)."
     )

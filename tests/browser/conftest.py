@@ -103,7 +103,7 @@ class StationServer:
 
 
 @contextmanager
-def serve(*options: str) -> Iterator[StationServer]:
+def serve(*options: str, operator_timeout_s: float = 5.0) -> Iterator[StationServer]:
     """`emma serve` on a free port with `options` (a world, a table), until the block ends."""
     if not CHROMIUM.exists():
         pytest.skip("Chromium is not installed (apt-get install chromium)")
@@ -113,7 +113,11 @@ def serve(*options: str) -> Iterator[StationServer]:
     # (seen: 1.2 s as robotic mode starts), and the page's liveness probe then goes silent:
     # the station's default 1 s would stop the arm mid-check. The watchdog's own timing is
     # tested with a fake clock (tests/emma/test_controller.py, tests/app/ui).
-    env = {**os.environ, "EMMA_DATA": str(data), "EMMA_OPERATOR_TIMEOUT_S": "5"}
+    env = {
+        **os.environ,
+        "EMMA_DATA": str(data),
+        "EMMA_OPERATOR_TIMEOUT_S": f"{operator_timeout_s:g}",
+    }
     log_path = data / "serve.log"
     log = log_path.open("w")
     command = [sys.executable, "-m", "app.cli", "serve", "--port", str(port)]

@@ -23,7 +23,10 @@ WORLD = REPO / "worlds" / "example-tank.toml"
 
 @pytest.fixture(scope="module")
 def world_server() -> Iterator[StationServer]:
-    with serve("--world", str(WORLD), "--table", "example-tank") as server:
+    # The example world's scene (its waste mesh, 10 000 table nodes) stalls a page drawn by
+    # software WebGL for several seconds at a time: a longer watchdog than the 5 s of the
+    # other browser tests (the watchdog itself is tested on a fake clock).
+    with serve("--world", str(WORLD), "--table", "example-tank", operator_timeout_s=10.0) as server:
         yield server
 
 
@@ -49,6 +52,8 @@ def _task(state: dict[str, Any]) -> str | None:
 
 
 def test_a_sweep_is_previewed_started_paused_and_stopped_from_the_panel(page, world_server):
+    page.get_by_text("Workspace", exact=True).click()
+    page.get_by_text("Show grid nodes", exact=True).click()  # lighter frames
     button(page, "Take control").click()
     world_server.wait_state(lambda s: s["operator"] is not None, timeout_s=20, what="control")
     select(page, "Mode", "robotic")
@@ -57,7 +62,7 @@ def test_a_sweep_is_previewed_started_paused_and_stopped_from_the_panel(page, wo
     button(page, "Preview sweep").click()
     page.get_by_text("lines,", exact=False).wait_for(timeout=60_000)
     text = page.locator("p", has_text="lines,").first.inner_text()
-    assert "min at full speed" in text and "coverage" in text and "straight down" in text
+    assert "min under the limits" in text and "coverage" in text and "straight down" in text
     page.wait_for_function(
         "() => !!window.__viserMutable.nodeRefFromName['/edit/sweep']", timeout=20_000
     )
@@ -85,6 +90,7 @@ def test_an_engineer_moves_a_pipe_from_the_panel(page, world_server):
     world_server.wait_state(
         lambda s: s["mode"] == "stopped" and s["at_rest"], timeout_s=60, what="rest"
     )
+    before = world_server.http.get("/api/v1/world").json()["revision"]
     page.get_by_text("Tank contents", exact=True).click()
     page.get_by_text("transfer-pipe", exact=False).first.wait_for(timeout=20_000)
     select(page, "Object", "transfer-pipe")
@@ -99,7 +105,7 @@ def test_an_engineer_moves_a_pipe_from_the_panel(page, world_server):
     page.get_by_text("transfer-pipe changed", exact=False).wait_for(timeout=30_000)
     world = world_server.http.get("/api/v1/world").json()
     pipe = next(o for o in world["objects"] if o["name"] == "transfer-pipe")
-    assert world["revision"] == 1 and pipe["start_ft"][0] == -8.0 and pipe["end_ft"][0] == -8.0
+    assert world["revision"] == before + 1 and pipe["start_ft"][0] == -8.0 and pipe["end_ft"][0] == -8.0
     assert world["active_table_fits"] is False
     page.get_by_text("trained for another world", exact=False).first.wait_for(timeout=20_000)
     assert _has_node(page, "/world/transfer-pipe")
