@@ -105,7 +105,11 @@ def test_an_engineer_moves_a_pipe_from_the_panel(page, world_server):
     page.get_by_text("transfer-pipe changed", exact=False).wait_for(timeout=30_000)
     world = world_server.http.get("/api/v1/world").json()
     pipe = next(o for o in world["objects"] if o["name"] == "transfer-pipe")
-    assert world["revision"] == before + 1 and pipe["start_ft"][0] == -8.0 and pipe["end_ft"][0] == -8.0
+    assert (
+        world["revision"] == before + 1
+        and pipe["start_ft"][0] == -8.0
+        and pipe["end_ft"][0] == -8.0
+    )
     assert world["active_table_fits"] is False
     page.get_by_text("trained for another world", exact=False).first.wait_for(timeout=20_000)
     assert _has_node(page, "/world/transfer-pipe")
