@@ -90,6 +90,7 @@ SETTING_RANGES: dict[str, tuple[float, float]] = {
     "stall_passes": (1, 10000),
     "polish_iterations": (1, 100),
     "coevolution_passes": (0, 10000),
+    "coevolution_stall_passes": (0, 10000),
     "reachability_restarts": (1, 1000),
     "random_tries": (1, 1000),
     "converged_ft": (0.0, 1.0),
@@ -109,6 +110,7 @@ WHOLE_SETTINGS = frozenset(
         "stall_passes",
         "polish_iterations",
         "coevolution_passes",
+        "coevolution_stall_passes",
         "reachability_restarts",
         "random_tries",
     }
@@ -137,7 +139,9 @@ class TrainerSettings:
     polish: damped-least-squares polish after each pass and at the end; polish_iterations,
     damping (ft/rad) its parameters.
     coevolution: the strategy; coevolution_passes: its passes (for "alternating", rounds
-    of one penalty and one distance pass); relaxed_distance_ft: how far a relaxed penalty
+    of one penalty and one distance pass); coevolution_stall_passes: a paper strategy
+    stops once this many passes in a row neither lowered the mean penalty by 0.1 % nor
+    reached another node (0: it runs all its passes); relaxed_distance_ft: how far a relaxed penalty
     move may take a node from its target. step_bound_deg, step_excess_weight: the smoothing
     weighs a joint step to a neighbour beyond the bound this much more (per its excess);
     plane_weight: its pull of the yaws and the wrist roll towards the plane (0 = none).
@@ -160,6 +164,7 @@ class TrainerSettings:
     damping: float = 0.5
     coevolution: Coevolution = "smooth"
     coevolution_passes: int = 200
+    coevolution_stall_passes: int = 0
     step_bound_deg: float = 5.0
     step_excess_weight: float = 20.0
     plane_weight: float = 0.1
@@ -235,6 +240,25 @@ class TrainerSettings:
         )
 
 
+class _Stall:
+    """Whether `passes` passes in a row neither lowered a penalty by 0.1 % nor reached
+    another node (never, with passes 0)."""
+
+    def __init__(self, passes: int) -> None:
+        self.passes = passes
+        self.best = (math.inf, -1)
+        self.since = 0
+
+    def over(self, penalty: float, reached: int) -> bool:
+        best_penalty, best_reached = self.best
+        if penalty < best_penalty * (1.0 - 1e-3) or reached > best_reached:
+            self.best = (min(penalty, best_penalty), max(reached, best_reached))
+            self.since = 0
+        else:
+            self.since += 1
+        return self.passes > 0 and self.since >= self.passes
+
+
 @dataclass(frozen=True)
 class TrainingProgress:
     """Where a training run is; reported at least once per pass (feet, radians, degrees).
@@ -242,8 +266,11 @@ class TrainingProgress:
     pass_number counts every pass of every phase; phase names the phase ("seed", "solve",
     "reachability", "coevolution:<strategy>", "polish", "done"); nodes_reached of
     nodes_total (inside the tank); best_distance_ft and mean_distance_ft over those nodes
-    (unreached ones included); penalty_mean_rad over reached nodes; max_step_deg the
-    largest per-joint difference between neighbouring reached nodes (mast excluded).
+    (unreached ones included); penalty_mean_rad over reached nodes (the paper's penalty,
+    equation (1): a node's summed joint-space distances to its reached neighbours);
+    max_step_deg the largest per-joint difference between neighbouring reached nodes
+    (mast excluded), mean_step_deg the mean over reached nodes of each one's largest step
+    to a neighbour.
     """
 
     pass_number: int
@@ -256,6 +283,7 @@ class TrainingProgress:
     max_step_deg: float
     fk_evaluations: int
     elapsed_s: float
+    mean_step_deg: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -372,9 +400,7 @@ class _Run:
             reached = self.reached()
             distance = self.batch.distance_ft
             finite = distance[np.isfinite(distance)]
-            members = Neighbourhood(self.hood.neighbours, self.hood.colour, reached)
-            penalty = members.all_penalties(self.batch)[reached]
-            step = self._max_step(reached)
+            mean_step, step = self._steps(reached)
             self.progress(
                 TrainingProgress(
                     pass_number=self.pass_number,
@@ -383,10 +409,11 @@ class _Run:
                     nodes_total=len(self.nodes),
                     best_distance_ft=float(finite.min()) if finite.size else math.inf,
                     mean_distance_ft=float(finite.mean()) if finite.size else math.inf,
-                    penalty_mean_rad=float(penalty.mean()) if penalty.size else 0.0,
+                    penalty_mean_rad=self._mean_penalty(),
                     max_step_deg=step,
                     fk_evaluations=self.fk_evaluations(),
                     elapsed_s=time.perf_counter() - self.started,
+                    mean_step_deg=mean_step,
                 )
             )
         if self.cancel is not None and self.cancel():
@@ -416,11 +443,16 @@ class _Run:
         self.region[:] = 0  # one region: the old table's branch
         self.report("seed")
 
-    def _max_step(self, members: np.ndarray) -> float:
+    def _steps(self, members: np.ndarray) -> tuple[float, float]:
+        """Mean and largest (deg) of each member's largest joint step to a member
+        neighbour (mast excluded), as `Table.stats` counts them."""
         nb = self.hood.neighbours
         valid = (nb >= 0) & members[:, None] & members[np.maximum(nb, 0)]
+        if not valid.any():
+            return 0.0, 0.0
         d = np.abs(self.batch.q[np.maximum(nb, 0)] - self.batch.q[:, None, :])[..., 1:].max(-1)
-        return float(np.degrees(np.where(valid, d, 0.0).max())) if valid.any() else 0.0
+        per_node = np.degrees(np.where(valid, d, 0.0).max(axis=1))[members]
+        return float(per_node.mean()), float(per_node.max())
 
     # ------------------------------------------------------------------ phases
 
@@ -701,6 +733,7 @@ class _Run:
             assert strategy in STRATEGIES
             rule = penalty_rule(self.batch, self.hood, strategy, s.relaxed_distance_ft)
             parameters = s.strategy._replace(converged_ft=-1.0)
+            stall = _Stall(s.coevolution_stall_passes)
             for _ in range(s.coevolution_passes):
                 counts = np.zeros_like(self.batch.kept)
                 for colour in (0, 1):
@@ -709,7 +742,15 @@ class _Run:
                 if s.coevolution == "alternating":
                     self.distance_pass()
                 self.report(phase)
+                if stall.over(self._mean_penalty(), int(self.reached().sum())):
+                    break
         self._restore_lost(snapshot)
+
+    def _mean_penalty(self) -> float:
+        reached = self.reached()
+        members = Neighbourhood(self.hood.neighbours, self.hood.colour, reached)
+        penalty = members.all_penalties(self.batch)[reached]
+        return float(penalty.mean()) if penalty.size else 0.0
 
     def smooth(self, phase: str) -> None:
         """Smoothing passes (with the twin moves) until the energy stalls."""
