@@ -22,7 +22,7 @@ reached nodes, rad) and FK evaluations. Writes bench/results/paper.json (and, wi
 `--plot`, bench/results/paper.png: the curves against passes and against FK evaluations)
 and prints the JSON.
 
-    python bench/paper.py [--passes 1000] [--stall 50] [--seed 0] [--plot]
+    python bench/paper.py [--passes 1000] [--stall 50] [--seed 0] [--plot] [--replot]
 """
 
 from __future__ import annotations
@@ -121,7 +121,13 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--plot", action="store_true", help="also bench/results/paper.png")
     parser.add_argument("--out", type=Path, default=RESULTS / "paper.json")
+    parser.add_argument(
+        "--replot", action="store_true", help="only redraw the plot from the JSON of --out"
+    )
     args = parser.parse_args()
+    if args.replot:
+        plot(json.loads(args.out.read_text())["runs"], args.out.with_suffix(".png"))
+        return
     model = default_model()
     paper = TrainerSettings.preset("paper")
     start, start_figures, start_curve = run(
@@ -165,36 +171,36 @@ def main() -> None:
 
 
 def plot(runs: dict[str, Any], path: Path) -> None:
-    """The curves: nodes within 1 in, mean and largest step, penalty; against passes (the
-    strategy's own) and the penalty against FK evaluations."""
+    """The curves: nodes within 1 in, mean and largest step, the paper's penalty, each
+    against passes (top) and against FK evaluations (bottom)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    panels = (
-        ("nodes_within_1in", "nodes within 1 in", "pass"),
-        ("step_mean_deg", "mean neighbour step (deg)", "pass"),
-        ("step_max_deg", "largest neighbour step (deg)", "pass"),
-        ("penalty_mean_rad", "paper's penalty, eq. (1) (rad)", "fk_evaluations"),
+    metrics = (
+        ("nodes_within_1in", "nodes within 1 in"),
+        ("step_mean_deg", "mean neighbour step (deg)"),
+        ("step_max_deg", "largest neighbour step (deg)"),
+        ("penalty_mean_rad", "paper's penalty, eq. (1) (rad)"),
     )
-    figure, axes = plt.subplots(2, 2, figsize=(12, 8))
-    for ax, (key, title, x) in zip(axes.ravel(), panels, strict=True):
-        for name, result in runs.items():
-            points = result["curve"]
-            xs = [p[x] for p in points]
-            ax.plot(xs, [p[key] for p in points], label=LABELS[name], linewidth=1.2)
-        ax.set_title(title)
-        ax.set_xlabel("FK evaluations" if x == "fk_evaluations" else "passes")
-        if x == "fk_evaluations":
-            ax.set_xscale("log")
-        if key != "nodes_within_1in":
-            ax.set_yscale("log")
-        ax.grid(alpha=0.3)
+    figure, axes = plt.subplots(2, 4, figsize=(18, 8))
+    for row, x in enumerate(("pass", "fk_evaluations")):
+        for ax, (key, title) in zip(axes[row], metrics, strict=True):
+            for name, result in runs.items():
+                points = result["curve"]
+                ax.plot([p[x] for p in points], [p[key] for p in points], label=LABELS[name])
+            ax.set_title(title, fontsize=10)
+            ax.set_xlabel("passes" if x == "pass" else "FK evaluations")
+            if x == "fk_evaluations":
+                ax.set_xscale("log")
+            if key != "nodes_within_1in":
+                ax.set_yscale("log")
+            ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=8)
     figure.suptitle("The paper's co-evolution strategies from one independent table, and ours")
     figure.tight_layout()
-    figure.savefig(path, dpi=110)
+    figure.savefig(path, dpi=100)
     plt.close(figure)
 
 
