@@ -65,6 +65,8 @@ CALL_TIMEOUT_S = 10.0
 """A command the controller has not answered in this long is reported unavailable."""
 HANG_TIMEOUT_S = 1.0
 """A running controller that publishes no state for this long is hung: killed, restarted."""
+STARVED_S = 0.5
+"""The hang watch woke this much later than its period: it did not watch, it judges nothing."""
 START_TIMEOUT_S = 600.0
 """Longest a controller may take to compile its kernels before it counts as lost."""
 
@@ -540,6 +542,7 @@ class ProcessController:
     def _beat(self) -> None:
         """Bump the heartbeat; kill a controller that went silent (hung) so it restarts."""
         seq, changed_at = self._board.sequence, time.monotonic()
+        looked = changed_at
         while not self._stopping.wait(HEARTBEAT_PERIOD_S):
             self._board.beat()
             generation = self._generation
@@ -547,7 +550,12 @@ class ProcessController:
                 continue
             # Judged from the board itself, seen from this thread: a web tier too busy to
             # read the states (its dispatcher starved) never makes a healthy loop look hung.
+            # Nor does this thread waking late (a busy web tier held the interpreter): what
+            # it did not watch counts for nothing, only a silence it sees from start to end.
             now = time.monotonic()
+            if now - looked > STARVED_S:
+                changed_at = now
+            looked = now
             if self._board.sequence != seq:
                 seq, changed_at = self._board.sequence, now
             silent = now - max(changed_at, generation.started_at)
