@@ -541,29 +541,42 @@ class ProcessController:
 
     def _beat(self) -> None:
         """Bump the heartbeat; kill a controller that went silent (hung) so it restarts."""
-        seq, changed_at = self._board.sequence, time.monotonic()
-        looked = changed_at
+        watch = HangWatch(self._board.sequence, time.monotonic())
         while not self._stopping.wait(HEARTBEAT_PERIOD_S):
             self._board.beat()
             generation = self._generation
             if generation is None:
                 continue
-            # Judged from the board itself, seen from this thread: a web tier too busy to
-            # read the states (its dispatcher starved) never makes a healthy loop look hung.
-            # Nor does this thread waking late (a busy web tier held the interpreter): what
-            # it did not watch counts for nothing, only a silence it sees from start to end.
             now = time.monotonic()
-            if now - looked > STARVED_S:
-                changed_at = now
-            looked = now
-            if self._board.sequence != seq:
-                seq, changed_at = self._board.sequence, now
-            silent = now - max(changed_at, generation.started_at)
+            silent = watch.silent_s(self._board.sequence, now, generation.started_at)
             limit = HANG_TIMEOUT_S if self._status == "running" else START_TIMEOUT_S
             if silent > limit and generation.process.is_alive():
                 self._loss_reason = f"the controller hung: no state for {silent:.1f} s; killed"
                 log.error("%s", self._loss_reason)
                 generation.process.kill()
+
+
+class HangWatch:
+    """How long the controller's board has gone without a new state, as one watcher sees it.
+
+    Judged from the board itself: a web tier too busy to read the states (its dispatcher
+    starved) never makes a healthy loop look hung. Nor does the watcher waking late (a busy
+    web tier held the interpreter): what it did not watch counts for nothing, only a
+    silence it sees from start to end.
+    """
+
+    def __init__(self, sequence: int, now: float) -> None:
+        self.sequence, self.changed_at, self.looked = sequence, now, now
+
+    def silent_s(self, sequence: int, now: float, started_at: float) -> float:
+        """Seconds of silence at `now`, the board showing `sequence`; none before
+        `started_at` (the process's start)."""
+        if now - self.looked > STARVED_S:
+            self.changed_at = now  # asleep since it last looked: it saw nothing
+        self.looked = now
+        if sequence != self.sequence:
+            self.sequence, self.changed_at = sequence, now
+        return now - max(self.changed_at, started_at)
 
 
 def _plain(value: object) -> object:
