@@ -11,17 +11,25 @@ heights) and written atomically.
 from __future__ import annotations
 
 import threading
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from emma.errors import EmmaError
 
 if TYPE_CHECKING:
+    from emma.model import Obstacle
     from emma.table import Table
     from emma.world import TableImpact, World
 
 HISTORY = "history"
+
+
+def object_params(obstacle: Obstacle) -> dict[str, Any]:
+    """An object's fields (but its name) as plain data: an audit record's parameters."""
+    fields = asdict(obstacle)
+    fields.pop("name")
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in fields.items()}
 
 
 def table_world_hash(table: Table) -> str:
@@ -91,4 +99,4 @@ class WorldArchive:
         return None
 
 
-__all__ = ["WorldArchive", "WorldChange", "table_world_hash"]
+__all__ = ["WorldArchive", "WorldChange", "object_params", "table_world_hash"]

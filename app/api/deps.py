@@ -3,6 +3,7 @@ parsing off the event loop, path objects."""
 
 from __future__ import annotations
 
+import re
 from typing import Annotated, Any, TypeVar
 
 from fastapi import Depends, Path, Request
@@ -11,9 +12,11 @@ from pydantic import BaseModel, ValidationError
 
 from app.access.roles import Action, Identity, require
 from app.access.web import identity_of
+from app.errors import InvalidObjectNameError
 from app.jobs import JobRecord
 from app.station import Station
 from app.tables import TABLE_NAME_PATTERN, check_table_name
+from emma.world import NAME_PATTERN
 
 
 async def get_station(request: Request) -> Station:
@@ -88,6 +91,27 @@ def table_name(
 
 
 TableNameDep = Annotated[str, Depends(table_name)]
+
+
+def object_name(
+    name: Annotated[
+        str,
+        Path(
+            description="An object's name: letters, digits, '_', '.' or '-'.",
+            json_schema_extra={"pattern": NAME_PATTERN},
+        ),
+    ],
+) -> str:
+    """The `{name}` path parameter of a world object, refused (422) when not a plain name."""
+    if not re.match(NAME_PATTERN, name):
+        raise InvalidObjectNameError(
+            f"object name {name!r} is not allowed: use 1 to 64 letters, digits, '_', '.' "
+            "or '-', starting with a letter or digit"
+        )
+    return name
+
+
+ObjectName = Annotated[str, Depends(object_name)]
 
 
 def get_job(

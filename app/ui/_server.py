@@ -32,6 +32,7 @@ from app.ui._probe import LivenessProbe, ProbeTarget, viser_round_trip
 from app.ui._scene import StationScene
 from app.ui._view import Mode, StationView
 from app.ui._world import WorldPanel
+from app.worlds import object_params
 from emma.model import FIRST_JOINT_OF_INDEPENDENT, INDEPENDENT_JOINT_NAMES
 
 if TYPE_CHECKING:
@@ -1013,7 +1014,7 @@ class _WorldCommands:
         return message
 
     def put_object(self, client_id: int, obstacle: Obstacle) -> str | None:
-        params = {"name": obstacle.name, **_view.object_params(obstacle)}
+        params = {"name": obstacle.name, **object_params(obstacle)}
         return self._edit(client_id, params, lambda: self._ui._station.put_object(obstacle))
 
     def delete_object(self, client_id: int, name: str) -> str | None:

@@ -7,14 +7,13 @@ the station's table and jobs) put in the operator's units and words.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
-from typing import TYPE_CHECKING, Any, Literal
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
 if TYPE_CHECKING:
     from app.worlds import WorldChange
-    from emma.model import Obstacle
 
 Mode = Literal["robotic", "teleop", "stopped"]
 MODES: tuple[Mode, ...] = ("robotic", "teleop", "stopped")
@@ -172,13 +171,6 @@ def format_length(length_ft: float | None) -> str:
     if length_ft is None or not np.isfinite(length_ft):
         return "–"
     return f"{length_ft:.3f} ft ({12.0 * length_ft:.2f} in)"
-
-
-def object_params(obstacle: Obstacle) -> dict[str, Any]:
-    """An object's fields as an audit record's parameters (as the REST API records them)."""
-    fields = asdict(obstacle)
-    fields.pop("name")
-    return {k: list(v) if isinstance(v, tuple) else v for k, v in fields.items()}
 
 
 def world_change_text(change: WorldChange, name: str) -> str:

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import re
 from dataclasses import asdict
-from typing import Annotated
 
-from fastapi import APIRouter, Depends, Path, Response, status
+from fastapi import APIRouter, Response, status
 
-from app.api.deps import Actor, StationDep, Watch
+from app.api.deps import Actor, ObjectName, StationDep, Watch
 from app.api.problems import problem_responses
 from app.api.routes.control import command_state
 from app.api.schemas.requests import BoxIn, ObjectIn, SweepIn
@@ -23,11 +21,9 @@ from app.api.schemas.responses import (
     WorldOut,
     WorldRevisionOut,
 )
-from app.errors import InvalidObjectNameError
-from app.worlds import WorldChange
+from app.worlds import WorldChange, object_params
 from emma.model import Box, Cylinder, Obstacle
 from emma.sweep import SweepPlan, plan_sweep
-from emma.world import NAME_PATTERN
 
 router = APIRouter(tags=["world"], dependencies=[Watch], responses=problem_responses(401, 403))
 tasks = APIRouter(tags=["tasks"], responses=problem_responses(401, 403, 409, 422))
@@ -51,26 +47,6 @@ def get_world(station: StationDep) -> WorldOut:
         waste=waste,
         active_table_fits=station.table_fits,
     )
-
-
-def object_name(
-    name: Annotated[
-        str,
-        Path(
-            description="An object's name: letters, digits, '_', '.' or '-'.",
-            json_schema_extra={"pattern": NAME_PATTERN},
-        ),
-    ],
-) -> str:
-    if not re.match(NAME_PATTERN, name):
-        raise InvalidObjectNameError(
-            f"object name {name!r} is not allowed: use 1 to 64 letters, digits, '_', '.' "
-            "or '-', starting with a letter or digit"
-        )
-    return name
-
-
-ObjectName = Annotated[str, Depends(object_name)]
 
 
 @router.get(
@@ -119,7 +95,6 @@ _EDIT = (
 def put_object(
     station: StationDep, actor: Actor, name: ObjectName, body: ObjectIn, response: Response
 ) -> WorldChangeOut:
-    values = body.model_dump()
     obstacle: Obstacle = (
         Box(name, tuple(body.center_ft), tuple(body.size_ft), body.yaw_deg)  # type: ignore[arg-type]
         if isinstance(body, BoxIn)
@@ -130,7 +105,9 @@ def put_object(
         station.require_rest_control()
         return station.put_object(obstacle)
 
-    change = station.command(actor, "rest", "world", "world", {"name": name, **values}, run)
+    change = station.command(
+        actor, "rest", "world", "world", {"name": name, **object_params(obstacle)}, run
+    )
     if change.created:
         response.status_code = status.HTTP_201_CREATED
     return change_out(station, change, name)
