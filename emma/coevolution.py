@@ -46,7 +46,9 @@ class Neighbourhood:
     """Neighbours of the batch's nodes and which nodes are members.
 
     neighbours: `(N, K)` batch indices, -1 where there is none. colour: `(N,)` 0/1.
-    members: `(N,)` bool, the nodes whose configurations count. step_bound_rad and
+    members: `(N,)` bool, the nodes whose configurations count; `movable` (all, unless
+    set) the members the passes may move (the others are a fixed boundary, e.g. a tile's
+    halo or the ring round a retrained region). step_bound_rad and
     excess_weight shape the smoothing's energy: a joint difference to a neighbour beyond
     the bound costs `excess_weight` times its excess squared on top of its square, so the
     smoothing works hardest on the largest steps (0: the plain sum of squares).
@@ -69,10 +71,15 @@ class Neighbourhood:
         self.neighbours = neighbours
         self.colour = colour
         self.members = members.copy()
+        self.movable: np.ndarray = np.ones(members.shape, dtype=bool)
         self.step_bound_rad = step_bound_rad
         self.excess_weight = excess_weight
         self.plane_weight = plane_weight
         self.linked = np.ones(neighbours.shape, dtype=bool)
+
+    def active(self, colour: int) -> np.ndarray:
+        """The movable members of one checkerboard colour (indices)."""
+        return np.flatnonzero(self.members & self.movable & (self.colour == colour))
 
     def valid(self, index: np.ndarray) -> np.ndarray:
         """`(n, K)` bool: neighbour slot k of node index[i] is a member."""
@@ -98,8 +105,11 @@ class Neighbourhood:
         return int(seam.sum()) // 2
 
     def differences(self, batch: Batch, index: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """q of the neighbours minus `q` `(n, 10)`: `(n, K, 10)` (rad)."""
-        return batch.q[np.maximum(self.neighbours[index], 0)] - q[:, None, :]
+        """q of the neighbours minus `q` `(n, 10)`: `(n, K, 10)` (rad); the mast's the
+        shorter way round (its -180 and 180 deg are one pose; 0 on plane tables)."""
+        d = batch.q[np.maximum(self.neighbours[index], 0)] - q[:, None, :]
+        d[..., 0] = (d[..., 0] + np.pi) % (2.0 * np.pi) - np.pi
+        return d
 
     def penalty(self, batch: Batch, index: np.ndarray, q: np.ndarray) -> np.ndarray:
         """SPEC penalty `(n,)`: sum of joint-space distances (rad) from `q` to the members
@@ -188,7 +198,7 @@ def smooth_pass(
     """
     kept_total = 0
     for colour in (0, 1):
-        index = np.flatnonzero(hood.members & (hood.colour == colour))
+        index = hood.active(colour)
         if index.size == 0:
             continue
         valid = hood.coupled(index)
@@ -234,7 +244,7 @@ def twin_pass(
     """
     moved = 0
     for colour in (0, 1):
-        index = np.flatnonzero(hood.members & (hood.colour == colour))
+        index = hood.active(colour)
         index = index[hood.coupled(index).any(axis=1)]
         if index.size == 0:
             continue

@@ -270,7 +270,8 @@ class TrainingProgress:
     equation (1): a node's summed joint-space distances to its reached neighbours);
     max_step_deg the largest per-joint difference between neighbouring reached nodes
     (mast excluded), mean_step_deg the mean over reached nodes of each one's largest step
-    to a neighbour.
+    to a neighbour. A tiled run (`emma.tiles`) reports once per tile done (phase "tiles"):
+    tiles_done of tiles_total, nodes_done the nodes of those tiles (0 when not tiled).
     """
 
     pass_number: int
@@ -284,6 +285,9 @@ class TrainingProgress:
     fk_evaluations: int
     elapsed_s: float
     mean_step_deg: float = 0.0
+    tiles_done: int = 0
+    tiles_total: int = 0
+    nodes_done: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -304,6 +308,11 @@ SMOOTH_WINDOW = 5  # passes over which smoothing must still lower the energy by 
 POSTURE_GAIN = 0.2
 
 
+def _wrap_angle(angle: np.ndarray) -> np.ndarray:
+    """Angles in [-pi, pi) (rad)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
 def _steps_over(
     q: np.ndarray, neighbours: np.ndarray, valid: np.ndarray, at: np.ndarray, bound_rad: float
 ) -> np.ndarray:
@@ -315,13 +324,19 @@ def _steps_over(
 
 @dataclass(frozen=True)
 class WarmStart:
-    """Configurations to start from (incremental retraining): per grid node, `q10`
-    `grid.shape + (10,)` (rad) where `given` `grid.shape`; nodes where `fixed` keep theirs
-    through every phase (the boundary the others are trained against)."""
+    """Configurations to start from (incremental retraining, a tile's halo): per grid
+    node, `q10` `grid.shape + (10,)` (rad) where `given` `grid.shape`; nodes where `fixed`
+    keep theirs through every phase (the boundary the others are trained against).
+    grow: seed the other nodes by walk seeding grown from the given ones (continuation,
+    so that they stay on the given nodes' branch), rather than from their own start.
+    region: `grid.shape` int, the region (branch of solutions) of each given node, for the
+    seams and branch moves of the co-evolution (default: all one region)."""
 
     q10: np.ndarray
     given: np.ndarray
     fixed: np.ndarray
+    grow: bool = False
+    region: np.ndarray | None = None
 
 
 class _Run:
@@ -382,6 +397,7 @@ class _Run:
         if warm is not None:
             self.fixed = warm.fixed.reshape(-1)[self.nodes] & warm.given.reshape(-1)[self.nodes]
             self.fixed_q = warm.q10.reshape(-1, N_POSITIONING)[self.nodes][self.fixed].copy()
+        self.hood.movable = ~self.fixed
 
     # ------------------------------------------------------------------ reporting
 
@@ -440,7 +456,10 @@ class _Run:
         q = self.warm.q10.reshape(-1, N_POSITIONING)[self.nodes][given]
         result = self.batch.evaluate(q, given)
         self.batch.commit(given, q, result, np.ones(given.size, bool))
-        self.region[:] = 0  # one region: the old table's branch
+        if self.warm.region is None:
+            self.region[:] = 0  # one region: the old table's branch
+        else:
+            self.region[:] = self.warm.region.reshape(-1)[self.nodes]
         self.report("seed")
 
     def _steps(self, members: np.ndarray) -> tuple[float, float]:
@@ -489,8 +508,19 @@ class _Run:
         nb = self.hood.neighbours[index]
         valid = (nb >= 0) & reached[np.maximum(nb, 0)]
         before = self.batch.q[index].copy()
-        adopt_best(self.batch, index, self.batch.q[np.maximum(nb, 0)], valid)
+        adopt_best(self.batch, index, self.carried_round(index, np.maximum(nb, 0)), valid)
         return index[(self.batch.q[index] != before).any(axis=1)]
+
+    def carried_round(self, index: np.ndarray, sources: np.ndarray) -> np.ndarray:
+        """The configurations of nodes `sources` `(n, K)` carried round the tank axis to the
+        azimuths of nodes `index` `(n,)`: the mast turned by the azimuth between them (and
+        wrapped into its -180..180 deg), the other joints unchanged. On a plane table (mast
+        0) they are the sources' own. `(n, K, 10)` rad."""
+        q = self.batch.q[sources].copy()
+        if self.grid.kind != "plane":
+            turn = self.mast[index][:, None] - self.mast[sources]
+            q[..., 0] = _wrap_angle(q[..., 0] + _wrap_angle(turn))
+        return q
 
     def solve_anchors(self, candidates: np.ndarray) -> int:
         """Solve candidate nodes from many random starts at once (ES and polish); commit
@@ -606,13 +636,22 @@ class _Run:
             self.batch.kept[taken] = 0
         return np.where(take, best, -1)
 
-    def walk(self) -> None:
+    def walk(self, *, from_given: bool = False) -> None:
         """Walk seeding: solve one anchor near the middle of the grid and grow its region
         through the grid (one branch of solutions for all it reaches); then anchors spread
-        over the nodes still unreached, grown together."""
-        self.batch.forget(np.arange(self.batch.size))
+        over the nodes still unreached, grown together. from_given: the first region is
+        grown from the nodes a warm start gave instead (region 0), then the anchors."""
         tried = np.zeros(self.batch.size, dtype=bool)
-        for walk in range(MAX_WALKS):
+        first = 0
+        if from_given:
+            self.region[:] = -1
+            self.grow()
+            self.region[self.reached()] = 0
+            first = 1
+            self.report("seed")
+        else:
+            self.batch.forget(np.arange(self.batch.size))
+        for walk in range(first, MAX_WALKS):
             pending = np.flatnonzero(~self.reached() & ~tried)
             if pending.size == 0:
                 break
@@ -648,6 +687,8 @@ class _Run:
         s = self.settings
         if self.warm is not None:
             self.warm_start()
+            if self.warm.grow:
+                self.walk(from_given=True)
         elif s.seeding == "walk":
             self.walk()
         else:
@@ -737,7 +778,7 @@ class _Run:
             for _ in range(s.coevolution_passes):
                 counts = np.zeros_like(self.batch.kept)
                 for colour in (0, 1):
-                    active = self.hood.members & (self.hood.colour == colour)
+                    active = self.hood.members & self.hood.movable & (self.hood.colour == colour)
                     es_pass(self.batch, active, parameters, self.rng, accept=rule, kept=counts)
                 if s.coevolution == "alternating":
                     self.distance_pass()
@@ -781,7 +822,7 @@ class _Run:
         goal = math.radians(BRANCH_STEP_DEG)
         switched = 0
         for colour in (0, 1):
-            index = np.flatnonzero(self.hood.members & (self.hood.colour == colour))
+            index = self.hood.active(colour)
             nb = np.maximum(self.hood.neighbours[index], 0)
             valid = self.hood.valid(index)
             other = valid & (self.region[nb] != self.region[index, None])
@@ -812,7 +853,7 @@ class _Run:
         """One (1+1)-ES distance pass over the members that are not converged."""
         s = self.settings
         converged = self.batch.hard_ok & (self.batch.distance_ft <= s.converged_ft)
-        es_pass(self.batch, self.hood.members & ~converged, s.strategy, self.rng)
+        es_pass(self.batch, self.hood.members & ~converged & ~self.fixed, s.strategy, self.rng)
 
     def _restore_lost(self, snapshot: np.ndarray) -> None:
         """A node co-evolution pushed out of tolerance gets its reached configuration back."""
@@ -825,7 +866,9 @@ class _Run:
     def finish(self) -> Table:
         """The last polish and the table, checked with the model's own FK and legality."""
         if self.settings.polish:
-            self.polish(np.flatnonzero(self.reached()), posture=False, off_stops=False)
+            self.polish(
+                np.flatnonzero(self.reached() & ~self.fixed), posture=False, off_stops=False
+            )
             self.report("polish")
         grid, model = self.grid, self.model
         q10 = np.zeros((grid.size, N_POSITIONING))
