@@ -46,7 +46,8 @@ from app.errors import (
 )
 from app.listeners import Listeners
 from app.tables import TableRegistry, check_table_name
-from app.worker import grid_from_spec, planned_node_count, run_training_job
+from app.worker import backend_from_spec, grid_from_spec, planned_node_count, run_training_job
+from emma.tiles import DEFAULT_TILE_NODES
 
 if TYPE_CHECKING:
     from app.settings import Settings
@@ -78,6 +79,8 @@ DEFAULT_SPEC: dict[str, Any] = {
     "seed": 0,
     "settings": {},
     "from_table": None,
+    "backend": {"kind": "local", "workers": None},
+    "tile_nodes": DEFAULT_TILE_NODES,
 }
 """A job spec's defaults (every field but `name`); the grid is the SPEC's default grid."""
 GRID_DEFAULTS: dict[str, dict[str, Any]] = {
@@ -312,6 +315,7 @@ class JobRunner:
             )
         full = {**DEFAULT_SPEC, **spec}
         check_table_name(full.get("name"))  # type: ignore[arg-type]
+        full["backend"] = self._backend(full["backend"])
         if full["from_table"] is not None:
             # The grid is the old table's: shown, not built.
             full["grid"] = self._retrain_source(full["from_table"])[2]
@@ -346,6 +350,26 @@ class JobRunner:
         if built.n_inside == 0:
             raise InvalidJobError("the grid has no node inside the tank; move its ranges")
         return full
+
+    def _backend(self, asked: Any) -> dict[str, Any]:
+        """The job's backend with the station's Ray cluster filled in (a request never
+        names one: the station's configuration does, or Ray is refused)."""
+        from emma.errors import EmmaError
+
+        backend = {**DEFAULT_SPEC["backend"], **(asked if isinstance(asked, dict) else {})}
+        if backend.get("kind") == "ray":
+            address = self.settings.ray_address
+            if address is None:
+                raise InvalidJobError(
+                    "this station has no Ray cluster: start it with EMMA_RAY_ADDRESS "
+                    "('auto', 'ray://host:port', or 'local'); allowed backends: local, inline"
+                )
+            backend["address"] = None if address == "local" else address
+        try:
+            backend_from_spec({"backend": backend})
+        except (EmmaError, ValueError, TypeError) as error:
+            raise InvalidJobError(str(error)) from None
+        return backend
 
     def _retrain_source(self, name: str) -> tuple[Model, Path, dict[str, Any]]:
         """For retraining table `name`: the model of the world it was trained in, its file
@@ -506,7 +530,9 @@ class JobRunner:
             target=run_training_job,
             args=(self.model, record.spec, str(path), events, cancel, os.getpid(), old),
             name=f"emma-train-{record.name}",
-            daemon=True,
+            # Not a daemon: a job's tiles run in processes of its own (emma.backends); it
+            # is terminated by cancel and close, and ends itself when the station is gone.
+            daemon=False,
         )
         process.start()
         worker = _Worker(process=process, events=events, cancel=cancel)

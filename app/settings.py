@@ -137,6 +137,14 @@ class Settings(BaseSettings):
     max_grid_nodes: int = Field(
         default=25_000, ge=1, le=1_000_000, description="Largest grid a training job may have."
     )
+    ray_address: str | None = Field(
+        default=None,
+        min_length=1,
+        max_length=200,
+        description="The Ray cluster training jobs may use with backend 'ray' ('auto', "
+        "'ray://host:port' or 'host:port'; 'local': a cluster of this machine's cores started "
+        "per job). None: jobs may not use Ray. A request never names a cluster itself.",
+    )
     cancel_grace_s: float = Field(
         default=10.0,
         gt=0.0,

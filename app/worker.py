@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 if TYPE_CHECKING:
+    from emma.backends import Backend
     from emma.grid import Grid
     from emma.model import Model
 
@@ -63,6 +64,32 @@ def grid_from_spec(model: Model, spec: dict[str, Any]) -> Grid:
     from emma.errors import ConfigurationError
 
     raise ConfigurationError(f"grid kind must be 'plane', 'dome' or 'volume'; got {kind!r}")
+
+
+def backend_from_spec(spec: dict[str, Any]) -> Backend:
+    """The tile backend a job spec asks for ({"kind": "inline" | "local" | "ray",
+    "workers": n or None (every core), "address": the Ray cluster or None}); raises
+    `emma.ConfigurationError` naming what is wrong (Ray asked for but not installed, too)."""
+    from emma.backends import make_backend
+    from emma.errors import ConfigurationError
+
+    options = spec.get("backend") or {}
+    if not isinstance(options, dict):
+        raise ConfigurationError("backend must be an object {kind, workers, address}")
+    unknown = set(options) - {"kind", "workers", "address"}
+    if unknown:
+        raise ConfigurationError(
+            f"unknown backend fields {sorted(unknown)}; allowed: kind, workers, address"
+        )
+    kind = options.get("kind", "local")
+    if kind == "ray":
+        import importlib.util
+
+        if importlib.util.find_spec("ray") is None:
+            raise ConfigurationError(
+                "the ray backend needs Ray on the station: pip install 'emma-station[ray]'"
+            )
+    return make_backend(kind, workers=options.get("workers"), address=options.get("address"))
 
 
 def planned_node_count(spec: dict[str, Any]) -> int:
@@ -131,7 +158,8 @@ def run_training_job(
 
     try:
         from emma.table import load_table, save_table
-        from emma.trainer import TrainerSettings, retrain_for_world, train
+        from emma.tiles import DEFAULT_TILE_NODES, train_tiled
+        from emma.trainer import TrainerSettings, retrain_for_world
 
         settings = TrainerSettings.from_dict(spec.get("settings") or {})
         last_sent = 0.0
@@ -153,7 +181,13 @@ def run_training_job(
         }
         summary: dict[str, Any] = {}
         if old is None:
-            table = train(model, grid_from_spec(model, spec["grid"]), **options)
+            table = train_tiled(
+                model,
+                grid_from_spec(model, spec["grid"]),
+                backend=backend_from_spec(spec),
+                tile_nodes=int(spec.get("tile_nodes", DEFAULT_TILE_NODES)),
+                **options,
+            )
         else:
             old_model, old_path = old
             old_table = load_table(old_path, old_model)

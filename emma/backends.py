@@ -193,7 +193,11 @@ def _watch_parent(parent: int) -> None:
 
 
 def _init_local_worker(model: Model, parent: int) -> None:
+    import signal
+
     global _WORKER_MODEL
+    # Ctrl-C is for the parent, which cancels the run (and stops the workers itself).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     with contextlib.suppress(OSError):
         os.nice(WORKER_NICENESS)
     _WORKER_MODEL = model

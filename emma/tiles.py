@@ -471,6 +471,18 @@ def train_tiled(
     tiling = plan_tiles(grid, tile_nodes)
     steps = plan_steps(tiling)
     runner = backend or InlineBackend()
+    if len(steps) == 1:
+        # A grid of one tile has nothing to spread: it trains here, as `train` does (with
+        # its progress pass by pass).
+        return train(
+            model,
+            grid,
+            profile=chosen,
+            settings=chosen_settings,
+            seed=seed,
+            progress=progress,
+            cancel=cancel,
+        )
     started = time.perf_counter()
     assembly = _Assembly(tiling)
     waiting = set(steps)

@@ -4,6 +4,8 @@ emma train                       # the default plane table -> data/tables/defaul
 emma train --grid dome           # the region under the dome -> data/tables/dome.npz
 emma train --spacing 3 --output coarse --seed 7         # -> data/tables/coarse.npz
 emma train --output tables/default.npz --force          # retrain a committed table
+emma train --grid volume --spacing 1 --output tank-1ft  # the whole ring, every core
+emma train --grid volume --backend ray --address ray://head:10001   # on a Ray cluster
 
 A bare name goes to the data folder's tables (`--data`, default as `emma serve`), where a
 running station lists it; a path is a path. An existing file, and any file in the
@@ -21,6 +23,7 @@ from types import FrameType
 from typing import Any
 
 from emma import EmmaError, default_model
+from emma.backends import BACKENDS, make_backend
 from emma.errors import CancelledError
 from emma.grid import (
     DEFAULT_DOME_X_FT,
@@ -34,7 +37,8 @@ from emma.grid import (
 from emma.model import Model
 from emma.profiles import PROFILES
 from emma.table import Table, load_table, save_table
-from emma.trainer import SCHEDULES, TrainerSettings, TrainingProgress, retrain_for_world, train
+from emma.tiles import DEFAULT_TILE_NODES, train_tiled
+from emma.trainer import SCHEDULES, TrainerSettings, TrainingProgress, retrain_for_world
 
 DEFAULT_NAMES = {"plane": "default", "dome": "dome", "volume": "volume"}
 
@@ -107,6 +111,30 @@ def register(subparsers: Any) -> None:
         help="override one trainer setting (JSON value), e.g. --setting coevolution_passes=50",
     )
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="local",
+        help=(
+            "where the tiles train: local (a process pool over this machine's cores), ray "
+            "(a Ray cluster: pip install 'emma-station[ray]'), inline (this process); the "
+            "same table on every one"
+        ),
+    )
+    parser.add_argument(
+        "--workers", type=int, default=None, help="processes or Ray CPUs (default: every core)"
+    )
+    parser.add_argument(
+        "--address",
+        default=None,
+        help="ray only: 'auto', 'ray://host:port' or 'host:port' (default: a local cluster)",
+    )
+    parser.add_argument(
+        "--tile-nodes",
+        type=int,
+        default=DEFAULT_TILE_NODES,
+        help=f"nodes per tile (default {DEFAULT_TILE_NODES}); a grid this small is one tile",
+    )
     parser.add_argument(
         "--output",
         default=None,
@@ -213,6 +241,16 @@ class _Bar:
 
     def __call__(self, update: TrainingProgress) -> None:
         self.bar.update(update.pass_number - self.bar.n)
+        if update.tiles_total:
+            self.bar.unit = "step"
+            self.bar.total = update.tiles_total
+            self.bar.set_postfix_str(
+                f"tiles: {update.tiles_done}/{update.tiles_total} steps, nodes "
+                f"{update.nodes_done}/{update.nodes_total} trained, {update.nodes_reached} "
+                f"reached, FK {update.fk_evaluations:,}",
+                refresh=False,
+            )
+            return
         self.bar.set_postfix_str(
             f"{update.phase} reached {update.nodes_reached}/{update.nodes_total} "
             f"penalty {update.penalty_mean_rad:.3f} rad max step {update.max_step_deg:.1f} deg "
@@ -232,6 +270,7 @@ def run(args: argparse.Namespace) -> int:
         old = _old_table(args)
         grid = old[1].grid if old is not None else build_grid(args, model)
         settings = build_settings(args)
+        backend = make_backend(args.backend, workers=args.workers, address=args.address)
     except EmmaError as error:
         raise SystemExit(f"emma train: {error}") from None
     target = output_path(args)
@@ -250,12 +289,14 @@ def run(args: argparse.Namespace) -> int:
     bar = _Bar(args.quiet)
     try:
         if old is None:
-            table = train(
+            table = train_tiled(
                 model,
                 grid,
                 profile=args.profile,
                 settings=settings,
                 seed=args.seed,
+                backend=backend,
+                tile_nodes=args.tile_nodes,
                 progress=bar,
                 cancel=lambda: stop["asked"],
             )

@@ -28,6 +28,7 @@ from app.tables import TABLE_NAME_PATTERN, check_table_name
 from emma import default_model
 from emma.model import INDEPENDENT_JOINT_NAMES
 from emma.profiles import PROFILES
+from emma.tiles import DEFAULT_TILE_NODES, TILE_NODES_RANGE
 from emma.trainer import SETTING_RANGES, WHOLE_SETTINGS, TrainerSettings
 
 MAX_IK_POINTS = 10_000
@@ -222,6 +223,20 @@ class VolumeGridIn(Request):
     spacing_ft: Number = Field(default=2.0, gt=0.0, le=50.0)
 
 
+class BackendIn(Request):
+    """Where the job's tiles train (emma.backends)."""
+
+    kind: Literal["inline", "local", "ray"] = Field(
+        default="local",
+        description="local: a process pool on the station's machine; ray: the Ray cluster "
+        "the station is configured with (EMMA_RAY_ADDRESS; the [ray] extra); inline: in the "
+        "job's own process.",
+    )
+    workers: Integer | None = Field(
+        default=None, ge=1, le=1024, description="Processes or Ray CPUs; none: every core."
+    )
+
+
 class TrainingJobIn(Request):
     name: TableName = Field(description="Name of the table the job writes.")
     grid: PlaneGridIn | DomeGridIn | VolumeGridIn = Field(
@@ -240,6 +255,16 @@ class TrainingJobIn(Request):
     settings: TrainerSettingsIn = Field(  # type: ignore[valid-type]
         default_factory=TrainerSettingsIn,
         description="Trainer settings by name (emma.trainer.TrainerSettings); others default.",
+    )
+    backend: BackendIn = Field(
+        default_factory=BackendIn,
+        description="Where the tiles train: the same table on every backend (emma.tiles).",
+    )
+    tile_nodes: Integer = Field(
+        default=DEFAULT_TILE_NODES,
+        ge=TILE_NODES_RANGE[0],
+        le=TILE_NODES_RANGE[1],
+        description="Nodes per tile (of its box): a grid this small trains as one tile.",
     )
 
     def to_spec(self) -> dict[str, Any]:
