@@ -71,3 +71,39 @@ def test_train_retrains_a_world_table_incrementally_after_a_pipe_moves(
     alone += ["--from-table", str(COMMITTED_TABLES_DIR / "example-tank.npz")]
     with pytest.raises(SystemExit, match="trained for another world"):
         main([*alone, "--output", str(tmp_path / "x.npz")])
+
+
+def test_train_spreads_a_volume_grid_over_a_local_pool_with_the_inline_table(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import numpy as np
+
+    from emma.table import load_table
+
+    data = tmp_path / "data"
+    ring = ["--grid", "volume", *SMALL, "--tile-nodes", "150", "--data", str(data)]
+    assert main(["train", *ring, "--backend", "local", "--workers", "2", "--output", "a"]) == 0
+    assert main(["train", *ring, "--backend", "inline", "--output", "b"]) == 0
+    a, b = (load_table(data / "tables" / f"{n}.npz") for n in "ab")
+    assert np.array_equal(a.q10, b.q10) and a.meta["tiling"]["tiles"] > 1
+    assert a.meta["tiling"]["backend"] == {"kind": "local", "workers": 2}
+
+
+@pytest.mark.parametrize(
+    ("options", "words"),
+    [
+        (["--backend", "gpu"], "invalid choice: 'gpu'"),
+        (["--workers", "0"], "workers must be a whole number in 1 .. 1024"),
+        (["--address", "auto"], "an address is for the ray backend only"),
+        (["--tile-nodes", "3"], "tile_nodes must be a whole number in 64"),
+    ],
+)
+def test_train_refuses_a_bad_backend_saying_what_is_allowed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], options: list[str], words: str
+) -> None:
+    data = tmp_path / "data"
+    with pytest.raises(SystemExit) as refused:
+        main(["train", "--grid", "volume", *SMALL, *options, "--data", str(data), "--output", "x"])
+    assert refused.value.code not in (0, None)
+    assert words in capsys.readouterr().err + str(refused.value.code)
+    assert not (data / "tables" / "x.npz").exists()

@@ -143,6 +143,11 @@ def test_jobs_queue_then_get_409_when_the_queue_is_full(
         ({"name": "x", "grid": {"kind": "plane", "x_range_ft": [50, 60]}}, 422, ("inside",)),
         ({"name": "x", "extra": True}, 422, ()),
         ({}, 422, ()),
+        ({"name": "x", "backend": {"kind": "ray"}}, 422, ("no Ray cluster", "EMMA_RAY_ADDRESS")),
+        ({"name": "x", "backend": {"kind": "gpu"}}, 422, ("backend.kind",)),
+        ({"name": "x", "backend": {"kind": "local", "workers": 0}}, 422, ("workers",)),
+        ({"name": "x", "backend": {"address": "evil:1"}}, 422, ("backend.address",)),
+        ({"name": "x", "tile_nodes": 10}, 422, ("tile_nodes",)),
     ],
 )
 def test_bad_job_requests_are_refused(
@@ -177,3 +182,31 @@ def test_a_dome_grid_is_checked_like_a_plane_grid(client: TestClient, station: S
         "/api/v1/training-jobs", json={"name": "dome", "grid": {"kind": "dome", "spacing_ft": 0.1}}
     )
     assert_problem(response, 422, "nodes")
+
+
+def test_a_job_trains_its_tiles_on_a_local_pool_and_reports_each(
+    client: TestClient, station: Station
+) -> None:
+    body = {
+        "name": "ring",
+        "grid": {
+            "kind": "volume",
+            "r_range_ft": [20, 30],
+            "z_range_ft": [1, 21],
+            "spacing_ft": 5.0,
+        },
+        "settings": {"solve_passes": 4, "coevolution_passes": 8, "reachability_restarts": 1},
+        "backend": {"kind": "local", "workers": 2},
+        "tile_nodes": 64,
+    }
+    response = client.post("/api/v1/training-jobs", json=body)
+    assert response.status_code == 202, response.text
+    job = response.json()
+    assert job["request"]["backend"] == {"kind": "local", "workers": 2}
+    seen = list(events(client, job["links"]["events"]))
+    assert seen[-1][1]["status"] == "succeeded", seen[-1][1]
+    progress = [body["progress"] for name, body in seen if name == "progress"]
+    assert progress[-1]["tiles_total"] > 4
+    assert progress[-1]["tiles_done"] == progress[-1]["tiles_total"]
+    table = client.get("/api/v1/tables/ring").json()
+    assert table["stats"]["n_reached"] > 0
