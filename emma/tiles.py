@@ -316,6 +316,7 @@ class _Assembly:
     fk_evaluations: int = 0
     counters: dict[str, int] = field(default_factory=dict)
     step_seconds: dict[Step, float] = field(default_factory=dict)
+    step_bytes: dict[Step, tuple[int, int]] = field(default_factory=dict)
     workers: set[str] = field(default_factory=set)
 
     def __post_init__(self) -> None:
@@ -369,7 +370,7 @@ class _Assembly:
             own &= self.reached[outer]
             region = np.where(own | halo, owner, -1)
         given = own | halo if step.stage == 2 else halo
-        return TileTask(
+        task = TileTask(
             number=tile.number,
             grid=sub,
             own=own,
@@ -380,6 +381,8 @@ class _Assembly:
             settings=settings,
             region=region,
         )
+        self.step_bytes[step] = (_nbytes(task), 0)
+        return task
 
     def take(self, step: Step, result: TileResult) -> None:
         tile = self.tiling.tiles[step.number]
@@ -401,8 +404,17 @@ class _Assembly:
         for key, value in result.counters.items():
             self.counters[key] = self.counters.get(key, 0) + value
         self.step_seconds[step] = result.seconds
+        self.step_bytes[step] = (self.step_bytes.get(step, (0, 0))[0], _nbytes(result))
         if result.worker:
             self.workers.add(result.worker)
+
+
+def _nbytes(item: TileTask | TileResult) -> int:
+    """The array bytes a task or result carries between processes (its halo traffic)."""
+    arrays = [v for v in vars(item).values() if isinstance(v, np.ndarray)]
+    if isinstance(item, TileTask):
+        arrays += [*item.grid.axes, item.grid.inside]
+    return sum(a.nbytes for a in arrays)
 
 
 def _box(tile: Tile) -> tuple[slice, ...]:
@@ -569,6 +581,11 @@ def _table(
             "retried_tiles": retries,
             "steps": len(assembly.done),
             "step_seconds_sum": sum(assembly.step_seconds.values()),
+            # Per step: [stage, tile, seconds, bytes sent, bytes returned] (bench/scale.py).
+            "step_costs": [
+                [s.stage, s.number, round(assembly.step_seconds[s], 4), *assembly.step_bytes[s]]
+                for s in sorted(assembly.done)
+            ],
             "workers_seen": len(assembly.workers),
         },
         "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
