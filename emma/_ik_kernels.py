@@ -746,6 +746,208 @@ def _distance(p, target):
     return math.sqrt(s)
 
 
+@jit
+def nearest_on_pieces_kernel(coords, segments, boxes, out):
+    """Nearest point out (N, d) to each of coords (N, d) on the segments (S, 2, d) and the
+    boxes (B, 2, d) (lower and upper corner), measuring every piece (`emma.ik`'s
+    `_nearest_on_pieces`); the first of equally near pieces wins, segments first."""
+    d = coords.shape[1]
+    best = np.empty(d)
+    candidate = np.empty(d)
+    for n in range(coords.shape[0]):
+        nearest2 = math.inf
+        for k in range(segments.shape[0] + boxes.shape[0]):
+            if k < segments.shape[0]:
+                length2 = 0.0
+                along = 0.0
+                for a in range(d):
+                    ab = segments[k, 1, a] - segments[k, 0, a]
+                    length2 += ab * ab
+                    along += (coords[n, a] - segments[k, 0, a]) * ab
+                t = min(max(along / length2, 0.0), 1.0) if length2 > 0.0 else 0.0
+                for a in range(d):
+                    candidate[a] = segments[k, 0, a] + t * (segments[k, 1, a] - segments[k, 0, a])
+            else:
+                box = k - segments.shape[0]
+                for a in range(d):
+                    lo = min(boxes[box, 0, a], boxes[box, 1, a])
+                    hi = max(boxes[box, 0, a], boxes[box, 1, a])
+                    candidate[a] = min(max(coords[n, a], lo), hi)
+            distance2 = 0.0
+            for a in range(d):
+                distance2 += (candidate[a] - coords[n, a]) ** 2
+            if distance2 < nearest2:
+                nearest2 = distance2
+                best[:] = candidate
+        out[n, :] = best
+
+
+CONTINUATION_STEPS = 8
+"""Equal steps of the continuation from the hull to the target (a fixed number, so the
+answer is a continuous function of the target)."""
+
+CONTINUATION_ITERATIONS = 4
+"""Refinement steps per continuation step (the last one: until converged, at most the
+refine bundle's extra_iterations more)."""
+
+SEARCH_STEP_FT = 0.25
+"""Longest move of the intermediate target in one step of the nearest-point search (ft)."""
+
+SEARCH_MIN_STEP_FT = 1e-4
+"""The search stops when a step this short gives no legal progress (ft)."""
+
+SEARCH_STEPS = 400
+"""Steps of each march of the search at most (kept or halved)."""
+
+SEARCH_ITERATIONS = 2
+"""Refinement steps per step of the search (towards the step's start)."""
+
+INSIDE_FT = 0.001
+"""How far inside the edge of reach an unreachable target's nearest point is named (ft)."""
+
+
+@jit
+def extend_kernel(
+    targets,
+    starts,
+    start_q10,
+    exact_ft,
+    refine,
+    slide,
+    polish,
+    check,
+    out_q10,
+    out_tcp,
+    out_exact,
+):
+    """Answers beyond the reached region: continuation from answered points, then a search
+    for the nearest point where that does not reach.
+
+    Per target n (3,) ft, from start_q10[n] (10,) rad, a legal configuration whose TCP is
+    starts[n] (3,) ft: CONTINUATION_STEPS equal steps of the target along the segment
+    from starts[n], each refined (`refine` bundle as in `solve_kernel`) from the previous
+    step's configuration towards the step's goal and checked for legality; a fixed sequence
+    of continuous steps, so where every step is legal the answer is a continuous function
+    of the target (and its start). Where a step is not legal or the last does not come
+    within exact_ft (ft), two marches (`_march`) from the last legal step move the TCP
+    towards the target while it gets nearer legally: the first refined by the `slide`
+    bundle (damped enough to move near the singular configurations at the edge of reach,
+    sliding along the joint limits and the tank), then by the less damped `polish`, then by
+    `refine` itself; a target still not reached is unreachable, and the point found is
+    moved INSIDE_FT back inside along the outward normal (where the IK answers it again).
+    Writes the configuration out_q10 (N, 10), its TCP out_tcp (N, 3) (the target, or the
+    nearest point found) and out_exact (N,): within exact_ft of the target.
+    """
+    ops = check[0]
+    z_top = check[1]
+    independent_of_joint = refine[4]
+    extra_iterations = refine[9]
+    work = _refine_scratch(ops.shape[0])
+    frames = work[2]
+    q10 = np.empty(10)
+    candidate = np.empty(10)
+    more = np.empty(10)
+    tcp = np.empty(3)
+    goal = np.empty(3)
+    q20 = np.zeros((1, 20))
+    points = np.empty((13, 3))
+    centres = np.empty((12, 3))
+    cos_sin = np.empty((10, 2))
+    R = np.empty((3, 3))
+    scratch = (candidate, goal, q20, points, centres, cos_sin, R, work)
+    for n in range(targets.shape[0]):
+        target = targets[n]
+        q10[:] = start_q10[n]
+        tcp[:] = starts[n]
+        for k in range(1, CONTINUATION_STEPS + 1):
+            share = k / CONTINUATION_STEPS
+            for r in range(3):
+                goal[r] = starts[n, r] + share * (target[r] - starts[n, r])
+            _refine_one(
+                goal, q10, q10, CONTINUATION_ITERATIONS, CONVERGED_FT, refine, ops, z_top,
+                work, candidate,
+            )  # fmt: skip
+            if k == CONTINUATION_STEPS:
+                _refine_one(
+                    goal, q10, candidate, extra_iterations, CONVERGED_FT, refine, ops, z_top,
+                    work, more,
+                )  # fmt: skip
+                candidate[:] = more
+            _expand(candidate, independent_of_joint, q20)
+            code = _check_one(
+                candidate, q20, check, independent_of_joint, cos_sin, R, points, centres, frames
+            )
+            if code != CHECK_OK:
+                break
+            q10[:] = candidate
+            tcp[:] = points[12]
+        distance = _distance(tcp, target)
+        if distance > exact_ft:
+            distance = _march(target, q10, tcp, exact_ft, slide, check, scratch)
+        if distance > exact_ft:
+            distance = _march(target, q10, tcp, exact_ft, polish, check, scratch)
+        if distance > exact_ft:
+            distance = _march(target, q10, tcp, exact_ft, refine, check, scratch)
+        if distance > exact_ft:
+            # The nearest point found lies on the edge of reach, where a target is reached
+            # only by configurations that refinement finds ill-conditioned: step back
+            # inside, along the outward normal (target - nearest), so that the point the
+            # answer names is one that the IK answers again.
+            for r in range(3):
+                goal[r] = tcp[r] + INSIDE_FT * (tcp[r] - target[r]) / distance
+            _refine_one(
+                goal, q10, q10, extra_iterations, CONVERGED_FT, refine, ops, z_top, work,
+                candidate,
+            )  # fmt: skip
+            _expand(candidate, independent_of_joint, q20)
+            code = _check_one(
+                candidate, q20, check, independent_of_joint, cos_sin, R, points, centres, frames
+            )
+            if code == CHECK_OK and _distance(points[12], goal) <= exact_ft:
+                q10[:] = candidate
+                tcp[:] = points[12]
+        out_q10[n, :] = q10
+        out_tcp[n, :] = tcp
+        out_exact[n] = distance <= exact_ft
+
+
+@jit
+def _march(target, q10, tcp, exact_ft, refine, check, scratch):
+    """Move the TCP tcp (3,) of the legal q10 (10,) towards target (3,), in place; returns
+    the distance left (ft). Each step aims at most SEARCH_STEP_FT nearer, takes
+    SEARCH_ITERATIONS refinement steps from and towards the step's start, and is kept when
+    legal and nearer, else halved; SEARCH_STEPS at most (see `extend_kernel`)."""
+    candidate, goal, q20, points, centres, cos_sin, R, work = scratch
+    ops = check[0]
+    z_top = check[1]
+    independent_of_joint = refine[4]
+    frames = work[2]
+    distance = _distance(tcp, target)
+    step = SEARCH_STEP_FT
+    for _ in range(SEARCH_STEPS):
+        if distance <= exact_ft or step < SEARCH_MIN_STEP_FT:
+            break
+        share = min(1.0, step / distance)
+        for r in range(3):
+            goal[r] = tcp[r] + share * (target[r] - tcp[r])
+        _refine_one(
+            goal, q10, q10, SEARCH_ITERATIONS, CONVERGED_FT, refine, ops, z_top, work, candidate
+        )
+        _expand(candidate, independent_of_joint, q20)
+        code = _check_one(
+            candidate, q20, check, independent_of_joint, cos_sin, R, points, centres, frames
+        )
+        nearer = _distance(points[12], target)
+        if code == CHECK_OK and nearer < distance:
+            q10[:] = candidate
+            tcp[:] = points[12]
+            distance = nearer
+            step = min(2.0 * step, SEARCH_STEP_FT)
+        else:
+            step *= 0.5
+    return distance
+
+
 def _parallel(function: Callable[..., Any]) -> Callable[..., Any]:
     """Compile with numba's threads (parallel=True), cached; the plain function without."""
     return jit(function, parallel=True)

@@ -78,7 +78,15 @@ from emma.clearance import clearance_from_points, self_pairs, tank_clearances
 from emma.errors import ConfigurationError, ModelMismatchError, ShapeError
 from emma.es import CLEARANCE_MARGIN_FT
 from emma.kinematics import chain_ops, tcp_and_jacobian
-from emma.model import INDEPENDENT_OF_JOINT, N_JOINTS, N_LINKS, N_POINTS, N_POSITIONING, Model
+from emma.model import (
+    FIRST_JOINT_OF_INDEPENDENT,
+    INDEPENDENT_OF_JOINT,
+    N_JOINTS,
+    N_LINKS,
+    N_POINTS,
+    N_POSITIONING,
+    Model,
+)
 from emma.table import Table
 from emma.validate import as_array, as_points
 
@@ -107,8 +115,23 @@ REASONS = (
 )
 """Every reason string `IKResult.reason` can hold ("" when ok), indexed by the R_* codes."""
 
-CELL_NOTES = ("", PARTIAL_CELL, OUT_OF_WORKSPACE, SEAM_CELL)
-"""`IKResult.cell_note` by STATUS_*: how the target's cell was interpolated."""
+EXTRAPOLATED = "extrapolated"
+"""`cell_note` of a target beyond the reached cells answered exactly by continuation."""
+
+SLIDE_DAMPING = (1e-2, 3e-3)
+"""Relative damping of the two marches that look for an unreachable target's nearest point
+(`_ik_kernels.extend_kernel`): the first moves near the singular configurations at the
+edge of reach, the second closes in (measured: bench/ik.py --workspace)."""
+
+STATUS_EXTRAPOLATED = 4
+"""Status of such a target (after the kernels' STATUS_*)."""
+
+CELL_NOTES = ("", PARTIAL_CELL, OUT_OF_WORKSPACE, SEAM_CELL, EXTRAPOLATED)
+"""`IKResult.cell_note` by status: how the target's cell was interpolated."""
+
+EDGE_MARGIN_FT = 0.003
+"""Beyond the reached cells the continuation holds chain points this far beyond the legal
+tank clearance (ft), not the trainer's margin: the workspace edge is the legal one."""
 
 SEAM_DEG = 30.0
 """Corners of a cell further apart than this in one joint lie on different branches (deg;
@@ -124,10 +147,13 @@ class IKResult:
     q: `(..., 20)` rad, refined when asked, else raw; for an out-of-workspace target the
     configuration for `nearest_ft`. error_ft: `(...)` TCP distance to the target (ft).
     nearest_ft: `(..., 3)` nearest reachable point (the target itself when reachable).
-    raw_q: `(..., 20)` the interpolated configuration. refined: whether `q` is refined.
+    raw_q: `(..., 20)` the interpolated configuration (beyond the reached cells: at the
+    nearest point of their hull). refined: whether `q` is refined.
     code: `(...)` int8 index into `REASONS`; status: `(...)` int8 where the target lies
-    (`emma._ik_kernels` STATUS_FULL, STATUS_PARTIAL, STATUS_OUTSIDE, STATUS_SEAM). `ok`,
-    `reason`, `partial`, `seam` and `cell_note` read them.
+    (`emma._ik_kernels` STATUS_FULL, STATUS_PARTIAL, STATUS_OUTSIDE, STATUS_SEAM, and
+    `STATUS_EXTRAPOLATED`). `ok`, `reason`, `partial`, `seam`, `extrapolated` and
+    `cell_note` read them. hull_distance_ft: `(...)` the target's distance from the
+    reached cells (0 inside; ft).
     """
 
     q: np.ndarray
@@ -137,6 +163,7 @@ class IKResult:
     refined: bool
     code: np.ndarray
     status: np.ndarray
+    hull_distance_ft: np.ndarray
 
     @property
     def ok(self) -> np.ndarray:
@@ -161,9 +188,17 @@ class IKResult:
         return np.asarray(self.status == STATUS_SEAM)
 
     @property
+    def extrapolated(self) -> np.ndarray:
+        """`(...)` bool: the target lies beyond the reached cells (`hull_distance_ft` from
+        them) and was answered exactly by continuation from the nearest point of their
+        hull (`ok` where legal and within the tolerance)."""
+        return np.asarray(self.status == STATUS_EXTRAPOLATED)
+
+    @property
     def cell_note(self) -> np.ndarray:
         """`(...)` str: "" (a full cell of one branch), "partial cell", "seam cell: one
-        branch" or "out of workspace"; says why `partial` is set even where `ok` is."""
+        branch", "out of workspace" or "extrapolated"; says why `partial` is set even
+        where `ok` is."""
         return np.asarray(_CELL_NOTE_ARRAY[self.status])
 
 
@@ -354,6 +389,10 @@ def _primitive_index(cells: _Cells) -> tuple[Any, float]:
 def _nearest_on_pieces(p: np.ndarray, segments: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     """Nearest point to each of p `(M, d)` on the given segments `(S, 2, d)` and boxes
     (corner to corner), measuring every piece for every point."""
+    if _kernels.AVAILABLE:
+        out = np.empty_like(p)
+        _ik_kernels.nearest_on_pieces_kernel(_kernel_input(p), segments, boxes, out)
+        return out
     pieces = np.concatenate([segments, boxes])
     is_segment = np.arange(len(pieces)) < len(segments)
     out = np.empty_like(p)
@@ -661,6 +700,7 @@ def _check_numpy(model: Model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 _EXPAND = np.array([min(i, N_POSITIONING) for i in INDEPENDENT_OF_JOINT], dtype=np.int64)
 _INDEPENDENT_OF_JOINT = np.array(INDEPENDENT_OF_JOINT, dtype=np.int64)
+_FIRST_JOINT = np.array(FIRST_JOINT_OF_INDEPENDENT, dtype=np.int64)
 _REASON_ARRAY = np.array(REASONS)
 _CELL_NOTE_ARRAY = np.array(CELL_NOTES)
 _NO_MAST = np.empty(0)
@@ -735,9 +775,9 @@ def _checked_pairs(model: Model) -> tuple[np.ndarray, np.ndarray]:
     return np.append(reach2[:-1][kept], reach2[-1]), pairs
 
 
-def _point_required(model: Model) -> np.ndarray:
+def _point_required(model: Model, margin_ft: float = CLEARANCE_MARGIN_FT) -> np.ndarray:
     """Per chain point, the tank distance refinement keeps it at `(13,)` (ft): the legal
-    clearance plus the trainer's margin plus the largest radius of the links that end
+    clearance plus a margin (the trainer's) plus the largest radius of the links that end
     there; -inf (not held) for point 0, in the riser, and for the TCP, which the target
     places."""
     arm = model.arm
@@ -745,7 +785,7 @@ def _point_required(model: Model) -> np.ndarray:
     required = np.full(N_POINTS, -np.inf)
     for point in range(1, N_POINTS - 1):
         links = [link for link in (point - 1, point) if 1 <= link < N_LINKS]
-        required[point] = arm.tank_clearance_ft + CLEARANCE_MARGIN_FT + radii[links].max()
+        required[point] = arm.tank_clearance_ft + margin_ft + radii[links].max()
     return required
 
 
@@ -784,6 +824,9 @@ class TableIK:
     more than retry_ft (ft) from the target; they stop within 1e-10 ft.
     seam_deg: cell corners further apart than this in one joint are on different branches
     (the cell is a seam cell; inf: never).
+    extrapolate: answer refined queries beyond the reached cells by continuation from the
+    nearest point of their hull (`IKResult.extrapolated`), and find the nearest point an
+    unreachable target's continuation reaches (default); False: the hull's nearest point.
     use_kernels: force the numba kernels on or off (default: on when numba runs).
     """
 
@@ -798,6 +841,7 @@ class TableIK:
         extra_iterations: int = 25,
         retry_ft: float = 1e-7,
         seam_deg: float = SEAM_DEG,
+        extrapolate: bool = True,
         use_kernels: bool | None = None,
     ) -> None:
         if table.model_hash and table.model_hash != model.hash:
@@ -852,6 +896,20 @@ class TableIK:
             int(extra_iterations),
             float(retry_ft),
             _point_ops(ops.table),
+        )
+        self._extrapolate = bool(extrapolate)
+        # Beyond the reached cells: every positioning joint free (a plane table's mast may
+        # leave the target's azimuth: the yaws then reach out of the plane), the chain
+        # points held at the legal clearance.
+        self._edge_refine_args = (
+            np.ones(N_POSITIONING, dtype=bool),
+            *self._refine_args[1:7],
+            _point_required(model, EDGE_MARGIN_FT),
+            *self._refine_args[8:],
+        )
+        self._slide_refine_args = tuple(
+            (*self._edge_refine_args[:6], damping, *self._edge_refine_args[7:])
+            for damping in SLIDE_DAMPING
         )
         arm, tank = model.arm, model.tank
         self._check_args = (
@@ -1054,25 +1112,9 @@ class TableIK:
                 raise ShapeError(f"offset_q10 must have shape {(*batch, 10)}; got {values.shape}")
             offset = _kernel_input(values.reshape(n, N_POSITIONING))
         raw, n_outside = self._run(flat, mast_flat, offset, refine)
-        nearest = flat
+        nearest, hull_distance = flat, np.zeros(n)
         if n_outside:
-            outside = raw.status == STATUS_OUTSIDE
-            near = self._world(
-                flat[outside], _nearest_in_grid(self._cells, self._coords(flat[outside]))
-            )
-            inner, _ = self._run(
-                near,
-                mast_flat[outside] if len(mast_flat) else _NO_MAST,
-                offset[outside] if len(offset) else _NO_OFFSET,
-                refine,
-            )
-            for name, values in zip(_Raw._fields, inner, strict=True):
-                getattr(raw, name)[outside] = values
-            raw.status[outside] = STATUS_OUTSIDE
-            raw.error[outside] = np.linalg.norm(inner.tcp - flat[outside], axis=-1)
-            raw.reason[outside] = R_OUT
-            nearest = flat.copy()
-            nearest[outside] = near
+            nearest, hull_distance = self._answer_outside(flat, raw, mast_flat, offset, refine)
         return IKResult(
             q=raw.q.reshape(*batch, N_JOINTS),
             error_ft=raw.error.reshape(batch),
@@ -1081,10 +1123,92 @@ class TableIK:
             refined=bool(refine),
             code=raw.reason.reshape(batch),
             status=raw.status.reshape(batch),
+            hull_distance_ft=hull_distance.reshape(batch),
         )
 
+    def _answer_outside(
+        self, flat: np.ndarray, raw: _Raw, mast: np.ndarray, offset: np.ndarray, refine: bool
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Answer the targets of flat `(N, 3)` that `raw` (the batch's answers, updated in
+        place) has outside the reached cells: for the nearest point of the cells' hull, then
+        (refined, `extrapolate`) by continuation from there. Returns nearest_ft `(N, 3)` and
+        hull_distance_ft `(N,)`."""
+        outside = raw.status == STATUS_OUTSIDE
+        near = self._world(
+            flat[outside], _nearest_in_grid(self._cells, self._coords(flat[outside]))
+        )
+        inner, _ = self._run(
+            near,
+            mast[outside] if len(mast) else _NO_MAST,
+            offset[outside] if len(offset) else _NO_OFFSET,
+            refine,
+        )
+        for name, values in zip(_Raw._fields, inner, strict=True):
+            getattr(raw, name)[outside] = values
+        raw.status[outside] = STATUS_OUTSIDE
+        raw.reason[outside] = R_OUT
+        hull_distance = np.zeros(len(flat))
+        hull_distance[outside] = np.linalg.norm(near - flat[outside], axis=-1)
+        nearest = flat.copy()
+        nearest[outside] = near
+        if refine and self._extrapolate:
+            self._extend(flat, np.flatnonzero(outside), inner, raw, nearest)
+        raw.error[outside] = np.linalg.norm(raw.tcp[outside] - flat[outside], axis=-1)
+        return nearest, hull_distance
+
+    def _extend(
+        self, flat: np.ndarray, outside: np.ndarray, inner: _Raw, raw: _Raw, nearest: np.ndarray
+    ) -> None:
+        """Answer the targets beyond the reached cells by continuation (in place).
+
+        flat `(N, 3)` the targets; outside `(M,)` the indices of those beyond the cells;
+        inner: the answers at their hull points `(M, ...)`; raw (the whole batch) and
+        nearest `(N, 3)` are updated. From each legal hull answer the continuation
+        (`_ik_kernels.extend_kernel`, reference: the hull's interpolated configuration)
+        reaches the target exactly (ok, `STATUS_EXTRAPOLATED`) or stops at the nearest
+        point it can reach legally, which becomes `nearest_ft` (still out of workspace).
+        """
+        start = np.flatnonzero(inner.reason == R_OK)
+        if not len(start):
+            return
+        index = outside[start]
+        columns = _FIRST_JOINT[:N_POSITIONING]
+        kernel = _ik_kernels.extend_kernel
+        if not self._kernels:
+            kernel = getattr(kernel, "py_func", kernel)  # the same loop, uncompiled
+        m = len(start)
+        q10, tcp, exact = np.empty((m, N_POSITIONING)), np.empty((m, 3)), np.empty(m, bool)
+        kernel(
+            _kernel_input(flat[index]),
+            _kernel_input(inner.tcp[start]),
+            np.ascontiguousarray(inner.q[start][:, columns]),
+            float(self._refine_args[10]),
+            self._edge_refine_args,
+            *self._slide_refine_args,
+            self._check_args,
+            q10,
+            tcp,
+            exact,
+        )
+        q = expand_q10(q10)
+        if self._contents:
+            # The compiled check knows the tank, not its contents: an answer too near them
+            # falls back to the hull's.
+            legal = self._model.arm.tank_clearance_ft
+            clearance = tank_clearances(
+                self._model, self._model.chain_points(q), cap_ft=legal + 0.5
+            )
+            keep = clearance >= legal
+            index, q, tcp, exact = index[keep], q[keep], tcp[keep], exact[keep]
+        raw.q[index] = q
+        raw.tcp[index] = tcp
+        nearest[index] = np.where(exact[:, None], flat[index], tcp)
+        done = index[exact]
+        raw.status[done] = STATUS_EXTRAPOLATED
+        raw.reason[done] = R_OK
+
     def _solve_single(self, points: object, refine: bool) -> IKResult | None:
-        """The scalar fast path of `solve` (one float64 target inside the reached cells).
+        """The scalar fast path of `solve` (one float64 target; the numba kernels on).
 
         Returns None when it does not apply; `solve` then takes the general path.
         """
@@ -1114,18 +1238,21 @@ class TableIK:
             self._check_args,
             *out,
         )
+        nearest, hull_distance = points, np.zeros(())
         if outside:
-            return None
-        if self._contents:
+            nearest, hull_distance = self._answer_outside(target, out, _NO_MAST, _NO_OFFSET, refine)
+            nearest, hull_distance = nearest.reshape(3), hull_distance.reshape(())
+        elif self._contents:
             self._contents_check(out)
         return IKResult(
             q=out.q.reshape(N_JOINTS),
             error_ft=out.error.reshape(()),
-            nearest_ft=points.copy(),
+            nearest_ft=nearest.copy(),
             raw_q=out.raw.reshape(N_JOINTS),
             refined=bool(refine),
             code=out.reason.reshape(()),
             status=out.status.reshape(()),
+            hull_distance_ft=hull_distance,
         )
 
     def _coords(self, p: np.ndarray) -> np.ndarray:

@@ -444,7 +444,9 @@ def plan_path(
     """Plan a path from configuration `start_q` `(20,)` (rad) to the world target `(3,)` (ft).
 
     Straight in (r, z, phi) when that stays in the reached cells, else routed through
-    them; to the nearest reachable point when the target is out of the workspace.
+    them; a target beyond the cells that the table IK answers (`IKResult.extrapolated`) by
+    a last leg straight from their nearest point; to the nearest point of the cells when
+    the target is out of the workspace (or that leg is not answered all along).
     waypoint_spacing_ft: spacing of the waypoint samples; blend_ft: distance over which a
     start configuration other than the table's answer is blended out; seam_deg: cells
     whose corners differ by more than this in one joint (a seam between arm shapes, where
@@ -471,8 +473,15 @@ def plan_path(
     ends = ik.cell_index(np.stack([entry_c, end_c]))
     exempt = frozenset(int(c) for c in ends)
     rules = _Rules(ik, grid_step, math.radians(seam_deg), exempt)
+    beyond = _beyond_cells(ik, target, reaches)
     path = _plan_once(ik, rules, q0, target, p0, start_c, entry_c, end_c, entry_ft, reaches,
-                      blend_ft, waypoint_spacing_ft)  # fmt: skip
+                      blend_ft, waypoint_spacing_ft, beyond)  # fmt: skip
+    if beyond is not None and not _last_leg_holds(path, math.radians(seam_deg)):
+        # The last leg, from the reached cells to the target, crosses what no continuation
+        # reaches, or a jump between arm shapes: end at the cells' nearest point instead.
+        beyond = None
+        path = _plan_once(ik, rules, q0, target, p0, start_c, entry_c, end_c, entry_ft,
+                          reaches, blend_ft, waypoint_spacing_ft)  # fmt: skip
     if ik.is_plane or model.tank.is_empty:
         return path
     # Lazy checking (as lazy PRM): the route keeps the TCP off the contents; where the arm's
@@ -488,8 +497,30 @@ def plan_path(
             break  # only in the cells of the path's ends: nothing to go round
         rules = rules._replace(blocked=rules.blocked | new_cells)
         path = _plan_once(ik, rules, q0, target, p0, start_c, entry_c, end_c, entry_ft,
-                          reaches, blend_ft, waypoint_spacing_ft)  # fmt: skip
+                          reaches, blend_ft, waypoint_spacing_ft, beyond)  # fmt: skip
     return path
+
+
+def _beyond_cells(ik: TableIK, target: np.ndarray, inside: bool) -> np.ndarray | None:
+    """The grid coordinates of a target beyond the reached cells that the table IK answers
+    by continuation (`IKResult.extrapolated`), else None: the path's last leg goes
+    straight from the cells' nearest point to it."""
+    if inside:
+        return None
+    answer = ik.solve(target)
+    if not (bool(answer.ok) and bool(answer.extrapolated)):
+        return None
+    return np.asarray(ik.grid_coordinates(target), dtype=np.float64)
+
+
+def _last_leg_holds(path: Path, jump_rad: float) -> bool:
+    """The path's last leg (beyond the reached cells) keeps the TCP within the IK's
+    tolerance and turns no joint by more than jump_rad between waypoints."""
+    if path.max_error_ft > path.ik.tolerance_ft:
+        return False
+    leg_s = float(np.interp(len(path.knots) - 2, path.arc_t, path.arc_s))
+    q = path.waypoints_q[path.waypoints_s >= leg_s - 1e-9]
+    return len(q) < 2 or float(np.abs(np.diff(q, axis=0)).max()) <= jump_rad
 
 
 def _cells_touching(ik: TableIK, coords: np.ndarray) -> set[int]:
@@ -516,10 +547,14 @@ def _plan_once(
     reaches: bool,
     blend_ft: float,
     waypoint_spacing_ft: float,
+    beyond_c: np.ndarray | None = None,
 ) -> Path:
-    """One plan of `plan_path` under `rules`."""
+    """One plan of `plan_path` under `rules` (beyond_c: `_beyond_cells`)."""
     corners, routed, found = _plan_corners(rules, entry_c, end_c)
     reaches = reaches and found
+    if beyond_c is not None and found:
+        corners = np.concatenate([corners, beyond_c[None]])
+        reaches = True
     if entry_ft > 0:
         corners = np.concatenate([start_c[None], corners])
 

@@ -268,3 +268,117 @@ def second_opinion(
             # Legal but not close enough: the clearances hold it off the target.
             reason[i] = Reason.TANK_CLEARANCE
     return ReachabilityResult(q_out, reached, distance, reason, evaluations)
+
+
+EXACT_FT = 1e-4
+"""A configuration whose TCP is this near its target (ft) answers it exactly."""
+SLACK_FT = 1e-3
+"""The nearest-point search aims at clearances this much above the legal ones (ft), so its
+optimum, which leans on a constraint, stays legal."""
+SEARCH_WEIGHT = 100.0
+"""Residual per foot of clearance short of the aim, against 1 per foot of TCP error."""
+
+
+class NearestLegal(NamedTuple):
+    """Per target `(M,)`: the best legal configuration found, q10 `(M, 10)` rad (NaN when
+    no start ended legal), its TCP `(M, 3)` ft, its distance_ft to the target (inf when
+    none), exact (distance within `EXACT_FT`), and the FK evaluations spent (int)."""
+
+    q10: np.ndarray
+    tcp_ft: np.ndarray
+    distance_ft: np.ndarray
+    exact: np.ndarray
+    fk_evaluations: int
+
+
+def nearest_legal(
+    model: Model,
+    targets: np.ndarray,
+    *,
+    starts: int = 16,
+    seed: int = 0,
+    max_evaluations: int = 60,
+    stop_when_exact: bool = True,
+    extra_starts: np.ndarray | None = None,
+) -> NearestLegal:
+    """The legal configuration whose TCP comes nearest each target `(M, 3)` (ft): an
+    exhaustive multi-start search, the reference for the table IK at its workspace edge.
+
+    All 10 positioning joints are free (the mast too). Per target, the geometric screen's
+    best `starts // 2` starts and `starts - starts // 2` random ones, each polished by
+    bounded least squares (joint limits as bounds) on the TCP error and the clearances
+    short of the legal ones plus `SLACK_FT`, weighted by `SEARCH_WEIGHT`; every result is
+    judged by `emma.clearance.is_legal` and the nearest legal one kept. stop_when_exact:
+    stop at the first start that reaches the target exactly (for reachability; the nearest
+    point of an unreachable target tries every start). extra_starts: `(M, K, 10)` rad more
+    starts per target, tried first (a candidate answer: the search then finds it or
+    better). Deterministic for a seed; slow
+    (tenths of a second a target): for tests and benchmarks, not for the IK.
+    """
+    from emma.clearance import is_legal
+
+    rng = np.random.default_rng(seed)
+    targets = np.asarray(targets, dtype=np.float64).reshape(-1, 3)
+    m = len(targets)
+    free = np.ones(N_POSITIONING, dtype=bool)
+    lower = model.independent_lower[:N_POSITIONING]
+    upper = model.independent_upper[:N_POSITIONING]
+    middle = 0.5 * (lower + upper)
+    screened, screen_distance, evaluations = geometric_screen(
+        model, targets, np.broadcast_to(middle, (m, N_POSITIONING)), free, rng
+    )
+    arm = model.arm
+    aim = np.array([arm.tank_clearance_ft, arm.self_clearance_ft]) + SLACK_FT
+    q_out = np.full((m, N_POSITIONING), np.nan)
+    tcp_out = np.full((m, 3), np.nan)
+    distance = np.full(m, np.inf)
+    for i in range(m):
+        target = targets[i]
+        count = 0
+
+        def residuals(xs: np.ndarray, target: np.ndarray = target) -> np.ndarray:
+            nonlocal count
+            count += len(xs)
+            result = points_and_clearance(model, expand10(xs))
+            out = np.empty((len(xs), 5))
+            out[:, :3] = result.points[:, -1, :] - target
+            out[:, 3] = SEARCH_WEIGHT * np.maximum(aim[0] - result.tank_ft, 0.0)
+            out[:, 4] = SEARCH_WEIGHT * np.maximum(aim[1] - result.self_ft, 0.0)
+            return out
+
+        def jacobian(x: np.ndarray) -> np.ndarray:
+            xs = np.vstack([x, x + FD_STEP_RAD * np.eye(x.size)])
+            r = residuals(xs)
+            return ((r[1:] - r[0]) / FD_STEP_RAD).T
+
+        order = np.argsort(screen_distance[i], kind="stable")[: starts // 2]
+        tries = np.vstack(
+            [
+                np.empty((0, N_POSITIONING)) if extra_starts is None else extra_starts[i],
+                screened[i][order],
+                rng.uniform(lower, upper, (starts - len(order), N_POSITIONING)),
+            ]
+        )
+        for start in tries:
+            solution = least_squares(
+                lambda x: residuals(x[None, :])[0],
+                np.clip(start, lower, upper),
+                jac=jacobian,
+                bounds=(lower, upper),
+                method="trf",
+                max_nfev=max_evaluations,
+                xtol=1e-12,
+                ftol=1e-12,
+                gtol=1e-12,
+            )
+            q = np.clip(solution.x, lower, upper)
+            if not bool(is_legal(model, expand10(q))):
+                continue
+            tcp = model.tcp(expand10(q))
+            d = float(np.linalg.norm(tcp - target))
+            if d < distance[i]:
+                q_out[i], tcp_out[i], distance[i] = q, tcp, d
+            if stop_when_exact and d <= EXACT_FT:
+                break
+        evaluations += count
+    return NearestLegal(q_out, tcp_out, distance, distance <= EXACT_FT, evaluations)

@@ -29,6 +29,13 @@ def ik(table: Table) -> TableIK:
 
 
 @pytest.fixture(scope="module")
+def hull_ik(table: Table) -> TableIK:
+    """The holed table's IK without the continuation beyond its reached cells (the hole's
+    nodes are reachable: tests/emma/test_ik_edge.py answers them)."""
+    return TableIK(MODEL, table, extrapolate=False)
+
+
+@pytest.fixture(scope="module")
 def full_ik() -> TableIK:
     return TableIK(MODEL, trained_table())
 
@@ -127,8 +134,11 @@ def test_numba_kernels_and_numpy_agree(table: Table) -> None:
     r = rng.uniform(10.0, 40.0, 3000)
     z = rng.uniform(-2.0, 30.0, 3000)
     targets = cylindrical(r, z, rng.uniform(-np.pi, np.pi, 3000))
-    fast = TableIK(MODEL, table, use_kernels=True)
-    slow = TableIK(MODEL, table, use_kernels=False)
+    # The continuation beyond the reached cells is compared in test_ik_edge.py: its search
+    # for an unreachable target's nearest point is not bit-stable (many configurations
+    # reach the same point).
+    fast = TableIK(MODEL, table, use_kernels=True, extrapolate=False)
+    slow = TableIK(MODEL, table, use_kernels=False, extrapolate=False)
     for refine in (False, True):
         a, b = fast.solve(targets, refine), slow.solve(targets, refine)
         np.testing.assert_array_equal(a.reason, b.reason)
@@ -178,8 +188,9 @@ def test_a_closed_tcp_loop_returns_exactly_the_starting_configuration(ik: TableI
 
 
 def test_out_of_workspace_targets_get_the_nearest_reachable_point(
-    ik: TableIK, table: Table
+    hull_ik: TableIK, table: Table
 ) -> None:
+    ik = hull_ik
     targets = np.array(
         [
             [27.0, 0.0, 15.0],  # the middle of the hole
@@ -215,7 +226,10 @@ def _three_corner_cell(table: Table) -> tuple[int, int, int]:
     raise AssertionError("the fixture table has no partial cell")
 
 
-def test_a_partial_cell_uses_its_reached_corners_and_says_so(ik: TableIK, table: Table) -> None:
+def test_a_partial_cell_uses_its_reached_corners_and_says_so(
+    hull_ik: TableIK, table: Table
+) -> None:
+    ik = hull_ik
     i, j, missing = _three_corner_cell(table)
     x, z = table.grid.axes
     corner = np.array([(missing >> 0) & 1, (missing >> 1) & 1], dtype=float)
@@ -267,7 +281,7 @@ def volume_table(full_ik: TableIK) -> Table:
 
 
 def test_volume_tables_interpolate_trilinearly(volume_table: Table) -> None:
-    ik = TableIK(MODEL, volume_table)
+    ik = TableIK(MODEL, volume_table, extrapolate=False)
     reached = volume_table.reached
     raw = ik.solve(volume_table.nodes[reached], refine=False)
     np.testing.assert_allclose(raw.q, volume_table.q[reached], atol=1e-12)
@@ -349,8 +363,11 @@ def test_numba_kernels_and_numpy_agree_in_seam_cells() -> None:
     targets = cylindrical(
         rng.uniform(22.0, 34.0, 2000), rng.uniform(8.0, 26.0, 2000), rng.uniform(-3, 3, 2000)
     )
-    fast = TableIK(MODEL, table, use_kernels=True)
-    slow = TableIK(MODEL, table, use_kernels=False)
+    # The continuation beyond the reached cells is compared in test_ik_edge.py: its search
+    # for an unreachable target's nearest point is not bit-stable (many configurations
+    # reach the same point).
+    fast = TableIK(MODEL, table, use_kernels=True, extrapolate=False)
+    slow = TableIK(MODEL, table, use_kernels=False, extrapolate=False)
     for refine in (False, True):
         a, b = fast.solve(targets, refine), slow.solve(targets, refine)
         assert a.seam.any()

@@ -194,7 +194,7 @@ def test_a_sweep_the_table_cannot_serve_is_refused_and_nothing_moves(sloped: Tab
     with pytest.raises(ModeError, match="robotic"):
         c.start_sweep([[24.0, 0.0, 5.0], [25.0, 0.0, 5.0]])
     c.set_mode("robotic")
-    far = [[24.0, 0.0, 5.0], [35.0, 0.0, 5.0]]  # beyond the small table
+    far = [[24.0, 0.0, 5.0], [39.0, 0.0, 5.0]]  # beyond the tank's wall
     with pytest.raises(CommandError, match="refused"):
         c.start_sweep(far)
     with pytest.raises(CommandError, match="2 or more points"):
