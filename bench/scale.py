@@ -254,8 +254,10 @@ def main() -> None:
         },
     }
     result["scaling"], overhead = scaling()
+    print(json.dumps({"scaling": result["scaling"]}), file=sys.stderr, flush=True)
     if not args.skip_whole:
         result["whole_tank"], table = whole_tank()
+        print(json.dumps({"whole_tank": result["whole_tank"]}), file=sys.stderr, flush=True)
         result["projection"] = projection(
             table, result["whole_tank"]["seconds"], result["whole_tank"]["workers"], overhead
         )

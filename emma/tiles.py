@@ -262,6 +262,20 @@ def train_tile(model: Model, task: TileTask, cancel: CancelCallback | None = Non
     import socket
 
     started = time.perf_counter()
+    worker = f"{socket.gethostname()}:{os.getpid()}"
+    if not task.own.any():
+        # Stage 2 of a tile none of whose nodes was reached: nothing to co-evolve.
+        return TileResult(
+            number=task.number,
+            q10=task.halo_q10,
+            reached=np.zeros(task.grid.shape, dtype=bool),
+            error_ft=np.full(task.grid.shape, np.nan),
+            reason=np.full(task.grid.shape, Reason.OUTSIDE_TANK, dtype=np.int8),
+            fk_evaluations=0,
+            counters={},
+            seconds=time.perf_counter() - started,
+            worker=worker,
+        )
     warm = None
     if task.region is not None:  # stage 2: every node given, the halo fixed
         given = task.own | task.halo
@@ -287,7 +301,7 @@ def train_tile(model: Model, task: TileTask, cancel: CancelCallback | None = Non
         fk_evaluations=int(table.meta["fk_evaluations"]),
         counters=counters,
         seconds=time.perf_counter() - started,
-        worker=f"{socket.gethostname()}:{os.getpid()}",
+        worker=worker,
     )
 
 

@@ -263,3 +263,18 @@ def test_a_cancelled_ray_run_stops_its_tasks(ray_cluster) -> None:
     while _ray_tile_pids() and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not _ray_tile_pids()
+
+
+def test_a_tile_none_of_whose_nodes_was_reached_has_nothing_to_co_evolve() -> None:
+    from emma.profiles import get_profile
+    from emma.tiles import Step, TileTask, _Assembly, train_tile
+
+    tiling = plan_tiles(GRID, TILE_NODES)
+    assembly = _Assembly(tiling)  # nothing reached yet: stage 2 finds no node of its own
+    task = assembly.task(Step(2, 0), MODEL, get_profile("default"), FAST, 0)
+    assert isinstance(task, TileTask) and not task.own.any()
+    result = train_tile(MODEL, task)
+    assert not result.reached.any() and result.fk_evaluations == 0
+    before = assembly.q10.copy()
+    assembly.take(Step(2, 0), result)
+    assert np.array_equal(assembly.q10, before) and not assembly.reached.any()
