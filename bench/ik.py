@@ -20,6 +20,18 @@ limits or the clearances, and paths planned by `emma.paths.plan_path` between ra
 targets (time, largest TCP error). Ratios compare peers measured here, in this run.
 
     python bench/ik.py [--table tables/default.npz] [--targets 10000] [--paths 100]
+    python bench/ik.py --workspace [--workspace-targets 4000]
+
+The workspace section (`workspace` in the JSON; `--workspace` runs only it and writes
+bench/results/ik_workspace.json): targets uniform in the volume of the table's annulus
+(every azimuth), answered by the table IK with and without the continuation beyond the
+reached cells (`TableIK(extrapolate=...)`); every refusal of the hull-only IK is searched
+by `emma.reachability.nearest_legal` (least squares from many starts, all 10 positioning
+joints free, judged by `is_legal`), which says which refusals a legal arm reaches and how
+near an unreachable target it can get. Figures: the share answered, the share refused
+though reachable, latency of single extrapolated and unreachable queries, the nearest
+point's distance against the search's, joint steps along paths from the hull out to the
+extrapolated targets.
 
 Without --table it uses tables/default.npz, or trains a table on the default grid when
 there is none (and says so).
@@ -47,13 +59,16 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from emma import TableIK, default_model, load_table
+from emma import _kernels as core_kernels
 from emma.kinematics import tcp_and_jacobian
 from emma.model import FIRST_JOINT_OF_INDEPENDENT, INDEPENDENT_OF_JOINT, JOINT_NAMES, Model
+from emma.reachability import nearest_legal
 from emma.table import Table
 
 INCH = 1.0 / 12.0
 STEP_FT = 0.1 * INCH
 DEFAULT_TABLE = Path(__file__).resolve().parents[1] / "tables" / "default.npz"
+RESULTS = Path(__file__).resolve().parent / "results"
 POSITIONING = list(FIRST_JOINT_OF_INDEPENDENT[:10])
 GOALS = {
     "raw_p99_us": 50.0,
@@ -340,6 +355,156 @@ def along(
     return out
 
 
+# ------------------------------------------------------------------ the workspace edge
+
+
+def annulus_targets(ik: TableIK, n: int, rng: np.random.Generator) -> np.ndarray:
+    """n targets uniform in the volume of the table's annulus (plane tables: r and z over
+    the grid, every azimuth; volume tables: uniform in the grid's box)."""
+    axes = ik.table.grid.axes
+    if not ik.is_plane:
+        return rng.uniform([a[0] for a in axes], [a[-1] for a in axes], (n, 3))
+    r = np.sqrt(rng.uniform(axes[0][0] ** 2, axes[0][-1] ** 2, n))
+    z = rng.uniform(axes[1][0], axes[1][-1], n)
+    return cylindrical(r, z, rng.uniform(-math.pi, math.pi, n))
+
+
+def _summary(values: np.ndarray, scale: float = 1.0) -> dict[str, float | None]:
+    if not len(values):
+        return {"median": None, "p90": None, "max": None, "n": 0}
+    v = np.asarray(values) * scale
+    return {
+        "median": float(np.median(v)),
+        "p90": float(np.percentile(v, 90)),
+        "max": float(v.max()),
+        "n": len(v),
+    }
+
+
+def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
+    """Per extrapolated target, the straight path (0.1-in steps) from 0.3 ft inside the
+    hull's nearest point out to it: the largest joint step inside and beyond the hull."""
+    inside, beyond = [], []
+    for target in targets:
+        coords = ik.grid_coordinates(target)
+        hull = ik.nearest_grid(coords)  # the hull's nearest point (the target is beyond)
+        out = coords - hull
+        unit = out / max(float(np.linalg.norm(out)), 1e-12)
+        start = hull - 0.3 * unit
+        n = int(np.ceil(np.linalg.norm(coords - start) / STEP_FT)) + 1
+        t = np.linspace(0.0, 1.0, n)[:, None]
+        rz = start + t * (coords - start)
+        phi = math.atan2(target[1], target[0])
+        points = cylindrical(rz[:, 0], rz[:, 1], phi) if ik.is_plane else rz
+        result = ik.solve(points)
+        steps = np.degrees(np.abs(np.diff(result.q, axis=0)).max(axis=1))
+        crossing = result.extrapolated[1:] | result.extrapolated[:-1]
+        if (~crossing).any():
+            inside.append(steps[~crossing].max())
+        if crossing.any():
+            beyond.append(steps[crossing].max())
+    beyond_deg = np.array(beyond)
+    return {
+        "step_in": 0.1,
+        "inside_0.3ft_max_deg": _summary(np.array(inside)),
+        "beyond_max_deg": _summary(beyond_deg),
+        "paths_with_a_step_over_1_deg": int((beyond_deg > 1.0).sum()),
+    }
+
+
+def workspace(
+    model: Model, table: Table, n: int, rng: np.random.Generator, repeats: int, seed: int
+) -> dict[str, Any]:
+    """The workspace figures (see the module docstring)."""
+    ik = TableIK(model, table)
+    hull_ik = TableIK(model, table, extrapolate=False)
+    targets = annulus_targets(ik, n, rng)
+    ik.solve(targets[:50])  # compile outside the timing
+    before, after = hull_ik.solve(targets), ik.solve(targets)
+    refused = np.flatnonzero(~before.ok)
+    started = time.perf_counter()
+    search = nearest_legal(model, targets[refused], seed=seed)
+    search_s = time.perf_counter() - started
+    reachable = np.zeros(n, dtype=bool)
+    reachable[refused] = search.exact
+    reachable |= before.ok
+    exhaustive_ft = np.zeros(n)
+    exhaustive_ft[refused] = search.distance_ft
+    # The answers: legal, exact, what they name.
+    extrapolated = np.flatnonzero(after.extrapolated & after.ok)
+    out = np.flatnonzero(~after.ok & (after.reason == "out of workspace"))
+    unreachable = out[~reachable[out]]
+    ours_ft = np.linalg.norm(after.nearest_ft - targets, axis=-1)
+    hull_ft = np.linalg.norm(before.nearest_ft - targets, axis=-1)
+    again = ik.solve(after.nearest_ft[out]) if len(out) else None
+    inside = targets[after.ok & ~after.extrapolated][:500]
+    return {
+        "targets": n,
+        "region": {
+            "r_ft": [float(table.grid.axes[0][0]), float(table.grid.axes[0][-1])],
+            "z_ft": [float(table.grid.axes[-1][0]), float(table.grid.axes[-1][-1])],
+            "sampling": "uniform in volume, every azimuth",
+        },
+        "answered_share": {
+            "hull_only": float(before.ok.mean()),
+            "with_continuation": float(after.ok.mean()),
+        },
+        "reachable_share": float(reachable.mean()),
+        "refused_but_reachable_share": {
+            "hull_only": float((reachable & ~before.ok).mean()),
+            "with_continuation": float((reachable & ~after.ok).mean()),
+        },
+        "answered_beyond_the_search": int((after.ok & ~reachable).sum()),
+        "answered_before_refused_after": int((before.ok & ~after.ok).sum()),
+        "extrapolated": {
+            "share_of_targets": float(len(extrapolated) / n),
+            "hull_distance_ft": _summary(after.hull_distance_ft[extrapolated]),
+            "error_in": _summary(after.error_ft[extrapolated], 12.0),
+            "legal": bool(model.is_legal(after.q[extrapolated]).all()),
+            # How far the answers turn the mast off the target's azimuth (a plane table's
+            # nodes cannot: their mast is the azimuth).
+            "mast_off_azimuth_deg": _summary(
+                np.degrees(
+                    np.abs(
+                        np.remainder(
+                            after.q[extrapolated, 0]
+                            - np.arctan2(targets[extrapolated, 1], targets[extrapolated, 0])
+                            + math.pi,
+                            2 * math.pi,
+                        )
+                        - math.pi
+                    )
+                )
+            ),
+            "latency_us": latency_us(ik.solve, targets[extrapolated], repeats),
+        },
+        "inside_refined_latency_us": latency_us(ik.solve, inside, repeats),
+        "unreachable": {
+            "share_of_targets": float(len(unreachable) / n),
+            "nearest_minus_exhaustive_in": _summary(
+                ours_ft[unreachable] - exhaustive_ft[unreachable], 12.0
+            ),
+            "hull_nearest_minus_exhaustive_in": _summary(
+                hull_ft[unreachable] - exhaustive_ft[unreachable], 12.0
+            ),
+            "nearest_points_answered_again_share": (
+                float(again.ok.mean()) if again is not None else None
+            ),
+            "nearest_legal": bool(model.is_legal(after.q[out]).all()) if len(out) else None,
+            "latency_us": latency_us(ik.solve, targets[unreachable][:100], 1),
+        },
+        "continuity": hull_paths_steps_deg(ik, targets[extrapolated]),
+        "search": {
+            "method": "emma.reachability.nearest_legal: 8 screened + 8 random starts, "
+            "least squares (joint limits as bounds, clearances 0.001 ft above the legal "
+            "ones as residuals), judged by is_legal; exact within 1e-4 ft",
+            "targets": len(refused),
+            "seconds": search_s,
+            "fk_evaluations": search.fk_evaluations,
+        },
+    }
+
+
 # ------------------------------------------------------------------ the run
 
 
@@ -371,10 +536,28 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--loop-radius-ft", type=float, default=0.15)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--workspace-targets", type=int, default=4000, help="targets for the workspace edge"
+    )
+    parser.add_argument(
+        "--workspace",
+        action="store_true",
+        help="only the workspace section; also writes bench/results/ik_workspace.json",
+    )
     args = parser.parse_args(argv)
     started = time.perf_counter()
     model = default_model()
     table, table_source = load(args.table, model)
+    if args.workspace:
+        figures = workspace(
+            model, table, args.workspace_targets, np.random.default_rng(args.seed),
+            args.repeats, args.seed,
+        )  # fmt: skip
+        figures["setup"] = _setup(table, table_source, started, argv)
+        text = json.dumps(_rounded(figures), indent=2)
+        (RESULTS / "ik_workspace.json").write_text(text + "\n")
+        print(text)
+        return 0
     ik = TableIK(model, table)
     rng = np.random.default_rng(args.seed)
     targets = random_targets(ik, args.targets, rng)
@@ -510,18 +693,25 @@ def main(argv: list[str] | None = None) -> int:
         "every_step_smaller_than_warm_peer": smaller_on == 1.0
         and steps["table_refined"]["max_deg"] < steps["scipy_warm"]["max_deg"],
     }
-    results["setup"] = {
-        "table": table_source,
+    results["workspace"] = workspace(
+        model, table, args.workspace_targets, rng, args.repeats, args.seed
+    )
+    results["setup"] = _setup(table, table_source, started, argv)
+    print(json.dumps(_rounded(results), indent=2))
+    return 0
+
+
+def _setup(table: Table, source: str, started: float, argv: list[str] | None) -> dict[str, Any]:
+    return {
+        "table": source,
         "grid": table.grid.describe(),
         "n_reached": int(table.reached.sum()),
-        "numba": ik.uses_kernels,
+        "numba": core_kernels.AVAILABLE,
         "load_average": list(os.getloadavg()),
         "cpu_count": os.cpu_count(),
         "seconds": time.perf_counter() - started,
         "command": "python bench/ik.py " + " ".join(sys.argv[1:] if argv is None else argv),
     }
-    print(json.dumps(_rounded(results), indent=2))
-    return 0
 
 
 def _rounded(value: Any) -> Any:

@@ -782,6 +782,9 @@ def nearest_on_pieces_kernel(coords, segments, boxes, out):
         out[n, :] = best
 
 
+NOT_REACHED, REACHED_BY_CONTINUATION, REACHED_BY_SEARCH = 0, 1, 2
+"""How `extend_kernel` answered a target beyond the reached region."""
+
 CONTINUATION_STEPS = 8
 """Equal steps of the continuation from the hull to the target (a fixed number, so the
 answer is a continuous function of the target)."""
@@ -818,7 +821,7 @@ def extend_kernel(
     check,
     out_q10,
     out_tcp,
-    out_exact,
+    out_how,
 ):
     """Answers beyond the reached region: continuation from answered points, then a search
     for the nearest point where that does not reach.
@@ -836,7 +839,8 @@ def extend_kernel(
     `refine` itself; a target still not reached is unreachable, and the point found is
     moved INSIDE_FT back inside along the outward normal (where the IK answers it again).
     Writes the configuration out_q10 (N, 10), its TCP out_tcp (N, 3) (the target, or the
-    nearest point found) and out_exact (N,): within exact_ft of the target.
+    nearest point found) and out_how (N,) int8: REACHED_BY_CONTINUATION or REACHED_BY_SEARCH
+    (within exact_ft of the target), else NOT_REACHED.
     """
     ops = check[0]
     z_top = check[1]
@@ -882,6 +886,7 @@ def extend_kernel(
             q10[:] = candidate
             tcp[:] = points[12]
         distance = _distance(tcp, target)
+        out_how[n] = REACHED_BY_CONTINUATION if distance <= exact_ft else REACHED_BY_SEARCH
         if distance > exact_ft:
             distance = _march(target, q10, tcp, exact_ft, slide, check, scratch)
         if distance > exact_ft:
@@ -908,7 +913,8 @@ def extend_kernel(
                 tcp[:] = points[12]
         out_q10[n, :] = q10
         out_tcp[n, :] = tcp
-        out_exact[n] = distance <= exact_ft
+        if distance > exact_ft:
+            out_how[n] = NOT_REACHED
 
 
 @jit

@@ -1177,7 +1177,7 @@ class TableIK:
         if not self._kernels:
             kernel = getattr(kernel, "py_func", kernel)  # the same loop, uncompiled
         m = len(start)
-        q10, tcp, exact = np.empty((m, N_POSITIONING)), np.empty((m, 3)), np.empty(m, bool)
+        q10, tcp, how = np.empty((m, N_POSITIONING)), np.empty((m, 3)), np.empty(m, np.int8)
         kernel(
             _kernel_input(flat[index]),
             _kernel_input(inner.tcp[start]),
@@ -1188,8 +1188,9 @@ class TableIK:
             self._check_args,
             q10,
             tcp,
-            exact,
+            how,
         )
+        exact = how != _ik_kernels.NOT_REACHED
         q = expand_q10(q10)
         if self._contents:
             # The compiled check knows the tank, not its contents: an answer too near them

@@ -476,7 +476,7 @@ def plan_path(
     beyond = _beyond_cells(ik, target, reaches)
     path = _plan_once(ik, rules, q0, target, p0, start_c, entry_c, end_c, entry_ft, reaches,
                       blend_ft, waypoint_spacing_ft, beyond)  # fmt: skip
-    if beyond is not None and not _last_leg_holds(path, math.radians(seam_deg)):
+    if beyond is not None and not _last_leg_holds(path, math.radians(LEG_JUMP_DEG)):
         # The last leg, from the reached cells to the target, crosses what no continuation
         # reaches, or a jump between arm shapes: end at the cells' nearest point instead.
         beyond = None
@@ -511,6 +511,11 @@ def _beyond_cells(ik: TableIK, target: np.ndarray, inside: bool) -> np.ndarray |
     if not (bool(answer.ok) and bool(answer.extrapolated)):
         return None
     return np.asarray(ik.grid_coordinates(target), dtype=np.float64)
+
+
+LEG_JUMP_DEG = 5.0
+"""A path's last leg beyond the reached cells may turn a joint by at most this between
+waypoints (deg; where the search, not the continuation, answers, the answer can jump)."""
 
 
 def _last_leg_holds(path: Path, jump_rad: float) -> bool:

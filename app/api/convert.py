@@ -212,6 +212,8 @@ def ik_json(result: IKResult, *, include_raw: bool) -> bytes:
         "reason": json.dumps([str(r) for r in result.reason]),
         "nearest_ft": _json_rows(np.asarray(result.nearest_ft, dtype=float)),
         "partial": json.dumps(np.asarray(result.partial, dtype=bool).tolist()),
+        "extrapolated": json.dumps(np.asarray(result.extrapolated, dtype=bool).tolist()),
+        "hull_distance_ft": _json_rows(np.asarray(result.hull_distance_ft, dtype=float)),
     }
     return ("{" + ",".join(f'"{key}":{value}' for key, value in fields.items()) + "}").encode()
 

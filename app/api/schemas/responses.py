@@ -174,6 +174,13 @@ class IKOut(Response):
     reason: list[str] = Field(description='"" when ok, else why not.')
     nearest_ft: list[list[float]] = Field(description="Nearest reachable point (N, 3).")
     partial: list[bool] = Field(description="The cell had corners that are not reached.")
+    extrapolated: list[bool] = Field(
+        description="The point lies beyond the table's reached cells and was answered by "
+        "continuation from their nearest point (ok where legal and exact).",
+    )
+    hull_distance_ft: list[float] = Field(
+        description="Distance of each point from the table's reached cells (0 inside).",
+    )
 
 
 class TableOut(Response):

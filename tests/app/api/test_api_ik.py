@@ -38,6 +38,22 @@ def test_ik_out_of_workspace_is_an_answer_with_the_nearest_point(client: TestCli
     assert body["ok"] == [False]
     assert body["reason"][0]
     assert len(body["nearest_ft"][0]) == 3
+    assert body["extrapolated"] == [False] and body["hull_distance_ft"][0] > 0
+
+
+def test_ik_beyond_the_reached_cells_is_marked_extrapolated(
+    client: TestClient, station: Station
+) -> None:
+    # A point the active table's IK answers beyond its reached cells, by the mast.
+    r, z = np.meshgrid(np.linspace(14.0, 18.0, 9), np.linspace(1.0, 29.0, 29))
+    points = np.stack([r.ravel(), np.zeros(r.size), z.ravel()], axis=-1)
+    answer = station.active_table.ik.solve(points)
+    point = points[np.flatnonzero(answer.extrapolated & answer.ok)[0]]
+    body = client.post("/api/v1/ik", json={"points_ft": [point.tolist(), [25.0, 0.0, 12.0]]})
+    body = body.json()
+    assert body["ok"] == [True, True] and body["extrapolated"] == [True, False]
+    assert body["hull_distance_ft"][0] > 0 and body["hull_distance_ft"][1] == 0
+    assert body["nearest_ft"][0] == point.tolist()
 
 
 def test_ik_refine_off_returns_the_interpolation(client: TestClient) -> None:
