@@ -18,7 +18,7 @@ Prints one JSON object (bench/results/scale.json). In one run:
   against the measured 2-worker run (the ratio of projected to measured), with the
   critical path (the time no number of workers can beat).
 
-    python bench/scale.py [--skip-whole]
+    python bench/scale.py [--skip-whole] [--save-table PATH]
 """
 
 from __future__ import annotations
@@ -237,12 +237,73 @@ def projection(
         entry = out["cluster"][str(workers)]
         entry["speedup_over_1"] = round(one / entry["seconds"], 2)
         entry["efficiency"] = round(one / entry["seconds"] / workers, 3)
+    out["smaller_tiles"] = _smaller_tiles(table, tiling, compute, traffic, overhead_s)
+    return out
+
+
+def _smaller_tiles(
+    table: Table,
+    tiling: Any,
+    compute: dict[Step, float],
+    traffic: dict[Step, int],
+    overhead_s: float,
+) -> dict[str, Any]:
+    """The same projection for smaller tiles (what a cluster would use: more tiles per
+    wave, a shorter critical path): each step's cost in proportion to its nodes, at the
+    measured seconds per node of its kind (stage 1 of an anchor tile, other stage 1s,
+    stage 2s), its bytes from a line fitted to the measured ones."""
+    sizes = {t.number: t.n_inside for t in tiling.tiles}
+    anchors = {t.number for t in tiling.tiles if not t.halo_from}
+
+    def kind(step: Step) -> tuple[int, bool]:
+        return step.stage, step.stage == 1 and step.number in anchors
+
+    fits: dict[tuple[int, bool], tuple[float, float]] = {}
+    for key in {kind(s) for s in compute}:
+        chosen = [s for s in compute if kind(s) == key]
+        nodes = sum(sizes[s.number] for s in chosen)
+        fits[key] = (0.0, sum(compute[s] for s in chosen) / max(nodes, 1))
+    n_all = np.array([sizes[s.number] for s in traffic], dtype=float)
+    d, c = np.polyfit(n_all, np.array(list(traffic.values()), dtype=float), 1)
+    out: dict[str, Any] = {
+        "ms_per_node": {
+            f"stage{k[0]}{'_anchor' if k[1] else ''}": round(b * 1e3, 3)
+            for k, (_, b) in sorted(fits.items())
+        },
+    }
+    for tile_nodes in (500, 250):
+        small = plan_tiles(table.grid, tile_nodes)
+        steps = plan_steps(small)
+        size = {t.number: t.n_inside for t in small.tiles}
+        first = {t.number for t in small.tiles if not t.halo_from}
+        cost = {}
+        for step in steps:
+            key = (step.stage, step.stage == 1 and step.number in first)
+            a, b = fits.get(key, fits[(step.stage, False)])
+            moved = max(c + d * size[step.number], 0.0)
+            cost[step] = a + b * size[step.number] + overhead_s + moved / NETWORK_BYTES_PER_S
+        base = _simulate(steps, cost, 1)
+        out[str(tile_nodes)] = {
+            "tiles": len(small.tiles),
+            "waves": small.waves,
+            "critical_path_s": round(_critical_path(steps, cost), 1),
+            "cluster": {
+                str(w): {
+                    "seconds": round(_simulate(steps, cost, w), 1),
+                    "efficiency": round(base / _simulate(steps, cost, w) / w, 3),
+                }
+                for w in (1, 16, 64)
+            },
+        }
     return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--skip-whole", action="store_true")
+    parser.add_argument(
+        "--save-table", type=Path, default=None, help="also write the whole-tank table here"
+    )
     args = parser.parse_args()
     result: dict[str, Any] = {
         "benchmark": "scale",
@@ -258,6 +319,10 @@ def main() -> None:
     if not args.skip_whole:
         result["whole_tank"], table = whole_tank()
         print(json.dumps({"whole_tank": result["whole_tank"]}), file=sys.stderr, flush=True)
+        if args.save_table is not None:
+            from emma.table import save_table
+
+            save_table(table, args.save_table)
         result["projection"] = projection(
             table, result["whole_tank"]["seconds"], result["whole_tank"]["workers"], overhead
         )
