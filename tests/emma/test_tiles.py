@@ -278,3 +278,16 @@ def test_a_tile_none_of_whose_nodes_was_reached_has_nothing_to_co_evolve() -> No
     before = assembly.q10.copy()
     assembly.take(Step(2, 0), result)
     assert np.array_equal(assembly.q10, before) and not assembly.reached.any()
+
+
+def test_the_station_and_the_trainer_never_import_ray() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, app.cli, app.station, app.jobs, emma.tiles, emma.backends; "
+        "emma.backends.make_backend('ray'); "
+        "assert 'ray' not in sys.modules, 'ray imported'"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
