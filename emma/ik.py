@@ -5,8 +5,9 @@ A world target p (ft) maps to the table's grid coordinates: for a plane table
 point itself. The raw configuration interpolates the 10 positioning joints of the reached
 corners of the target's cell (bilinear / trilinear weights, renormalised over the reached
 corners of a partial cell). The reached region is the union, over cells, of the convex
-hull of their reached corners; a target outside it is "out of workspace" and is answered
-for the nearest reachable point instead, with `ok` False.
+hull of their reached corners; a target outside it is answered from the region's edge
+(below), or is "out of workspace" and answered for the nearest reachable point instead,
+with `ok` False.
 
 Seam cells. Where the table's neighbours lie on different branches of solutions (corners
 more than `seam_deg`, 30 deg, apart in some joint; by the floor near the mast the default
@@ -32,6 +33,15 @@ differs from the fixed steps' by less than their error, so the map stays continu
 that order. For a plane table the mast stays at phi and the other 9 positioning joints are
 refined. Every answer is checked: TCP error, joint limits, tank and self clearance (SPEC
 section 3).
+
+Beyond the reached cells (issue 18), a refined query starts from the answer at the hull's
+nearest point and continues out to the target in equal steps, each refined with every
+positioning joint free and checked for legality (`_ik_kernels.extend_kernel`): where that
+reaches the target the answer is `ok` and `extrapolated`, a continuous function of the
+target; where it does not, a search moves the TCP towards the target while it gets nearer
+legally, and either reaches it (`extrapolated`) or names the nearest point a legal
+configuration reaches (`nearest_ft` of an "out of workspace" answer). `extrapolate=False`
+keeps the hull's nearest point instead.
 
 The work runs in one numba kernel per batch (`emma._ik_kernels`; split over threads for
 large batches) with a numpy version of each step when numba is off; a single float64
@@ -116,12 +126,13 @@ REASONS = (
 """Every reason string `IKResult.reason` can hold ("" when ok), indexed by the R_* codes."""
 
 EXTRAPOLATED = "extrapolated"
-"""`cell_note` of a target beyond the reached cells answered exactly by continuation."""
+"""`cell_note` of a target beyond the reached cells answered exactly from their edge."""
 
 SLIDE_DAMPING = (1e-2, 3e-3)
-"""Relative damping of the two marches that look for an unreachable target's nearest point
-(`_ik_kernels.extend_kernel`): the first moves near the singular configurations at the
-edge of reach, the second closes in (measured: bench/ik.py --workspace)."""
+"""Relative damping of the first two marches of the nearest-point search
+(`_ik_kernels.extend_kernel`; the third has the refinement's): the first moves near the
+singular configurations at the edge of reach, the second closes in (chosen on the
+nearest points of bench/ik.py --workspace: 1e-2 alone left them 0.6 in off at most)."""
 
 STATUS_EXTRAPOLATED = 4
 """Status of such a target (after the kernels' STATUS_*)."""
@@ -190,8 +201,9 @@ class IKResult:
     @property
     def extrapolated(self) -> np.ndarray:
         """`(...)` bool: the target lies beyond the reached cells (`hull_distance_ft` from
-        them) and was answered exactly by continuation from the nearest point of their
-        hull (`ok` where legal and within the tolerance)."""
+        them) and was answered exactly, by continuation from the nearest point of their
+        hull (or, where that does not reach, by the nearest-point search: deterministic,
+        but not continuous with its neighbours); `ok` where legal."""
         return np.asarray(self.status == STATUS_EXTRAPOLATED)
 
     @property

@@ -196,7 +196,7 @@ def test_a_target_outside_the_workspace_snaps_to_the_nearest_reachable_point(ui,
     connect(3)
     assert commands.take_control(3) is None
     assert commands.set_mode(3, "robotic") is None
-    outside = np.array([24.5, 0.0, 30.0])  # above the table, just over the TCP
+    outside = np.array([39.0, 0.0, 12.0])  # beyond the tank's wall: no arm reaches it
     message = ui._commands_call(3, "target", "motion", {}, lambda me: ui._send_target(outside, me))
     assert message is None
     _wait(lambda: controller.state.target_ft is not None, "a target")
