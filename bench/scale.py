@@ -3,7 +3,7 @@ Ray, the whole tank's 3-D table at 1 ft, and a projection to a 64-core cluster.
 
 Prints one JSON object (bench/results/scale.json). In one run:
 
-- scaling: the ring r 15..36 ft, z 1..29 ft at 2 ft (12 480 nodes, tiles of
+- scaling: the ring r 15..36 ft, z 1..29 ft at 1.5 ft (28 272 nodes, 32 tiles of
   `emma.tiles.DEFAULT_TILE_NODES`) trained with the default schedule by the untiled
   trainer (the peer) and tiled on `local` and `ray` with 1 and 2 workers: seconds, nodes
   per second, scaling efficiency (nodes/s at 2 workers over twice that at 1), Ray's
@@ -101,7 +101,7 @@ def _ray_task_overhead_s() -> float:
 
 def scaling() -> tuple[dict[str, Any], float]:
     model = default_model()
-    grid = annulus_grid((15.0, 36.0), (1.0, 29.0), 2.0, model=model, name="ring-2ft")
+    grid = annulus_grid((15.0, 36.0), (1.0, 29.0), 1.5, model=model, name="ring-1.5ft")
     out: dict[str, Any] = {"grid": {"nodes_inside": grid.n_inside, **plan_tiles(grid).describe()}}
     start = time.perf_counter()
     peer = train(model, grid, seed=0)
