@@ -8,9 +8,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 
-import scale  # noqa: E402
+import scale
 
-from emma.tiles import Step  # noqa: E402
+from emma.tiles import Step
 
 A, B, C, D = (Step(1, n) for n in range(4))
 GRAPH = {A: (), B: (A,), C: (A,), D: (B, C)}
