@@ -126,6 +126,13 @@ def stopping_speed(
     return acceleration * dt * (d / (n + 1.0) + n / 2.0)
 
 
+def _limits(values: np.ndarray) -> np.ndarray:
+    """A read-only float64 copy (one array type for the kernels, whatever the source)."""
+    out = np.array(values, dtype=np.float64)
+    out.flags.writeable = False
+    return out
+
+
 @jit
 def _candidates_kernel(
     q: np.ndarray,
@@ -236,10 +243,14 @@ class Limiter:
         self.model = model
         self.dt = float(dt)
         self.settings = settings if settings is not None else LimiterSettings()
-        self.lower = np.asarray(model.independent_lower)
-        self.upper = np.asarray(model.independent_upper)
-        self.velocity_limits = np.asarray(model.independent_velocity_limits)
-        self.acceleration_limits = np.asarray(model.independent_acceleration_limits)
+        # Read-only copies of the model's limits, always: a model's arrays are read-only
+        # when computed here and writable when a pickled model brought them (a new world
+        # sent to the controller process), and each mix is another signature of
+        # `_candidates_kernel`, compiled on the spot with the GIL held: a tick-long stall.
+        self.lower = _limits(model.independent_lower)
+        self.upper = _limits(model.independent_upper)
+        self.velocity_limits = _limits(model.independent_velocity_limits)
+        self.acceleration_limits = _limits(model.independent_acceleration_limits)
         s = self.settings
         self._band = np.array([s.tank_slowdown_ft, s.self_slowdown_ft])
         self._approach = np.array([s.tank_approach_ft_s, s.self_approach_ft_s])
