@@ -41,7 +41,7 @@ import numpy as np
 from emma.errors import CancelledError, ConfigurationError
 from emma.grid import Grid
 from emma.model import N_POSITIONING, Model
-from emma.profiles import Profile, get_profile
+from emma.profiles import Profile
 from emma.table import Reason, Table, model_meta, neighbour_penalty
 from emma.trainer import (
     CancelCallback,
@@ -49,6 +49,7 @@ from emma.trainer import (
     TrainerSettings,
     TrainingProgress,
     WarmStart,
+    checked_inputs,
     train,
 )
 
@@ -488,12 +489,7 @@ def train_tiled(
     """
     from emma.backends import InlineBackend
 
-    chosen = get_profile(profile)
-    chosen_settings = settings or TrainerSettings()
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise ConfigurationError(f"seed must be a whole number >= 0; got {seed!r}")
-    if grid.n_inside == 0:
-        raise ConfigurationError("the grid has no node inside the tank; nothing to train")
+    chosen, chosen_settings = checked_inputs(grid, profile, settings, seed)
     tiling = plan_tiles(grid, tile_nodes)
     steps = plan_steps(tiling)
     runner = backend or InlineBackend()

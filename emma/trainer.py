@@ -916,6 +916,18 @@ class _Run:
         return replace(table, meta={**meta, "stats": table.stats()})
 
 
+def checked_inputs(
+    grid: Grid, profile: str | Profile, settings: TrainerSettings | None, seed: int
+) -> tuple[Profile, TrainerSettings]:
+    """The profile and settings of a training run; raises `ConfigurationError` for a bad
+    seed or a grid with no node inside the tank (shared by `train` and tiled training)."""
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise ConfigurationError(f"seed must be a whole number >= 0; got {seed!r}")
+    if grid.n_inside == 0:
+        raise ConfigurationError("the grid has no node inside the tank; nothing to train")
+    return get_profile(profile), settings or TrainerSettings()
+
+
 def train(
     model: Model,
     grid: Grid,
@@ -935,12 +947,7 @@ def train(
     progress: called with a `TrainingProgress` at least once per pass. cancel: polled
     between passes; when it returns True, `CancelledError` is raised and nothing is kept.
     """
-    chosen = get_profile(profile)
-    chosen_settings = settings or TrainerSettings()
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise ConfigurationError(f"seed must be a whole number >= 0; got {seed!r}")
-    if grid.n_inside == 0:
-        raise ConfigurationError("the grid has no node inside the tank; nothing to train")
+    chosen, chosen_settings = checked_inputs(grid, profile, settings, seed)
     run = _Run(model, grid, chosen, chosen_settings, seed, progress, cancel, warm_start)
     run.solve()
     run.prove()

@@ -31,9 +31,16 @@ def _same(a, b) -> None:
     assert np.array_equal(a.reason, b.reason)
 
 
+def _tiled(**options):
+    """The test grid tiled with the fast settings, seed 3 unless `options` say otherwise."""
+    return train_tiled(
+        MODEL, GRID, **{"settings": FAST, "seed": 3, "tile_nodes": TILE_NODES, **options}
+    )
+
+
 @pytest.fixture(scope="module")
 def inline_table():
-    return train_tiled(MODEL, GRID, settings=FAST, seed=3, tile_nodes=TILE_NODES)
+    return _tiled()
 
 
 def test_the_plan_is_the_grids_and_no_two_tiles_of_a_wave_share_a_face() -> None:
@@ -89,15 +96,7 @@ def test_a_grid_of_one_tile_trains_exactly_as_the_untiled_trainer() -> None:
 
 def test_the_local_pool_gives_the_inline_table_bit_for_bit(inline_table) -> None:
     steps: list[TrainingProgress] = []
-    table = train_tiled(
-        MODEL,
-        GRID,
-        settings=FAST,
-        seed=3,
-        tile_nodes=TILE_NODES,
-        backend=LocalBackend(2),
-        progress=steps.append,
-    )
+    table = _tiled(backend=LocalBackend(2), progress=steps.append)
     _same(table, inline_table)
     assert table.meta["tiling"]["backend"] == {"kind": "local", "workers": 2}
     assert [s.tiles_done for s in steps] == list(range(1, len(steps) + 1))
@@ -107,7 +106,7 @@ def test_the_local_pool_gives_the_inline_table_bit_for_bit(inline_table) -> None
 
 
 def test_another_seed_gives_another_table(inline_table) -> None:
-    other = train_tiled(MODEL, GRID, settings=FAST, seed=4, tile_nodes=TILE_NODES)
+    other = _tiled(seed=4)
     assert not np.array_equal(other.q10, inline_table.q10)
 
 
@@ -138,15 +137,7 @@ def test_a_local_worker_killed_mid_run_has_its_tiles_retried(inline_table) -> No
         if update.tiles_done == 3 and not killed:
             _kill_one(backend.worker_pids, killed)
 
-    table = train_tiled(
-        MODEL,
-        GRID,
-        settings=FAST,
-        seed=3,
-        tile_nodes=TILE_NODES,
-        backend=backend,
-        progress=progress,
-    )
+    table = _tiled(backend=backend, progress=progress)
     assert killed
     _same(table, inline_table)
 
@@ -155,11 +146,8 @@ def test_a_cancelled_local_run_stops_its_workers() -> None:
     backend = LocalBackend(2)
     seen: list[list[int]] = []
     with pytest.raises(CancelledError, match="training cancelled"):
-        train_tiled(
-            MODEL,
-            GRID,
-            settings=FAST,
-            tile_nodes=TILE_NODES,
+        _tiled(
+            seed=0,
             backend=backend,
             progress=lambda update: seen.append(backend.worker_pids()),
             cancel=lambda: len(seen) >= 2,
@@ -210,15 +198,7 @@ def _ray_tile_pids() -> list[int]:
 
 def test_ray_gives_the_inline_table_bit_for_bit(ray_cluster, inline_table) -> None:
     steps: list[TrainingProgress] = []
-    table = train_tiled(
-        MODEL,
-        GRID,
-        settings=FAST,
-        seed=3,
-        tile_nodes=TILE_NODES,
-        backend=RayBackend(2),
-        progress=steps.append,
-    )
+    table = _tiled(backend=RayBackend(2), progress=steps.append)
     _same(table, inline_table)
     assert steps[-1].tiles_done == steps[-1].tiles_total == 2 * len(plan_tiles(GRID, 150).tiles)
     assert table.meta["tiling"]["workers_seen"] >= 1
@@ -231,15 +211,7 @@ def test_a_ray_worker_killed_mid_run_has_its_tiles_retried(ray_cluster, inline_t
         if not killed and update.tiles_done >= 2:
             _kill_one(_ray_tile_pids, killed)
 
-    table = train_tiled(
-        MODEL,
-        GRID,
-        settings=FAST,
-        seed=3,
-        tile_nodes=TILE_NODES,
-        backend=RayBackend(2),
-        progress=progress,
-    )
+    table = _tiled(backend=RayBackend(2), progress=progress)
     assert killed, "no Ray worker was running a tile to kill"
     assert table.meta["tiling"]["retried_tiles"] >= 1
     _same(table, inline_table)
@@ -248,11 +220,8 @@ def test_a_ray_worker_killed_mid_run_has_its_tiles_retried(ray_cluster, inline_t
 def test_a_cancelled_ray_run_stops_its_tasks(ray_cluster) -> None:
     cancel = threading.Event()
     with pytest.raises(CancelledError, match="training cancelled"):
-        train_tiled(
-            MODEL,
-            GRID,
-            settings=FAST,
-            tile_nodes=TILE_NODES,
+        _tiled(
+            seed=0,
             backend=RayBackend(2),
             progress=lambda update: cancel.set() if update.tiles_done >= 2 else None,
             cancel=cancel.is_set,
