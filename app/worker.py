@@ -167,8 +167,10 @@ def run_training_job(
         def progress(update: Any) -> None:
             nonlocal last_sent
             now = time.monotonic()
-            # At most ~20 messages a second: the station stores and broadcasts each one.
-            if now - last_sent >= 0.05:
+            # At most ~20 messages a second: the station stores and broadcasts each one;
+            # but the last step of a tiled run always (its progress says "all done").
+            last = bool(update.tiles_total) and update.tiles_done == update.tiles_total
+            if now - last_sent >= 0.05 or last:
                 last_sent = now
                 events.put(("progress", plain(update)))
 
