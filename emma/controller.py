@@ -1118,9 +1118,6 @@ class Controller:
                 )
                 if self._mode != "stopped":
                     self._enter_mode("stopped")
-            duration = time.perf_counter() - started
-            self._worst_tick_s = max(self._worst_tick_s, duration)
-            self._timing.append((self._tick, period, duration))
             state = self._build_state(
                 now,
                 (*notes, *limited.limits),
@@ -1129,6 +1126,7 @@ class Controller:
                 started=started,
                 period=period,
             )
+            self._timing.append((self._tick, period, state.tick_duration_s))
             self._state = state
             for mailbox in self._mailboxes:
                 mailbox.put(state)
@@ -1237,6 +1235,10 @@ class Controller:
         follower = self._follower
         targets = self._joint_targets if self._mode == "teleop" else self._q11
         jog = self._jog if self._mode == "teleop" else None
+        # One measurement of the tick's computing time, its state included, serves the
+        # state, the worst so far and the timing log, so that they always agree.
+        duration = 0.0 if started is None else time.perf_counter() - started
+        self._worst_tick_s = max(self._worst_tick_s, duration)
         return ControllerState(
             tick=self._tick,
             time_s=now,
@@ -1267,7 +1269,7 @@ class Controller:
             following_error_rad=following_error,
             rejected=self._rejected,
             task=self._task,
-            tick_duration_s=0.0 if started is None else time.perf_counter() - started,
+            tick_duration_s=duration,
             tick_period_s=period,
             late_ticks=self._late_ticks,
             missed_ticks=self._missed_ticks,

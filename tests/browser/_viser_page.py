@@ -86,6 +86,19 @@ def type_slider(page: Any, label_start: str, value: float) -> None:
     box.press("Enter")
 
 
+def wait_slider_enabled(page: Any, label_start: str, timeout_ms: float = 20_000) -> None:
+    """Wait until the slider labelled `label_start` takes input (the page has the state
+    that enables it: control held, the mode's sliders live)."""
+    page.wait_for_function(
+        """(start) => { const l = Array.from(document.querySelectorAll('label'))
+            .find(l => l.textContent.startsWith(start));
+            const s = l && document.querySelector(`[id="${l.getAttribute('for')}"] [role=slider]`);
+            return !!s && s.getAttribute('aria-disabled') === 'false'; }""",
+        arg=label_start,
+        timeout=timeout_ms,
+    )
+
+
 def select(page: Any, label: str, option: str) -> None:
     """Pick `option` in the dropdown labelled `label`."""
     page.locator(f'[id="{element_id(page, label)}"]').click()

@@ -29,6 +29,7 @@ from _viser_page import (
     sliders,
     type_slider,
     wait_node_moved,
+    wait_slider_enabled,
 )
 
 from emma import INDEPENDENT_JOINT_NAMES, default_model
@@ -95,14 +96,7 @@ def test_teleop_slider_moves_that_link_in_the_scene_and_in_the_state(pages, stat
         "() => document.querySelector('[data-emma-status=\"teleop\"]') !== null", timeout=20_000
     )
     label = "stage3_pitch (deg)"
-    page.wait_for_function(
-        """(start) => { const l = Array.from(document.querySelectorAll('label'))
-            .find(l => l.textContent.startsWith(start));
-            return l && document.querySelector(`[id="${l.getAttribute('for')}"] [role=slider]`)
-              .getAttribute('aria-disabled') === 'false'; }""",
-        arg=label,
-        timeout=20_000,
-    )
+    wait_slider_enabled(page, label)
     start_deg = station_server.state()["joint_targets_deg"]["stage3_pitch"]
     goal_deg = start_deg + 4.0 if start_deg < 40.0 else start_deg - 4.0
     # Stage 3's pitch turns link stage3 about its start and carries stage 4 along.
@@ -322,10 +316,17 @@ def test_estop_button_stops_the_arm_and_the_state_says_so(pages, station_server)
 
 def test_a_frozen_operator_page_stops_the_moving_arm(pages, station_server):
     page = pages["operator"]
-    button(page, "Reset stop").click()
-    station_server.wait_state(lambda s: not s["estop"], timeout_s=10, what="the e-stop reset")
+    # What this check needs, whatever ran before it: control held, no stop latched, teleop.
+    if station_server.state()["operator"] is None:
+        button(page, "Take control").click()
+        page.get_by_text("You hold control.").wait_for(timeout=20_000)
+    if station_server.state()["estop"]:
+        button(page, "Reset stop").click()
+        station_server.wait_state(lambda s: not s["estop"], timeout_s=10, what="the e-stop reset")
     select(page, "Mode", "teleop")
     station_server.wait_state(lambda s: s["mode"] == "teleop", timeout_s=10, what="teleop mode")
+    station_server.wait_state(lambda s: s["at_rest"], timeout_s=30, what="the arm at rest")
+    wait_slider_enabled(page, "mast_roll (deg)")
     start_deg = station_server.state()["joint_targets_deg"]["mast_roll"]
     type_slider(page, "mast_roll (deg)", round(start_deg + (60.0 if start_deg < 0 else -60.0), 1))
     page.get_by_text("Waits for Go:").wait_for(timeout=20_000)  # a 60-degree move

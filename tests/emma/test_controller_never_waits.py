@@ -24,6 +24,12 @@ from emma.follower import PathFollower
 MODEL = default_model()
 
 
+# How long a check waits for the planning thread: an upper bound, never a measurement.
+# Before it plans, `set_target` solves the target's IK, which on a cold numba cache (a
+# fresh clone) compiles the kernels first, for tens of seconds on a loaded machine.
+PLAN_WAIT_S = 300.0
+
+
 class SlowPlanner:
     """`PathFollower.plan` that waits, inside the plan, until the test lets it finish."""
 
@@ -73,12 +79,12 @@ def test_ticks_go_on_while_a_target_is_planned() -> None:
     planner = SlowPlanner()
     c = robotic_with(planner)
     thread, outcome = plan_in_thread(c, target_near(c))
-    assert planner.entered.wait(10.0)
+    assert planner.entered.wait(PLAN_WAIT_S)
     before = c.state.tick
     c.run_ticks(25)  # the planner holds no lock the tick needs
     assert c.state.tick == before + 25
     planner.release.set()
-    thread.join(10.0)
+    thread.join(PLAN_WAIT_S)
     assert isinstance(outcome[0], int)  # installed: the tick it took effect after
     assert c.run_ticks(5).path_ft is not None
 
@@ -87,13 +93,13 @@ def test_an_estop_while_a_plan_is_computed_acts_on_the_next_tick_and_drops_the_p
     planner = SlowPlanner()
     c = robotic_with(planner)
     thread, outcome = plan_in_thread(c, target_near(c))
-    assert planner.entered.wait(10.0)
+    assert planner.entered.wait(PLAN_WAIT_S)
     c.estop("test")  # takes no lock: returns while the plan is still being computed
     state = c.run_ticks(1)
     assert state.estopped and state.mode == "stopped"
     assert any("e-stop (test)" in reason for reason in state.stop_reasons)
     planner.release.set()
-    thread.join(10.0)
+    thread.join(PLAN_WAIT_S)
     assert isinstance(outcome[0], StalePlanError)
     assert "dropped" in str(outcome[0])
     held = [c.run_ticks(1) for _ in range(50)]
@@ -105,10 +111,10 @@ def test_a_newer_target_or_a_mode_change_makes_a_plan_in_progress_stale() -> Non
     planner = SlowPlanner()
     c = robotic_with(planner)
     thread, outcome = plan_in_thread(c, target_near(c))
-    assert planner.entered.wait(10.0)
+    assert planner.entered.wait(PLAN_WAIT_S)
     c.set_mode("teleop")
     planner.release.set()
-    thread.join(10.0)
+    thread.join(PLAN_WAIT_S)
     assert isinstance(outcome[0], StalePlanError)
     assert c.run_ticks(1).mode == "teleop"
 
