@@ -28,7 +28,9 @@ cell. Refinement then starts far from the target more often: it takes more steps
 Argument bundles (tuples, built once by `emma.ik.TableIK`):
 cells = (axes (d, L) ft padded, axis_len (d,), strides (d, 2) cell and node strides,
 corner_offsets (2^d,), pattern (cells,), hull_h (patterns, D), directions (D, d),
-node_q10 (nodes, 10) rad, seam (cells,) bool, branch (cells, 2^d) corner patterns);
+node_q10 (nodes, 10) rad, seam (cells,) bool, branch (cells, 2^d) corner patterns,
+reached_pattern (cells,): the pattern of the corners the table reached, without the edge
+layer (see `emma.ik`'s module docstring));
 refine = (free (10,) bool, inverse_weight2 (10,), lower (10,), upper (10,) rad,
 independent_of_joint (20,), iterations, damping, point_required (13,) ft: the tank
 distance each chain point keeps (-inf: not held), tank (wall radius, dome centre z, dome
@@ -64,9 +66,11 @@ try:
 except ImportError:  # pragma: no cover - numba is a dependency; this is the fallback
     prange = range  # type: ignore[misc]
 
-STATUS_FULL, STATUS_PARTIAL, STATUS_OUTSIDE, STATUS_SEAM = 0, 1, 2, 3
+STATUS_FULL, STATUS_PARTIAL, STATUS_OUTSIDE, STATUS_SEAM, STATUS_EXTRAPOLATED = 0, 1, 2, 3, 4
 """Where a point lies: a cell with all corners reached, a partial cell, neither, or a seam
-cell (interpolated over the corners of one branch)."""
+cell (interpolated over the corners of one branch); `solve_kernel` writes
+STATUS_EXTRAPOLATED for a point interpolated with the edge layer beyond the hull of its
+cell's reached corners."""
 
 CHECK_OK, CHECK_LIMITS, CHECK_TANK, CHECK_SELF = 0, 1, 2, 3
 """Why a configuration is not legal (0: it is)."""
@@ -646,6 +650,8 @@ def solve_kernel(
                 coord[a] = target[a]
         status, used = _interpolate_one(coord, cells, not plane, 0, cell_index, u, weights, raw10)
         out_status[n] = status
+        if status != STATUS_OUTSIDE and _beyond_reached(cells, cell_index, u):
+            out_status[n] = STATUS_EXTRAPOLATED
         if status == STATUS_OUTSIDE:
             outside += 1
             out_q[n, :] = 0.0
@@ -727,11 +733,43 @@ def solve_kernel(
 
 
 @jit
+def _beyond_reached(cells, cell_index, u):
+    """Whether the point at local coordinates u (d,) of the cell at cell_index (d,) lies
+    beyond the hull of the corners the table reached (it is interpolated with the edge
+    layer's corners there)."""
+    strides, pattern_of, hull_h, directions, reached_pattern = (
+        cells[2],
+        cells[4],
+        cells[5],
+        cells[6],
+        cells[10],
+    )
+    cell = 0
+    for a in range(cell_index.shape[0]):
+        cell += cell_index[a] * strides[a, 0]
+    reached = reached_pattern[cell]
+    if reached == pattern_of[cell]:
+        return False
+    if reached == 0:
+        return True
+    for k in range(directions.shape[0]):
+        s = 0.0
+        for a in range(u.shape[0]):
+            s += directions[k, a] * u[a]
+        if s > hull_h[reached, k] + EPS:
+            return True
+    return False
+
+
+@jit
 def _place(raw10, target, n, plane, mast, offset):
-    """A raw q10 (10,) for target n: a plane table's mast at the target's azimuth (or
-    mast[n]), the offset added (see `solve_kernel`)."""
+    """A raw q10 (10,) for target n: a plane table's mast turned to the target's azimuth
+    (or mast[n]) from the interpolated one (0 but near the edge layer: see `emma.ik`), the
+    offset added (see `solve_kernel`)."""
     if plane:
-        raw10[0] = mast[n] if mast.shape[0] else math.atan2(target[1], target[0])
+        raw10[0] += mast[n] if mast.shape[0] else math.atan2(target[1], target[0])
+        if raw10[0] < -math.pi or raw10[0] > math.pi:
+            raw10[0] = _wrap(raw10[0])  # an edge layer's turn past the mast's limits
     if offset.shape[0]:
         for j in range(10):
             raw10[j] += offset[n, j]
@@ -804,6 +842,12 @@ SEARCH_STEPS = 400
 
 SEARCH_ITERATIONS = 2
 """Refinement steps per step of the search (towards the step's start)."""
+
+SLIDE_UNTIL_FT = 1e-2
+POLISH_UNTIL_FT = 1e-2
+"""The first two marches of the search hand over to the next, less damped one this near
+the target (ft): the damped steps that move near the singular configurations at the edge of
+reach converge slowly."""
 
 INSIDE_FT = 0.001
 """How far inside the edge of reach an unreachable target's nearest point is named (ft)."""
@@ -888,9 +932,11 @@ def extend_kernel(
         distance = _distance(tcp, target)
         out_how[n] = REACHED_BY_CONTINUATION if distance <= exact_ft else REACHED_BY_SEARCH
         if distance > exact_ft:
-            distance = _march(target, q10, tcp, exact_ft, slide, check, scratch)
+            until = max(exact_ft, SLIDE_UNTIL_FT)
+            distance = _march(target, q10, tcp, until, slide, check, scratch)
         if distance > exact_ft:
-            distance = _march(target, q10, tcp, exact_ft, polish, check, scratch)
+            until = max(exact_ft, POLISH_UNTIL_FT)
+            distance = _march(target, q10, tcp, until, polish, check, scratch)
         if distance > exact_ft:
             distance = _march(target, q10, tcp, exact_ft, refine, check, scratch)
         if distance > exact_ft:

@@ -78,6 +78,7 @@ from emma._ik_kernels import (
     R_REFINE_ILLEGAL,
     R_SEAM,
     R_TOLERANCE,
+    STATUS_EXTRAPOLATED,
     STATUS_FULL,
     STATUS_OUTSIDE,
     STATUS_PARTIAL,
@@ -134,8 +135,6 @@ SLIDE_DAMPING = (1e-2, 3e-3)
 singular configurations at the edge of reach, the second closes in (chosen on the
 nearest points of bench/ik.py --workspace: 1e-2 alone left them 0.6 in off at most)."""
 
-STATUS_EXTRAPOLATED = 4
-"""Status of such a target (after the kernels' STATUS_*)."""
 
 CELL_NOTES = ("", PARTIAL_CELL, OUT_OF_WORKSPACE, SEAM_CELL, EXTRAPOLATED)
 """`IKResult.cell_note` by status: how the target's cell was interpolated."""
@@ -143,6 +142,10 @@ CELL_NOTES = ("", PARTIAL_CELL, OUT_OF_WORKSPACE, SEAM_CELL, EXTRAPOLATED)
 EDGE_MARGIN_FT = 0.003
 """Beyond the reached cells the continuation holds chain points this far beyond the legal
 tank clearance (ft), not the trainer's margin: the workspace edge is the legal one."""
+
+EDGE_LAYERS = 6
+"""Rounds of the edge layer (`TableIK._edge_layer`): each fills the unreached nodes next to
+the filled ones."""
 
 SEAM_DEG = 30.0
 """Corners of a cell further apart than this in one joint lie on different branches (deg;
@@ -258,13 +261,18 @@ class _Cells:
     spread: np.ndarray  # (cells,) largest joint range over a cell's reached corners (rad)
     seam: np.ndarray  # (cells,) bool: spread beyond the seam bound
     branch: np.ndarray  # (cells, 2^d) per corner, the pattern of reached corners near it
+    reached_pattern: np.ndarray  # (cells,) pattern without the edge layer's corners
 
 
 def _c_strides(shape: tuple[int, ...]) -> np.ndarray:
     return np.array([math.prod(shape[a + 1 :]) for a in range(len(shape))], dtype=np.int64)
 
 
-def _build_cells(table: Table, seam_rad: float) -> _Cells:
+def _build_cells(
+    table: Table, seam_rad: float, layer: tuple[np.ndarray, np.ndarray] | None = None
+) -> _Cells:
+    """The cells of `table`; with `layer` (q10 `(nodes, 10)` rad, filled `(nodes,)` bool),
+    the edge layer's nodes count as reached corners with their configurations."""
     grid = table.grid
     shape = grid.shape
     d = grid.ndim
@@ -278,20 +286,28 @@ def _build_cells(table: Table, seam_rad: float) -> _Cells:
     unit = _corner_unit(d).astype(np.int64)
     corner_offsets = unit @ node_strides
     reached = table.reached.reshape(-1)
+    node_q10 = table.q10.reshape(-1, N_POSITIONING).copy()
+    if grid.kind == "plane":
+        node_q10[:, 0] = 0.0  # the mast is the azimuth; the edge layer's turns off it
     base = np.stack(np.meshgrid(*(np.arange(n) for n in cell_shape), indexing="ij"), axis=-1)
     base_node = (base.reshape(-1, d) @ node_strides)[:, None] + corner_offsets[None, :]
+    bits = np.arange(2**d)
+    reached_pattern = (reached[base_node].astype(np.int64) << bits).sum(axis=1)
+    if layer is not None:
+        node_q10[layer[1]] = layer[0][layer[1]]
+        reached = reached | layer[1]
     corner_reached = reached[base_node]  # (cells, 2^d)
-    pattern = (corner_reached.astype(np.int64) << np.arange(2**d)).sum(axis=1)
+    pattern = (corner_reached.astype(np.int64) << bits).sum(axis=1)
     width = max(shape)
     axes = np.full((d, width), np.inf)
     for a, axis in enumerate(grid.axes):
         axes[a, : axis.size] = axis
     coordinates = grid.coordinates.reshape(-1, d)
     segments, boxes = _boundary(d, coordinates, base_node, corner_reached)
-    corner_q = table.q10.reshape(-1, N_POSITIONING)[base_node]  # (cells, 2^d, 10)
-    corner_q = corner_q[..., 1:] if grid.kind == "plane" else corner_q  # mast = azimuth
+    corner_q = node_q10[base_node]  # (cells, 2^d, 10)
     # Largest difference of one joint between two reached corners (rad; a volume table's
-    # mast the short way round), per pair of corners and over the cell.
+    # mast the short way round, a plane table's 0 but where the edge layer turns it off
+    # the plane), per pair of corners and over the cell.
     difference = corner_q[:, :, None, :] - corner_q[:, None, :, :]
     if grid.kind != "plane":
         difference[..., 0] = _wrap(difference[..., 0])
@@ -309,16 +325,34 @@ def _build_cells(table: Table, seam_rad: float) -> _Cells:
         pattern=pattern,
         hull_h=_support(d),
         directions=_directions(d),
-        node_q10=np.ascontiguousarray(table.q10.reshape(-1, N_POSITIONING)),
+        node_q10=node_q10,
         segments=segments,
         boxes=boxes,
         spread=spread,
         seam=spread > seam_rad,
         branch=branch,
+        reached_pattern=reached_pattern,
     )
     for value in vars(cells).values():
         value.flags.writeable = False
     return cells
+
+
+def _cell_args(c: _Cells) -> tuple[np.ndarray, ...]:
+    """The cells bundle of the kernels (see `emma._ik_kernels`)."""
+    return (
+        c.axes,
+        c.axis_len,
+        c.strides,
+        c.corner_offsets,
+        c.pattern,
+        c.hull_h,
+        c.directions,
+        c.node_q10,
+        c.seam,
+        c.branch,
+        c.reached_pattern,
+    )
 
 
 # Corners of the unit square in cyclic order (corner index k: bit 0 = axis 0, bit 1 = axis 1).
@@ -471,12 +505,9 @@ def _nearest_of(coords: np.ndarray, ends: np.ndarray, is_segment: np.ndarray) ->
 # ------------------------------------------------------------------ numpy versions
 
 
-def _interpolate_numpy(
-    cells: _Cells, coords: np.ndarray, wrap_mast: bool, skip: np.ndarray | None = None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Numpy version of `_ik_kernels.interpolate_kernel` (and `_interpolate_one`'s skip:
-    `(N,)` corner patterns a seam cell's answer may not use): (q10 (N, 10), status (N,),
-    the pattern of corners interpolated (N,), 0 when none is left)."""
+def _locate_numpy(cells: _Cells, coords: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per grid coordinate `(N, d)`: its cell's index along each axis `(N, d)`, its local
+    coordinates in the cell `(N, d)` and whether it lies in the grid `(N,)`."""
     n, d = coords.shape
     index = np.empty((n, d), dtype=np.int64)
     u = np.empty((n, d))
@@ -489,6 +520,27 @@ def _interpolate_numpy(
         inside &= (t >= -EPS) & (t <= 1.0 + EPS)
         index[:, a] = c
         u[:, a] = np.clip(t, 0.0, 1.0)
+    return index, u, inside
+
+
+def _beyond_numpy(cells: _Cells, coords: np.ndarray) -> np.ndarray:
+    """Numpy version of `_ik_kernels._beyond_reached` for grid coordinates `(N, d)`
+    (meaningful where they lie in the cells)."""
+    index, u, _ = _locate_numpy(cells, coords)
+    cell = index @ cells.strides[:, 0]
+    reached = cells.reached_pattern[cell]
+    out_of_hull = ~np.all(u @ cells.directions.T <= cells.hull_h[reached] + EPS, axis=1)
+    return (reached != cells.pattern[cell]) & out_of_hull
+
+
+def _interpolate_numpy(
+    cells: _Cells, coords: np.ndarray, wrap_mast: bool, skip: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Numpy version of `_ik_kernels.interpolate_kernel` (and `_interpolate_one`'s skip:
+    `(N,)` corner patterns a seam cell's answer may not use): (q10 (N, 10), status (N,),
+    the pattern of corners interpolated (N,), 0 when none is left)."""
+    n, d = coords.shape
+    index, u, inside = _locate_numpy(cells, coords)
     cell = index @ cells.strides[:, 0]
     base = index @ cells.strides[:, 1]
     pattern = np.where(inside, cells.pattern[cell], 0)
@@ -531,6 +583,15 @@ def _interpolate_numpy(
 def _wrap(angle: np.ndarray) -> np.ndarray:
     """Angles in [-pi, pi) (rad)."""
     return np.remainder(angle + np.pi, 2.0 * np.pi) - np.pi
+
+
+def _turned(mast: np.ndarray, azimuth: np.ndarray) -> np.ndarray:
+    """A plane table's interpolated mast (0 but near the edge layer) turned to the
+    azimuth, wrapped where it passes +-pi (see `_ik_kernels._place`)."""
+    turned = mast + azimuth
+    beyond = (turned < -np.pi) | (turned > np.pi)
+    turned[beyond] = _wrap(turned[beyond])
+    return turned
 
 
 def _refine_numpy(
@@ -713,6 +774,9 @@ def _check_numpy(model: Model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 _EXPAND = np.array([min(i, N_POSITIONING) for i in INDEPENDENT_OF_JOINT], dtype=np.int64)
 _INDEPENDENT_OF_JOINT = np.array(INDEPENDENT_OF_JOINT, dtype=np.int64)
 _FIRST_JOINT = np.array(FIRST_JOINT_OF_INDEPENDENT, dtype=np.int64)
+_LEGAL_REASON = np.isin(np.arange(len(REASONS)), [R_OK, R_PARTIAL, R_TOLERANCE, R_SEAM])
+"""Per reason code: whether an answer of that reason has a legal configuration (exact or
+not)."""
 _REASON_ARRAY = np.array(REASONS)
 _CELL_NOTE_ARRAY = np.array(CELL_NOTES)
 _NO_MAST = np.empty(0)
@@ -884,7 +948,7 @@ class TableIK:
         self._tolerance_ft = float(tolerance_ft)
         self._plane = table.grid.kind == "plane"
         self._seam_deg = float(seam_deg)
-        self._cells = _build_cells(table, math.radians(seam_deg))
+        self._hull_cells = _build_cells(table, math.radians(seam_deg))
         self._kernels = use
         # The compiled check knows the tank, not its contents: with contents, every answer
         # it passes is checked again by emma.clearance's world kernels (`_contents_check`).
@@ -934,19 +998,16 @@ class TableIK:
             float(arm.tank_clearance_ft),
             *_checked_pairs(model),
         )
-        c = self._cells
-        self._cell_args = (
-            c.axes,
-            c.axis_len,
-            c.strides,
-            c.corner_offsets,
-            c.pattern,
-            c.hull_h,
-            c.directions,
-            c.node_q10,
-            c.seam,
-            c.branch,
-        )
+        self._hull_cell_args = _cell_args(self._hull_cells)
+        self._cells, self._cell_args = self._hull_cells, self._hull_cell_args
+        self._layer = np.zeros(table.grid.size, dtype=bool)
+        if self._extrapolate:
+            q10, filled = self._edge_layer()
+            if filled.any():
+                self._layer = filled
+                self._layer.flags.writeable = False
+                self._cells = _build_cells(table, math.radians(seam_deg), (q10, filled))
+                self._cell_args = _cell_args(self._cells)
 
     # ---------------------------------------------------------------- properties
 
@@ -990,10 +1051,12 @@ class TableIK:
         return p.copy()
 
     def contains_grid(self, coords: np.ndarray) -> np.ndarray:
-        """Per grid coordinate `(..., ndim)` (ft): inside the reached cells (bool `(...)`)."""
+        """Per grid coordinate `(..., ndim)` (ft): inside the reached cells, the hull of
+        their reached corners (bool `(...)`)."""
         coords = as_array(coords, (self.ndim,), "coords")
         flat = _kernel_input(coords.reshape(-1, self.ndim))
-        return (self._interpolate(flat)[1] != STATUS_OUTSIDE).reshape(coords.shape[:-1])
+        status = self._interpolate(flat, hull=True)[1]
+        return (status != STATUS_OUTSIDE).reshape(coords.shape[:-1])
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         """Per world point `(..., 3)`: inside the reached cells (bool `(...)`)."""
@@ -1040,13 +1103,14 @@ class TableIK:
         return np.asarray(self._cells.seam[self.cell_index(coords)])
 
     def nearest_grid(self, coords: np.ndarray) -> np.ndarray:
-        """Nearest reachable grid coordinates `(..., ndim)` (the point itself when inside)."""
+        """Nearest grid coordinates `(..., ndim)` of the reached cells (the point itself when
+        inside; `solve` names the nearest point a legal configuration reaches)."""
         coords = as_array(coords, (self.ndim,), "coords")
         flat = _kernel_input(coords.reshape(-1, self.ndim))
         out = flat.copy()
-        outside = self._interpolate(flat)[1] == STATUS_OUTSIDE
+        outside = self._interpolate(flat, hull=True)[1] == STATUS_OUTSIDE
         if outside.any():
-            out[outside] = _nearest_in_grid(self._cells, flat[outside])
+            out[outside] = _nearest_in_grid(self._hull_cells, flat[outside])
         return out.reshape(coords.shape)
 
     def nearest(self, points: np.ndarray) -> np.ndarray:
@@ -1056,13 +1120,14 @@ class TableIK:
 
     def interpolate(self, points: np.ndarray) -> np.ndarray:
         """The bare table interpolation `(..., 20)` rad for world points `(..., 3)` (ft):
-        no refinement, no checks, NaN where a point is outside the reached cells. For
-        previews and bulk use; `solve` is the checked answer."""
+        no refinement, no checks, NaN where a point is outside the cells (the reached
+        corners' and the edge layer's). For previews and bulk use; `solve` is the checked
+        answer."""
         p = as_points(points)
         flat = _kernel_input(p.reshape(-1, 3))
         q10, status = self._interpolate(self._coords(flat))
         if self._plane:
-            q10[:, 0] = np.arctan2(flat[:, 1], flat[:, 0])
+            q10[:, 0] = _turned(q10[:, 0], np.arctan2(flat[:, 1], flat[:, 0]))
         q = expand_q10(q10)
         q[status == STATUS_OUTSIDE] = np.nan
         return q.reshape(*p.shape[:-1], N_JOINTS)
@@ -1075,13 +1140,17 @@ class TableIK:
         r = coords[..., 0]
         return np.stack([r * np.cos(phi), r * np.sin(phi), coords[..., 1]], axis=-1)
 
-    def _interpolate(self, coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Raw q10 `(N, 10)` and status `(N,)` for grid coordinates `(N, ndim)`."""
+    def _interpolate(self, coords: np.ndarray, hull: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Raw q10 `(N, 10)` and status `(N,)` for grid coordinates `(N, ndim)`, in the
+        cells with the edge layer (hull: of the reached corners only)."""
+        cells, args = (
+            (self._hull_cells, self._hull_cell_args) if hull else (self._cells, self._cell_args)
+        )
         if not self._kernels:
-            return _interpolate_numpy(self._cells, coords, not self._plane)[:2]
+            return _interpolate_numpy(cells, coords, not self._plane)[:2]
         q10 = np.empty((len(coords), N_POSITIONING))
         status = np.empty(len(coords), dtype=np.int8)
-        _ik_kernels.interpolate_kernel(coords, self._cell_args, not self._plane, q10, status)
+        _ik_kernels.interpolate_kernel(coords, args, not self._plane, q10, status)
         return q10, status
 
     # ---------------------------------------------------------------- solving
@@ -1125,7 +1194,7 @@ class TableIK:
             offset = _kernel_input(values.reshape(n, N_POSITIONING))
         raw, n_outside = self._run(flat, mast_flat, offset, refine)
         nearest, hull_distance = flat, np.zeros(n)
-        if n_outside:
+        if n_outside or (raw.status == STATUS_EXTRAPOLATED).any():
             nearest, hull_distance = self._answer_outside(flat, raw, mast_flat, offset, refine)
         return IKResult(
             q=raw.q.reshape(*batch, N_JOINTS),
@@ -1142,83 +1211,213 @@ class TableIK:
         self, flat: np.ndarray, raw: _Raw, mast: np.ndarray, offset: np.ndarray, refine: bool
     ) -> tuple[np.ndarray, np.ndarray]:
         """Answer the targets of flat `(N, 3)` that `raw` (the batch's answers, updated in
-        place) has outside the reached cells: for the nearest point of the cells' hull, then
-        (refined, `extrapolate`) by continuation from there. Returns nearest_ft `(N, 3)` and
-        hull_distance_ft `(N,)`."""
-        outside = raw.status == STATUS_OUTSIDE
-        near = self._world(
-            flat[outside], _nearest_in_grid(self._cells, self._coords(flat[outside]))
-        )
-        inner, _ = self._run(
-            near,
-            mast[outside] if len(mast) else _NO_MAST,
-            offset[outside] if len(offset) else _NO_OFFSET,
-            refine,
-        )
-        for name, values in zip(_Raw._fields, inner, strict=True):
-            getattr(raw, name)[outside] = values
-        raw.status[outside] = STATUS_OUTSIDE
-        raw.reason[outside] = R_OUT
+        place) has outside the cells: for the nearest point of the reached cells' hull,
+        then (refined, `extrapolate`) by continuation, from the edge layer's legal answer
+        where it gave one that is not exact (`_settle_beyond`), else from the hull's
+        answer. Returns nearest_ft `(N, 3)` and hull_distance_ft `(N,)` (also of the edge
+        layer's answers)."""
         hull_distance = np.zeros(len(flat))
-        hull_distance[outside] = np.linalg.norm(near - flat[outside], axis=-1)
         nearest = flat.copy()
-        nearest[outside] = near
+        beyond = raw.status == STATUS_EXTRAPOLATED
+        if beyond.any():
+            near = _nearest_in_grid(self._hull_cells, self._coords(flat[beyond]))
+            hull_distance[beyond] = np.linalg.norm(
+                self._world(flat[beyond], near) - flat[beyond], axis=-1
+            )
+        outside = raw.status == STATUS_OUTSIDE
+        if not outside.any():
+            return nearest, hull_distance
+        near = self._world(
+            flat[outside], _nearest_in_grid(self._hull_cells, self._coords(flat[outside]))
+        )
+        index = np.flatnonzero(outside)
+        hull_distance[index] = np.linalg.norm(near - flat[index], axis=-1)
+        nearest[index] = near
+        # The edge layer's legal answers that are not exact keep their configuration: the
+        # continuation starts there. The others take the hull point's answer.
+        own = _LEGAL_REASON[raw.reason[index]]
+        nearest[index[own]] = raw.tcp[index[own]]
+        other = ~own
+        inner_ok = np.zeros(len(index), dtype=bool)
+        if other.any():
+            inner, _ = self._run(
+                near[other],
+                mast[index[other]] if len(mast) else _NO_MAST,
+                offset[index[other]] if len(offset) else _NO_OFFSET,
+                refine,
+            )
+            for name, values in zip(_Raw._fields, inner, strict=True):
+                getattr(raw, name)[index[other]] = values
+            inner_ok[other] = inner.reason == R_OK
+        raw.status[index] = STATUS_OUTSIDE
+        raw.reason[index] = R_OUT
         if refine and self._extrapolate:
-            self._extend(flat, np.flatnonzero(outside), inner, raw, nearest)
+            start = index[own | inner_ok]
+            self._extend(
+                flat,
+                start,
+                raw.q[start][:, _FIRST_JOINT[:N_POSITIONING]],
+                raw.tcp[start],
+                raw,
+                nearest,
+            )
         raw.error[outside] = np.linalg.norm(raw.tcp[outside] - flat[outside], axis=-1)
         return nearest, hull_distance
 
     def _extend(
-        self, flat: np.ndarray, outside: np.ndarray, inner: _Raw, raw: _Raw, nearest: np.ndarray
+        self,
+        flat: np.ndarray,
+        index: np.ndarray,
+        start_q10: np.ndarray,
+        start_tcp: np.ndarray,
+        raw: _Raw,
+        nearest: np.ndarray,
     ) -> None:
-        """Answer the targets beyond the reached cells by continuation (in place).
+        """Answer targets beyond the cells by continuation (in place).
 
-        flat `(N, 3)` the targets; outside `(M,)` the indices of those beyond the cells;
-        inner: the answers at their hull points `(M, ...)`; raw (the whole batch) and
-        nearest `(N, 3)` are updated. From each legal hull answer the continuation
-        (`_ik_kernels.extend_kernel`, reference: the hull's interpolated configuration)
-        reaches the target exactly (ok, `STATUS_EXTRAPOLATED`) or stops at the nearest
-        point it can reach legally, which becomes `nearest_ft` (still out of workspace).
+        flat `(N, 3)` the targets; index `(M,)` those to answer, from the legal
+        configurations start_q10 `(M, 10)` whose TCPs are start_tcp `(M, 3)`; raw (the
+        whole batch) and nearest `(N, 3)` are updated. The continuation (`_continue`)
+        reaches the target exactly (ok, `STATUS_EXTRAPOLATED`) or stops at the nearest point
+        it can reach legally, which becomes `nearest_ft` (still out of workspace).
         """
-        start = np.flatnonzero(inner.reason == R_OK)
-        if not len(start):
+        if not len(index):
             return
-        index = outside[start]
-        columns = _FIRST_JOINT[:N_POSITIONING]
-        kernel = _ik_kernels.extend_kernel
-        if not self._kernels:
-            kernel = getattr(kernel, "py_func", kernel)  # the same loop, uncompiled
-        m = len(start)
-        q10, tcp, how = np.empty((m, N_POSITIONING)), np.empty((m, 3)), np.empty(m, np.int8)
-        kernel(
-            _kernel_input(flat[index]),
-            _kernel_input(inner.tcp[start]),
-            np.ascontiguousarray(inner.q[start][:, columns]),
-            float(self._refine_args[10]),
-            self._edge_refine_args,
-            *self._slide_refine_args,
-            self._check_args,
-            q10,
-            tcp,
-            how,
-        )
-        exact = how != _ik_kernels.NOT_REACHED
-        q = expand_q10(q10)
-        if self._contents:
-            # The compiled check knows the tank, not its contents: an answer too near them
-            # falls back to the hull's.
-            legal = self._model.arm.tank_clearance_ft
-            clearance = tank_clearances(
-                self._model, self._model.chain_points(q), cap_ft=legal + 0.5
-            )
-            keep = clearance >= legal
-            index, q, tcp, exact = index[keep], q[keep], tcp[keep], exact[keep]
+        q10, tcp, exact, legal = self._continue(flat[index], start_tcp, start_q10)
+        # An answer too near the tank's contents falls back to the hull's.
+        index, q, tcp, exact = index[legal], expand_q10(q10[legal]), tcp[legal], exact[legal]
         raw.q[index] = q
         raw.tcp[index] = tcp
         nearest[index] = np.where(exact[:, None], flat[index], tcp)
         done = index[exact]
         raw.status[done] = STATUS_EXTRAPOLATED
         raw.reason[done] = R_OK
+
+    def _continue(
+        self,
+        targets: np.ndarray,
+        starts: np.ndarray,
+        start_q10: np.ndarray,
+        bounds: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """From legal configurations start_q10 `(M, 10)` whose TCPs are starts `(M, 3)`,
+        the continuation towards targets `(M, 3)` (`_ik_kernels.extend_kernel`, reference:
+        the start): the configurations `(M, 10)`, their TCPs `(M, 3)`, whether they reach
+        the target `(M,)` and whether they are legal `(M,)` (the compiled check knows the
+        tank, not its contents: those are checked here). bounds: per target, lower and
+        upper `(M, 10)` rad that the refinement holds the joints within (inside the limits;
+        default: the limits)."""
+        kernel = _ik_kernels.extend_kernel
+        if not self._kernels:
+            kernel = getattr(kernel, "py_func", kernel)  # the same loop, uncompiled
+        m = len(targets)
+        q10, tcp, how = np.empty((m, N_POSITIONING)), np.empty((m, 3)), np.empty(m, np.int8)
+        bundles = (self._edge_refine_args, *self._slide_refine_args)
+        targets, starts = _kernel_input(targets), _kernel_input(starts)
+        start_q10 = np.array(start_q10, dtype=np.float64, order="C")
+        exact_ft = float(self._refine_args[10])
+        if bounds is None:
+            kernel(targets, starts, start_q10, exact_ft, *bundles, self._check_args, q10, tcp, how)
+        for k in range(m if bounds is not None else 0):
+            lower, upper = (np.array(b[k], dtype=np.float64) for b in bounds)
+            kernel(
+                targets[k : k + 1],
+                starts[k : k + 1],
+                start_q10[k : k + 1],
+                exact_ft,
+                *((*b[:2], lower, upper, *b[4:]) for b in bundles),
+                self._check_args,
+                q10[k : k + 1],
+                tcp[k : k + 1],
+                how[k : k + 1],
+            )
+        legal = np.ones(m, dtype=bool)
+        if self._contents and m:
+            model = self._model
+            legal_ft = model.arm.tank_clearance_ft
+            points = model.chain_points(expand_q10(q10))
+            legal = tank_clearances(model, points, cap_ft=legal_ft + 0.5) >= legal_ft
+        return q10, tcp, how != _ik_kernels.NOT_REACHED, legal
+
+    def _edge_layer(self) -> tuple[np.ndarray, np.ndarray]:
+        """The edge layer of the table: configurations for the unreached nodes round the
+        reached ones (see the module docstring).
+
+        In up to `EDGE_LAYERS` rounds, every node not yet filled that has a filled face
+        neighbour (reached, or filled in an earlier round) gets the continuation
+        (`_continue`) from each such neighbour's configuration towards it. Of those that are
+        legal and keep within `seam_deg` in every joint of the filled nodes round it (no new
+        seam cell), the node takes the one that comes nearest it (the first of equals,
+        neighbours in index order); with none, it stays unfilled. Returns q10 `(nodes, 10)`
+        rad (a plane table's mast turned from the plane) and filled `(nodes,)` bool, the
+        layer's nodes only.
+        """
+        table = self._table
+        grid = table.grid
+        shape, size, d = grid.shape, grid.size, grid.ndim
+        q10 = table.q10.reshape(-1, N_POSITIONING).copy()
+        if self._plane:
+            q10[:, 0] = 0.0  # the plane of mast angle 0, where the nodes lie
+        filled = table.reached.reshape(-1).copy()
+        layer = np.zeros(size, dtype=bool)
+        nodes = grid.nodes.reshape(-1, 3)
+        # Per node, the index of each node round it (offsets in {-1, 0, 1}^d), -1 where none.
+        position = np.indices(shape).reshape(d, -1).T
+        offsets = [o for o in itertools.product((-1, 0, 1), repeat=d) if any(o)]
+        around = np.full((size, len(offsets)), -1, dtype=np.int64)
+        for k, offset in enumerate(offsets):
+            moved = position + np.array(offset)
+            inside = np.all((moved >= 0) & (moved < np.array(shape)), axis=1)
+            around[inside, k] = np.ravel_multi_index(tuple(moved[inside].T), shape)
+        faces = around[:, [k for k, o in enumerate(offsets) if sum(map(abs, o)) == 1]]
+        seam_rad = math.radians(self._seam_deg)
+        for _ in range(EDGE_LAYERS):
+            node, side = np.nonzero((faces >= 0) & ~filled[:, None] & filled[faces])
+            if not len(node):
+                break
+            source = faces[node, side]
+            order = np.lexsort((source, node))
+            node, source = node[order], source[order]
+            start_q10 = q10[source]
+            starts = self._model.chain_points(expand_q10(start_q10))[:, -1]
+            found, tcp, _, legal = self._continue(nodes[node], starts, start_q10)
+            near = around[node]
+            known = (near >= 0) & filled[near]
+            difference = found[:, None, :] - q10[near]
+            if not self._plane:
+                difference[..., 0] = _wrap(difference[..., 0])
+            apart = np.where(known, np.abs(difference).max(axis=-1), 0.0).max(axis=1)
+            usable = legal & (apart <= seam_rad)
+            # Where no continuation keeps within the seam bound of the nodes round it, once
+            # more with every joint held within that bound of them (if the start is). Where
+            # those nodes lie on different branches already (more than twice the bound
+            # apart), no configuration can: the nearest legal one is taken, a seam cell.
+            again = np.flatnonzero(~np.isin(node, node[usable]))
+            if len(again):
+                limits = self._edge_refine_args[2:4]
+                values = np.where(known[again, :, None], q10[near[again]], np.nan)
+                lower = np.maximum(limits[0], np.nanmax(values, axis=1) - seam_rad)
+                upper = np.minimum(limits[1], np.nanmin(values, axis=1) + seam_rad)
+                between = np.any(lower > upper, axis=1)
+                usable[again[between]] = legal[again[between]]
+                fits = np.all((lower <= start_q10[again]) & (start_q10[again] <= upper), axis=1)
+                fits &= ~between
+                again = again[fits]
+                more = self._continue(
+                    nodes[node[again]], starts[again], start_q10[again], (lower[fits], upper[fits])
+                )
+                found[again], tcp[again] = more[0], more[1]
+                usable[again] = more[3]
+            distance = np.where(usable, np.linalg.norm(tcp - nodes[node], axis=-1), np.inf)
+            best = np.lexsort((distance, node))
+            first = best[np.r_[True, node[best][1:] != node[best][:-1]]]
+            first = first[np.isfinite(distance[first])]
+            if not len(first):
+                break
+            q10[node[first]] = found[first]
+            filled[node[first]] = True
+            layer[node[first]] = True
+        return q10, layer
 
     def _solve_single(self, points: object, refine: bool) -> IKResult | None:
         """The scalar fast path of `solve` (one float64 target; the numba kernels on).
@@ -1251,12 +1450,14 @@ class TableIK:
             self._check_args,
             *out,
         )
+        if self._contents:
+            self._contents_check(out)
         nearest, hull_distance = points, np.zeros(())
-        if outside:
+        if out.status[0] == STATUS_EXTRAPOLATED:
+            outside += self._settle_beyond(out, refine)
+        if outside or out.status[0] == STATUS_EXTRAPOLATED:
             nearest, hull_distance = self._answer_outside(target, out, _NO_MAST, _NO_OFFSET, refine)
             nearest, hull_distance = nearest.reshape(3), hull_distance.reshape(())
-        elif self._contents:
-            self._contents_check(out)
         return IKResult(
             q=out.q.reshape(N_JOINTS),
             error_ft=out.error.reshape(()),
@@ -1280,7 +1481,7 @@ class TableIK:
         """Interpolate, refine and check a flat batch `(N, 3)`; also the number outside."""
         if not self._kernels or self._numpy_check:
             out = self._run_numpy(p, mast, offset, refine)
-            return out, int((out.status == STATUS_OUTSIDE).sum())
+            return out, int((out.status == STATUS_OUTSIDE).sum()) + self._settle_beyond(out, refine)
         n = len(p)
         out = _Raw.allocate(n, refine)
         kernel = _ik_kernels.solve_kernel
@@ -1300,7 +1501,22 @@ class TableIK:
         )
         if self._contents:
             self._contents_check(out)
-        return out, int(outside)
+        return out, int(outside) + self._settle_beyond(out, refine)
+
+    def _settle_beyond(self, out: _Raw, refine: bool) -> int:
+        """The edge layer's answers beyond the reached hull that are not exact (within
+        retry_ft) and legal, or not refined, become outside ones, for `_answer_outside` (in
+        place; a legal one keeps its configuration and reason, for the continuation to
+        start from); returns how many."""
+        failed = out.status == STATUS_EXTRAPOLATED
+        if refine:
+            failed &= (out.reason != R_OK) | (out.error > self._refine_args[10])
+        if not failed.any():
+            return 0
+        out.status[failed] = STATUS_OUTSIDE
+        if not refine:
+            out.reason[failed] = R_OUT
+        return int(failed.sum())
 
     def _contents_check(self, out: _Raw) -> None:
         """Mark answers that come too near the tank's contents as not legal (in place)."""
@@ -1319,7 +1535,7 @@ class TableIK:
     ) -> np.ndarray:
         """Numpy version of `_ik_kernels._place` over a batch."""
         if self._plane:
-            raw10[:, 0] = mast if len(mast) else np.arctan2(p[:, 1], p[:, 0])
+            raw10[:, 0] = _turned(raw10[:, 0], mast if len(mast) else np.arctan2(p[:, 1], p[:, 0]))
         return raw10 + offset if len(offset) else raw10
 
     def _answer_numpy(
@@ -1398,4 +1614,5 @@ class TableIK:
         reason[~inside] = R_OUT
         tcp[~inside] = 0.0
         error[~inside] = np.inf
+        status[inside & _beyond_numpy(self._cells, coords)] = STATUS_EXTRAPOLATED
         return _Raw(q, raw_q, tcp, error, status, reason)
