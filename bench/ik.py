@@ -381,10 +381,22 @@ def _summary(values: np.ndarray, scale: float = 1.0) -> dict[str, float | None]:
     }
 
 
+def _joint_steps_deg(q: np.ndarray) -> np.ndarray:
+    """Largest joint change between consecutive configurations `(M, 20)` (deg; angles
+    the short way round, so the mast's -180 and 180 deg are one pose)."""
+    dq = np.remainder(np.diff(q, axis=0) + math.pi, 2.0 * math.pi) - math.pi
+    return np.degrees(np.abs(dq).max(axis=1))
+
+
 def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
     """Per extrapolated target, the straight path (0.1-in steps) from 0.3 ft inside the
-    hull's nearest point out to it: the largest joint step inside and beyond the hull."""
+    hull's nearest point out to it: the largest joint step inside and beyond the hull.
+    A step over 0.1 deg is sampled again 100 times finer: where its largest part is still
+    over half of it, it is a jump (a discontinuity), else a steep but continuous stretch;
+    jumps are counted apart in seam cells (where the branch switch is the table's known
+    discontinuity, which `emma.paths` goes round) and elsewhere."""
     inside, beyond = [], []
+    jumps = {"in_seam_cells": 0, "elsewhere": 0}
     for target in targets:
         coords = ik.grid_coordinates(target)
         hull = ik.nearest_grid(coords)  # the hull's nearest point (the target is beyond)
@@ -397,18 +409,25 @@ def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
         phi = math.atan2(target[1], target[0])
         points = cylindrical(rz[:, 0], rz[:, 1], phi) if ik.is_plane else rz
         result = ik.solve(points)
-        steps = np.degrees(np.abs(np.diff(result.q, axis=0)).max(axis=1))
+        steps = _joint_steps_deg(result.q)
         crossing = result.extrapolated[1:] | result.extrapolated[:-1]
         if (~crossing).any():
             inside.append(steps[~crossing].max())
         if crossing.any():
             beyond.append(steps[crossing].max())
+        k = int(np.argmax(steps))
+        if steps[k] > 0.1:
+            fine = points[k] + np.linspace(0.0, 1.0, 101)[:, None] * (points[k + 1] - points[k])
+            if _joint_steps_deg(ik.solve(fine).q).max() > 0.5 * steps[k]:
+                seam = ik.in_seam_cell(ik.grid_coordinates(points[k : k + 2])).any()
+                jumps["in_seam_cells" if seam else "elsewhere"] += 1
     beyond_deg = np.array(beyond)
     return {
         "step_in": 0.1,
         "inside_0.3ft_max_deg": _summary(np.array(inside)),
         "beyond_max_deg": _summary(beyond_deg),
         "paths_with_a_step_over_1_deg": int((beyond_deg > 1.0).sum()),
+        "paths_with_a_jump": jumps,
     }
 
 
@@ -483,6 +502,9 @@ def workspace(
             "share_of_targets": float(len(unreachable) / n),
             "nearest_minus_exhaustive_in": _summary(
                 ours_ft[unreachable] - exhaustive_ft[unreachable], 12.0
+            ),
+            "nearest_over_0.1_in_beyond_exhaustive": int(
+                ((ours_ft[unreachable] - exhaustive_ft[unreachable]) * 12.0 > 0.1).sum()
             ),
             "hull_nearest_minus_exhaustive_in": _summary(
                 hull_ft[unreachable] - exhaustive_ft[unreachable], 12.0

@@ -34,14 +34,31 @@ that order. For a plane table the mast stays at phi and the other 9 positioning 
 refined. Every answer is checked: TCP error, joint limits, tank and self clearance (SPEC
 section 3).
 
-Beyond the reached cells (issue 18), a refined query starts from the answer at the hull's
-nearest point and continues out to the target in equal steps, each refined with every
-positioning joint free and checked for legality (`_ik_kernels.extend_kernel`): where that
-reaches the target the answer is `ok` and `extrapolated`, a continuous function of the
-target; where it does not, a search moves the TCP towards the target while it gets nearer
-legally, and either reaches it (`extrapolated`) or names the nearest point a legal
-configuration reaches (`nearest_ft` of an "out of workspace" answer). `extrapolate=False`
-keeps the hull's nearest point instead.
+The edge layer (issue 18). The reached cells are not the arm's reach: beside unreached
+nodes some targets outside the hull of a cell's reached corners are reached by a legal arm.
+So `TableIK` gives the unreached nodes round the reached ones configurations of their own
+(`_edge_layer`, computed once per table in a process, `edge_layer`): in up to `EDGE_LAYERS`
+rounds, each unreached node with a filled face neighbour takes the legal configuration
+nearest it that the continuation (below) finds from that neighbour's, keeping within
+`seam_deg` of the filled nodes round it (no new seam cell; only where those lie on different
+branches already is the nearest legal one taken, a seam cell). A plane table's layer may
+turn the mast off the plane (the yaws then reach out of it): the interpolated mast of a
+plane table is 0 at its nodes and that offset at the layer's, added to the target's
+azimuth. The cells then interpolate the layer's corners like reached ones, so a target
+beyond the hull of the reached corners is interpolated and refined like any other: a
+continuous, single-valued function of the target, and a closed TCP path gives a closed
+joint path (seam cells aside). An exact (within `retry_ft`), legal answer there is `ok`
+and `extrapolated`, with `hull_distance_ft` its distance from the hull of the reached
+corners; `contains` and `nearest` keep to that hull.
+
+Where the layer's answer is not exact or not legal (or the target lies beyond the layer), a
+refined query is answered by continuation (`_ik_kernels.extend_kernel`): from the layer's
+legal answer, else the answer at the hull's nearest point, the target moves out in equal
+steps, each refined with every positioning joint free and checked for legality; where that
+does not reach, a search moves the TCP towards the target while it gets nearer legally,
+and either reaches it (`extrapolated`) or names the nearest point a legal configuration
+reaches (`nearest_ft` of an "out of workspace" answer). `extrapolate=False` keeps the hull
+alone: no layer, and the hull's nearest point.
 
 The work runs in one numba kernel per batch (`emma._ik_kernels`; split over threads for
 large batches) with a numpy version of each step when numba is off; a single float64
@@ -50,6 +67,7 @@ target takes a short path through Python (about 20 us raw).
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import math
 from dataclasses import dataclass
@@ -336,6 +354,20 @@ def _build_cells(
     for value in vars(cells).values():
         value.flags.writeable = False
     return cells
+
+
+_EDGE_LAYERS: dict[tuple[Any, ...], tuple[np.ndarray, np.ndarray]] = {}
+"""Edge layers computed in this process, by model, table contents and settings (a table
+is immutable; every TableIK of the same ones shares its layer)."""
+
+
+def _table_digest(table: Table) -> str:
+    """A digest of what a table's edge layer depends on: its grid and configurations."""
+    digest = hashlib.blake2b(digest_size=16)
+    for array in (*table.grid.axes, table.q10, table.reached):
+        digest.update(np.ascontiguousarray(array).tobytes())
+    digest.update(table.grid.kind.encode())
+    return digest.hexdigest()
 
 
 def _cell_args(c: _Cells) -> tuple[np.ndarray, ...]:
@@ -900,9 +932,9 @@ class TableIK:
     more than retry_ft (ft) from the target; they stop within 1e-10 ft.
     seam_deg: cell corners further apart than this in one joint are on different branches
     (the cell is a seam cell; inf: never).
-    extrapolate: answer refined queries beyond the reached cells by continuation from the
-    nearest point of their hull (`IKResult.extrapolated`), and find the nearest point an
-    unreachable target's continuation reaches (default); False: the hull's nearest point.
+    extrapolate: answer refined queries beyond the reached cells, from the edge layer or
+    by continuation (`IKResult.extrapolated`), and find the nearest point an unreachable
+    target's continuation reaches (default); False: the reached cells' hull alone.
     use_kernels: force the numba kernels on or off (default: on when numba runs).
     """
 
@@ -1002,10 +1034,25 @@ class TableIK:
         self._cells, self._cell_args = self._hull_cells, self._hull_cell_args
         self._layer = np.zeros(table.grid.size, dtype=bool)
         if self._extrapolate:
-            q10, filled = self._edge_layer()
+            key = (
+                model.hash,
+                _table_digest(table),
+                self._seam_deg,
+                iterations,
+                damping,
+                extra_iterations,
+                retry_ft,
+                use,
+            )
+            layer = _EDGE_LAYERS.get(key)
+            if layer is None:
+                layer = self._edge_layer()
+                if len(_EDGE_LAYERS) >= 16:
+                    _EDGE_LAYERS.clear()
+                _EDGE_LAYERS[key] = layer
+            q10, filled = layer
             if filled.any():
                 self._layer = filled
-                self._layer.flags.writeable = False
                 self._cells = _build_cells(table, math.radians(seam_deg), (q10, filled))
                 self._cell_args = _cell_args(self._cells)
 
@@ -1097,6 +1144,18 @@ class TableIK:
         """Per cell `(cells,)` by flat cell index: a seam cell (its corners lie on more than
         one branch: `cell_spread` beyond `seam_deg`), read-only."""
         return self._cells.seam
+
+    @property
+    def edge_layer(self) -> np.ndarray:
+        """Per node `shape`: filled by the edge layer (unreached, given a legal
+        configuration near it; see the module docstring), read-only."""
+        return self._layer.reshape(self._table.grid.shape)
+
+    @property
+    def edge_cells(self) -> np.ndarray:
+        """Per cell `(cells,)` by flat cell index: a corner of the cell is the edge layer's
+        (its interpolation uses it; a plane table's mast turns off the azimuth there)."""
+        return self._cells.pattern != self._cells.reached_pattern
 
     def in_seam_cell(self, coords: np.ndarray) -> np.ndarray:
         """Per grid coordinate `(..., ndim)` (ft): its cell is a seam cell (bool `(...)`)."""
@@ -1417,6 +1476,7 @@ class TableIK:
             q10[node[first]] = found[first]
             filled[node[first]] = True
             layer[node[first]] = True
+        q10.flags.writeable = layer.flags.writeable = False  # shared (`_EDGE_LAYERS`)
         return q10, layer
 
     def _solve_single(self, points: object, refine: bool) -> IKResult | None:

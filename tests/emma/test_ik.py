@@ -100,11 +100,16 @@ def test_refinement_can_be_switched_off_and_keeps_the_raw_answer(ik: TableIK) ->
     assert float(np.median(raw.error_ft)) > 100 * float(np.median(refined.error_ft))
 
 
-def test_bare_interpolation_is_the_raw_answer_and_nan_outside(ik: TableIK) -> None:
+def test_bare_interpolation_is_the_raw_answer_and_nan_outside(
+    ik: TableIK, hull_ik: TableIK
+) -> None:
     targets = np.concatenate([random_targets(ik, 50, seed=5), [[27.0, 0.0, 15.0]]])
     q = ik.interpolate(targets)
     np.testing.assert_allclose(q[:-1], ik.solve(targets[:-1], refine=False).q, atol=1e-15)
-    assert np.isnan(q[-1]).all()
+    # The hole's middle: interpolated from the edge layer's corners, not without them.
+    assert np.isfinite(q[-1]).all()
+    assert np.isnan(hull_ik.interpolate(targets[-1])).all()
+    assert np.isnan(ik.interpolate(np.array([0.0, 0.0, 15.0]))).all()  # beyond the grid
 
 
 def test_answers_keep_the_coupling_the_limits_and_the_mast_azimuth(ik: TableIK) -> None:
@@ -113,7 +118,15 @@ def test_answers_keep_the_coupling_the_limits_and_the_mast_azimuth(ik: TableIK) 
     MODEL.reduce(result.q)  # raises CouplingError if a coupling were broken
     assert MODEL.within_limits(result.q).all()
     assert MODEL.is_legal(result.q).all()
-    np.testing.assert_allclose(result.q[:, 0], np.arctan2(targets[:, 1], targets[:, 0]))
+    # The mast is the azimuth, but in a cell with a corner of the edge layer, whose
+    # configurations turn it off the plane (by as much as they do, at most).
+    azimuth = np.arctan2(targets[:, 1], targets[:, 0])
+    edge = ik.edge_cells[ik.cell_index(ik.grid_coordinates(targets))]
+    assert (~edge).sum() > 400
+    np.testing.assert_allclose(result.q[~edge, 0], azimuth[~edge])
+    turn = np.abs(np.remainder(result.q[edge, 0] - azimuth[edge] + np.pi, 2 * np.pi) - np.pi)
+    layer_turn = np.abs(ik.interpolate(ik.table.nodes[ik.edge_layer])[:, 0])
+    assert turn.max() <= layer_turn.max() + 1e-12
 
 
 def test_scalar_and_batch_queries_agree(ik: TableIK) -> None:

@@ -116,6 +116,42 @@ def test_the_answer_is_continuous_across_the_hull_boundary(ik: TableIK) -> None:
     assert dq[outside].max() <= 1.5 * max(inside_rad)
 
 
+def test_the_edge_layer_gives_the_unreached_nodes_legal_configurations() -> None:
+    ik = default_ik()
+    table = ik.table
+    layer = ik.edge_layer
+    assert layer.shape == table.shape and not (layer & table.reached).any()
+    assert layer.sum() == (~table.reached).sum()  # every unreached node of this table
+    # Their configurations (the mast turned off the plane, where the nodes lie): legal.
+    q = ik.interpolate(table.nodes[layer])
+    assert MODEL.is_legal(q).all()
+    assert np.abs(q[:, 0]).max() > 0.0  # some reach out of the plane
+    assert not TableIK(MODEL, table, extrapolate=False).edge_layer.any()
+    # Computed once per table and settings: a second IK of the same table shares it.
+    again = TableIK(MODEL, load_table(DEFAULT_TABLE, MODEL))
+    np.testing.assert_array_equal(again.interpolate(table.nodes[layer]), q)
+
+
+@pytest.mark.parametrize("rz", [(16.4, 14.89), (19.23, 25.57), (18.5, 22.7)])
+def test_out_to_the_default_tables_edge_the_answer_is_continuous(rz: tuple[float, float]) -> None:
+    # From 0.3 ft inside the reached cells out to a target beyond them, by the mast and
+    # high up: every answer exact, and the joint steps shrink with the TCP steps (a
+    # continuous map: 10 times shorter steps, about 10 times smaller joint steps).
+    ik = default_ik()
+    target = np.array(rz)
+    hull = ik.nearest_grid(target)
+    out = (target - hull) / np.linalg.norm(target - hull)
+    path = straight(hull - 0.3 * out, target, 1.1)
+    result = ik.solve(path)
+    assert result.ok.all() and result.extrapolated[-1] and not result.extrapolated[0]
+    assert_legal_and_exact(ik, path, result.q)
+    dq = np.abs(np.diff(result.q, axis=0)).max(axis=1)
+    k = int(np.argmax(dq))
+    fine = ik.solve(path[k] + np.linspace(0.0, 1.0, 11)[:, None] * (path[k + 1] - path[k]))
+    assert np.abs(np.diff(fine.q, axis=0)).max() < 0.2 * dq[k]
+    assert np.degrees(dq.max()) < 0.25  # per 0.1 in (inside the reached cells: < 0.06)
+
+
 def test_the_same_target_gets_the_same_answer_and_closed_loops_do_not_drift(
     ik: TableIK,
 ) -> None:
