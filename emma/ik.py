@@ -1320,6 +1320,26 @@ class TableIK:
                 raw,
                 nearest,
             )
+            # Where the layer's answer led to no exact one, once more from the hull's: the
+            # nearer legal answer stands (two tries at an unreachable target's nearest point).
+            again = own & (raw.status[index] != STATUS_EXTRAPOLATED)
+            if again.any():
+                inner, _ = self._run(
+                    near[again],
+                    mast[index[again]] if len(mast) else _NO_MAST,
+                    offset[index[again]] if len(offset) else _NO_OFFSET,
+                    refine,
+                )
+                ok = inner.reason == R_OK
+                self._extend(
+                    flat,
+                    index[again][ok],
+                    inner.q[ok][:, _FIRST_JOINT[:N_POSITIONING]],
+                    inner.tcp[ok],
+                    raw,
+                    nearest,
+                    only_nearer=True,
+                )
         raw.error[outside] = np.linalg.norm(raw.tcp[outside] - flat[outside], axis=-1)
         return nearest, hull_distance
 
@@ -1331,6 +1351,7 @@ class TableIK:
         start_tcp: np.ndarray,
         raw: _Raw,
         nearest: np.ndarray,
+        only_nearer: bool = False,
     ) -> None:
         """Answer targets beyond the cells by continuation (in place).
 
@@ -1338,11 +1359,15 @@ class TableIK:
         configurations start_q10 `(M, 10)` whose TCPs are start_tcp `(M, 3)`; raw (the
         whole batch) and nearest `(N, 3)` are updated. The continuation (`_continue`)
         reaches the target exactly (ok, `STATUS_EXTRAPOLATED`) or stops at the nearest point
-        it can reach legally, which becomes `nearest_ft` (still out of workspace).
+        it can reach legally, which becomes `nearest_ft` (still out of workspace);
+        only_nearer: only where that is exact or nearer than `nearest` already is.
         """
         if not len(index):
             return
         q10, tcp, exact, legal = self._continue(flat[index], start_tcp, start_q10)
+        if only_nearer:
+            gap = np.linalg.norm(tcp - flat[index], axis=-1)
+            legal &= exact | (gap < np.linalg.norm(nearest[index] - flat[index], axis=-1))
         # An answer too near the tank's contents falls back to the hull's.
         index, q, tcp, exact = index[legal], expand_q10(q10[legal]), tcp[legal], exact[legal]
         raw.q[index] = q
