@@ -849,7 +849,7 @@ POLISH_UNTIL_FT = 1e-2
 the target (ft): the damped steps that move near the singular configurations at the edge of
 reach converge slowly."""
 
-INSIDE_FT = 0.001
+INSIDE_FT = 0.003
 """How far inside the edge of reach an unreachable target's nearest point is named (ft)."""
 
 

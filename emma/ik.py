@@ -1404,6 +1404,8 @@ class TableIK:
             kernel(targets, starts, start_q10, exact_ft, *bundles, self._check_args, q10, tcp, how)
         for k in range(m if bounds is not None else 0):
             lower, upper = (np.array(b[k], dtype=np.float64) for b in bounds)
+            # Read-only like the bundles' own limits: one compiled signature of the kernel.
+            lower.flags.writeable = upper.flags.writeable = False
             kernel(
                 targets[k : k + 1],
                 starts[k : k + 1],

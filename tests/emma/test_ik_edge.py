@@ -132,6 +132,18 @@ def test_the_edge_layer_gives_the_unreached_nodes_legal_configurations() -> None
     np.testing.assert_array_equal(again.interpolate(table.nodes[layer]), q)
 
 
+@pytest.mark.skipif(not core_kernels.AVAILABLE, reason="numba is off")
+def test_building_the_edge_layer_compiles_the_continuation_once() -> None:
+    # Another signature would compile in the controller process when a world edit builds
+    # an IK there, holding the GIL while the tick waits (see test_limiter_signature.py).
+    from emma import _ik_kernels
+
+    # The default table's layer holds joints within bounds for some nodes (a second call
+    # of the kernel); another seam bound makes it a layer of its own, not the cached one.
+    TableIK(MODEL, default_ik().table, seam_deg=29.5)
+    assert len(_ik_kernels.extend_kernel.signatures) == 1
+
+
 @pytest.mark.parametrize("rz", [(16.4, 14.89), (19.23, 25.57), (18.5, 22.7)])
 def test_out_to_the_default_tables_edge_the_answer_is_continuous(rz: tuple[float, float]) -> None:
     # From 0.3 ft inside the reached cells out to a target beyond them, by the mast and
