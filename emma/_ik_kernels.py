@@ -850,7 +850,9 @@ the target (ft): the damped steps that move near the singular configurations at 
 reach converge slowly."""
 
 INSIDE_FT = 0.003
-"""How far inside the edge of reach an unreachable target's nearest point is named (ft)."""
+"""How far inside the edge of reach an unreachable target's nearest point is named (ft; at
+0.001 ft a nearest point the coarse test table names by the riser was not answered again,
+the continuation to it taking another way and stopping 0.0015 ft short)."""
 
 
 @jit

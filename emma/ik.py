@@ -1402,8 +1402,11 @@ class TableIK:
         exact_ft = float(self._refine_args[10])
         if bounds is None:
             kernel(targets, starts, start_q10, exact_ft, *bundles, self._check_args, q10, tcp, how)
-        for k in range(m if bounds is not None else 0):
-            lower, upper = (np.array(b[k], dtype=np.float64) for b in bounds)
+            bounds_of: list[tuple[np.ndarray, np.ndarray]] = []
+        else:
+            bounds_of = list(zip(*bounds, strict=True))
+        for k, (low, high) in enumerate(bounds_of):
+            lower, upper = np.array(low, dtype=np.float64), np.array(high, dtype=np.float64)
             # Read-only like the bundles' own limits: one compiled signature of the kernel.
             lower.flags.writeable = upper.flags.writeable = False
             kernel(

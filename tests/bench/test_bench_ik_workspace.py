@@ -1,0 +1,44 @@
+"""bench/ik.py's workspace figures are all there and consistent, on a few targets (no
+figure is judged here: the goals are the benchmark's, on 4 000 targets)."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from emma import default_model, load_table
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _bench_ik():
+    spec = importlib.util.spec_from_file_location("bench_ik", ROOT / "bench" / "ik.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["bench_ik"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_workspace_section_reports_shares_latency_nearest_points_and_jumps() -> None:
+    bench = _bench_ik()
+    model = default_model()
+    table = load_table(ROOT / "tables" / "default.npz", model)
+    figures = bench.workspace(model, table, 300, np.random.default_rng(3), 1, 3)
+    answered = figures["answered_share"]
+    assert 0.8 < answered["hull_only"] <= answered["with_continuation"] <= 1.0
+    refused = figures["refused_but_reachable_share"]
+    assert 0.0 <= refused["with_continuation"] <= refused["hull_only"]
+    assert figures["answered_before_refused_after"] == 0
+    extrapolated = figures["extrapolated"]
+    assert extrapolated["legal"] and extrapolated["latency_us"]["p99"] > 0
+    assert extrapolated["error_in"]["max"] < 1e-4
+    unreachable = figures["unreachable"]
+    assert unreachable["nearest_legal"]
+    assert unreachable["nearest_over_0.1_in_beyond_exhaustive"] >= 0
+    jumps = figures["continuity"]["paths_with_a_jump"]
+    assert set(jumps) == {"in_seam_cells", "elsewhere"}
+    assert sum(jumps.values()) <= extrapolated["hull_distance_ft"]["n"]
