@@ -70,6 +70,9 @@ PROBE_SYNC_S = 0.1
 """How often the UI checks which page to probe, and sends the at-rest heartbeat."""
 REST_BEFORE_UNPROBED_S = 0.5
 """The arm rests this long (no path, no jog) before the holder's page is no longer probed."""
+SNAP_TRIES = 3
+"""A refused gizmo target is moved to the nearest reachable point the refusal names: tries
+at most (each refusal of that point names its own nearest)."""
 
 
 def operator_id(client_id: int) -> str:
@@ -318,13 +321,23 @@ class StationUi:
         try:
             self._controller.set_target(point_ft, client_id=me)
             self._snap = None
+            return
         except OutOfWorkspaceError as error:
             nearest = np.asarray(error.nearest_ft, dtype=float)
-            self._controller.set_target(nearest, client_id=me)
+        # The nearest point is one the IK answers (but rarely: then its own nearest, a few
+        # thousandths of a foot on).
+        for _ in range(SNAP_TRIES):
+            try:
+                self._controller.set_target(nearest, client_id=me)
+            except OutOfWorkspaceError as error:
+                nearest = np.asarray(error.nearest_ft, dtype=float)
+                continue
             self._snap = (
                 nearest,
                 f"target moved into the workspace: {_view.format_point(nearest)}",
             )
+            return
+        self._snap = (nearest, "target outside the workspace: no reachable point taken near it")
 
     # ------------------------------------------------------------------ waiting for Go
 
