@@ -97,8 +97,13 @@ def test_an_engineer_moves_a_pipe_from_the_panel(page, world_server):
     for label in ("Start (ft)", "End (ft)"):
         box = page.locator(f'[id="{element_id(page, label)}"]').locator("xpath=..")
         x = box.locator("input").first
-        x.fill("-8")
-        x.press("Enter")
+        for _ in range(3):  # a re-render of the panel while typing can eat a key
+            x.fill("-8")
+            x.press("Enter")
+            page.wait_for_timeout(300)
+            if x.input_value() == "-8":
+                break
+        assert x.input_value() == "-8", x.input_value()
     page.wait_for_timeout(500)
     assert _has_node(page, "/edit/object")  # the translucent preview where it would go
     button(page, "Apply").click()
