@@ -46,8 +46,8 @@ turn the mast off the plane (the yaws then reach out of it): the interpolated ma
 plane table is 0 at its nodes and that offset at the layer's, added to the target's
 azimuth. The cells then interpolate the layer's corners like reached ones, so a target
 beyond the hull of the reached corners is interpolated and refined like any other: a
-continuous, single-valued function of the target, and a closed TCP path gives a closed
-joint path (seam cells aside). An exact (within `retry_ft`), legal answer there is `ok`
+single-valued function of the target (a closed TCP path gives a closed joint path),
+continuous where the refinement converges. An exact (within `retry_ft`), legal answer there is `ok`
 and `extrapolated`, with `hull_distance_ft` its distance from the hull of the reached
 corners; `contains` and `nearest` keep to that hull.
 
