@@ -936,6 +936,10 @@ class TableIK:
     by continuation (`IKResult.extrapolated`), and find the nearest point an unreachable
     target's continuation reaches (default); False: the reached cells' hull alone.
     use_kernels: force the numba kernels on or off (default: on when numba runs).
+    edge_layer: build the edge layer (with `extrapolate`; default: when numba runs, which
+    builds it whatever use_kernels says; without numba the loops take about a minute for
+    the default table, so it is left out unless asked for, and targets beyond the reached
+    cells go to the continuation).
     """
 
     def __init__(
@@ -951,6 +955,7 @@ class TableIK:
         seam_deg: float = SEAM_DEG,
         extrapolate: bool = True,
         use_kernels: bool | None = None,
+        edge_layer: bool | None = None,
     ) -> None:
         if table.model_hash and table.model_hash != model.hash:
             raise ModelMismatchError(
@@ -1033,7 +1038,9 @@ class TableIK:
         self._hull_cell_args = _cell_args(self._hull_cells)
         self._cells, self._cell_args = self._hull_cells, self._hull_cell_args
         self._layer = np.zeros(table.grid.size, dtype=bool)
-        if self._extrapolate:
+        if edge_layer is None:
+            edge_layer = _kernels.AVAILABLE
+        if self._extrapolate and edge_layer:
             key = (
                 model.hash,
                 _table_digest(table),
@@ -1042,7 +1049,6 @@ class TableIK:
                 damping,
                 extra_iterations,
                 retry_ft,
-                use,
             )
             layer = _EDGE_LAYERS.get(key)
             if layer is None:
@@ -1383,6 +1389,7 @@ class TableIK:
         starts: np.ndarray,
         start_q10: np.ndarray,
         bounds: tuple[np.ndarray, np.ndarray] | None = None,
+        compiled: bool | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """From legal configurations start_q10 `(M, 10)` whose TCPs are starts `(M, 3)`,
         the continuation towards targets `(M, 3)` (`_ik_kernels.extend_kernel`, reference:
@@ -1390,9 +1397,10 @@ class TableIK:
         the target `(M,)` and whether they are legal `(M,)` (the compiled check knows the
         tank, not its contents: those are checked here). bounds: per target, lower and
         upper `(M, 10)` rad that the refinement holds the joints within (inside the limits;
-        default: the limits)."""
+        default: the limits). compiled: run the compiled kernel (default: when the IK uses
+        the kernels)."""
         kernel = _ik_kernels.extend_kernel
-        if not self._kernels:
+        if not (self._kernels if compiled is None else compiled):
             kernel = getattr(kernel, "py_func", kernel)  # the same loop, uncompiled
         m = len(targets)
         q10, tcp, how = np.empty((m, N_POSITIONING)), np.empty((m, 3)), np.empty(m, np.int8)
@@ -1460,6 +1468,7 @@ class TableIK:
             around[inside, k] = np.ravel_multi_index(tuple(moved[inside].T), shape)
         faces = around[:, [k for k, o in enumerate(offsets) if sum(map(abs, o)) == 1]]
         seam_rad = math.radians(self._seam_deg)
+        fast = _kernels.AVAILABLE  # compiled whenever numba runs: one layer per table
         for _ in range(EDGE_LAYERS):
             node, side = np.nonzero((faces >= 0) & ~filled[:, None] & filled[faces])
             if not len(node):
@@ -1469,7 +1478,7 @@ class TableIK:
             node, source = node[order], source[order]
             start_q10 = q10[source]
             starts = self._model.chain_points(expand_q10(start_q10))[:, -1]
-            found, tcp, _, legal = self._continue(nodes[node], starts, start_q10)
+            found, tcp, _, legal = self._continue(nodes[node], starts, start_q10, compiled=fast)
             near = around[node]
             known = (near >= 0) & filled[near]
             difference = found[:, None, :] - q10[near]
@@ -1493,7 +1502,11 @@ class TableIK:
                 fits &= ~between
                 again = again[fits]
                 more = self._continue(
-                    nodes[node[again]], starts[again], start_q10[again], (lower[fits], upper[fits])
+                    nodes[node[again]],
+                    starts[again],
+                    start_q10[again],
+                    (lower[fits], upper[fits]),
+                    compiled=fast,
                 )
                 found[again], tcp[again] = more[0], more[1]
                 usable[again] = more[3]

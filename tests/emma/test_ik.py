@@ -106,8 +106,9 @@ def test_bare_interpolation_is_the_raw_answer_and_nan_outside(
     targets = np.concatenate([random_targets(ik, 50, seed=5), [[27.0, 0.0, 15.0]]])
     q = ik.interpolate(targets)
     np.testing.assert_allclose(q[:-1], ik.solve(targets[:-1], refine=False).q, atol=1e-15)
-    # The hole's middle: interpolated from the edge layer's corners, not without them.
-    assert np.isfinite(q[-1]).all()
+    # The hole's middle: interpolated from the edge layer's corners (when there is one:
+    # numba runs), not without them.
+    assert np.isfinite(q[-1]).all() == bool(ik.edge_layer.any())
     assert np.isnan(hull_ik.interpolate(targets[-1])).all()
     assert np.isnan(ik.interpolate(np.array([0.0, 0.0, 15.0]))).all()  # beyond the grid
 
@@ -126,7 +127,7 @@ def test_answers_keep_the_coupling_the_limits_and_the_mast_azimuth(ik: TableIK) 
     np.testing.assert_allclose(result.q[~edge, 0], azimuth[~edge])
     turn = np.abs(np.remainder(result.q[edge, 0] - azimuth[edge] + np.pi, 2 * np.pi) - np.pi)
     layer_turn = np.abs(ik.interpolate(ik.table.nodes[ik.edge_layer])[:, 0])
-    assert turn.max() <= layer_turn.max() + 1e-12
+    assert (turn <= layer_turn.max(initial=0.0) + 1e-12).all()
 
 
 def test_scalar_and_batch_queries_agree(ik: TableIK) -> None:

@@ -116,6 +116,12 @@ def test_the_answer_is_continuous_across_the_hull_boundary(ik: TableIK) -> None:
     assert dq[outside].max() <= 1.5 * max(inside_rad)
 
 
+NO_LAYER = pytest.mark.skipif(
+    not core_kernels.AVAILABLE, reason="numba is off: no edge layer unless asked for"
+)
+
+
+@NO_LAYER
 def test_the_edge_layer_gives_the_unreached_nodes_legal_configurations() -> None:
     ik = default_ik()
     table = ik.table
@@ -127,6 +133,10 @@ def test_the_edge_layer_gives_the_unreached_nodes_legal_configurations() -> None
     assert MODEL.is_legal(q).all()
     assert np.abs(q[:, 0]).max() > 0.0  # some reach out of the plane
     assert not TableIK(MODEL, table, extrapolate=False).edge_layer.any()
+    assert not TableIK(MODEL, table, edge_layer=False).edge_layer.any()
+    # The uncompiled IK shares the compiled layer (one layer per table in a process).
+    slow = TableIK(MODEL, table, use_kernels=False)
+    np.testing.assert_array_equal(slow.edge_layer, layer)
     # Computed once per table and settings: a second IK of the same table shares it.
     again = TableIK(MODEL, load_table(DEFAULT_TABLE, MODEL))
     np.testing.assert_array_equal(again.interpolate(table.nodes[layer]), q)
@@ -144,6 +154,7 @@ def test_building_the_edge_layer_compiles_the_continuation_once() -> None:
     assert len(_ik_kernels.extend_kernel.signatures) == 1
 
 
+@NO_LAYER
 @pytest.mark.parametrize("rz", [(16.4, 14.89), (19.23, 25.57), (18.5, 22.7)])
 def test_out_to_the_default_tables_edge_the_answer_is_continuous(rz: tuple[float, float]) -> None:
     # From 0.3 ft inside the reached cells out to a target beyond them, by the mast and
