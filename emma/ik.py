@@ -1304,13 +1304,19 @@ class TableIK:
         nearest[index[own]] = raw.tcp[index[own]]
         other = ~own
         inner_ok = np.zeros(len(index), dtype=bool)
-        if other.any():
-            inner, _ = self._run(
-                near[other],
-                mast[index[other]] if len(mast) else _NO_MAST,
-                offset[index[other]] if len(offset) else _NO_OFFSET,
+
+        def at_hull(chosen: np.ndarray) -> _Raw:
+            """The answers at the hull points of the outside targets `chosen` (mask)."""
+            part = index[chosen]
+            return self._run(
+                near[chosen],
+                mast[part] if len(mast) else _NO_MAST,
+                offset[part] if len(offset) else _NO_OFFSET,
                 refine,
-            )
+            )[0]
+
+        if other.any():
+            inner = at_hull(other)
             for name, values in zip(_Raw._fields, inner, strict=True):
                 getattr(raw, name)[index[other]] = values
             inner_ok[other] = inner.reason == R_OK
@@ -1330,12 +1336,7 @@ class TableIK:
             # nearer legal answer stands (two tries at an unreachable target's nearest point).
             again = own & (raw.status[index] != STATUS_EXTRAPOLATED)
             if again.any():
-                inner, _ = self._run(
-                    near[again],
-                    mast[index[again]] if len(mast) else _NO_MAST,
-                    offset[index[again]] if len(offset) else _NO_OFFSET,
-                    refine,
-                )
+                inner = at_hull(again)
                 ok = inner.reason == R_OK
                 self._extend(
                     flat,
