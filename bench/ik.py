@@ -61,8 +61,15 @@ from scipy.optimize import least_squares
 from emma import TableIK, default_model, load_table
 from emma import _kernels as core_kernels
 from emma.kinematics import tcp_and_jacobian
-from emma.model import FIRST_JOINT_OF_INDEPENDENT, INDEPENDENT_OF_JOINT, JOINT_NAMES, Model
-from emma.reachability import nearest_legal
+from emma.model import (
+    FIRST_JOINT_OF_INDEPENDENT,
+    INDEPENDENT_OF_JOINT,
+    JOINT_NAMES,
+    N_POSITIONING,
+    Model,
+)
+from emma.reachability import least_joint_change, nearest_legal
+from emma.symmetry import twins
 from emma.table import Table
 
 INCH = 1.0 / 12.0
@@ -396,6 +403,7 @@ def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
     jumps are counted apart in seam cells (where the branch switch is the table's known
     discontinuity, which `emma.paths` goes round) and elsewhere."""
     inside, beyond = [], []
+    floors: list[tuple[float, float, float, float]] = []
     jumps = {"in_seam_cells": 0, "elsewhere": 0}
     for target in targets:
         coords = ik.grid_coordinates(target)
@@ -415,6 +423,9 @@ def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
             inside.append(steps[~crossing].max())
         if crossing.any():
             beyond.append(steps[crossing].max())
+        last_inside = int(np.argmax(result.extrapolated)) - 1
+        if last_inside >= 0:
+            floors.append(_floor_deg(ik, result.q, points, last_inside))
         k = int(np.argmax(steps))
         if steps[k] > 0.1:
             fine = points[k] + np.linspace(0.0, 1.0, 101)[:, None] * (points[k + 1] - points[k])
@@ -422,13 +433,52 @@ def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
                 seam = ik.in_seam_cell(ik.grid_coordinates(points[k : k + 2])).any()
                 jumps["in_seam_cells" if seam else "elsewhere"] += 1
     beyond_deg = np.array(beyond)
+    floor = np.array(floors).reshape(-1, 4)
+    ours, beyond_floor, path_floor, inside_max = floor.T
     return {
         "step_in": 0.1,
         "inside_0.3ft_max_deg": _summary(np.array(inside)),
         "beyond_max_deg": _summary(beyond_deg),
         "paths_with_a_step_over_1_deg": int((beyond_deg > 1.0).sum()),
         "paths_with_a_jump": jumps,
+        "floor": {
+            "what": "least largest joint change from the last answer inside the reached "
+            "cells to any configuration (within the joint limits) reaching the path's end, "
+            "per 0.1-in step beyond (emma.reachability.least_joint_change): no continuous "
+            "IK that keeps that answer steps less",
+            "floor_beyond_deg": _summary(beyond_floor),
+            "beyond_max_over_floor": _summary(ours / beyond_floor),
+            "paths_where_no_ik_matches_inside": int((path_floor > inside_max).sum()),
+            "paths_where_no_ik_matches_inside_what": "the floor from the path's start "
+            "(0.3 ft inside), spread over every step of the path, exceeds the path's largest "
+            "step inside the reached cells",
+            "paths": len(floor),
+        },
     }
+
+
+def _floor_deg(
+    ik: TableIK, q: np.ndarray, points: np.ndarray, last_inside: int
+) -> tuple[float, float, float, float]:
+    """One path's figures against its floor (`least_joint_change`): our largest step
+    beyond, the floor per step from the last answer inside, the floor per step from the
+    path's start over the whole path, and our largest step inside (deg, 0.1-in steps)."""
+    model = ik.model
+    q10 = model.reduce(q)[:, :N_POSITIONING]
+    steps = _joint_steps_deg(q)
+    end = points[-1:]
+    plane = math.atan2(end[0, 1], end[0, 0])  # a plane table's mirror plane
+    starts = twins(q10[-1], plane, with_mirror=ik.is_plane)[None]
+    beyond_floor, path_floor = (
+        math.degrees(float(least_joint_change(model, q10[k : k + 1], end, starts)[0]))
+        for k in (last_inside, 0)
+    )
+    return (
+        float(steps[last_inside:].max()),
+        beyond_floor / (len(steps) - last_inside),
+        path_floor / len(steps),
+        float(steps[:last_inside].max()) if last_inside else float("nan"),
+    )
 
 
 def workspace(

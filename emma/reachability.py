@@ -382,3 +382,61 @@ def nearest_legal(
                 break
         evaluations += count
     return NearestLegal(q_out, tcp_out, distance, distance <= EXACT_FT, evaluations)
+
+
+def least_joint_change(
+    model: Model, q_from: np.ndarray, targets: np.ndarray, starts: np.ndarray
+) -> np.ndarray:
+    """Per target `(M, 3)` (ft): the least largest joint change (rad, `(M,)`) from q_from
+    `(M, 10)` to a configuration within the joint limits whose TCP is the target — the
+    joint path's floor. Any joint path from q_from to an answer at the target has a step at
+    least this divided by the number of steps, so a continuous IK that answers q_from
+    somewhere cannot step less per TCP step on the way (an estimate: SLSQP on
+    min t, |q - q_from| <= t, TCP(q) = target, from each of starts `(M, K, 10)` rad and
+    q_from; the clearances are left out, which only lowers it). NaN where no start reaches
+    the target within `EXACT_FT`. For benchmarks and tests: tens of ms a target.
+    """
+    from scipy.optimize import minimize
+
+    q_from = np.asarray(q_from, dtype=np.float64).reshape(-1, N_POSITIONING)
+    targets = np.asarray(targets, dtype=np.float64).reshape(-1, 3)
+    starts = np.asarray(starts, dtype=np.float64).reshape(len(targets), -1, N_POSITIONING)
+    lower = model.independent_lower[:N_POSITIONING]
+    upper = model.independent_upper[:N_POSITIONING]
+    bounds = [*zip(lower, upper, strict=True), (0.0, None)]
+    # |q - q_from| <= t as 20 linear inequalities  t - (q - q_from) >= 0, t + (q - q_from) >= 0
+    eye, ones = np.eye(N_POSITIONING), np.ones((N_POSITIONING, 1))
+    spread = np.vstack([np.hstack([-eye, ones]), np.hstack([eye, ones])])
+    out = np.full(len(targets), np.nan)
+    for i, (origin, target) in enumerate(zip(q_from, targets, strict=True)):
+        shift = np.concatenate([-origin, origin])
+        constraints = [
+            {
+                "type": "eq",
+                "fun": lambda x, t=target: tcp_and_jacobian(model.arm, expand10(x[:-1]))[0] - t,
+                "jac": lambda x: np.hstack(
+                    [tcp_and_jacobian(model.arm, expand10(x[:-1]))[1], np.zeros((3, 1))]
+                ),
+            },
+            {"type": "ineq", "fun": lambda x, s=shift: spread @ x - s, "jac": lambda x: spread},
+        ]
+        for start in np.vstack([starts[i], origin]):
+            # The mast the short way round from q_from (its -180 and 180 deg are one pose).
+            start = start.copy()
+            start[0] = origin[0] + np.remainder(start[0] - origin[0] + np.pi, 2 * np.pi) - np.pi
+            start = np.clip(start, lower, upper)
+            solution = minimize(
+                lambda x: x[-1],
+                np.append(start, np.abs(start - origin).max()),
+                jac=lambda x: np.eye(N_POSITIONING + 1)[-1],
+                method="SLSQP",
+                bounds=bounds,
+                constraints=constraints,
+                options={"maxiter": 300, "ftol": 1e-12},
+            )
+            for q in (start, np.clip(solution.x[:-1], lower, upper)):  # the start may be best
+                reached = np.linalg.norm(model.tcp(expand10(q)) - target) <= EXACT_FT
+                change = float(np.abs(q - origin).max())
+                if reached and (np.isnan(out[i]) or change < out[i]):
+                    out[i] = change
+    return out

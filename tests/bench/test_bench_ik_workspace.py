@@ -23,7 +23,7 @@ def _bench_ik():
     return module
 
 
-def test_the_workspace_section_reports_shares_latency_nearest_points_and_jumps() -> None:
+def test_the_workspace_section_reports_shares_latency_nearest_points_jumps_and_floors() -> None:
     bench = _bench_ik()
     model = default_model()
     table = load_table(ROOT / "tables" / "default.npz", model)
@@ -42,3 +42,9 @@ def test_the_workspace_section_reports_shares_latency_nearest_points_and_jumps()
     jumps = figures["continuity"]["paths_with_a_jump"]
     assert set(jumps) == {"in_seam_cells", "elsewhere"}
     assert sum(jumps.values()) <= extrapolated["hull_distance_ft"]["n"]
+    # Our answers are one joint path to each end, so the floor is never above their steps.
+    floor = figures["continuity"]["floor"]
+    assert floor["paths"] == extrapolated["hull_distance_ft"]["n"]
+    ratio = floor["beyond_max_over_floor"]
+    assert ratio["n"] == floor["paths"] and (ratio["n"] == 0 or ratio["median"] >= 1.0)
+    assert 0 <= floor["paths_where_no_ik_matches_inside"] <= floor["paths"]

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from emma import default_model
 from emma.profiles import expand10, get_profile
-from emma.reachability import geometric_screen, second_opinion
+from emma.reachability import geometric_screen, least_joint_change, second_opinion
 from emma.table import Reason
 
 MODEL = default_model()
@@ -64,3 +65,24 @@ def test_geometric_screen_puts_the_tcp_on_a_reachable_target_from_random_starts(
     np.testing.assert_allclose(MODEL.tcp(expand10(best)), targets, atol=1e-6)
     assert (q[..., 0] == 0.0).all()
     assert evaluations > 0
+
+
+def test_the_least_joint_change_to_a_target_is_found_and_bounds_every_path_there() -> None:
+    model = default_model()
+    origin = np.radians([0.0, 20.0, 30.0, 30.0, 10.0, 0.0, 10.0, 0.0, 0.0, 10.0])
+    # A target that one joint's turn of 6 deg reaches: spread over the joints, far less
+    # (1.17 deg), the same from that turn and from a start 10 deg off in three joints.
+    turned = origin.copy()
+    turned[3] += np.radians(6.0)
+    target = model.tcp(expand10(turned))
+    far = origin + np.radians([0.0, 10.0, 10.0, 10.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    change = least_joint_change(model, origin[None], target[None], far[None, None])[0]
+    assert np.radians(0.5) < change < np.radians(3.0)
+    again = least_joint_change(model, origin[None], target[None], turned[None, None])[0]
+    assert again == pytest.approx(change, abs=1e-6)
+    # Its own TCP: no change; a target out of the arm's reach: none found (NaN).
+    assert least_joint_change(
+        model, origin[None], model.tcp(expand10(origin))[None], origin[None, None]
+    )[0] == pytest.approx(0.0, abs=1e-9)
+    out_of_reach = np.array([[200.0, 0.0, 10.0]])
+    assert np.isnan(least_joint_change(model, origin[None], out_of_reach, far[None, None])[0])
