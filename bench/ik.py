@@ -444,8 +444,8 @@ def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
         "floor": {
             "what": "least largest joint change from the last answer inside the reached "
             "cells to any configuration (within the joint limits) reaching the path's end, "
-            "per 0.1-in step beyond (emma.reachability.least_joint_change): no continuous "
-            "IK that keeps that answer steps less",
+            "per 0.1-in step beyond (emma.reachability.least_joint_change, a local search "
+            "from 5 starts): no continuous IK that keeps that answer steps less",
             "floor_beyond_deg": _summary(beyond_floor),
             "beyond_max_over_floor": _summary(ours / beyond_floor),
             "paths_where_no_ik_matches_inside": int((path_floor > inside_max).sum()),
