@@ -102,7 +102,7 @@ def main() -> None:
 
     guarded = create_app(station, ui=False)
     open_app = create_app(station, ui=False)
-    open_app.user_middleware = [Middleware(_FixedIdentity, identity=admin)]  # type: ignore[arg-type]
+    open_app.user_middleware = [Middleware(_FixedIdentity, identity=admin)]
     servers = [_serve(guarded), _serve(open_app)]
     clients = {
         "with": httpx.Client(

@@ -46,10 +46,16 @@ from emma import default_model  # noqa: E402
 from emma.grid import default_plane_grid  # noqa: E402
 from emma.model import Model  # noqa: E402
 from emma.table import Table, neighbour_penalty  # noqa: E402
-from emma.trainer import TrainerSettings, TrainingProgress, WarmStart, train  # noqa: E402
+from emma.trainer import (  # noqa: E402
+    Coevolution,
+    TrainerSettings,
+    TrainingProgress,
+    WarmStart,
+    train,
+)
 
 RESULTS = ROOT / "bench" / "results"
-STRATEGIES = ("penalty_strict", "penalty_relaxed", "both", "alternating")
+STRATEGIES: tuple[Coevolution, ...] = ("penalty_strict", "penalty_relaxed", "both", "alternating")
 LABELS = {
     "independent": "independent start (paper's distance passes)",
     "penalty_strict": "(a) penalty, distance not worse",
