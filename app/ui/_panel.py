@@ -543,6 +543,8 @@ def _readout_markdown(view: StationView) -> str:
         "Limits: " + ("; ".join(view.limits) if view.limits else "none active"),
         "Stops: " + ("; ".join(view.stopped_by) if view.stopped_by else "none"),
     ]
+    if view.edge_note:
+        rows.append(f"Reach: {view.edge_note}")
     if view.fault:
         rows.append(f"Fault: {view.fault}")
     return "  \n".join(rows)

@@ -73,6 +73,11 @@ REST_BEFORE_UNPROBED_S = 0.5
 SNAP_TRIES = 3
 """A refused gizmo target is moved to the nearest reachable point the refusal names: tries
 at most (each refusal of that point names its own nearest)."""
+EDGE_NOTE = (
+    "{distance_ft:.2f} ft beyond the table's trained cells (extrapolated: "
+    "expect more joint motion per inch)"
+)
+"""The panel's note for a target the IK answers beyond the table's reached cells."""
 
 
 def operator_id(client_id: int) -> str:
@@ -153,6 +158,9 @@ class StationUi:
         self._jobs: tuple[_view.JobView, ...] = ()
         self._ghost_key: tuple[float, ...] | None = None
         self._ghost_q: np.ndarray | None = None
+        # The ghost's target and, when the IK extrapolates there, its distance beyond the
+        # table's reached cells (ft): one tuple, read by the panels' threads.
+        self._ghost_beyond: tuple[tuple[float, ...], float | None] | None = None
         self._snap: tuple[np.ndarray, str] | None = None
         self._limited_until = 0.0
         self._pending: Pending | None = None
@@ -574,11 +582,13 @@ class StationUi:
             self._ghost_key = None
             self._ghost_q = None
             return None, False
-        key = tuple(np.round(np.asarray(target_ft, dtype=float), 4))
+        key = _target_key(target_ft)
         if key != self._ghost_key:
             self._ghost_key = key
             result = self._station.active_table.ik.solve(np.asarray(target_ft, dtype=float)[None])
             self._ghost_q = np.asarray(result.q[0], dtype=float)
+            beyond = float(result.hull_distance_ft[0]) if bool(result.extrapolated[0]) else None
+            self._ghost_beyond = (key, beyond)
         return self._ghost_q, self._snap_note(target_ft) is not None
 
     def _snap_note(self, target_ft: np.ndarray | None) -> str | None:
@@ -586,6 +596,18 @@ class StationUi:
         if snap is None or target_ft is None or not np.allclose(snap[0], target_ft, atol=1e-6):
             return None
         return snap[1]
+
+    def _edge_note(self, target_ft: np.ndarray | None) -> str | None:
+        """The panel's note for a target beyond the table's reached cells, where the IK
+        extrapolates and a TCP step can take more joint motion than inside (known once the
+        UI thread has solved the target's ghost); None otherwise."""
+        beyond = self._ghost_beyond
+        if target_ft is None or beyond is None:
+            return None
+        key, distance_ft = beyond
+        if distance_ft is None or key != _target_key(target_ft):
+            return None
+        return EDGE_NOTE.format(distance_ft=distance_ft)
 
     def _move_gizmos(self, target_ft: np.ndarray | None) -> None:
         """Every gizmo not being dragged sits at `target_ft`: the TCP, so that a drag
@@ -730,6 +752,7 @@ class StationUi:
             table_names=names,
             jobs=self._jobs,
             workspace_note=self._snap_note(state.target_ft),
+            edge_note=self._edge_note(state.target_ft),
             asking=self.requests.asking(),
             controller_lost=controller_lost(self._station.controller_health()),
             pending=self._pending,
@@ -1100,6 +1123,11 @@ def joint_targets_deg(state: ControllerState) -> np.ndarray:
     return np.degrees(np.asarray(state.joint_targets, dtype=float))
 
 
+def _target_key(target_ft: np.ndarray) -> tuple[float, ...]:
+    """A target rounded to 1e-4 ft: the ghost is solved once per key."""
+    return tuple(np.round(np.asarray(target_ft, dtype=float), 4))
+
+
 def path_points(state: ControllerState) -> np.ndarray | None:
     """The planned path's waypoints (M, 3) ft, or None."""
     return None if state.path_ft is None else np.asarray(state.path_ft, dtype=float)
@@ -1113,6 +1141,7 @@ def view_from_state(
     table_names: tuple[str, ...] = (),
     jobs: tuple[_view.JobView, ...] = (),
     workspace_note: str | None = None,
+    edge_note: str | None = None,
     asking: tuple[str, ...] = (),
     controller_lost: str | None = None,
     pending: Pending | None = None,
@@ -1153,6 +1182,7 @@ def view_from_state(
         pending_owner=None if pending is None else pending.owner,
         resync_sliders=resync_sliders,
         tank_clearance_ft=float(state.tank_clearance_ft),
+        edge_note=edge_note,
     )
 
 

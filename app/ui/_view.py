@@ -77,6 +77,9 @@ class StationView:
     """A joint move waits for Go or was just cancelled: the sliders show the targets."""
     tank_clearance_ft: float = math.inf
     """The measured arm's clearance from the tank and its contents (feet)."""
+    edge_note: str | None = None
+    """The target lies beyond the table's reached cells, where the IK extrapolates: how
+    far, in words; None inside them or with no target."""
 
     @property
     def arm_status(self) -> Literal["ok", "limited", "stopped"]:

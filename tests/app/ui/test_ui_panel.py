@@ -187,6 +187,17 @@ def test_a_lost_controller_turns_the_banner_and_the_arm_red():
     assert "#c62828" in html and view.arm_status == "stopped"
 
 
+def test_a_target_beyond_the_trained_cells_shows_in_the_readouts_not_as_a_limit():
+    from app.ui._panel import _readout_markdown, _status_html
+
+    note = "0.60 ft beyond the table's trained cells (extrapolated: more joint motion)"
+    view = _view(mode="robotic", edge_note=note)
+    assert f"Reach: {note}" in _readout_markdown(view)
+    # The banner stays green: the arm is not limited by it.
+    assert "#2e7d32" in _status_html(view, is_holder=True) and view.arm_status == "ok"
+    assert "Reach:" not in _readout_markdown(_view(mode="robotic"))
+
+
 def test_a_viewers_panel_keeps_every_command_disabled_but_the_estop(server):
     client = SimpleNamespace(client_id=7, gui=server.gui, add_notification=lambda *a, **k: None)
     viewer = Identity("vic", "viewer", "session", "browser-7")

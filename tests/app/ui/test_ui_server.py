@@ -208,6 +208,36 @@ def test_a_target_outside_the_workspace_snaps_to_the_nearest_reachable_point(ui,
     _wait(lambda: ui.scene.ghost.visible and ui.scene._ghost_snapped, "the snapped ghost")
 
 
+def test_a_target_beyond_the_trained_cells_is_taken_and_the_panel_says_so(ui, commands, connect):
+    controller = ui._controller
+    connect(4)
+    assert commands.take_control(4) is None
+    assert commands.set_mode(4, "robotic") is None
+    # By the mast, 0.6 ft beyond the default table's reached cells: reachable, extrapolated.
+    phi = 1.1
+    beyond = np.array([16.4 * np.cos(phi), 16.4 * np.sin(phi), 14.89])
+    assert ui._station.active_table.ik.solve(beyond[None]).extrapolated[0]
+    message = ui._commands_call(4, "target", "motion", {}, lambda me: ui._send_target(beyond, me))
+    assert message is None
+    _wait(lambda: controller.state.target_ft is not None, "a target")
+    target = controller.state.target_ft
+    assert target is not None and np.allclose(target, beyond)  # taken as it is, not snapped
+    assert ui._snap_note(target) is None
+    # Once the UI thread has drawn its ghost, the panel's readout names the distance; it
+    # is not a limit (the arm is not limited by it).
+    _wait(lambda: ui._edge_note(target) is not None, "the note beyond the trained cells")
+    view = ui._build_view(controller.state)
+    assert view.edge_note is not None
+    assert view.edge_note.startswith("0.60 ft beyond the table's trained cells")
+    assert view.edge_note not in view.limits
+    # A target inside the reached cells has no note.
+    inside = np.array([25.0 * np.cos(phi), 25.0 * np.sin(phi), 12.0])
+    ui._send_target(inside, operator_id(4))
+    _wait(lambda: np.allclose(controller.state.target_ft, inside), "the target inside")
+    _wait(lambda: ui._ghost_key == tuple(np.round(inside, 4)), "its ghost")
+    assert ui._build_view(controller.state).edge_note is None
+
+
 LONG_JOB = {"grid": {"kind": "plane", "spacing_ft": 3}}
 
 
