@@ -405,6 +405,7 @@ def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
     inside, beyond = [], []
     floors: list[tuple[float, float, float, float]] = []
     jumps = {"in_seam_cells": 0, "elsewhere": 0}
+    where: list[dict[str, Any]] = []  # each jump: the path's target, the step, where
     for target in targets:
         coords = ik.grid_coordinates(target)
         hull = ik.nearest_grid(coords)  # the hull's nearest point (the target is beyond)
@@ -432,6 +433,14 @@ def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
             if _joint_steps_deg(ik.solve(fine).q).max() > 0.5 * steps[k]:
                 seam = ik.in_seam_cell(ik.grid_coordinates(points[k : k + 2])).any()
                 jumps["in_seam_cells" if seam else "elsewhere"] += 1
+                where.append(
+                    {
+                        "target_grid_ft": [float(c) for c in coords],
+                        "at_grid_ft": [float(c) for c in ik.grid_coordinates(points[k])],
+                        "step_deg": float(steps[k]),
+                        "in_seam_cell": bool(seam),
+                    }
+                )
     beyond_deg = np.array(beyond)
     floor = np.array(floors).reshape(-1, 4)
     ours, beyond_floor, path_floor, inside_max = floor.T
@@ -441,6 +450,7 @@ def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
         "beyond_max_deg": _summary(beyond_deg),
         "paths_with_a_step_over_1_deg": int((beyond_deg > 1.0).sum()),
         "paths_with_a_jump": jumps,
+        "jumps": where,
         "floor": {
             "what": "least largest joint change from the last answer inside the reached "
             "cells to any configuration (within the joint limits) reaching the path's end, "

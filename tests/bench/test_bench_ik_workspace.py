@@ -42,6 +42,10 @@ def test_the_workspace_section_reports_shares_latency_nearest_points_jumps_and_f
     jumps = figures["continuity"]["paths_with_a_jump"]
     assert set(jumps) == {"in_seam_cells", "elsewhere"}
     assert sum(jumps.values()) <= extrapolated["hull_distance_ft"]["n"]
+    listed = figures["continuity"]["jumps"]
+    assert len(listed) == sum(jumps.values())
+    assert sum(j["in_seam_cell"] for j in listed) == jumps["in_seam_cells"]
+    assert all(j["step_deg"] > 0.1 and len(j["target_grid_ft"]) == 2 for j in listed)
     # Our answers are one joint path to each end, so the floor is never above their steps.
     floor = figures["continuity"]["floor"]
     assert floor["paths"] == extrapolated["hull_distance_ft"]["n"]
