@@ -237,11 +237,13 @@ class StationUi:
     def _on_table(self, active: ActiveTable) -> None:
         self._dirty_table = True
         self._ghost_key = None
+        self._ghost_beyond = None  # another table has other trained cells
         self._wake.set()
 
     def _on_world(self, change: WorldChange) -> None:
         self._dirty_world = True
         self._ghost_key = None
+        self._ghost_beyond = None
         self._panels_due = True
         self._wake.set()
 
