@@ -60,7 +60,7 @@ from scipy.optimize import least_squares
 
 from emma import TableIK, default_model, load_table
 from emma import _kernels as core_kernels
-from emma.kinematics import tcp_and_jacobian
+from emma.kinematics import tcp_and_jacobian, wrap_angle
 from emma.model import (
     FIRST_JOINT_OF_INDEPENDENT,
     INDEPENDENT_OF_JOINT,
@@ -391,7 +391,7 @@ def _summary(values: np.ndarray, scale: float = 1.0) -> dict[str, float | None]:
 def _joint_steps_deg(q: np.ndarray) -> np.ndarray:
     """Largest joint change between consecutive configurations `(M, 20)` (deg; angles
     the short way round, so the mast's -180 and 180 deg are one pose)."""
-    dq = np.remainder(np.diff(q, axis=0) + math.pi, 2.0 * math.pi) - math.pi
+    dq = wrap_angle(np.diff(q, axis=0))
     return np.degrees(np.abs(dq).max(axis=1))
 
 

@@ -106,7 +106,7 @@ from emma._kernels import OP_KIND, ROT_X, ROT_Y, ROT_Z, TRANS_Z
 from emma.clearance import clearance_from_points, self_pairs, tank_clearances
 from emma.errors import ConfigurationError, ModelMismatchError, ShapeError
 from emma.es import CLEARANCE_MARGIN_FT
-from emma.kinematics import chain_ops, tcp_and_jacobian
+from emma.kinematics import chain_ops, tcp_and_jacobian, wrap_angle
 from emma.model import (
     FIRST_JOINT_OF_INDEPENDENT,
     INDEPENDENT_OF_JOINT,
@@ -328,7 +328,7 @@ def _build_cells(
     # the plane), per pair of corners and over the cell.
     difference = corner_q[:, :, None, :] - corner_q[:, None, :, :]
     if grid.kind != "plane":
-        difference[..., 0] = _wrap(difference[..., 0])
+        difference[..., 0] = wrap_angle(difference[..., 0])
     pair_reached = corner_reached[:, None, :] & corner_reached[:, :, None]
     apart = np.where(pair_reached, np.abs(difference).max(axis=-1), 0.0)
     spread = apart.max(axis=(1, 2))
@@ -600,10 +600,10 @@ def _interpolate_numpy(
         first = np.argmax(corner_reached, axis=1)
         reference = corner_q[np.arange(n), first, 0][:, None]
         corner_q = corner_q.copy()
-        corner_q[..., 0] = reference + _wrap(corner_q[..., 0] - reference)
+        corner_q[..., 0] = reference + wrap_angle(corner_q[..., 0] - reference)
     q10 = np.einsum("nk,nkj->nj", weights, corner_q)
     if wrap_mast:
-        q10[:, 0] = _wrap(q10[:, 0])
+        q10[:, 0] = wrap_angle(q10[:, 0])
     full = (1 << 2**d) - 1
     status = np.where(pattern == full, STATUS_FULL, STATUS_PARTIAL)
     status = np.where(seam, STATUS_SEAM, status)
@@ -612,17 +612,12 @@ def _interpolate_numpy(
     return q10, status, np.where(inside, used, 0)
 
 
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    """Angles in [-pi, pi) (rad)."""
-    return np.remainder(angle + np.pi, 2.0 * np.pi) - np.pi
-
-
 def _turned(mast: np.ndarray, azimuth: np.ndarray) -> np.ndarray:
     """A plane table's interpolated mast (0 but near the edge layer) turned to the
     azimuth, wrapped where it passes +-pi (see `_ik_kernels._place`)."""
     turned = mast + azimuth
     beyond = (turned < -np.pi) | (turned > np.pi)
-    turned[beyond] = _wrap(turned[beyond])
+    turned[beyond] = wrap_angle(turned[beyond])
     return turned
 
 
@@ -1484,7 +1479,7 @@ class TableIK:
             known = (near >= 0) & filled[near]
             difference = found[:, None, :] - q10[near]
             if not self._plane:
-                difference[..., 0] = _wrap(difference[..., 0])
+                difference[..., 0] = wrap_angle(difference[..., 0])
             apart = np.where(known, np.abs(difference).max(axis=-1), 0.0).max(axis=1)
             usable = legal & (apart <= seam_rad)
             # Where no continuation keeps within the seam bound of the nodes round it, once

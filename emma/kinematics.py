@@ -53,6 +53,12 @@ class ChainOps(NamedTuple):
 _OPS_CACHE: dict[int, tuple[ArmConfig, ChainOps]] = {}
 
 
+def wrap_angle(angle: np.ndarray) -> np.ndarray:
+    """Angles in [-pi, pi) (rad): a joint change the short way round (the mast's -180 and
+    180 deg are one pose)."""
+    return np.remainder(angle + np.pi, 2.0 * np.pi) - np.pi
+
+
 def chain_ops(arm: ArmConfig) -> ChainOps:
     """The operation list of the arm's chain, cached per configuration object.
 

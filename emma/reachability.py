@@ -22,7 +22,7 @@ from scipy.optimize import least_squares
 
 from emma.es import damped_step
 from emma.evaluation import points_and_clearance
-from emma.kinematics import tcp_and_jacobian
+from emma.kinematics import tcp_and_jacobian, wrap_angle
 from emma.model import N_POSITIONING, Model
 from emma.profiles import Profile, evaluate, expand10, profile_terms
 from emma.table import Reason
@@ -423,7 +423,7 @@ def least_joint_change(
         for start in np.vstack([starts[i], origin]):
             # The mast the short way round from q_from (its -180 and 180 deg are one pose).
             start = start.copy()
-            start[0] = origin[0] + np.remainder(start[0] - origin[0] + np.pi, 2 * np.pi) - np.pi
+            start[0] = origin[0] + wrap_angle(start[0] - origin[0])
             start = np.clip(start, lower, upper)
             solution = minimize(
                 lambda x: x[-1],

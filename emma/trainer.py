@@ -49,6 +49,7 @@ from emma.es import (
     random_configurations,
 )
 from emma.grid import Grid
+from emma.kinematics import wrap_angle
 from emma.model import N_POSITIONING, Model
 from emma.profiles import Profile, evaluate, expand10, get_profile
 from emma.reachability import second_opinion
@@ -308,11 +309,6 @@ SMOOTH_WINDOW = 5  # passes over which smoothing must still lower the energy by 
 POSTURE_GAIN = 0.2
 
 
-def _wrap_angle(angle: np.ndarray) -> np.ndarray:
-    """Angles in [-pi, pi) (rad)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def _steps_over(
     q: np.ndarray, neighbours: np.ndarray, valid: np.ndarray, at: np.ndarray, bound_rad: float
 ) -> np.ndarray:
@@ -519,7 +515,7 @@ class _Run:
         q = self.batch.q[sources].copy()
         if self.grid.kind != "plane":
             turn = self.mast[index][:, None] - self.mast[sources]
-            q[..., 0] = _wrap_angle(q[..., 0] + _wrap_angle(turn))
+            q[..., 0] = wrap_angle(q[..., 0] + wrap_angle(turn))
         return q
 
     def solve_anchors(self, candidates: np.ndarray) -> int:
