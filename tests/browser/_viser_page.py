@@ -100,9 +100,28 @@ def wait_slider_enabled(page: Any, label_start: str, timeout_ms: float = 20_000)
 
 
 def select(page: Any, label: str, option: str) -> None:
-    """Pick `option` in the dropdown labelled `label`."""
-    page.locator(f'[id="{element_id(page, label)}"]').click()
-    page.get_by_role("option", name=option, exact=True).first.click()
+    """Pick `option` in the dropdown labelled `label`.
+
+    A click that lands while the panel re-renders or a folder still opens can leave the
+    list shut, so the list is opened again until the option shows (a few tries), and the
+    pick is checked in the box.
+    """
+    box = page.locator(f'[id="{element_id(page, label)}"]')
+    wanted = page.get_by_role("option", name=option, exact=True).first
+    for _ in range(4):
+        box.click()
+        try:
+            wanted.wait_for(state="visible", timeout=5_000)
+        except Exception:  # the list did not open: shut whatever opened and try again
+            page.keyboard.press("Escape")
+            continue
+        wanted.click()
+        break
+    page.wait_for_function(
+        "([id, want]) => { const e = document.getElementById(id); return !!e && e.value === want; }",
+        arg=[element_id(page, label), option],
+        timeout=20_000,
+    )
 
 
 def is_disabled(page: Any, label: str) -> bool:
