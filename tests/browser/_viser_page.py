@@ -118,7 +118,8 @@ def select(page: Any, label: str, option: str) -> None:
         wanted.click()
         break
     page.wait_for_function(
-        "([id, want]) => { const e = document.getElementById(id); return !!e && e.value === want; }",
+        """([id, want]) => {
+            const e = document.getElementById(id); return !!e && e.value === want; }""",
         arg=[element_id(page, label), option],
         timeout=20_000,
     )
