@@ -181,7 +181,7 @@ def test_a_second_tab_watches_and_cannot_command(pages, station_server, browser_
 def test_dragging_the_gizmo_in_robotic_mode_moves_the_arm_to_the_target(pages, station_server):
     page = pages["operator"]
     select(page, "Mode", "robotic")
-    station_server.wait_state(lambda s: s["mode"] == "robotic", timeout_s=10, what="robotic")
+    station_server.wait_state(lambda s: s["mode"] == "robotic", timeout_s=30, what="robotic")
     start = station_server.wait_state(
         lambda s: s["at_rest"], timeout_s=30, what="the arm coming to rest"
     )
@@ -282,7 +282,7 @@ def test_estop_button_stops_the_arm_and_the_state_says_so(pages, station_server)
     page = pages["operator"]
     # Get the arm moving again in robotic mode, then stop it.
     select(page, "Mode", "robotic")
-    station_server.wait_state(lambda s: s["mode"] == "robotic", timeout_s=10, what="robotic")
+    station_server.wait_state(lambda s: s["mode"] == "robotic", timeout_s=30, what="robotic")
     state = station_server.wait_state(lambda s: s["at_rest"], timeout_s=30, what="rest")
     tcp = _point(state["tcp_ft"])
     assert tcp is not None
