@@ -639,6 +639,18 @@ def solve_kernel(
     R = np.empty((3, 3))
     work = _refine_scratch(ops.shape[0])
     frames = work[2]
+    # A plane table's refinement holds the mast at the interpolated one. Where the edge
+    # layer's corners weigh in, the mast is free too, its weight scaled by their share:
+    # out there the arm reaches out of the plane, and the share keeps the answer continuous
+    # on the faces with reached cells (share 0: held, as before).
+    layer_free = np.ones(10, dtype=np.bool_)
+    layer_weight2 = np.empty(10)
+    for i in range(10):
+        layer_weight2[i] = refine[1][i]
+    layer_refine = (
+        layer_free, layer_weight2, refine[2], refine[3], refine[4], refine[5], refine[6],
+        refine[7], refine[8], refine[9], refine[10], refine[11],
+    )  # fmt: skip
     outside = 0
     for n in range(targets.shape[0]):
         target = targets[n]
@@ -684,9 +696,17 @@ def solve_kernel(
                 tried |= used
                 _place(alt10, target, n, plane, mast, offset)
                 source = alt10
-            _refine_one(
-                target, source, source, iterations, 0.0, refine, ops, z_top, work, candidate
-            )
+            share = _layer_share(cells, cell_index, weights) if plane else 0.0
+            if share > 0.0:
+                layer_weight2[0] = share * refine[1][0]
+                _refine_one(
+                    target, source, source, iterations, 0.0, layer_refine, ops, z_top, work,
+                    candidate,
+                )  # fmt: skip
+            else:
+                _refine_one(
+                    target, source, source, iterations, 0.0, refine, ops, z_top, work, candidate
+                )
             _expand(candidate, independent_of_joint, q20)
             c_code = _check_one(
                 candidate, q20, check, independent_of_joint, cos_sin, R, points, centres, frames
@@ -695,10 +715,16 @@ def solve_kernel(
             if c_error > retry_ft and extra_iterations > 0:
                 # Still far from the target (a start far from it: a seam cell's branch, a
                 # partial cell's lone corner): more steps, until converged or the cap.
-                _refine_one(
-                    target, source, candidate, extra_iterations, CONVERGED_FT, refine, ops,
-                    z_top, work, more,
-                )  # fmt: skip
+                if share > 0.0:
+                    _refine_one(
+                        target, source, candidate, extra_iterations, CONVERGED_FT,
+                        layer_refine, ops, z_top, work, more,
+                    )  # fmt: skip
+                else:
+                    _refine_one(
+                        target, source, candidate, extra_iterations, CONVERGED_FT, refine,
+                        ops, z_top, work, more,
+                    )  # fmt: skip
                 candidate[:] = more
                 _expand(candidate, independent_of_joint, q20)
                 c_code = _check_one(
@@ -759,6 +785,25 @@ def _beyond_reached(cells, cell_index, u):
         if s > hull_h[reached, k] + EPS:
             return True
     return False
+
+
+@jit
+def _layer_share(cells, cell_index, weights):
+    """The share of a point's interpolation weights (2^d,) (as `_interpolate_one` leaves
+    them) that falls on the edge layer's corners of the cell at cell_index (d,): 0 in a cell
+    of reached corners and on a face the cell shares with one, 1 at a layer node."""
+    strides, pattern_of, reached_pattern = cells[2], cells[4], cells[10]
+    cell = 0
+    for a in range(cell_index.shape[0]):
+        cell += cell_index[a] * strides[a, 0]
+    layer = pattern_of[cell] & ~reached_pattern[cell]
+    total = 0.0
+    share = 0.0
+    for k in range(weights.shape[0]):
+        total += weights[k]
+        if (layer >> k) & 1:
+            share += weights[k]
+    return share / total if total > 0.0 else 0.0
 
 
 @jit

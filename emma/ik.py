@@ -31,8 +31,11 @@ more than `retry_ft` (1e-7 ft) from the target (a start far from it: a seam cell
 up to `extra_iterations` more steps follow until it is within 1e-10 ft; the answer then
 differs from the fixed steps' by less than their error, so the map stays continuous to
 that order. For a plane table the mast stays at phi and the other 9 positioning joints are
-refined. Every answer is checked: TCP error, joint limits, tank and self clearance (SPEC
-section 3).
+refined, but in a cell with corners of the edge layer (below): there the mast is free too,
+its weight scaled by those corners' share of the interpolation (`_ik_kernels._layer_share`:
+0 on a face the cell shares with a cell of reached corners, so the map stays continuous
+there, and 1 at a layer node). Every answer is checked: TCP error, joint limits, tank and
+self clearance (SPEC section 3).
 
 The edge layer (issue 18). The reached cells are not the arm's reach: beside unreached
 nodes some targets outside the hull of a cell's reached corners are reached by a legal arm.
@@ -42,7 +45,9 @@ rounds, each unreached node with a filled face neighbour takes the legal configu
 nearest it that the continuation (below) finds from that neighbour's, keeping within
 `seam_deg` of the filled nodes round it (no new seam cell; only where those lie on different
 branches already is the nearest legal one taken, a seam cell). A plane table's layer may
-turn the mast off the plane (the yaws then reach out of it): the interpolated mast of a
+turn the mast off the plane (the yaws then reach out of it), to either side; each piece of
+face-connected layer nodes is then put on one side (`_one_side`: mirror twins), so that no
+cell interpolates the mast back through the plane between two sides. The interpolated mast of a
 plane table is 0 at its nodes and that offset at the layer's, added to the target's
 azimuth. The cells then interpolate the layer's corners like reached ones, so a target
 beyond the hull of the reached corners is interpolated and refined like any other: a
@@ -116,6 +121,7 @@ from emma.model import (
     N_POSITIONING,
     Model,
 )
+from emma.symmetry import MAST, mirror
 from emma.table import Table
 from emma.validate import as_array, as_points
 
@@ -356,6 +362,66 @@ def _build_cells(
     return cells
 
 
+def _one_side(
+    model: Model, q10: np.ndarray, layer: np.ndarray, filled: np.ndarray, faces: np.ndarray
+) -> None:
+    """Put each connected piece of a plane table's edge layer on one side of the plane (in
+    place).
+
+    Past the in-plane reach the arm leaves the plane to either side, with the mast and the
+    yaws (the mirror twins of `emma.symmetry` reach the same node in the plane). The
+    continuation that fills a node keeps the side its start leans to, so neighbouring
+    layer nodes can land on opposite sides; a cell between them then interpolates the mast
+    back through the plane, where the target is out of reach, and its answers fall to the
+    continuation, with jumps. So per piece of face-connected layer nodes, both sides are
+    weighed: each node on the other side is mirrored (where the twin is legal), and of the
+    two and the piece as built, the one whose faces (within the piece and to reached
+    nodes) differ least, summed over the largest joint difference per face, is kept (the
+    first of equals: as built, positive, negative).
+
+    q10 `(nodes, 10)` rad (mast off the plane), layer and filled `(nodes,)` bool, faces
+    `(nodes, 2d)`: each node's face neighbours, -1 where none.
+    """
+    pieces = _face_pieces(layer, faces)
+    for piece in range(int(pieces.max()) + 1):
+        nodes = np.flatnonzero(pieces == piece)
+        twin = mirror(q10[nodes])
+        legal = model.is_legal(expand_q10(twin))
+        near = faces[nodes]
+        known = (near >= 0) & filled[np.maximum(near, 0)]
+        best: tuple[float, np.ndarray] | None = None
+        for side in (0.0, 1.0, -1.0):  # as built, then each side
+            chosen = q10.copy()
+            flip = legal & (np.sign(q10[nodes, MAST]) == -side) & (side != 0.0)
+            chosen[nodes[flip]] = twin[flip]
+            apart = np.abs(chosen[nodes][:, None, :] - chosen[np.maximum(near, 0)]).max(axis=-1)
+            cost = float(np.where(known, apart, 0.0).sum())
+            if best is None or cost < best[0]:
+                best = (cost, chosen[nodes])
+        assert best is not None
+        q10[nodes] = best[1]
+
+
+def _face_pieces(members: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Per node `(nodes,)`: the index of its piece of face-connected `members` (nodes,)
+    bool, -1 for the others (pieces numbered from 0 in order of their first node)."""
+    piece = np.full(len(members), -1, dtype=np.int64)
+    count = 0
+    for start in np.flatnonzero(members):
+        if piece[start] >= 0:
+            continue
+        piece[start] = count
+        front = [int(start)]
+        while front:
+            node = front.pop()
+            for other in faces[node]:
+                if other >= 0 and members[other] and piece[other] < 0:
+                    piece[other] = count
+                    front.append(int(other))
+        count += 1
+    return piece
+
+
 _EDGE_LAYERS: dict[tuple[Any, ...], tuple[np.ndarray, np.ndarray]] = {}
 """Edge layers computed in this process, by model, table contents and settings (a table
 is immutable; every TableIK of the same ones shares its layer)."""
@@ -565,6 +631,26 @@ def _beyond_numpy(cells: _Cells, coords: np.ndarray) -> np.ndarray:
     return (reached != cells.pattern[cell]) & out_of_hull
 
 
+def _corner_weights(u: np.ndarray) -> np.ndarray:
+    """The bilinear (trilinear) weights `(N, 2^d)` of each cell corner at local
+    coordinates u `(N, d)`."""
+    unit = _corner_unit(u.shape[1])
+    return np.prod(np.where(unit[None] > 0, u[:, None, :], 1.0 - u[:, None, :]), axis=2)
+
+
+def _layer_share_numpy(cells: _Cells, coords: np.ndarray, used: np.ndarray) -> np.ndarray:
+    """Numpy version of `_ik_kernels._layer_share` for grid coordinates `(N, d)`
+    interpolated over the corner patterns `used` `(N,)`: `(N,)`."""
+    index, u, _ = _locate_numpy(cells, coords)
+    cell = index @ cells.strides[:, 0]
+    bits = np.arange(cells.corner_offsets.size)
+    weights = _corner_weights(u) * ((used[:, None] >> bits) & 1)
+    layer = cells.pattern[cell] & ~cells.reached_pattern[cell]
+    total = weights.sum(axis=1)
+    share = (weights * ((layer[:, None] >> bits) & 1)).sum(axis=1)
+    return np.where(total > 0.0, share / np.where(total > 0.0, total, 1.0), 0.0)
+
+
 def _interpolate_numpy(
     cells: _Cells, coords: np.ndarray, wrap_mast: bool, skip: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -578,10 +664,8 @@ def _interpolate_numpy(
     pattern = np.where(inside, cells.pattern[cell], 0)
     inside &= pattern != 0
     inside &= np.all(u @ cells.directions.T <= cells.hull_h[pattern] + EPS, axis=1)
-    unit = _corner_unit(d)
     bits = np.arange(2**d)
-    weights = np.prod(np.where(unit[None] > 0, u[:, None, :], 1.0 - u[:, None, :]), axis=2)
-    weights = weights * ((pattern[:, None] >> bits) & 1)
+    weights = _corner_weights(u) * ((pattern[:, None] >> bits) & 1)
     # A seam cell: only the branch of the corner of largest weight (the first of equals)
     # among the reached corners not skipped.
     skip = np.zeros(n, dtype=np.int64) if skip is None else skip
@@ -629,15 +713,23 @@ def _refine_numpy(
     q_start: np.ndarray | None = None,
     iterations: int | None = None,
     stop_ft: float = 0.0,
+    layer_share: np.ndarray | None = None,
 ) -> np.ndarray:
     """Numpy version of `_ik_kernels._refine_one` over a batch: refined q10 `(N, 10)`.
 
     From q_start (default q_ref), `iterations` steps (default the refine bundle's), fewer
-    for a target whose TCP error reaches stop_ft (0: all steps).
+    for a target whose TCP error reaches stop_ft (0: all steps). layer_share `(N,)`: where
+    it is above 0, the mast is free, its weight scaled by it (`solve_kernel`'s edge cells).
     """
-    free, inverse_weight2, lower, upper, _, fixed, damping, point_required, tank = refine[:9]
+    free1, weight1, lower, upper, _, fixed, damping, point_required, tank = refine[:9]
     steps = fixed if iterations is None else iterations
     q = (q_ref if q_start is None else q_start).copy()
+    free_of = np.broadcast_to(free1, q.shape).copy()
+    weight_of = np.broadcast_to(weight1, q.shape).copy()
+    if layer_share is not None:
+        layer = layer_share > 0.0
+        free_of[layer, 0] = True
+        weight_of[layer, 0] *= layer_share[layer]
     watched = np.flatnonzero(point_required > -np.inf)  # chain points held off the tank
     required = point_required[watched]
     going = np.arange(len(q))
@@ -651,6 +743,7 @@ def _refine_numpy(
         if not len(going):
             break
         qg, ref = q[going], q_ref[going]
+        free, inverse_weight2 = free_of[going], weight_of[going]
         n = len(going)
         distance, normal = _tank_normal_numpy(
             model.chain_points(model.expand(qg))[:, watched], tank
@@ -668,14 +761,14 @@ def _refine_numpy(
         b[:, :3] = error
         held_points = np.zeros((n, len(watched)), dtype=bool)
         count = np.zeros(n, dtype=np.int64)
-        active = np.broadcast_to(free, qg.shape).copy()
+        active = free.copy()
         q_new = qg.copy()
         for _try in range(ACTIVE_SET_TRIES):
             held = free & ~active  # joints held at a limit this step
             Ca = C * active[:, None, :]
             rhs = b + np.einsum("nri,ni->nr", Ca, qg - ref)
             rhs -= np.einsum("nri,ni->nr", C * held[:, None, :], q_new - qg)
-            A = np.einsum("nri,i,nci->nrc", Ca, inverse_weight2, Ca)
+            A = np.einsum("nri,ni,nci->nrc", Ca, inverse_weight2, Ca)
             mu2 = damping * np.trace(A[:, :3, :3], axis1=1, axis2=2) / 3.0 + 1e-300
             A += mu2[:, None, None] * np.eye(n_rows)
             y = _solve_rows_numpy(A, rhs)
@@ -1515,6 +1608,8 @@ class TableIK:
             q10[node[first]] = found[first]
             filled[node[first]] = True
             layer[node[first]] = True
+        if self._plane:
+            _one_side(self._model, q10, layer, filled, faces)
         q10.flags.writeable = layer.flags.writeable = False  # shared (`_EDGE_LAYERS`)
         return q10, layer
 
@@ -1638,13 +1733,27 @@ class TableIK:
         return raw10 + offset if len(offset) else raw10
 
     def _answer_numpy(
-        self, p: np.ndarray, raw10: np.ndarray, inside: np.ndarray, refine: bool
+        self,
+        p: np.ndarray,
+        raw10: np.ndarray,
+        inside: np.ndarray,
+        refine: bool,
+        coords: np.ndarray,
+        used: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Numpy version of `_ik_kernels._answer` over a batch: q10, tcp, code, error."""
+        """Numpy version of `_ik_kernels._answer` over a batch: q10, tcp, code, error
+        (coords: the targets' grid coordinates, used: the corners interpolated)."""
         q10 = raw10
+        share = _layer_share_numpy(self._cells, coords, used) if self._plane else None
         if refine:
             q10 = np.zeros_like(raw10)
-            q10[inside] = _refine_numpy(self._model, p[inside], raw10[inside], self._refine_args)
+            q10[inside] = _refine_numpy(
+                self._model,
+                p[inside],
+                raw10[inside],
+                self._refine_args,
+                layer_share=None if share is None else share[inside],
+            )
         tcp, code = _check_numpy(self._model, expand_q10(q10))
         error = np.linalg.norm(tcp - p, axis=-1)
         extra, retry_ft = self._refine_args[9:11]
@@ -1658,6 +1767,7 @@ class TableIK:
                 q_start=q10[retry],
                 iterations=extra,
                 stop_ft=CONVERGED_FT,
+                layer_share=None if share is None else share[retry],
             )
             tcp[retry], code[retry] = _check_numpy(self._model, expand_q10(q10[retry]))
             error[retry] = np.linalg.norm(tcp[retry] - p[retry], axis=-1)
@@ -1670,7 +1780,7 @@ class TableIK:
         raw10 = self._place_numpy(raw10, p, mast, offset)
         inside = status != STATUS_OUTSIDE
         raw10[~inside] = 0.0
-        q10, tcp, code, error = self._answer_numpy(p, raw10, inside, refine)
+        q10, tcp, code, error = self._answer_numpy(p, raw10, inside, refine, coords, used)
         retry_ft = self._refine_args[10]
         pending = refine & (status == STATUS_SEAM) & ~((code == CHECK_OK) & (error <= retry_ft))
         tried = used
@@ -1689,7 +1799,9 @@ class TableIK:
                 mast[index] if len(mast) else mast,
                 offset[index] if len(offset) else offset,
             )
-            alt = self._answer_numpy(p[index], alt10, np.ones(len(index), dtype=bool), refine)
+            alt = self._answer_numpy(
+                p[index], alt10, np.ones(len(index), dtype=bool), refine, coords[index], alt_used
+            )
             good = (alt[2] == CHECK_OK) & (alt[3] <= retry_ft)
             taken = index[good]
             raw10[taken] = alt10[good]

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _ik_tables import holed_table
+from scipy.ndimage import label
 
 from emma import TableIK, default_model, load_table
 from emma import _kernels as core_kernels
@@ -155,7 +156,41 @@ def test_building_the_edge_layer_compiles_the_continuation_once() -> None:
 
 
 @NO_LAYER
-@pytest.mark.parametrize("rz", [(16.4, 14.89), (19.23, 25.57), (18.5, 22.7)])
+def test_each_piece_of_the_default_tables_edge_layer_leaves_the_plane_to_one_side() -> None:
+    # Neighbouring layer nodes on opposite sides made the cells between them interpolate
+    # the mast back through the plane, out of reach: answers fell to the continuation and
+    # jumped (30 deg at r 16.24, z 17.61 ft). Each face-connected piece is on one side.
+    ik = default_ik()
+    layer = ik.edge_layer
+    mast = ik.interpolate(ik.table.nodes)[..., 0]  # the mast off the plane (azimuth 0)
+    pieces, count = label(layer)  # face-connected
+    assert count == 2  # by the mast low down, and by the mast high up
+    for piece in range(1, count + 1):
+        off = mast[pieces == piece]
+        assert (off < 0).all() or (off > 0).all(), np.degrees(off)
+    q = ik.interpolate(ik.table.nodes[layer])
+    assert MODEL.is_legal(q).all()  # the mirrored twins too
+
+
+@NO_LAYER
+def test_in_the_edge_layers_cells_the_kernels_and_the_uncompiled_loop_agree() -> None:
+    # There a plane table's refinement frees the mast, weighted by the layer corners' share
+    # of the interpolation: inside the hull of the reached corners and beyond it.
+    ik = default_ik()
+    rz = np.array([[16.7, 13.2], [16.5, 14.5], [16.24, 17.61], [18.4, 22.71], [15.8, 3.0]])
+    targets = world(rz, -0.7)
+    fast = ik.solve(targets)
+    slow = TableIK(MODEL, ik.table, use_kernels=False).solve(targets)
+    assert fast.ok.all() and list(fast.extrapolated) == [False, True, True, True, True]
+    np.testing.assert_array_equal(fast.reason, slow.reason)
+    np.testing.assert_allclose(fast.q, slow.q, atol=1e-9)
+    assert np.abs(fast.q[:, 0] + 0.7).max() > np.radians(1.0)  # the mast off the azimuth
+
+
+@NO_LAYER
+@pytest.mark.parametrize(
+    "rz", [(16.4, 14.89), (19.23, 25.57), (18.5, 22.7), (16.24, 17.61), (16.54, 17.96)]
+)
 def test_out_to_the_default_tables_edge_the_answer_is_continuous(rz: tuple[float, float]) -> None:
     # From 0.3 ft inside the reached cells out to a target beyond them, by the mast and
     # high up: every answer exact, and the joint steps shrink with the TCP steps (a
