@@ -395,6 +395,13 @@ def _joint_steps_deg(q: np.ndarray) -> np.ndarray:
     return np.degrees(np.abs(dq).max(axis=1))
 
 
+def _joint_steps_ms(model: Model, q: np.ndarray) -> np.ndarray:
+    """The time the limiter needs for each step between consecutive configurations
+    `(M, 20)`: its slowest joint's change at that joint's velocity limit (ms)."""
+    dq = wrap_angle(np.diff(q, axis=0))
+    return 1e3 * (np.abs(dq) / model.velocity_limits).max(axis=1)
+
+
 def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
     """Per extrapolated target, the straight path (0.1-in steps) from 0.3 ft inside the
     hull's nearest point out to it: the largest joint step inside and beyond the hull.
@@ -404,6 +411,7 @@ def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
     discontinuity, which `emma.paths` goes round) and elsewhere."""
     inside, beyond = [], []
     floors: list[tuple[float, float, float, float]] = []
+    floors_ms: list[tuple[float, float, float, float]] = []
     jumps = {"in_seam_cells": 0, "elsewhere": 0}
     where: list[dict[str, Any]] = []  # each jump: the path's target, the step, where
     for target in targets:
@@ -426,7 +434,8 @@ def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
             beyond.append(steps[crossing].max())
         last_inside = int(np.argmax(result.extrapolated)) - 1
         if last_inside >= 0:
-            floors.append(_floor_deg(ik, result.q, points, last_inside))
+            floors.append(_against_floor(ik, result.q, points, last_inside, in_time=False))
+            floors_ms.append(_against_floor(ik, result.q, points, last_inside, in_time=True))
         k = int(np.argmax(steps))
         if steps[k] > 0.1:
             fine = points[k] + np.linspace(0.0, 1.0, 101)[:, None] * (points[k + 1] - points[k])
@@ -444,6 +453,7 @@ def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
     beyond_deg = np.array(beyond)
     floor = np.array(floors).reshape(-1, 4)
     ours, beyond_floor, path_floor, inside_max = floor.T
+    ours_ms, floor_ms, _, inside_ms = np.array(floors_ms).reshape(-1, 4).T
     return {
         "step_in": 0.1,
         "inside_0.3ft_max_deg": _summary(np.array(inside)),
@@ -464,23 +474,38 @@ def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
             "step inside the reached cells",
             "paths": len(floor),
         },
+        "limiter_time": {
+            "what": "the same paths in the time the limiter needs per 0.1-in step (the "
+            "slowest joint's change at its velocity limit, ms), against the floor of that "
+            "time (least_joint_change scaled by the velocity limits)",
+            "inside_ms": _summary(inside_ms),
+            "beyond_ms": _summary(ours_ms),
+            "floor_beyond_ms": _summary(floor_ms),
+            "beyond_over_floor": _summary(ours_ms / floor_ms),
+            "beyond_over_inside": _summary(ours_ms / inside_ms),
+            "paths_beyond_no_slower_than_inside": int((ours_ms <= inside_ms).sum()),
+            "paths": len(ours_ms),
+        },
     }
 
 
-def _floor_deg(
-    ik: TableIK, q: np.ndarray, points: np.ndarray, last_inside: int
+def _against_floor(
+    ik: TableIK, q: np.ndarray, points: np.ndarray, last_inside: int, in_time: bool
 ) -> tuple[float, float, float, float]:
     """One path's figures against its floor (`least_joint_change`): our largest step
     beyond, the floor per step from the last answer inside, the floor per step from the
-    path's start over the whole path, and our largest step inside (deg, 0.1-in steps)."""
+    path's start over the whole path, and our largest step inside (0.1-in steps; deg, or
+    with in_time the limiter's ms at the velocity limits)."""
     model = ik.model
     q10 = model.reduce(q)[:, :N_POSITIONING]
-    steps = _joint_steps_deg(q)
+    steps = _joint_steps_ms(model, q) if in_time else _joint_steps_deg(q)
+    scale = model.independent_velocity_limits[:N_POSITIONING] if in_time else None
+    unit = 1e3 if in_time else math.degrees(1.0)
     end = points[-1:]
     plane = math.atan2(end[0, 1], end[0, 0])  # a plane table's mirror plane
     starts = twins(q10[-1], plane, with_mirror=ik.is_plane)[None]
     beyond_floor, path_floor = (
-        math.degrees(float(least_joint_change(model, q10[k : k + 1], end, starts)[0]))
+        unit * float(least_joint_change(model, q10[k : k + 1], end, starts, scale)[0])
         for k in (last_inside, 0)
     )
     return (

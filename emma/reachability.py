@@ -385,7 +385,11 @@ def nearest_legal(
 
 
 def least_joint_change(
-    model: Model, q_from: np.ndarray, targets: np.ndarray, starts: np.ndarray
+    model: Model,
+    q_from: np.ndarray,
+    targets: np.ndarray,
+    starts: np.ndarray,
+    scale: np.ndarray | None = None,
 ) -> np.ndarray:
     """Per target `(M, 3)` (ft): the least largest joint change (rad, `(M,)`) from q_from
     `(M, 10)` to a configuration within the joint limits whose TCP is the target — the
@@ -394,7 +398,9 @@ def least_joint_change(
     somewhere cannot step less per TCP step on the way (an estimate: SLSQP on
     min t, |q - q_from| <= t, TCP(q) = target, from each of starts `(M, K, 10)` rad and
     q_from; the clearances are left out, which only lowers it). NaN where no start reaches
-    the target within `EXACT_FT`. For benchmarks and tests: tens of ms a target.
+    the target within `EXACT_FT`. scale `(10,)`: each joint's change is measured divided by
+    it (the velocity limits: the least time at them, s; default 1: rad). For benchmarks and
+    tests: tens of ms a target.
     """
     from scipy.optimize import minimize
 
@@ -404,9 +410,10 @@ def least_joint_change(
     lower = model.independent_lower[:N_POSITIONING]
     upper = model.independent_upper[:N_POSITIONING]
     bounds = [*zip(lower, upper, strict=True), (0.0, None)]
-    # |q - q_from| <= t as 20 linear inequalities  t - (q - q_from) >= 0, t + (q - q_from) >= 0
-    eye, ones = np.eye(N_POSITIONING), np.ones((N_POSITIONING, 1))
-    spread = np.vstack([np.hstack([-eye, ones]), np.hstack([eye, ones])])
+    per = np.ones(N_POSITIONING) if scale is None else np.asarray(scale, dtype=np.float64)
+    # |q - q_from| <= t per as 20 linear inequalities  t per -/+ (q - q_from) >= 0
+    eye, column = np.eye(N_POSITIONING), per.reshape(-1, 1)
+    spread = np.vstack([np.hstack([-eye, column]), np.hstack([eye, column])])
     out = np.full(len(targets), np.nan)
     for i, (origin, target) in enumerate(zip(q_from, targets, strict=True)):
         shift = np.concatenate([-origin, origin])
@@ -427,7 +434,7 @@ def least_joint_change(
             start = np.clip(start, lower, upper)
             solution = minimize(
                 lambda x: x[-1],
-                np.append(start, np.abs(start - origin).max()),
+                np.append(start, (np.abs(start - origin) / per).max()),
                 jac=lambda x: np.eye(N_POSITIONING + 1)[-1],
                 method="SLSQP",
                 bounds=bounds,
@@ -436,7 +443,7 @@ def least_joint_change(
             )
             for q in (start, np.clip(solution.x[:-1], lower, upper)):  # the start may be best
                 reached = np.linalg.norm(model.tcp(expand10(q)) - target) <= EXACT_FT
-                change = float(np.abs(q - origin).max())
+                change = float((np.abs(q - origin) / per).max())
                 if reached and (np.isnan(out[i]) or change < out[i]):
                     out[i] = change
     return out

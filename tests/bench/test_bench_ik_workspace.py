@@ -52,3 +52,9 @@ def test_the_workspace_section_reports_shares_latency_nearest_points_jumps_and_f
     ratio = floor["beyond_max_over_floor"]
     assert ratio["n"] == floor["paths"] and (ratio["n"] == 0 or ratio["median"] >= 1.0)
     assert 0 <= floor["paths_where_no_ik_matches_inside"] <= floor["paths"]
+    # The same in the limiter's time per step (the velocity limits): also never below.
+    timed = figures["continuity"]["limiter_time"]
+    assert timed["paths"] == floor["paths"]
+    over = timed["beyond_over_floor"]
+    assert over["n"] == timed["paths"] and (over["n"] == 0 or over["median"] >= 1.0)
+    assert 0 <= timed["paths_beyond_no_slower_than_inside"] <= timed["paths"]

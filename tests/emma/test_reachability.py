@@ -86,3 +86,20 @@ def test_the_least_joint_change_to_a_target_is_found_and_bounds_every_path_there
     )[0] == pytest.approx(0.0, abs=1e-9)
     out_of_reach = np.array([[200.0, 0.0, 10.0]])
     assert np.isnan(least_joint_change(model, origin[None], out_of_reach, far[None, None])[0])
+
+
+
+def test_the_floor_in_time_weighs_each_joint_by_its_velocity_limit() -> None:
+    # The 6 deg turn of a slow joint (stage 3, 4 deg/s): in the limiter's time the floor
+    # leans on the fast joints, so it is well under what the radians' floor takes at the
+    # slowest limit, and never under it at the fastest.
+    model = default_model()
+    origin = np.radians([0.0, 20.0, 30.0, 30.0, 10.0, 0.0, 10.0, 0.0, 0.0, 10.0])
+    turned = origin.copy()
+    turned[3] += np.radians(6.0)
+    target = model.tcp(expand10(turned))[None]
+    limits = model.independent_velocity_limits[:10]
+    rad = least_joint_change(model, origin[None], target, turned[None, None])[0]
+    seconds = least_joint_change(model, origin[None], target, turned[None, None], limits)[0]
+    assert rad / limits.max() - 1e-9 <= seconds < 0.9 * rad / limits.min()
+    assert seconds < np.radians(6.0) / limits[3]  # far less than the one joint's turn
