@@ -88,7 +88,6 @@ def test_the_least_joint_change_to_a_target_is_found_and_bounds_every_path_there
     assert np.isnan(least_joint_change(model, origin[None], out_of_reach, far[None, None])[0])
 
 
-
 def test_the_floor_in_time_weighs_each_joint_by_its_velocity_limit() -> None:
     # The 6 deg turn of a slow joint (stage 3, 4 deg/s): in the limiter's time the floor
     # leans on the fast joints, so it is well under what the radians' floor takes at the
