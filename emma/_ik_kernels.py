@@ -643,12 +643,22 @@ def solve_kernel(
     # layer's corners weigh in, the mast is free too, its weight scaled by their share:
     # out there the arm reaches out of the plane, and the share keeps the answer continuous
     # on the faces with reached cells (share 0: held, as before).
+    # A mast whose limits are a whole turn apart (-180 and 180 deg are one pose) turns on
+    # past them: it is not held there but wrapped after the refinement.
     layer_free = np.ones(10, dtype=np.bool_)
     layer_weight2 = np.empty(10)
+    layer_lower = np.empty(10)
+    layer_upper = np.empty(10)
     for i in range(10):
         layer_weight2[i] = refine[1][i]
+        layer_lower[i] = refine[2][i]
+        layer_upper[i] = refine[3][i]
+    mast_turns = refine[3][0] - refine[2][0] >= 2.0 * math.pi - 1e-9
+    if mast_turns:
+        layer_lower[0] = -math.inf
+        layer_upper[0] = math.inf
     layer_refine = (
-        layer_free, layer_weight2, refine[2], refine[3], refine[4], refine[5], refine[6],
+        layer_free, layer_weight2, layer_lower, layer_upper, refine[4], refine[5], refine[6],
         refine[7], refine[8], refine[9], refine[10], refine[11],
     )  # fmt: skip
     outside = 0
@@ -703,6 +713,8 @@ def solve_kernel(
                     target, source, source, iterations, 0.0, layer_refine, ops, z_top, work,
                     candidate,
                 )  # fmt: skip
+                if mast_turns:
+                    candidate[0] = _wrap(candidate[0])
             else:
                 _refine_one(
                     target, source, source, iterations, 0.0, refine, ops, z_top, work, candidate
@@ -716,10 +728,13 @@ def solve_kernel(
                 # Still far from the target (a start far from it: a seam cell's branch, a
                 # partial cell's lone corner): more steps, until converged or the cap.
                 if share > 0.0:
+                    candidate[0] = source[0] + _wrap(candidate[0] - source[0])  # as refined
                     _refine_one(
                         target, source, candidate, extra_iterations, CONVERGED_FT,
                         layer_refine, ops, z_top, work, more,
                     )  # fmt: skip
+                    if mast_turns:
+                        more[0] = _wrap(more[0])
                 else:
                     _refine_one(
                         target, source, candidate, extra_iterations, CONVERGED_FT, refine,

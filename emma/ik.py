@@ -34,8 +34,8 @@ that order. For a plane table the mast stays at phi and the other 9 positioning 
 refined, but in a cell with corners of the edge layer (below): there the mast is free too,
 its weight scaled by those corners' share of the interpolation (`_ik_kernels._layer_share`:
 0 on a face the cell shares with a cell of reached corners, so the map stays continuous
-there, and 1 at a layer node). Every answer is checked: TCP error, joint limits, tank and
-self clearance (SPEC section 3).
+there, and 1 at a layer node; it turns on past -180 or 180 deg, one pose). Every answer
+is checked: TCP error, joint limits, tank and self clearance (SPEC section 3).
 
 The edge layer (issue 18). The reached cells are not the arm's reach: beside unreached
 nodes some targets outside the hull of a cell's reached corners are reached by a legal arm.
@@ -719,17 +719,25 @@ def _refine_numpy(
 
     From q_start (default q_ref), `iterations` steps (default the refine bundle's), fewer
     for a target whose TCP error reaches stop_ft (0: all steps). layer_share `(N,)`: where
-    it is above 0, the mast is free, its weight scaled by it (`solve_kernel`'s edge cells).
+    it is above 0, the mast is free, its weight scaled by it, and a mast whose limits are a
+    whole turn apart turns past them and is wrapped (`solve_kernel`'s edge cells).
     """
     free1, weight1, lower, upper, _, fixed, damping, point_required, tank = refine[:9]
     steps = fixed if iterations is None else iterations
     q = (q_ref if q_start is None else q_start).copy()
     free_of = np.broadcast_to(free1, q.shape).copy()
     weight_of = np.broadcast_to(weight1, q.shape).copy()
+    lower_of = np.broadcast_to(lower, q.shape).copy()
+    upper_of = np.broadcast_to(upper, q.shape).copy()
+    layer = np.zeros(len(q), dtype=bool) if layer_share is None else layer_share > 0.0
+    turns = bool(upper[0] - lower[0] >= 2.0 * np.pi - 1e-9)
+    free_of[layer, 0] = True
     if layer_share is not None:
-        layer = layer_share > 0.0
-        free_of[layer, 0] = True
         weight_of[layer, 0] *= layer_share[layer]
+    if turns:
+        lower_of[layer, 0], upper_of[layer, 0] = -np.inf, np.inf
+        # A start wrapped after an earlier refinement: back near the reference.
+        q[layer, 0] = q_ref[layer, 0] + wrap_angle(q[layer, 0] - q_ref[layer, 0])
     watched = np.flatnonzero(point_required > -np.inf)  # chain points held off the tank
     required = point_required[watched]
     going = np.arange(len(q))
@@ -744,6 +752,7 @@ def _refine_numpy(
             break
         qg, ref = q[going], q_ref[going]
         free, inverse_weight2 = free_of[going], weight_of[going]
+        lower, upper = lower_of[going], upper_of[going]
         n = len(going)
         distance, normal = _tank_normal_numpy(
             model.chain_points(model.expand(qg))[:, watched], tank
@@ -791,6 +800,8 @@ def _refine_numpy(
         largest = np.abs(q_new - qg).max(axis=1)
         scale = np.where(largest > MAX_STEP_RAD, MAX_STEP_RAD / np.maximum(largest, 1e-300), 1.0)
         q[going] = np.where(scale[:, None] == 1.0, q_new, qg + scale[:, None] * (q_new - qg))
+    if turns:
+        q[layer, 0] = wrap_angle(q[layer, 0])
     return q
 
 

@@ -13,6 +13,7 @@ from scipy.ndimage import label
 from emma import TableIK, default_model, load_table
 from emma import _kernels as core_kernels
 from emma.ik import EXTRAPOLATED, OUT_OF_WORKSPACE
+from emma.kinematics import wrap_angle
 from emma.paths import plan_path
 from emma.reachability import nearest_legal
 
@@ -170,6 +171,24 @@ def test_each_piece_of_the_default_tables_edge_layer_leaves_the_plane_to_one_sid
         assert (off < 0).all() or (off > 0).all(), np.degrees(off)
     q = ik.interpolate(ik.table.nodes[layer])
     assert MODEL.is_legal(q).all()  # the mirrored twins too
+
+
+@NO_LAYER
+@pytest.mark.parametrize("use_kernels", [True, False])
+def test_out_there_the_mast_turns_on_past_its_half_turn(use_kernels: bool) -> None:
+    # A plane table answers the same at every azimuth, the mast turned with it. Beyond the
+    # hull the mast also turns off the azimuth: at azimuth -176.3 deg it passes -180 deg and
+    # must go on from 180 (it was held at -180: a 0.31 deg jump on the path).
+    ik = TableIK(MODEL, default_ik().table, use_kernels=use_kernels)
+    target = np.array([16.5357, 17.9584])
+    hull = ik.nearest_grid(target)
+    out = (target - hull) / np.linalg.norm(target - hull)
+    turns = np.radians([0.4, -176.2866])
+    q = [ik.solve(straight(hull - 0.3 * out, target, phi)).q for phi in turns]
+    np.testing.assert_allclose(q[1][:, 1:], q[0][:, 1:], atol=1e-7)
+    mast = wrap_angle(q[1][:, 0] - q[0][:, 0] - (turns[1] - turns[0]))
+    np.testing.assert_allclose(mast, 0.0, atol=1e-7)
+    assert np.degrees(q[1][:, 0]).min() < -179.0 and np.degrees(q[1][:, 0]).max() > 179.0
 
 
 @NO_LAYER
