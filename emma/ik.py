@@ -363,7 +363,12 @@ def _build_cells(
 
 
 def _one_side(
-    model: Model, q10: np.ndarray, layer: np.ndarray, filled: np.ndarray, faces: np.ndarray
+    model: Model,
+    q10: np.ndarray,
+    layer: np.ndarray,
+    filled: np.ndarray,
+    faces: np.ndarray,
+    shape: tuple[int, ...],
 ) -> None:
     """Put each connected piece of a plane table's edge layer on one side of the plane (in
     place).
@@ -380,10 +385,13 @@ def _one_side(
     first of equals: as built, positive, negative).
 
     q10 `(nodes, 10)` rad (mast off the plane), layer and filled `(nodes,)` bool, faces
-    `(nodes, 2d)`: each node's face neighbours, -1 where none.
+    `(nodes, 2d)`: each node's face neighbours, -1 where none, shape: the grid's.
     """
-    pieces = _face_pieces(layer, faces)
-    for piece in range(int(pieces.max()) + 1):
+    from scipy.ndimage import label
+
+    pieces, count = label(layer.reshape(shape))  # face-connected (scipy's default)
+    pieces = pieces.reshape(-1)
+    for piece in range(1, count + 1):
         nodes = np.flatnonzero(pieces == piece)
         twin = mirror(q10[nodes])
         legal = model.is_legal(expand_q10(twin))
@@ -400,26 +408,6 @@ def _one_side(
                 best = (cost, chosen[nodes])
         assert best is not None
         q10[nodes] = best[1]
-
-
-def _face_pieces(members: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Per node `(nodes,)`: the index of its piece of face-connected `members` (nodes,)
-    bool, -1 for the others (pieces numbered from 0 in order of their first node)."""
-    piece = np.full(len(members), -1, dtype=np.int64)
-    count = 0
-    for start in np.flatnonzero(members):
-        if piece[start] >= 0:
-            continue
-        piece[start] = count
-        front = [int(start)]
-        while front:
-            node = front.pop()
-            for other in faces[node]:
-                if other >= 0 and members[other] and piece[other] < 0:
-                    piece[other] = count
-                    front.append(int(other))
-        count += 1
-    return piece
 
 
 _EDGE_LAYERS: dict[tuple[Any, ...], tuple[np.ndarray, np.ndarray]] = {}
@@ -722,15 +710,15 @@ def _refine_numpy(
     it is above 0, the mast is free, its weight scaled by it, and a mast whose limits are a
     whole turn apart turns past them and is wrapped (`solve_kernel`'s edge cells).
     """
-    free1, weight1, lower, upper, _, fixed, damping, point_required, tank = refine[:9]
+    free1, weight1, lower1, upper1, _, fixed, damping, point_required, tank = refine[:9]
     steps = fixed if iterations is None else iterations
     q = (q_ref if q_start is None else q_start).copy()
     free_of = np.broadcast_to(free1, q.shape).copy()
     weight_of = np.broadcast_to(weight1, q.shape).copy()
-    lower_of = np.broadcast_to(lower, q.shape).copy()
-    upper_of = np.broadcast_to(upper, q.shape).copy()
+    lower_of = np.broadcast_to(lower1, q.shape).copy()
+    upper_of = np.broadcast_to(upper1, q.shape).copy()
     layer = np.zeros(len(q), dtype=bool) if layer_share is None else layer_share > 0.0
-    turns = bool(upper[0] - lower[0] >= 2.0 * np.pi - 1e-9)
+    turns = bool(upper1[0] - lower1[0] >= 2.0 * np.pi - 1e-9)
     free_of[layer, 0] = True
     if layer_share is not None:
         weight_of[layer, 0] *= layer_share[layer]
@@ -1620,7 +1608,7 @@ class TableIK:
             filled[node[first]] = True
             layer[node[first]] = True
         if self._plane:
-            _one_side(self._model, q10, layer, filled, faces)
+            _one_side(self._model, q10, layer, filled, faces, shape)
         q10.flags.writeable = layer.flags.writeable = False  # shared (`_EDGE_LAYERS`)
         return q10, layer
 
