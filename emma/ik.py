@@ -626,25 +626,13 @@ def _corner_weights(u: np.ndarray) -> np.ndarray:
     return np.prod(np.where(unit[None] > 0, u[:, None, :], 1.0 - u[:, None, :]), axis=2)
 
 
-def _layer_share_numpy(cells: _Cells, coords: np.ndarray, used: np.ndarray) -> np.ndarray:
-    """Numpy version of `_ik_kernels._layer_share` for grid coordinates `(N, d)`
-    interpolated over the corner patterns `used` `(N,)`: `(N,)`."""
-    index, u, _ = _locate_numpy(cells, coords)
-    cell = index @ cells.strides[:, 0]
-    bits = np.arange(cells.corner_offsets.size)
-    weights = _corner_weights(u) * ((used[:, None] >> bits) & 1)
-    layer = cells.pattern[cell] & ~cells.reached_pattern[cell]
-    total = weights.sum(axis=1)
-    share = (weights * ((layer[:, None] >> bits) & 1)).sum(axis=1)
-    return np.where(total > 0.0, share / np.where(total > 0.0, total, 1.0), 0.0)
-
-
 def _interpolate_numpy(
     cells: _Cells, coords: np.ndarray, wrap_mast: bool, skip: np.ndarray | None = None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Numpy version of `_ik_kernels.interpolate_kernel` (and `_interpolate_one`'s skip:
     `(N,)` corner patterns a seam cell's answer may not use): (q10 (N, 10), status (N,),
-    the pattern of corners interpolated (N,), 0 when none is left)."""
+    the pattern of corners interpolated (N,), 0 when none is left, and the edge layer's
+    corners' share of the interpolation (N,), `_ik_kernels._layer_share`)."""
     n, d = coords.shape
     index, u, inside = _locate_numpy(cells, coords)
     cell = index @ cells.strides[:, 0]
@@ -667,6 +655,8 @@ def _interpolate_numpy(
     total = weights.sum(axis=1, keepdims=True)
     used = np.where(total[:, 0] > 0, used, 0)
     weights = weights / np.where(total > 0, total, 1.0)
+    layer = cells.pattern[cell] & ~cells.reached_pattern[cell]
+    share = (weights * ((layer[:, None] >> bits) & 1)).sum(axis=1)
     corner_q = cells.node_q10[base[:, None] + cells.corner_offsets[None, :]]  # (N, 2^d, 10)
     if wrap_mast:
         first = np.argmax(corner_reached, axis=1)
@@ -681,7 +671,7 @@ def _interpolate_numpy(
     status = np.where(seam, STATUS_SEAM, status)
     status = np.where(inside, status, STATUS_OUTSIDE).astype(np.int8)
     q10[~inside] = 0.0
-    return q10, status, np.where(inside, used, 0)
+    return q10, status, np.where(inside, used, 0), np.where(inside, share, 0.0)
 
 
 def _turned(mast: np.ndarray, azimuth: np.ndarray) -> np.ndarray:
@@ -1737,13 +1727,12 @@ class TableIK:
         raw10: np.ndarray,
         inside: np.ndarray,
         refine: bool,
-        coords: np.ndarray,
-        used: np.ndarray,
+        layer_share: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Numpy version of `_ik_kernels._answer` over a batch: q10, tcp, code, error
-        (coords: the targets' grid coordinates, used: the corners interpolated)."""
+        (layer_share: the edge layer's share of each interpolation, `_interpolate_numpy`)."""
         q10 = raw10
-        share = _layer_share_numpy(self._cells, coords, used) if self._plane else None
+        share = layer_share if self._plane else None
         if refine:
             q10 = np.zeros_like(raw10)
             q10[inside] = _refine_numpy(
@@ -1775,22 +1764,23 @@ class TableIK:
     def _run_numpy(self, p: np.ndarray, mast: np.ndarray, offset: np.ndarray, refine: bool) -> _Raw:
         """Numpy version of `_ik_kernels.solve_kernel`."""
         coords = self._coords(p)
-        raw10, status, used = _interpolate_numpy(self._cells, coords, not self._plane)
+        raw10, status, used, share = _interpolate_numpy(self._cells, coords, not self._plane)
         raw10 = self._place_numpy(raw10, p, mast, offset)
         inside = status != STATUS_OUTSIDE
         raw10[~inside] = 0.0
-        q10, tcp, code, error = self._answer_numpy(p, raw10, inside, refine, coords, used)
+        q10, tcp, code, error = self._answer_numpy(p, raw10, inside, refine, share)
         retry_ft = self._refine_args[10]
         pending = refine & (status == STATUS_SEAM) & ~((code == CHECK_OK) & (error <= retry_ft))
         tried = used
         while pending.any():
             # See solve_kernel: the next branch of a seam cell where one gave no answer.
             index = np.flatnonzero(pending)
-            alt10, _, alt_used = _interpolate_numpy(
+            alt10, _, alt_used, alt_share = _interpolate_numpy(
                 self._cells, coords[index], not self._plane, tried[index]
             )
             left = alt_used != 0
             index, alt10, alt_used = index[left], alt10[left], alt_used[left]
+            alt_share = alt_share[left]
             tried[index] |= alt_used
             alt10 = self._place_numpy(
                 alt10,
@@ -1799,7 +1789,7 @@ class TableIK:
                 offset[index] if len(offset) else offset,
             )
             alt = self._answer_numpy(
-                p[index], alt10, np.ones(len(index), dtype=bool), refine, coords[index], alt_used
+                p[index], alt10, np.ones(len(index), dtype=bool), refine, alt_share
             )
             good = (alt[2] == CHECK_OK) & (alt[3] <= retry_ft)
             taken = index[good]

@@ -415,15 +415,25 @@ def least_joint_change(
     eye, column = np.eye(N_POSITIONING), per.reshape(-1, 1)
     spread = np.vstack([np.hstack([-eye, column]), np.hstack([eye, column])])
     out = np.full(len(targets), np.nan)
+    cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
+    def tcp_jacobian(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The TCP and its Jacobian at x (q and t): SLSQP asks for the constraint and its
+        Jacobian at the same x one after the other, so the last one is kept."""
+        key = x.tobytes()
+        if key not in cache:
+            cache.clear()
+            tcp, jacobian = tcp_and_jacobian(model.arm, expand10(x[:-1]))
+            cache[key] = tcp, np.hstack([jacobian, np.zeros((3, 1))])
+        return cache[key]
+
     for i, (origin, target) in enumerate(zip(q_from, targets, strict=True)):
         shift = np.concatenate([-origin, origin])
         constraints = [
             {
                 "type": "eq",
-                "fun": lambda x, t=target: tcp_and_jacobian(model.arm, expand10(x[:-1]))[0] - t,
-                "jac": lambda x: np.hstack(
-                    [tcp_and_jacobian(model.arm, expand10(x[:-1]))[1], np.zeros((3, 1))]
-                ),
+                "fun": lambda x, t=target: tcp_jacobian(x)[0] - t,
+                "jac": lambda x: tcp_jacobian(x)[1],
             },
             {"type": "ineq", "fun": lambda x, s=shift: spread @ x - s, "jac": lambda x: spread},
         ]
