@@ -340,6 +340,25 @@ def _tank_normal(x, y, z, radius, dome_center_z, dome_radius):
 
 
 @jit
+def _refine_cell(
+    share, mast_turns, target, q_ref, q_start, iterations, stop_ft, refine, layer_refine, ops,
+    z_top, work, q,
+):  # fmt: skip
+    """`_refine_one` with the bundle of the cell: in a plane table's cell where the edge
+    layer has a share of the interpolation (share > 0), layer_refine (the mast free, its
+    weight already scaled by share) and, when the mast turns a whole turn, wrapped after;
+    else refine. (Two calls, not one bundle chosen: the bundles are of different types.)"""
+    if share > 0.0:
+        _refine_one(
+            target, q_ref, q_start, iterations, stop_ft, layer_refine, ops, z_top, work, q
+        )  # fmt: skip
+        if mast_turns:
+            q[0] = _wrap(q[0])
+    else:
+        _refine_one(target, q_ref, q_start, iterations, stop_ft, refine, ops, z_top, work, q)
+
+
+@jit
 def _refine_one(target, q_ref, q_start, iterations, stop_ft, refine, ops, z_top, work, q):
     """Damped Gauss-Newton projection of the reference q_ref (10,) onto the target (3,),
     from q_start (10,), in `iterations` steps (fewer when the TCP error reaches stop_ft;
@@ -707,18 +726,11 @@ def solve_kernel(
                 _place(alt10, target, n, plane, mast, offset)
                 source = alt10
             share = _layer_share(cells, cell_index, weights) if plane else 0.0
-            if share > 0.0:
-                layer_weight2[0] = share * refine[1][0]
-                _refine_one(
-                    target, source, source, iterations, 0.0, layer_refine, ops, z_top, work,
-                    candidate,
-                )  # fmt: skip
-                if mast_turns:
-                    candidate[0] = _wrap(candidate[0])
-            else:
-                _refine_one(
-                    target, source, source, iterations, 0.0, refine, ops, z_top, work, candidate
-                )
+            layer_weight2[0] = share * refine[1][0]
+            _refine_cell(
+                share, mast_turns, target, source, source, iterations, 0.0, refine,
+                layer_refine, ops, z_top, work, candidate,
+            )  # fmt: skip
             _expand(candidate, independent_of_joint, q20)
             c_code = _check_one(
                 candidate, q20, check, independent_of_joint, cos_sin, R, points, centres, frames
@@ -729,17 +741,10 @@ def solve_kernel(
                 # partial cell's lone corner): more steps, until converged or the cap.
                 if share > 0.0:
                     candidate[0] = source[0] + _wrap(candidate[0] - source[0])  # as refined
-                    _refine_one(
-                        target, source, candidate, extra_iterations, CONVERGED_FT,
-                        layer_refine, ops, z_top, work, more,
-                    )  # fmt: skip
-                    if mast_turns:
-                        more[0] = _wrap(more[0])
-                else:
-                    _refine_one(
-                        target, source, candidate, extra_iterations, CONVERGED_FT, refine,
-                        ops, z_top, work, more,
-                    )  # fmt: skip
+                _refine_cell(
+                    share, mast_turns, target, source, candidate, extra_iterations,
+                    CONVERGED_FT, refine, layer_refine, ops, z_top, work, more,
+                )  # fmt: skip
                 candidate[:] = more
                 _expand(candidate, independent_of_joint, q20)
                 c_code = _check_one(
