@@ -181,7 +181,7 @@ def _waves(
     """Breadth-first wave of every occupied block over shared faces, from the block of the
     inside node nearest the middle of the inside nodes; a part of the grid the first search
     does not reach starts its own, from its block nearest that middle, in later waves."""
-    nodes = grid.nodes.reshape(-1, grid.ndim)
+    nodes = grid.coordinates.reshape(-1, grid.ndim)  # a plane grid's (x, z), a volume's xyz
     flat = np.flatnonzero(grid.inside.reshape(-1))
     points = nodes[flat]
     middle = np.median(points, axis=0)

@@ -86,6 +86,18 @@ def test_a_bad_backend_is_refused_saying_what_is_allowed(kind, options, message)
         make_backend(kind, **options)
 
 
+def test_a_plane_grid_of_several_tiles_trains_one_legal_table() -> None:
+    # The plane's nodes are (x, 0, z) points of a 2-D grid: the plan orders its tiles by
+    # the grid's own coordinates (`emma train --spacing 0.5` once failed here).
+    grid = plane_grid((15.0, 36.0), (1.0, 29.0), 2.0, name="coarse")
+    tiling = plan_tiles(grid, 64)
+    assert len(tiling.tiles) > 1 and tiling.waves > 1
+    table = train_tiled(MODEL, grid, settings=FAST, seed=5, tile_nodes=64)
+    assert table.q10.shape == (*grid.shape, 10)
+    assert table.reached.mean() > 0.5
+    assert np.nanmax(table.error_ft[table.reached]) <= FAST.tolerance_ft
+
+
 def test_a_grid_of_one_tile_trains_exactly_as_the_untiled_trainer() -> None:
     grid = plane_grid((15.0, 36.0), (1.0, 29.0), 3.0, name="coarse")
     assert len(plan_tiles(grid).tiles) == 1
