@@ -388,6 +388,12 @@ def _summary(values: np.ndarray, scale: float = 1.0) -> dict[str, float | None]:
     }
 
 
+def _finite_summary(values: np.ndarray) -> dict[str, float | None]:
+    """`_summary` of the finite values (a floor is NaN where no start reached)."""
+    values = np.asarray(values)
+    return _summary(values[np.isfinite(values)])
+
+
 def _joint_steps_deg(q: np.ndarray) -> np.ndarray:
     """Largest joint change between consecutive configurations `(M, 20)` (deg; angles
     the short way round, so the mast's -180 and 180 deg are one pose)."""
@@ -410,8 +416,8 @@ def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
     jumps are counted apart in seam cells (where the branch switch is the table's known
     discontinuity, which `emma.paths` goes round) and elsewhere."""
     inside, beyond = [], []
-    floors: list[tuple[float, float, float, float]] = []
-    floors_ms: list[tuple[float, float, float, float]] = []
+    floors: list[tuple[float, ...]] = []
+    floors_ms: list[tuple[float, ...]] = []
     jumps = {"in_seam_cells": 0, "elsewhere": 0}
     where: list[dict[str, Any]] = []  # each jump: the path's target, the step, where
     for target in targets:
@@ -451,9 +457,9 @@ def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
                     }
                 )
     beyond_deg = np.array(beyond)
-    floor = np.array(floors).reshape(-1, 4)
-    ours, beyond_floor, path_floor, inside_max = floor.T
-    ours_ms, floor_ms, _, inside_ms = np.array(floors_ms).reshape(-1, 4).T
+    floor = np.array(floors).reshape(-1, 5)
+    ours, beyond_floor, path_floor, inside_max, _ = floor.T
+    ours_ms, floor_ms, _, inside_ms, inside_floor_ms = np.array(floors_ms).reshape(-1, 5).T
     return {
         "step_in": 0.1,
         "inside_0.3ft_max_deg": _summary(np.array(inside)),
@@ -477,7 +483,10 @@ def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
         "limiter_time": {
             "what": "the same paths in the time the limiter needs per 0.1-in step (the "
             "slowest joint's change at its velocity limit, ms), against the floor of that "
-            "time (least_joint_change scaled by the velocity limits)",
+            "time (least_joint_change scaled by the velocity limits); inside, the floor is "
+            "from the path's start to the last answer inside, so that beyond over inside "
+            "splits into the floors' ratio (what the arm needs) and ours over the floor "
+            "beyond against the same inside (what the IK adds)",
             "inside_ms": _summary(inside_ms),
             "beyond_ms": _summary(ours_ms),
             "floor_beyond_ms": _summary(floor_ms),
@@ -485,34 +494,48 @@ def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
             "beyond_over_inside": _summary(ours_ms / inside_ms),
             "paths_beyond_no_slower_than_inside": int((ours_ms <= inside_ms).sum()),
             "paths": len(ours_ms),
+            # Beyond over inside, split per path into what the arm needs (the floors) and
+            # what the IK adds over them (ours over the floor, beyond against inside).
+            "floor_inside_ms": _finite_summary(inside_floor_ms),
+            "inside_over_floor": _finite_summary(inside_ms / inside_floor_ms),
+            "floor_beyond_over_floor_inside": _finite_summary(floor_ms / inside_floor_ms),
+            "over_floor_beyond_over_over_floor_inside": _finite_summary(
+                (ours_ms / floor_ms) / (inside_ms / inside_floor_ms)
+            ),
         },
     }
 
 
 def _against_floor(
     ik: TableIK, q: np.ndarray, points: np.ndarray, last_inside: int, in_time: bool
-) -> tuple[float, float, float, float]:
+) -> tuple[float, ...]:
     """One path's figures against its floor (`least_joint_change`): our largest step
     beyond, the floor per step from the last answer inside, the floor per step from the
-    path's start over the whole path, and our largest step inside (0.1-in steps; deg, or
-    with in_time the limiter's ms at the velocity limits)."""
+    path's start over the whole path, our largest step inside, and the floor per step
+    inside (from the path's start to the last answer inside; NaN when that is the start)
+    (0.1-in steps; deg, or with in_time the limiter's ms at the velocity limits)."""
     model = ik.model
     q10 = model.reduce(q)[:, :N_POSITIONING]
     steps = _joint_steps_ms(model, q) if in_time else _joint_steps_deg(q)
     scale = model.independent_velocity_limits[:N_POSITIONING] if in_time else None
     unit = 1e3 if in_time else math.degrees(1.0)
-    end = points[-1:]
-    plane = math.atan2(end[0, 1], end[0, 0])  # a plane table's mirror plane
-    starts = twins(q10[-1], plane, with_mirror=ik.is_plane)[None]
-    beyond_floor, path_floor = (
-        unit * float(least_joint_change(model, q10[k : k + 1], end, starts, scale)[0])
-        for k in (last_inside, 0)
-    )
+    plane = math.atan2(points[-1, 1], points[-1, 0])  # a plane table's mirror plane
+
+    def floor(start: int, end: int) -> float:
+        """The floor from our answer at step start to the target at step end, per step."""
+        starts = twins(q10[end], plane, with_mirror=ik.is_plane)[None]
+        change = least_joint_change(
+            model, q10[start : start + 1], points[end : end + 1], starts, scale
+        )[0]
+        return unit * float(change) / (end - start)
+
+    last = len(points) - 1
     return (
         float(steps[last_inside:].max()),
-        beyond_floor / (len(steps) - last_inside),
-        path_floor / len(steps),
+        floor(last_inside, last),
+        floor(0, last),
         float(steps[:last_inside].max()) if last_inside else float("nan"),
+        floor(0, last_inside) if last_inside else float("nan"),
     )
 
 
