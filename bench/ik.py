@@ -493,6 +493,8 @@ def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
             "beyond_over_floor": _summary(ours_ms / floor_ms),
             "beyond_over_inside": _summary(ours_ms / inside_ms),
             "paths_beyond_no_slower_than_inside": int((ours_ms <= inside_ms).sum()),
+            # Where an IK stepping beyond at the floor would be no slower than ours inside.
+            "paths_floor_beyond_no_slower_than_inside": int((floor_ms <= inside_ms).sum()),
             "paths": len(ours_ms),
             # Beyond over inside, split per path into what the arm needs (the floors) and
             # what the IK adds over them (ours over the floor, beyond against inside).

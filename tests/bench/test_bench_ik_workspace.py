@@ -58,6 +58,9 @@ def test_the_workspace_section_reports_shares_latency_nearest_points_jumps_and_f
     over = timed["beyond_over_floor"]
     assert over["n"] == timed["paths"] and (over["n"] == 0 or over["median"] >= 1.0)
     assert 0 <= timed["paths_beyond_no_slower_than_inside"] <= timed["paths"]
+    # The floor is never above ours, so where ours is no slower than inside, so is it.
+    floor_no_slower = timed["paths_floor_beyond_no_slower_than_inside"]
+    assert timed["paths_beyond_no_slower_than_inside"] <= floor_no_slower <= timed["paths"]
     # Inside too: our answers are a joint path from the start to the last inside answer.
     inside = timed["inside_over_floor"]
     assert inside["n"] <= timed["paths"] and (inside["n"] == 0 or inside["median"] >= 1.0)
