@@ -18,6 +18,7 @@ import argparse
 import json
 import signal
 import sys
+import tempfile
 from pathlib import Path
 from types import FrameType
 from typing import Any
@@ -228,6 +229,17 @@ def output_path(args: argparse.Namespace) -> Path:
             file=sys.stderr,
         )
         raise SystemExit(2)
+    try:  # refused now, not after a training run of minutes or hours
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path.parent):
+            pass
+    except OSError as error:
+        print(
+            f"emma train: cannot write a table to {path}: {error.strerror or error}; "
+            "choose another --output",
+            file=sys.stderr,
+        )
+        raise SystemExit(2) from None
     return path
 
 
@@ -327,7 +339,13 @@ def run(args: argparse.Namespace) -> int:
     finally:
         signal.signal(signal.SIGINT, previous)
     bar.close()
-    path = save_table(table, target)
+    try:
+        path = save_table(table, target)
+    except OSError as error:
+        raise SystemExit(
+            f"emma train: the table was trained but could not be written to {target}: "
+            f"{error.strerror or error}; nothing was written"
+        ) from None
     stats = table.stats()
     print(
         f"wrote {path}: {stats['n_reached']} of {stats['n_inside']} nodes reached, "

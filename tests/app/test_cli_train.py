@@ -107,3 +107,39 @@ def test_train_refuses_a_bad_backend_saying_what_is_allowed(
     assert refused.value.code not in (0, None)
     assert words in capsys.readouterr().err + str(refused.value.code)
     assert not (data / "tables" / "x.npz").exists()
+
+
+def test_an_output_that_cannot_be_written_is_refused_before_training(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import app.commands.train as train_command
+
+    def no_training(*args: object, **kwargs: object) -> None:
+        raise AssertionError("trained although the output cannot be written")
+
+    monkeypatch.setattr(train_command, "train_tiled", no_training)
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    with pytest.raises(SystemExit) as refused:
+        main(["train", *SMALL, "--output", str(blocker / "table.npz")])
+    assert refused.value.code == 2
+    err = capsys.readouterr().err
+    assert f"cannot write a table to {blocker / 'table.npz'}" in err
+    assert "choose another --output" in err
+
+
+def test_a_table_that_cannot_be_saved_says_so_and_leaves_nothing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import app.commands.train as train_command
+
+    def disk_full(*args: object, **kwargs: object) -> None:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(train_command, "save_table", disk_full)
+    target = tmp_path / "table.npz"
+    with pytest.raises(SystemExit) as failed:
+        main(["train", *SMALL, "--output", str(target)])
+    assert "could not be written to" in str(failed.value.code)
+    assert "No space left on device" in str(failed.value.code)
+    assert not target.exists()
