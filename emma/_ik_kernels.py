@@ -346,12 +346,16 @@ def _refine_cell(
 ):  # fmt: skip
     """`_refine_one` with the bundle of the cell: in a plane table's cell where the edge
     layer has a share of the interpolation (share > 0), layer_refine (the mast free, its
-    weight already scaled by share) and, when the mast turns a whole turn, wrapped after;
-    else refine. (Two calls, not one bundle chosen: the bundles are of different types.)"""
+    weight already scaled by share) and, when the mast turns a whole turn, a start that an
+    earlier refinement wrapped taken back near the reference first and the result wrapped
+    after (as `ik._refine_numpy`); else refine. (Two calls, not one bundle chosen: the
+    bundles are of different types.)"""
     if share > 0.0:
-        _refine_one(
-            target, q_ref, q_start, iterations, stop_ft, layer_refine, ops, z_top, work, q
-        )  # fmt: skip
+        for i in range(10):
+            q[i] = q_start[i]
+        if mast_turns:
+            q[0] = q_ref[0] + _wrap(q[0] - q_ref[0])
+        _refine_one(target, q_ref, q, iterations, stop_ft, layer_refine, ops, z_top, work, q)
         if mast_turns:
             q[0] = _wrap(q[0])
     else:
@@ -739,8 +743,6 @@ def solve_kernel(
             if c_error > retry_ft and extra_iterations > 0:
                 # Still far from the target (a start far from it: a seam cell's branch, a
                 # partial cell's lone corner): more steps, until converged or the cap.
-                if share > 0.0:
-                    candidate[0] = source[0] + _wrap(candidate[0] - source[0])  # as refined
                 _refine_cell(
                     share, mast_turns, target, source, candidate, extra_iterations,
                     CONVERGED_FT, refine, layer_refine, ops, z_top, work, more,
