@@ -221,3 +221,48 @@ class InvalidObjectNameError(StationError, ValueError):
     status = 422
     slug = "invalid-object-name"
     title = "Invalid object name"
+
+
+class WorkBusyError(StationError):
+    """Heavy work (a sign-in's hash, a picture, bulk IK, planning) refused because its
+    lane of workers is full: try again after `retry_after_s`."""
+
+    status = 429
+    slug = "busy"
+    title = "Too busy: try again shortly"
+
+    def __init__(self, message: str, *, retry_after_s: float = 1.0) -> None:
+        super().__init__(message)
+        self.retry_after_s = float(retry_after_s)
+
+
+class WorkTimeoutError(StationError):
+    """Heavy work that took longer than its lane's limit (its worker was replaced)."""
+
+    status = 503
+    slug = "work-timed-out"
+    title = "Work timed out"
+    headers: ClassVar[dict[str, str]] = {"Retry-After": "1"}
+
+
+class WorkUnavailableError(StationError):
+    """Heavy work while its workers are not running (starting, shutting down, lost)."""
+
+    status = 503
+    slug = "work-unavailable"
+    title = "Workers unavailable"
+    headers: ClassVar[dict[str, str]] = {"Retry-After": "1"}
+
+
+class SignInThrottledError(StationError):
+    """Too many failed sign-ins for a user or from a client: wait `retry_after_s`."""
+
+    status = 429
+    slug = "sign-in-throttled"
+    title = "Too many sign-in attempts"
+
+    def __init__(self, message: str, *, retry_after_s: float) -> None:
+        super().__init__(message)
+        self.retry_after_s = float(retry_after_s)
+        self.unreported: int | None = None
+        """To be recorded now, with this many earlier refusals not recorded (else None)."""

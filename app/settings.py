@@ -114,7 +114,19 @@ class Settings(BaseSettings):
         default_factory=lambda: max(1, (os.cpu_count() or 2) - 1),
         ge=1,
         le=64,
-        description="IK queries (POST /ik) solved at once; others wait their turn.",
+        description=(
+            "Worker processes for bulk IK queries (POST /ik): that many are solved at "
+            "once, up to 8 more wait, and the next is answered 429 with Retry-After."
+        ),
+    )
+    plan_workers: int = Field(
+        default=1,
+        ge=1,
+        le=16,
+        description=(
+            "Worker processes for planning (POST /plan, the UI's previews, sweep rasters); "
+            "up to 8 more wait, then 429."
+        ),
     )
     confirm_distance_ft: float = Field(
         default=3.0,

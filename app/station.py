@@ -29,11 +29,13 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, Literal, TypeVar
 
+import anyio.to_thread
 import numpy as np
 
 from app.access.audit import AuditTrail, Source
 from app.access.roles import Action, Identity, refusal, require
 from app.access.store import AccessStore
+from app.access.throttle import SignInThrottle
 from app.access.web import Gate
 from app.control.port import ControllerHealth, ControllerPort
 from app.errors import (
@@ -46,19 +48,22 @@ from app.errors import (
 )
 from app.jobs import JobRunner
 from app.listeners import Listeners
+from app.pool import WorkerPool, station_lanes
+from app.pool import tasks as work
 from app.tables import ActiveTable, TableRegistry
 from app.worlds import WorldArchive, WorldChange, table_world_hash
 from emma.controller import CommandError, ControllerSettings, ControllerState, ModeError
 from emma.errors import EmmaError, JointLimitError
 from emma.ik import TableIK
-from emma.limiter import Limiter
 from emma.model import INDEPENDENT_JOINT_NAMES
-from emma.preview import PlanPreview, preview_target
+from emma.preview import PlanPreview
 
 if TYPE_CHECKING:
+    from app.door import DoorProcess
     from app.settings import Settings
     from emma.clock import Clock
     from emma.model import Model, Obstacle
+    from emma.sweep import SweepPlan
     from emma.world import World
 
 log = logging.getLogger(__name__)
@@ -71,7 +76,7 @@ T = TypeVar("T")
 
 TableListener = Callable[[ActiveTable], None]
 
-__all__ = ["ActiveTable", "Station", "StationStatus"]
+__all__ = ["ActiveTable", "PooledHasher", "Station", "StationStatus"]
 
 
 def freeze_heap() -> None:
@@ -90,10 +95,18 @@ class Station:
       `settings.world` when one is given.
     clock: with a clock (tests: a FakeClock), the controller runs in this process on it and
       is stepped by the caller; without, in its own process on the real clock.
+    workers: run heavy work (sign-in hashing, pictures, bulk IK, planning) in worker
+      processes (`app.pool`); default: when the controller runs in its own process. Without,
+      the same functions run in the caller's thread (tests).
     """
 
     def __init__(
-        self, settings: Settings, *, model: Model | None = None, clock: Clock | None = None
+        self,
+        settings: Settings,
+        *,
+        model: Model | None = None,
+        clock: Clock | None = None,
+        workers: bool | None = None,
     ) -> None:
         from emma.world import EMPTY, load_world
 
@@ -109,6 +122,7 @@ class Station:
         """The edited world's file and every world this station ran, by hash."""
         self._world_listeners: Listeners[WorldChange] = Listeners("world change")
         self._table_fits = True
+        self._ik_context: tuple[tuple[Any, str], work.IkContext] | None = None
         self.tables = TableRegistry(
             self.model, committed_dir=settings.tables_dir, trained_dir=settings.data_tables_dir
         )
@@ -142,12 +156,20 @@ class Station:
                 rate_hz=settings.rate_hz,
                 plan_delay_s=settings.plan_delay_s,
             )
-        self._limiter = self._web_limiter()
         self.worlds.keep(self.world)
         self.jobs = JobRunner(settings, model=self.model, tables=self.tables)
         self.jobs.worlds = self.worlds
-        self.access = AccessStore(settings.store_path)
+        if workers is None:
+            workers = clock is None
+        self.pool: WorkerPool | None = WorkerPool(station_lanes(settings)) if workers else None
+        """The worker processes of the heavy work (None: it runs in the caller's thread)."""
+        self.tables.render = lambda path, model, title: self.work(
+            "plot", work.render_table_png, path, model, title
+        )
+        self.access = AccessStore(settings.store_path, hasher=PooledHasher(self))
         """Users, tokens and sessions."""
+        self.throttle = SignInThrottle()
+        """Back-off of failed sign-ins per user and per client."""
         self.audit = AuditTrail(settings.data)
         """The hash-chained record of every command and sign-in."""
         self.gate = Gate(settings, self.access)
@@ -163,13 +185,11 @@ class Station:
         """The station's address, set by `emma serve` (http(s)://host:port)."""
         self.ui_url: str | None = None
         """The 3-D UI's address, set by whoever starts the UI (`emma serve`)."""
+        self.door: DoorProcess | None = None
+        """The process that owns the public port (`emma serve` sets it; None in tests that
+        serve the app in this process)."""
         self.closing = threading.Event()
         """Set when the station begins to shut down: long-lived streams end on it."""
-
-    def _web_limiter(self) -> Limiter:
-        """The controller's limiter, for previews in this process."""
-        rate = self.settings.rate_hz
-        return Limiter(self.model, 1.0 / rate, self.controller_settings.limiter)
 
     # ------------------------------------------------------------------ life cycle
 
@@ -183,6 +203,8 @@ class Station:
             # switch interval (5 ms by default): 0.5 ms keeps short requests short.
             sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL_S))
             self.controller.start()
+            if self.pool is not None:
+                self.pool.start()
             self._started = True
         if not self._web_ready.is_set():
             threading.Thread(target=self._warm_up, name="emma-warm-up", daemon=True).start()
@@ -247,6 +269,8 @@ class Station:
             if self._started:
                 self.controller.stop()
             self.jobs.close()
+            if self.pool is not None:
+                self.pool.close()
             self.audit.close()
             self.access.close()
 
@@ -260,9 +284,10 @@ class Station:
 
     @property
     def active_table(self) -> ActiveTable:
-        """The table in use now (name, file, table, IK)."""
-        with self._lock:
-            return self._active
+        """The table in use now (name, file, table, IK). Read without the station's lock
+        (one reference): the event loop reads it for every state, and must never wait for
+        an activation or an edit in progress."""
+        return self._active
 
     def activate_table(self, name: str) -> ActiveTable:
         """Make table `name` the controller's IK table.
@@ -272,9 +297,11 @@ class Station:
         tables under motion could make the arm jump); `InvalidTableNameError`,
         `UnknownTableError`, `emma.TableError` for names and files that cannot be used.
         """
+        self.require_stopped("activating a table")
+        # Loading and building the IK (its edge layer: a fraction of a second) happen off
+        # the station's lock; the switch itself is checked again under it.
+        active = self._load_active(name)
         with self._lock:
-            self.require_stopped("activating a table")
-            active = self._load_active(name)
             self.require_stopped("activating a table")
             self.controller.set_table(active)
             self._active = active
@@ -381,17 +408,27 @@ class Station:
         """
         from emma.world import table_impact
 
+        self.require_stopped("editing the world")
+        # The impact and the new IK (compiled kernels, a fraction of a second) are worked
+        # out off the station's lock, from what runs now; under the lock the edit goes
+        # ahead only if nothing changed meanwhile.
+        before = (self.world, self._active)
+        model = world.model(self.model)
+        active = self._active
+        fits = table_world_hash(active.table) == world.hash
+        impact = table_impact(active.table, model)
+        serving = (
+            ActiveTable(active.name, active.path, active.table, TableIK(model, active.table))
+            if fits
+            else None
+        )
         with self._lock:
             self.require_stopped("editing the world")
-            model = world.model(self.model)
-            active = self._active
-            fits = table_world_hash(active.table) == world.hash
-            impact = table_impact(active.table, model)
-            serving = (
-                ActiveTable(active.name, active.path, active.table, TableIK(model, active.table))
-                if fits
-                else None
-            )
+            if (self.world, self._active) != before:
+                raise WorldEditRefusedError(
+                    "the world or the active table changed while this edit was prepared; "
+                    "nothing was changed: try again"
+                )
             previous = (self.world, self.model, self._table_fits)
             self.world, self.model, self._table_fits = world, model, fits
             try:
@@ -404,7 +441,6 @@ class Station:
             self._active = serving or active
             self.tables.set_model(model)
             self.jobs.model = model
-            self._limiter = self._web_limiter()
             saved = self.worlds.save_current(world)
             change = WorldChange(world, created, impact, fits, saved)
         self._world_listeners.notify(change)
@@ -483,18 +519,62 @@ class Station:
 
     def preview_target(self, target_ft: Sequence[float] | np.ndarray) -> PlanPreview:
         """What a robotic target would do from where the arm is commanded now (the path,
-        its length and duration, the joints' motion), with the active table; no motion."""
+        its length and duration, the joints' motion), with the active table; no motion.
+        Planned in a worker of the "plan" lane (`WorkBusyError` when it is full)."""
+        return self.work("plan", work.preview, *self._preview_args(target_ft))
+
+    async def preview_target_async(self, target_ft: Sequence[float] | np.ndarray) -> PlanPreview:
+        """`preview_target` for the event loop."""
+        return await self.work_async("plan", work.preview, *self._preview_args(target_ft))
+
+    def _preview_args(self, target_ft: Sequence[float] | np.ndarray) -> tuple[Any, ...]:
         state = self.controller.state
         settings = self.controller_settings
-        return preview_target(
-            self.require_table("a preview").ik,
-            self._limiter,
-            q11=np.asarray(state.q11_commanded),
-            target_ft=np.asarray(target_ft, dtype=float),
-            tcp_speed_ft_s=settings.tcp_speed_ft_s,
-            tcp_acceleration_ft_s2=settings.tcp_acceleration_ft_s2,
-            speed_scale=float(state.speed_scale),
+        return (
+            self.ik_context("a preview"),
+            self.settings.rate_hz,
+            settings.limiter,
+            np.asarray(state.q11_commanded),
+            np.asarray(target_ft, dtype=float),
+            settings.tcp_speed_ft_s,
+            settings.tcp_acceleration_ft_s2,
+            float(state.speed_scale),
         )
+
+    def plan_sweep(
+        self, region_ft: tuple[float, float, float, float], spacing_ft: float, standoff_ft: float
+    ) -> SweepPlan:
+        """A sweep's raster over the waste (`emma.sweep.plan_sweep`), planned in a worker
+        of the "plan" lane."""
+        return self.work(
+            "plan", work.sweep, self.ik_context("a sweep"), region_ft, spacing_ft, standoff_ft
+        )
+
+    # ------------------------------------------------------------------ heavy work
+
+    def ik_context(self, action: str) -> work.IkContext:
+        """The active table's IK as a worker builds it (`TableNotForWorldError` while the
+        table was trained for another world)."""
+        active = self.require_table(action)
+        key = (active.path, self.model.hash)
+        cached = self._ik_context
+        if cached is None or cached[0] != key:
+            cached = (key, work.IkContext.of(active.path, self.model))
+            self._ik_context = cached
+        return cached[1]
+
+    def work(self, lane: str, function: Callable[..., T], *args: Any) -> T:
+        """`function(*args)` in a worker of `lane` (`app.pool`), or in this thread when the
+        station runs without workers (tests). The caller's thread only waits."""
+        if self.pool is None:
+            return function(*args)
+        return self.pool.run(lane, function, *args)
+
+    async def work_async(self, lane: str, function: Callable[..., T], *args: Any) -> T:
+        """`work` for the event loop (it never runs the work itself)."""
+        if self.pool is None:
+            return await anyio.to_thread.run_sync(function, *args)
+        return await self.pool.run_async(lane, function, *args)
 
     # ------------------------------------------------------------------ commands
 
@@ -560,3 +640,20 @@ class Station:
                 )
             targets[name] = float(np.clip(math.radians(value), lo_rad[i], hi_rad[i]))
         return self.controller.set_joint_targets(targets)
+
+
+class PooledHasher:
+    """Password hashing in the station's sign-in worker (never this process's threads)."""
+
+    def __init__(self, station: Station) -> None:
+        self._station = station
+
+    def hash(self, password: str) -> str:
+        from app.access.passwords import argon2_hash
+
+        return self._station.work("sign-in", argon2_hash, password)
+
+    def verify(self, password_hash: str, password: str) -> tuple[bool, bool]:
+        from app.access.passwords import argon2_verify
+
+        return self._station.work("sign-in", argon2_verify, password_hash, password)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
@@ -85,6 +86,9 @@ class TableRegistry:
         # (path, mtime_ns, size) -> loaded table / rendered plot
         self._tables: dict[Path, tuple[tuple[int, int], Table]] = {}
         self._plots: dict[Path, tuple[tuple[int, int], bytes]] = {}
+        self.render: Callable[[Path, Model, str], bytes] = _render_here
+        """How a picture is made: `(file, model, title) -> PNG` (the station renders in
+        its plot worker)."""
 
     # ------------------------------------------------------------------ listing
 
@@ -162,12 +166,17 @@ class TableRegistry:
             cached = self._plots.get(entry.path)
             if cached is not None and cached[0] == stamp:
                 return cached[1]
-        from emma.plotting import render_png
-
-        png = render_png(table, self.model, title=f"table {name}")
+        del table  # loaded (and checked) above; the renderer loads its own copy
+        png = self.render(entry.path, self.model, f"table {name}")
         with self._lock:
             self._plots[entry.path] = (stamp, png)
         return png
+
+
+def _render_here(path: Path, model: Model, title: str) -> bytes:
+    from app.pool.tasks import render_table_png
+
+    return render_table_png(path, model, title)
 
 
 def _stamp(path: Path) -> tuple[int, int]:

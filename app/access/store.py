@@ -23,8 +23,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from argon2 import PasswordHasher
-from argon2.exceptions import InvalidHashError, VerificationError
+from typing import Protocol
 
 from app.access.roles import Role, check_role
 from app.errors import DamagedStoreError, UserError
@@ -49,6 +48,31 @@ _SCHEMA = (
         id_hash TEXT PRIMARY KEY, user TEXT NOT NULL, created_at REAL NOT NULL,
         expires_at REAL NOT NULL)""",
 )
+
+
+class Hasher(Protocol):
+    """How passwords are hashed and checked (argon2id): in this thread (`LocalHasher`) or
+    in the station's sign-in worker (`app.station.PooledHasher`)."""
+
+    def hash(self, password: str) -> str: ...
+
+    def verify(self, password_hash: str, password: str) -> tuple[bool, bool]:
+        """(whether `password` matches, whether the hash should be made again)."""
+        ...
+
+
+class LocalHasher:
+    """argon2id in the caller's thread (the command line, tests)."""
+
+    def hash(self, password: str) -> str:
+        from app.access.passwords import argon2_hash
+
+        return argon2_hash(password)
+
+    def verify(self, password_hash: str, password: str) -> tuple[bool, bool]:
+        from app.access.passwords import argon2_verify
+
+        return argon2_verify(password_hash, password)
 
 
 @dataclass(frozen=True)
@@ -94,7 +118,7 @@ class AccessStore:
     """Users, tokens and sessions in one SQLite file; safe to use from several threads
     and from several processes (WAL): `emma users` changes what a running station sees."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, *, hasher: Hasher | None = None) -> None:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
@@ -113,7 +137,7 @@ class AccessStore:
                 f"({error}); it is not reset from here: restore it from a backup, or move it "
                 "aside by hand to start with no users and a new audit trail"
             ) from None
-        self._hasher = PasswordHasher()
+        self._hasher: Hasher = hasher if hasher is not None else LocalHasher()
 
     def close(self) -> None:
         with self._lock:
@@ -180,11 +204,10 @@ class AccessStore:
             # The same work as a real check, so that timing does not tell names apart.
             self._hasher.hash(password or "x")
             return None
-        try:
-            self._hasher.verify(row[2], password)
-        except (VerificationError, InvalidHashError):
+        ok, rehash = self._hasher.verify(row[2], password)
+        if not ok:
             return None
-        if self._hasher.check_needs_rehash(row[2]):
+        if rehash:
             with self._lock:
                 self._db.execute(
                     "UPDATE users SET password_hash=? WHERE name=?",

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from dataclasses import asdict
 from datetime import UTC, datetime
 from importlib import metadata
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import orjson
@@ -28,14 +28,16 @@ from app.api.schemas.responses import (
     TimingOut,
     TrainingJobOut,
 )
-from app.jobs import JobRecord
-from app.station import Station
-from app.tables import TableEntry
 from emma.controller import ControllerState
 from emma.errors import EmmaError
 from emma.ik import IKResult
 from emma.model import INDEPENDENT_JOINT_NAMES
 from emma.preview import PlanPreview
+
+if TYPE_CHECKING:
+    from app.jobs import JobRecord
+    from app.station import Station
+    from app.tables import TableEntry
 
 API_PREFIX = "/api/v1"
 
@@ -142,6 +144,11 @@ def state_out(
     latest."""
     if state is None:
         state = station.controller.state if after_tick is None else station.state_after(after_tick)
+    return state_body(state, active_table=station.active_table.name)
+
+
+def state_body(state: ControllerState, *, active_table: str) -> StateOut:
+    """`StateOut` of a controller state, with the name of the table the station runs."""
     tcp = point_out(state.tcp_ft)
     assert tcp is not None
     return StateOut(
@@ -176,7 +183,7 @@ def state_out(
         rejected=state.rejected,
         task=None if state.task is None else TaskOut(**asdict(state.task)),
         operator=state.operator,
-        active_table=station.active_table.name,
+        active_table=active_table,
         tick_period_ms=state.tick_period_s * 1e3,
         late_ticks=state.late_ticks,
         missed_ticks=state.missed_ticks,

@@ -16,7 +16,6 @@ import contextlib
 from collections.abc import AsyncIterator
 from pathlib import Path
 
-import anyio
 from fastapi import APIRouter, FastAPI, Request
 from fastapi.responses import FileResponse, RedirectResponse, Response
 from fastapi.staticfiles import StaticFiles
@@ -63,7 +62,6 @@ def create_app(station: Station, *, ui: bool = True) -> FastAPI:
     )
     app.state.station = station
     app.state.ui = None
-    app.state.ik_limiter = anyio.CapacityLimiter(station.settings.ik_concurrency)
     app.state.feed = feed
     install_problem_handlers(app)
     api = APIRouter(prefix=API_PREFIX)

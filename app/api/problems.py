@@ -81,6 +81,9 @@ def problem_response(
 def _station_error(request: Request, error: Exception) -> ProblemResponse:
     assert isinstance(error, StationError)
     headers = dict(getattr(error, "headers", None) or {})
+    retry_after_s = getattr(error, "retry_after_s", None)
+    if retry_after_s is not None:
+        headers["Retry-After"] = str(max(1, math.ceil(retry_after_s)))
     return problem_response(
         request,
         status=error.status,

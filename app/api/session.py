@@ -8,6 +8,7 @@ recorded in the audit trail; so is every failed attempt and every sign-out.
 from __future__ import annotations
 
 import html
+import math
 from typing import Annotated
 
 from fastapi import APIRouter, Form, Query, Request
@@ -17,6 +18,7 @@ from app.access.roles import Identity
 from app.access.store import User
 from app.access.web import identity_of
 from app.api.deps import StationDep
+from app.errors import SignInThrottledError, WorkBusyError
 
 router = APIRouter(include_in_schema=False)
 
@@ -73,9 +75,33 @@ def login(
     next: Annotated[str | None, Form(max_length=500)] = None,
 ) -> Response:
     wants_json = "application/json" in request.headers.get("accept", "")
-    found = station.access.verify_password(user, password)  # argon2: in this worker thread
+    client = request.client.host if request.client is not None else "unknown"
+    try:
+        # Before any hashing: a guesser gets its answer at once and costs nothing.
+        station.throttle.check(user, client)
+        # argon2 in the sign-in worker process; this thread only waits.
+        found = station.access.verify_password(user, password)
+    except (SignInThrottledError, WorkBusyError) as error:
+        # A throttled guesser is recorded once a minute, with how many went unrecorded.
+        unreported = getattr(error, "unreported", 0)
+        if unreported is not None:
+            station.audit.record(
+                "sign-in",
+                identity_of(request),
+                "ui",
+                {"user": user[:64], "with": "password", "not_recorded_before": unreported},
+                outcome="refused",
+                reason=str(error),
+            )
+        wait = str(max(1, math.ceil(error.retry_after_s)))
+        if wants_json:
+            return JSONResponse({"detail": str(error)}, status_code=429,
+                                headers={"Retry-After": wait})  # fmt: skip
+        return _form(next, f"{str(error).capitalize()}.", status=429, retry_after=wait)
     if found is not None:
+        station.throttle.succeeded(user, client)
         return _signed_in(station, found, "password", next or "/", json=wants_json)
+    station.throttle.failed(user, client)
     station.audit.record(
         "sign-in",
         identity_of(request),
@@ -89,7 +115,22 @@ def login(
     return _form(next, "Wrong user name or password.", status=401)
 
 
-@router.api_route("/logout", methods=["GET", "POST"])
+@router.get("/logout")
+def logout_page(request: Request) -> Response:
+    """Signing out changes state, so it is a POST (a link or an image on another page
+    must not sign anyone out): this page asks for it."""
+    return HTMLResponse(
+        """<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>EMMA station: sign out</title>
+<link rel="stylesheet" href="/static/style.css"></head>
+<body><main class="login"><h1>EMMA station</h1>
+<form method="post" action="/logout"><button type="submit">Sign out</button></form>
+</main></body></html>""",
+        headers={"Cache-Control": "no-store"},
+    )
+
+
+@router.post("/logout")
 def logout(station: StationDep, request: Request) -> Response:
     actor = identity_of(request)
     if actor.signed_in:
@@ -99,7 +140,9 @@ def logout(station: StationDep, request: Request) -> Response:
     return response
 
 
-def _form(next_path: str | None, message: str | None, *, status: int = 200) -> HTMLResponse:
+def _form(
+    next_path: str | None, message: str | None, *, status: int = 200, retry_after: str | None = None
+) -> HTMLResponse:
     note = f'<p class="error" role="alert">{html.escape(message)}</p>' if message else ""
     target = html.escape(safe_next(next_path), quote=True)
     return HTMLResponse(
@@ -119,5 +162,8 @@ required></label>
 <form method="post" action="/api/v1/estop"><button class="estop" type="submit">E-STOP
 </button></form></main></body></html>""",
         status_code=status,
-        headers={"Cache-Control": "no-store"},
+        headers={
+            "Cache-Control": "no-store",
+            **({"Retry-After": retry_after} if retry_after else {}),
+        },
     )

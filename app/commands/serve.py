@@ -167,19 +167,29 @@ def run(args: argparse.Namespace) -> int:
     bring_up = _BringUp(station, settings, app)
     # uvicorn restores this handler after its own shutdown and re-raises the signal into it.
     previous_sigterm = signal.signal(signal.SIGTERM, _on_sigterm)
+    from app.door import DoorError, DoorProcess
+
+    door = DoorProcess(station, host=settings.host, port=settings.port)
     try:
         station.start()
+        try:
+            door.start()
+        except DoorError as error:
+            _say(f"cannot start: the station's port {settings.port} on {settings.host}: {error}")
+            return 2
+        station.door = door
         _say("compiling kernels (first start only)…")
         bring_up.start()
         config = uvicorn.Config(
             app,
-            host=settings.host,
-            port=settings.port,
+            uds=door.upstream_path,
             log_level=args.log_level,
             timeout_graceful_shutdown=2,
-            ssl_certfile=None if settings.tls_cert is None else str(settings.tls_cert),
-            ssl_keyfile=None if settings.tls_key is None else str(settings.tls_key),
-            ws_max_size=64 * 1024 * 1024,
+            # The door (its own process) owns the public port, TLS and the client's address.
+            proxy_headers=True,
+            forwarded_allow_ips="*",
+            ws_max_size=WS_MESSAGE_BYTES,
+            timeout_keep_alive=5,
         )
         server = _StationServer(config, station)
         base = f"{'https' if settings.tls else 'http'}://{_display_host(settings.host)}:"
@@ -199,11 +209,14 @@ def run(args: argparse.Namespace) -> int:
             bring_up.stop()
         finally:
             station.close()
+            door.stop()
             signal.signal(signal.SIGTERM, previous_sigterm)
         _say("stopped cleanly")
     return 0
 
 
+WS_MESSAGE_BYTES = 1024 * 1024
+"""Largest websocket message a browser may send (the UI's are a few kB at most)."""
 WEB_TIER_NICE = -5
 """The web tier's nice where allowed (root): above other work on the machine, below the
 controller's tick (SCHED_FIFO); training workers run at 19."""

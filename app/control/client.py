@@ -205,6 +205,16 @@ class ProcessController:
         self._mailboxes.clear()
         self._estop_socket.close()
 
+    @property
+    def board(self) -> StateBoard:
+        """The shared memory where the controller publishes its state (the door reads it)."""
+        return self._board
+
+    @property
+    def estop_address(self) -> bytes:
+        """The controller's e-stop socket (any process may send it a datagram)."""
+        return self._address
+
     def health(self) -> ControllerHealth:
         with self._lock:
             return ControllerHealth(

@@ -1062,11 +1062,8 @@ class _WorldCommands:
     def plan_sweep(
         self, client_id: int, region: tuple[float, ...], spacing: float, standoff: float
     ) -> SweepPlan | str:
-        from emma.sweep import plan_sweep
-
         try:
-            ik = self._ui._station.require_table("a sweep").ik
-            return plan_sweep(ik, region, spacing_ft=spacing, standoff_ft=standoff)  # type: ignore[arg-type]
+            return self._ui._station.plan_sweep(region, spacing, standoff)  # type: ignore[arg-type]
         except Exception as error:  # the planner's and the station's errors say what is wrong
             return str(error) or type(error).__name__
 

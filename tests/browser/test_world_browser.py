@@ -13,8 +13,8 @@ from collections.abc import Iterator
 from typing import Any
 
 import pytest
+from _browser_station import REPO, StationServer, serve, signed_in
 from _viser_page import button, click_group, element_id, open_station, select
-from conftest import REPO, StationServer, serve, signed_in
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 

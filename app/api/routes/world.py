@@ -23,7 +23,7 @@ from app.api.schemas.responses import (
 )
 from app.worlds import WorldChange, object_params
 from emma.model import Box, Cylinder, Obstacle
-from emma.sweep import SweepPlan, plan_sweep
+from emma.sweep import SweepPlan
 
 router = APIRouter(tags=["world"], dependencies=[Watch], responses=problem_responses(401, 403))
 tasks = APIRouter(tags=["tasks"], responses=problem_responses(401, 403, 409, 422))
@@ -152,12 +152,8 @@ def plan_sweep_route(station: StationDep, body: SweepIn) -> SweepOut:
 
 def _sweep_plan(station: StationDep, body: SweepIn) -> SweepPlan:
     r = body.region
-    return plan_sweep(
-        station.require_table("a sweep").ik,
-        (r.x_min_ft, r.x_max_ft, r.y_min_ft, r.y_max_ft),
-        spacing_ft=body.spacing_ft,
-        standoff_ft=body.standoff_ft,
-    )
+    region = (r.x_min_ft, r.x_max_ft, r.y_min_ft, r.y_max_ft)
+    return station.plan_sweep(region, body.spacing_ft, body.standoff_ft)
 
 
 @tasks.post(
