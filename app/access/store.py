@@ -22,7 +22,6 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-
 from typing import Protocol
 
 from app.access.roles import Role, check_role

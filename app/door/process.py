@@ -43,6 +43,16 @@ log = logging.getLogger("emma.door")
 
 ESTOP_ANSWER_TIMEOUT_S = 0.5
 """No latched state in this long (the controller restarting): the latest state answers."""
+PROBLEM_SLUGS = {
+    400: "bad-request",
+    401: "sign-in-required",
+    403: "request-refused",
+    408: "request-timeout",
+    413: "body-too-large",
+    431: "head-too-large",
+    502: "bad-gateway",
+    503: "unavailable",
+}
 DOOR_PRIORITY = -10
 """The door's nice where allowed (root): ahead of the web tier (-5) and other programs."""
 
@@ -151,17 +161,14 @@ class Door:
         self, status: int, why: str, *, slug: str | None = None, title: str | None = None
     ) -> tuple[bytes, list[bytes]]:
         """An RFC 9457 problem body and its headers (as the web tier writes them)."""
-        slug = slug or {400: "bad-request", 401: "sign-in-required", 403: "request-refused",
-                        408: "request-timeout", 413: "body-too-large", 431: "head-too-large",
-                        502: "bad-gateway", 503: "unavailable"}.get(status, "refused")  # fmt: skip
-        body = json.dumps(
-            {
-                "type": f"urn:emma:problem:{slug}",
-                "title": title or slug.replace("-", " ").capitalize(),
-                "status": status,
-                "detail": why,
-            }  # fmt: skip
-        ).encode()
+        slug = slug or PROBLEM_SLUGS.get(status, "refused")
+        problem = {
+            "type": f"urn:emma:problem:{slug}",
+            "title": title or slug.replace("-", " ").capitalize(),
+            "status": status,
+            "detail": why,
+        }
+        body = json.dumps(problem).encode()
         headers = [b"content-type: application/problem+json\r\n"]
         if status == 503:
             headers.append(b"retry-after: 1\r\n")

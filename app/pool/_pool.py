@@ -243,4 +243,4 @@ class WorkerPool:
                 worker.kill()
             else:
                 state.idle.put(worker)
-        return value  # type: ignore[no-any-return]
+        return value

@@ -33,7 +33,7 @@ def cached(key: Hashable, build: Callable[[], T]) -> T:
     """The value kept under `key` in this worker, built by `build()` the first time."""
     if key in _cache:
         _cache.move_to_end(key)
-        return _cache[key]  # type: ignore[no-any-return]
+        return _cache[key]
     value = build()
     _cache[key] = value
     while len(_cache) > CACHE_ENTRIES:

@@ -119,7 +119,10 @@ def preview(
 
 
 def sweep(
-    context: IkContext, region_ft: tuple[float, ...], spacing_ft: float, standoff_ft: float
+    context: IkContext,
+    region_ft: tuple[float, float, float, float],
+    spacing_ft: float,
+    standoff_ft: float,
 ) -> SweepPlan:
     """A sweep's raster (`emma.sweep.plan_sweep`)."""
     from emma.sweep import plan_sweep
@@ -128,5 +131,5 @@ def sweep(
         context.ik(),
         region_ft,
         spacing_ft=spacing_ft,
-        standoff_ft=standoff_ft,  # type: ignore[arg-type]
+        standoff_ft=standoff_ft,
     )
