@@ -110,13 +110,30 @@ class Settings(BaseSettings):
             "controller process (shows that a slow plan holds up neither ticks nor stops)."
         ),
     )
+    command_timeout_s: float = Field(
+        default=10.0,
+        gt=0.0,
+        le=120.0,
+        description=(
+            "A command the controller has not answered in this long is cancelled there "
+            "(its answer then says whether it took effect); one whose cancel is not "
+            "answered within 2 s more stops the arm (e-stop)."
+        ),
+    )
     ik_concurrency: int = Field(
-        default_factory=lambda: max(1, (os.cpu_count() or 2) - 1),
+        default_factory=lambda: min(4, max(1, (os.cpu_count() or 2) - 1)),
         ge=1,
         le=64,
         description=(
             "Worker processes for bulk IK queries (POST /ik): that many are solved at "
             "once, up to 8 more wait, and the next is answered 429 with Retry-After."
+        ),
+    )
+    eager_workers: bool = Field(
+        default=True,
+        description=(
+            "Start the worker processes of the heavy work with the station (False: each "
+            "lane on its first call; tests that never use a lane skip it)."
         ),
     )
     plan_workers: int = Field(
@@ -156,6 +173,14 @@ class Settings(BaseSettings):
         description="The Ray cluster training jobs may use with backend 'ray' ('auto', "
         "'ray://host:port' or 'host:port'; 'local': a cluster of this machine's cores started "
         "per job). None: jobs may not use Ray. A request never names a cluster itself.",
+    )
+    accept_audit_damage: bool = Field(
+        default=False,
+        description=(
+            "Start although the audit trail is not as the station left it (trimmed, "
+            "edited, its head or its store gone): the station records what it found and "
+            "goes on from there. Without it such a station refuses to start (exit 2)."
+        ),
     )
     cancel_grace_s: float = Field(
         default=10.0,

@@ -32,8 +32,14 @@ from typing import TYPE_CHECKING, Any, Literal, TypeVar
 import anyio.to_thread
 import numpy as np
 
-from app.access.audit import AuditTrail, Source
-from app.access.roles import Action, Identity, refusal, require
+from app.access.audit import (
+    AuditDamagedError,
+    AuditTrail,
+    AuditUnavailableError,
+    Source,
+    check_trail,
+)
+from app.access.roles import Action, Identity, local_admin, refusal, require
 from app.access.store import AccessStore
 from app.access.throttle import SignInThrottle
 from app.access.web import Gate
@@ -155,10 +161,18 @@ class Station:
                 settings=controller_settings,
                 rate_hz=settings.rate_hz,
                 plan_delay_s=settings.plan_delay_s,
+                command_timeout_s=settings.command_timeout_s,
             )
         self.worlds.keep(self.world)
         self.jobs = JobRunner(settings, model=self.model, tables=self.tables)
         self.jobs.worlds = self.worlds
+        found = check_trail(settings.data)
+        if found is not None and not settings.accept_audit_damage:
+            raise AuditDamagedError(
+                f"the audit trail is not as the station left it: {found}. Restore the data "
+                "folder from a backup, or start with --accept-audit-damage to go on from "
+                "here (what was found is recorded)"
+            )
         if workers is None:
             workers = clock is None
         self.pool: WorkerPool | None = WorkerPool(station_lanes(settings)) if workers else None
@@ -172,6 +186,9 @@ class Station:
         """Back-off of failed sign-ins per user and per client."""
         self.audit = AuditTrail(settings.data)
         """The hash-chained record of every command and sign-in."""
+        if found is not None:
+            log.warning("the audit trail was accepted as found: %s", found)
+            self.audit.acknowledge(found, local_admin())
         self.gate = Gate(settings, self.access)
         """Credentials to identities, login tickets, cookies, the Host and Origin rules."""
         self._started = False
@@ -204,7 +221,7 @@ class Station:
             sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL_S))
             self.controller.start()
             if self.pool is not None:
-                self.pool.start()
+                self.pool.start(eager=self.settings.eager_workers)
             self._started = True
         if not self._web_ready.is_set():
             threading.Thread(target=self._warm_up, name="emma-warm-up", daemon=True).start()
@@ -589,22 +606,45 @@ class Station:
     ) -> T:
         """Run one command for `actor` under the role policy, and record it.
 
-        The one door of every command, from the UI and the API alike: refused when the
-        role does not allow `action` (`SignInRequiredError` 401, `AccessDeniedError` 403),
-        else `run()`; either way one audit record with the outcome (the station's or the
-        robot's refusal and its reason too). Recording only queues the record.
+        The one door of every command, from the UI and the API alike:
+
+        1. the sender's rights as they stand now (`Gate.recheck`: a user removed, a role
+           lowered, a session signed out or expired, a token revoked since it connected),
+           then the role policy: refused (`SignInRequiredError` 401, `AccessDeniedError`
+           403) with a record of the refusal;
+        2. the record `requested`, stored before anything runs (`AuditUnavailableError`,
+           503, when the trail cannot take it: the command is refused, nothing moves);
+        3. `run()`, and its outcome queued: `accepted`, or `refused` with the station's or
+           the robot's reason.
+
+        The e-stop is never refused: it runs first and is recorded after (queued, kept
+        until the store takes it).
         """
+        params = dict(params)
+        actor, changed = self.gate.recheck(actor)
         why = refusal(actor, action)
         if why is not None:
-            self.audit.record(kind, actor, source, dict(params), outcome="refused", reason=why)
-            require(actor, action)
+            if changed is not None:
+                why = f"{why} ({changed})"
+            self.audit.record(kind, actor, source, params, outcome="refused", reason=why)
+            require(actor, action, why)
+        if action == "estop":
+            result = run()
+            self.audit.record(kind, actor, source, params)
+            return result
+        try:
+            request = self.audit.append(kind, actor, source, params, outcome="requested")
+        except AuditUnavailableError as error:
+            self.audit.record(kind, actor, source, params, outcome="refused", reason=str(error))
+            raise
+        outcome = {**params, "request": request}
         try:
             result = run()
         except (EmmaError, StationError) as error:
             reason = str(error) or type(error).__name__
-            self.audit.record(kind, actor, source, dict(params), outcome="refused", reason=reason)
+            self.audit.record(kind, actor, source, outcome, outcome="refused", reason=reason)
             raise
-        self.audit.record(kind, actor, source, dict(params))
+        self.audit.record(kind, actor, source, outcome)
         return result
 
     # ------------------------------------------------------------------ commands (API units)

@@ -99,6 +99,11 @@ class StalePlanError(ModeError):
     mode change or a newer target came in): the plan is dropped and nothing moves for it."""
 
 
+class CancelledCommandError(StalePlanError):
+    """A command cancelled before it took effect (its sender stopped waiting for it):
+    nothing moved for it."""
+
+
 class CommandError(EmmaError, ValueError):
     """A command with a value outside what is allowed (the API answers 422)."""
 
@@ -706,7 +711,13 @@ class Controller:
             self._rejected = None
             return self._tick
 
-    def set_target(self, target_ft: object, *, client_id: str | None = None) -> int:
+    def set_target(
+        self,
+        target_ft: object,
+        *,
+        client_id: str | None = None,
+        cancelled: Callable[[], bool] | None = None,
+    ) -> int:
         """Robotic target point (ft, world). Plans a path from the commanded state (no jump)
         and follows it. Out of the workspace: `OutOfWorkspaceError` with the nearest
         reachable point, and the arm goes on as before.
@@ -714,7 +725,9 @@ class Controller:
         The IK and the plan run here, on the caller's thread, with no lock held: the tick
         and the e-stop never wait for them. The plan is installed only if nothing made it
         stale meanwhile (an e-stop, any stop, a mode change, a reset, a newer target):
-        otherwise `StalePlanError`, and the arm goes on with what it was doing.
+        otherwise `StalePlanError`, and the arm goes on with what it was doing. cancelled:
+        asked (under the lock) just before the plan is installed; True drops it
+        (`CancelledCommandError`: its sender stopped waiting).
         """
         try:
             target = np.array(target_ft, dtype=float).reshape(-1)
@@ -738,7 +751,7 @@ class Controller:
             epoch, ik = self._epoch, self._ik
             q11, dq11 = self._q11.copy(), self._dq11.copy()
         follower, answer_error = self._plan(ik, target, q11, dq11)
-        return self._install(follower, target, answer_error, epoch, None)
+        return self._install(follower, target, answer_error, epoch, None, cancelled)
 
     def _install(
         self,
@@ -747,11 +760,19 @@ class Controller:
         answer_error: float,
         epoch: int,
         task: TaskState | None,
+        cancelled: Callable[[], bool] | None = None,
     ) -> int:
-        """Follow a plan made off the lock, unless something made it stale meanwhile."""
+        """Follow a plan made off the lock, unless something made it stale meanwhile or
+        its sender stopped waiting for it (`cancelled`)."""
         with self._lock:
+            what = "target" if task is None else f"{task.kind} starting at"
+            if cancelled is not None and cancelled():
+                self._rejected = (
+                    f"{what} {_point(target)} cancelled: its sender stopped waiting; "
+                    "nothing moved for it"
+                )
+                raise CancelledCommandError(self._rejected)
             if self._epoch != epoch:
-                what = "target" if task is None else f"{task.kind} starting at"
                 raise StalePlanError(
                     f"{what} {_point(target)} dropped: a stop, a mode change or a newer "
                     "command came in while its path was planned; nothing moved for it"
@@ -769,7 +790,13 @@ class Controller:
 
     # ------------------------------------------------------------------ tasks
 
-    def start_sweep(self, points_ft: object, *, client_id: str | None = None) -> int:
+    def start_sweep(
+        self,
+        points_ft: object,
+        *,
+        client_id: str | None = None,
+        cancelled: Callable[[], bool] | None = None,
+    ) -> int:
         """Run a sweep (robotic mode): a path planned from the commanded state to the
         first of `points_ft` `(N, 3)` ft, then along the points (straight between them,
         configurations from the table IK) under every limit, at the TCP speed limit times
@@ -827,7 +854,7 @@ class Controller:
         )
         approach_ft = joined.split_ft + down_ft
         task = TaskState("sweep", "approaching", 0.0, joined.length_ft - approach_ft, approach_ft)
-        return self._install(follower, points[-1], answer_error, epoch, task)
+        return self._install(follower, points[-1], answer_error, epoch, task, cancelled)
 
     def _approach(
         self, ik: TableIK, points: np.ndarray, q11: np.ndarray, dq11: np.ndarray
@@ -1281,6 +1308,7 @@ class Controller:
 __all__ = [
     "HOME_Q11_DEG",
     "MODES",
+    "CancelledCommandError",
     "CommandError",
     "ControlHeldError",
     "Controller",

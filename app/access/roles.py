@@ -14,7 +14,7 @@ reach the station, signed in or not: a stop is never refused for a missing crede
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 from app.errors import AccessDeniedError, SignInRequiredError, UserError
@@ -75,6 +75,9 @@ class Identity:
     role: Role | None
     via: Via = "anonymous"
     client: str | None = None
+    credential: str | None = field(default=None, repr=False, compare=False)
+    """What it proved itself with, to check again on each command (`Gate.recheck`): the
+    session's id or the token's id. Kept in memory only, never recorded."""
 
     @property
     def signed_in(self) -> bool:
@@ -113,11 +116,12 @@ def refusal(identity: Identity, action: Action) -> str | None:
     )
 
 
-def require(identity: Identity, action: Action) -> None:
-    """Raise `SignInRequiredError` (401) or `AccessDeniedError` (403) unless allowed."""
-    why = refusal(identity, action)
-    if why is None:
+def require(identity: Identity, action: Action, why: str | None = None) -> None:
+    """Raise `SignInRequiredError` (401) or `AccessDeniedError` (403) unless allowed
+    (`why`: the words to raise with, when the caller has them already)."""
+    if allowed(identity, action):
         return
+    why = why or refusal(identity, action)
     if not identity.signed_in:
         raise SignInRequiredError(why)
     raise AccessDeniedError(why)
@@ -128,3 +132,15 @@ def check_role(role: str) -> Role:
     if role not in ROLES:
         raise UserError(f"role {role!r} is not one of {', '.join(ROLES)}")
     return role
+
+
+def local_admin() -> Identity:
+    """Whoever runs a command on the station's machine (`emma users`, `emma serve`'s
+    flags): the admin of its data folder, named by their login."""
+    import getpass
+
+    try:
+        name = getpass.getuser()
+    except (KeyError, OSError):
+        name = "local"
+    return Identity(name, "admin", "cli", "shell")

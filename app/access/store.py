@@ -246,6 +246,16 @@ class AccessStore:
                 self._db.execute("UPDATE tokens SET last_used_at=? WHERE id=?", (now, row[0]))
         return None if row is None else (User(row[1], row[2]), str(row[0]))
 
+    def user_of_token_id(self, token_id: str) -> User | None:
+        """The user of the token with id `token_id` while it exists, else None."""
+        with self._lock:
+            row = self._db.execute(
+                "SELECT u.name, u.role FROM tokens t JOIN users u ON u.name = t.user "
+                "WHERE t.id=?",
+                (token_id,),
+            ).fetchone()
+        return None if row is None else User(row[0], row[1])
+
     def tokens(self, name: str | None = None) -> list[TokenInfo]:
         query = "SELECT id, user, label, created_at, last_used_at FROM tokens"
         with self._lock:

@@ -25,6 +25,7 @@ import socket
 import threading
 import time
 from collections.abc import Mapping
+from dataclasses import replace
 from http.cookies import SimpleCookie
 from pathlib import Path
 from typing import Any
@@ -71,10 +72,31 @@ class Gate:
             if match is None:
                 return ANONYMOUS
             user, token_id = match
-            return Identity(user.name, user.role, "token", f"token-{token_id}")
+            return Identity(user.name, user.role, "token", f"token-{token_id}", token_id)
         session = self.session_of(headers.get("cookie", ""))
         found = None if session is None else self.store.identify_session(session)
-        return ANONYMOUS if found is None else Identity(found.name, found.role, "session")
+        if found is None:
+            return ANONYMOUS
+        return Identity(found.name, found.role, "session", credential=session)
+
+    def recheck(self, identity: Identity) -> tuple[Identity, str | None]:
+        """`identity` as it stands now in the store (a right revoked since it signed in is
+        gone at once), and what changed, in words (None: nothing). A session signed out,
+        expired or of a removed user, or a revoked token: not signed in any more."""
+        if identity.via not in ("session", "token") or identity.credential is None:
+            return identity, None
+        if identity.via == "session":
+            found = self.store.identify_session(identity.credential)
+            gone = "the session was signed out, has expired or its user was removed"
+        else:
+            found = self.store.user_of_token_id(identity.credential)
+            gone = "the token was revoked or its user removed"
+        if found is None:
+            return replace(ANONYMOUS, client=identity.client), gone
+        now = replace(identity, user=found.name, role=found.role)
+        if found.role != identity.role:
+            return now, f"{found.name}'s role changed from {identity.role} to {found.role}"
+        return now, None
 
     def session_of(self, cookie_header: str) -> str | None:
         """The session id in a Cookie header, if its signature and age are good."""

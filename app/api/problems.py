@@ -19,7 +19,12 @@ from pydantic import BaseModel, ConfigDict, Field
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.errors import StationError
-from emma.controller import ControlHeldError, ModeError, OutOfWorkspaceError
+from emma.controller import (
+    CancelledCommandError,
+    ControlHeldError,
+    ModeError,
+    OutOfWorkspaceError,
+)
 from emma.errors import CancelledError, EmmaError, ModelMismatchError, TableError
 
 PROBLEM_MEDIA_TYPE = "application/problem+json"
@@ -97,6 +102,7 @@ def _station_error(request: Request, error: Exception) -> ProblemResponse:
 # Most specific first: (class, status, slug, title).
 _EMMA_PROBLEMS: tuple[tuple[type[EmmaError], int, str, str], ...] = (
     (ControlHeldError, 409, "operator-holds-control", "A browser operator holds control"),
+    (CancelledCommandError, 503, "command-cancelled", "Command cancelled: nothing moved"),
     (ModeError, 409, "mode-conflict", "Not allowed in the present mode or stop"),
     (OutOfWorkspaceError, 422, "out-of-workspace", "Target out of the workspace"),
     (ModelMismatchError, 422, "table-model-mismatch", "Table trained for another model"),

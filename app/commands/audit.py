@@ -29,6 +29,9 @@ def register(subparsers: Any) -> None:
     listing.add_argument("--until", help="ISO 8601 UTC, inclusive")
     listing.add_argument("--limit", type=int, default=50)
     listing.add_argument("--csv", action="store_true", help="CSV instead of lines")
+    listing.add_argument(
+        "--requests", action="store_true", help="also each command's request (written ahead)"
+    )
     parser.set_defaults(handler=run)
 
 
@@ -53,7 +56,12 @@ def run(args: argparse.Namespace) -> int:
             print("emma audit: --limit must be at least 1", file=sys.stderr)
             return 2
         records = trail.query(
-            since=args.since, until=args.until, user=args.user, kind=args.kind, limit=args.limit
+            since=args.since,
+            until=args.until,
+            user=args.user,
+            kind=args.kind,
+            limit=args.limit,
+            requests=args.requests,
         )
         if args.csv:
             sys.stdout.write(to_csv(records))

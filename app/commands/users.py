@@ -64,9 +64,13 @@ def _password(args: argparse.Namespace) -> str:
     return first
 
 
+READ_ONLY = frozenset({"list", "tokens"})
+"""Actions that change nothing (and are not recorded)."""
+
+
 def run(args: argparse.Namespace) -> int:
-    from app.access.audit import AuditTrail
-    from app.access.roles import Identity
+    from app.access.audit import AuditTrail, AuditUnavailableError
+    from app.access.roles import local_admin
     from app.access.store import AccessStore
     from app.errors import UserError
     from app.settings import load_settings
@@ -74,13 +78,24 @@ def run(args: argparse.Namespace) -> int:
     data = args.data if args.data is not None else load_settings().data
     store = AccessStore(Path(data) / "station.sqlite3")
     trail = AuditTrail(Path(data))
-    actor = Identity(getpass.getuser(), "admin", "cli", "shell")
+    actor = local_admin()
+    request: int | None = None
     try:
+        if args.action not in READ_ONLY:
+            # Written ahead: a change the trail cannot record is not made.
+            params = {"action": args.action, "user": getattr(args, "name", None)}
+            request = trail.append("users", actor, "cli", params, outcome="requested")
         done = _act(args, store)
         if done is not None:
-            trail.record("users", actor, "cli", done)
+            trail.record("users", actor, "cli", {**done, "request": request})
         return 0
+    except AuditUnavailableError as error:
+        print(f"emma users: nothing changed: {error}", file=sys.stderr)
+        return 2
     except UserError as error:
+        if request is not None:
+            trail.record("users", actor, "cli", {"action": args.action, "request": request},
+                         outcome="refused", reason=str(error))  # fmt: skip
         print(f"emma users: {error}", file=sys.stderr)
         return 2
     finally:

@@ -37,6 +37,7 @@ from app.control.board import StateBoard
 from app.control.messages import (
     HEARTBEAT_PERIOD_S,
     Call,
+    Cancel,
     ControllerConfig,
     EstopRequest,
     Failed,
@@ -62,7 +63,9 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 CALL_TIMEOUT_S = 10.0
-"""A command the controller has not answered in this long is reported unavailable."""
+"""A command the controller has not answered in this long is cancelled there..."""
+CANCEL_GRACE_S = 2.0
+"""...and one whose cancel is not answered either in this long stops the arm (e-stop)."""
 HANG_TIMEOUT_S = 1.0
 """A running controller that publishes no state for this long is hung: killed, restarted."""
 STARVED_S = 0.5
@@ -125,6 +128,7 @@ class ProcessController:
     model: the robot. table: the active table (its file is what the process loads).
     data: the station's data folder (names the e-stop socket). settings, rate_hz: the
     loop's. plan_delay_s: an artificial planning delay (tests and benchmarks only).
+    command_timeout_s: how long a command's answer is waited for before it is cancelled.
     """
 
     def __init__(
@@ -136,8 +140,10 @@ class ProcessController:
         settings: ControllerSettings | None = None,
         rate_hz: float = 50.0,
         plan_delay_s: float = 0.0,
+        command_timeout_s: float = CALL_TIMEOUT_S,
     ) -> None:
         self.model = model
+        self._command_timeout_s = float(command_timeout_s)
         self._settings = settings if settings is not None else ControllerSettings()
         self._rate_hz = float(rate_hz)
         self._table: ActiveTable | None = table
@@ -405,12 +411,23 @@ class ProcessController:
             generation.send(make(id))
         except (OSError, ValueError) as error:
             raise ControllerUnavailableError(f"the controller process is gone ({error})") from None
-        if not waiter.event.wait(CALL_TIMEOUT_S):
-            with generation.pending_lock:
-                generation.pending.pop(id, None)
-            raise ControllerUnavailableError(
-                f"the controller did not answer within {CALL_TIMEOUT_S:g} s"
-            )
+        timeout_s = self._command_timeout_s
+        if not waiter.event.wait(timeout_s):
+            # Never an answer that says "refused" while the command may still act: it is
+            # cancelled in the controller, and its own answer (done, or cancelled) tells.
+            with contextlib.suppress(OSError, ValueError):
+                generation.send(Cancel(id))
+            if not waiter.event.wait(CANCEL_GRACE_S):
+                with generation.pending_lock:
+                    generation.pending.pop(id, None)
+                # Not even the cancel was answered: the command's fate is unknown, so the
+                # arm is stopped (latched) before the answer says it was refused.
+                self.estop(f"a command was not answered within {timeout_s:g} s")
+                raise ControllerUnavailableError(
+                    f"the controller did not answer within {timeout_s + CANCEL_GRACE_S:g} s: "
+                    "the command is refused and the arm was e-stopped, so that it cannot "
+                    "take effect unseen"
+                )
         answer = waiter.reply
         if answer is None:
             raise ControllerUnavailableError(waiter.why or self._unavailable_why())

@@ -50,6 +50,8 @@ COMMANDS = frozenset(
     }
 )
 """The `emma.controller.Controller` methods a `Call` may name (the e-stop is not one)."""
+CANCELLABLE = frozenset({"set_target", "start_sweep"})
+"""Commands that plan before they take effect: a `Cancel` can still stop them then."""
 
 HEARTBEAT_PERIOD_S = 0.1
 """How often the station bumps its heartbeat counter."""
@@ -90,6 +92,14 @@ class Call:
     args: tuple[Any, ...] = ()
     kwargs: dict[str, Any] = field(default_factory=dict)
     reply: bool = True
+
+
+@dataclass(frozen=True)
+class Cancel:
+    """The station stopped waiting for call `id`: if it has not taken effect yet, it must
+    not (its reply then says it was cancelled). Read at once, even while a call runs."""
+
+    id: int
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,7 @@ import gc
 import logging
 import os
 import pickle
+import queue
 import signal
 import socket
 import sys
@@ -36,9 +37,11 @@ import numpy as np
 
 from app.control.board import StateBoard
 from app.control.messages import (
+    CANCELLABLE,
     COMMANDS,
     ESTOP_DATAGRAM_MAX,
     Call,
+    Cancel,
     ControllerConfig,
     EstopAck,
     EstopRequest,
@@ -140,6 +143,9 @@ class _Host:
         self._heartbeats = board.heartbeats
         self._send_lock = threading.Lock()
         self._reasons: tuple[str, ...] = ()
+        self._work: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        self._cancelled: set[int] = set()
+        self._cancel_lock = threading.Lock()
 
         model = config.model
         path = config.table_path
@@ -183,6 +189,7 @@ class _Host:
     # ------------------------------------------------------------------ the loop
 
     def run(self) -> None:
+        threading.Thread(target=self._receive, name="emma-pipe", daemon=True).start()
         threading.Thread(target=self._serve, name="emma-commands", daemon=True).start()
         # The tick thread (this one) gets the priority, and the e-stop listener with it.
         priority = _raise_priority()
@@ -259,29 +266,60 @@ class _Host:
 
     # ------------------------------------------------------------------ commands
 
-    def _serve(self) -> None:
+    def _receive(self) -> None:
+        """The pipe's own thread: a `Cancel` is taken at once (even while a call plans);
+        everything else waits its turn on the command thread."""
         while True:
             try:
                 message = self._commands.recv()
             except (EOFError, OSError):
                 self._orphaned_at = time.monotonic()
                 self.controller.link_lost("link lost: the station's process is gone")
+                self._work.put(None)
+                return
+            if isinstance(message, Cancel):
+                with self._cancel_lock:
+                    self._cancelled.add(message.id)
+                continue
+            self._work.put(message)
+
+    def _is_cancelled(self, id: int) -> bool:
+        with self._cancel_lock:
+            return id in self._cancelled
+
+    def _serve(self) -> None:
+        while True:
+            message = self._work.get()
+            if message is None:
                 return
             try:
                 answer = self._handle(message)
             except BaseException as error:  # a command never takes the process down
                 answer = self._reply(getattr(message, "id", -1), None, _portable(error))
+            finally:
+                with self._cancel_lock:
+                    self._cancelled.discard(getattr(message, "id", -1))
             if answer is not None:
                 self._send(answer)
 
     def _handle(self, message: Any) -> Reply | None:
+        from emma.controller import CancelledCommandError
         from emma.errors import EmmaError
 
         if isinstance(message, Call):
             if message.method not in COMMANDS:
                 raise EmmaError(f"the controller has no command {message.method!r}")
+            kwargs = dict(message.kwargs)
+            if self._is_cancelled(message.id):
+                error = CancelledCommandError(
+                    f"{message.method} cancelled before it ran: its sender stopped waiting; "
+                    "nothing moved for it"
+                )
+                return self._reply(message.id, None, error) if message.reply else None
+            if message.method in CANCELLABLE:
+                kwargs["cancelled"] = lambda: self._is_cancelled(message.id)
             try:
-                value = getattr(self.controller, message.method)(*message.args, **message.kwargs)
+                value = getattr(self.controller, message.method)(*message.args, **kwargs)
             except EmmaError as error:
                 return self._reply(message.id, None, error) if message.reply else None
             return self._reply(message.id, value) if message.reply else None

@@ -112,6 +112,7 @@ class _LaneState:
         self.done = 0
         self.refused = 0
         self.timed_out = 0
+        self.spawned = False
         # Threads that wait for this lane's workers: its own, never the shared ones.
         self.limiter = anyio.CapacityLimiter(lane.workers + lane.queue)
 
@@ -126,15 +127,26 @@ class WorkerPool:
         self._closed = False
         self._start_lock = threading.Lock()
 
-    def start(self) -> None:
-        """Spawn every lane's workers (they warm up in the background). Idempotent."""
+    def start(self, *, eager: bool = True) -> None:
+        """Let the lanes work. eager: spawn every lane's workers now (they warm up in the
+        background); else each lane's on its first call (tests that never need a lane do
+        not pay for it). Idempotent."""
         with self._start_lock:
-            if self._started or self._closed:
+            if self._closed:
                 return
             self._started = True
-            for state in self._lanes.values():
-                for _ in range(state.lane.workers):
-                    state.idle.put(_Worker(state.lane, self._context))
+            if eager:
+                for name in self._lanes:
+                    self._spawn(name)
+
+    def _spawn(self, name: str) -> None:
+        state = self._lanes[name]
+        with state.lock:
+            if state.spawned:
+                return
+            state.spawned = True
+        for _ in range(state.lane.workers):
+            state.idle.put(_Worker(state.lane, self._context))
 
     def close(self) -> None:
         """End every worker (a call in progress fails with `WorkUnavailableError`)."""
@@ -205,6 +217,7 @@ class WorkerPool:
                     f"the station's {name} workers are not running"
                     + (" (it is shutting down)" if self._closed else "")
                 )
+            self._spawn(name)
             try:
                 worker = state.idle.get(timeout=lane.timeout_s)
             except queue.Empty:

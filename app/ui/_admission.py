@@ -84,3 +84,17 @@ class Admission:
 
         # First of viser's connection callbacks: they run, in order, before any message.
         websock._client_connect_cb.insert(0, check)
+
+
+def close_client(server: Any, client_id: int, code: int, reason: str) -> bool:
+    """Close viser client `client_id`'s connection from any thread (the page is told
+    `code` and `reason`); False when it is not connected."""
+    import asyncio
+
+    websock = server._websock_server
+    live = websock._live_connections.get(client_id)
+    loop = websock._background_event_loop
+    if live is None or loop is None:
+        return False
+    asyncio.run_coroutine_threadsafe(live.close(code, reason[:120]), loop)
+    return True

@@ -109,9 +109,33 @@ async def _pump(browser: WebSocket, upstream: Any) -> None:
 
 _PAGE: str | None = None
 
+SIGNED_OUT_WATCH = """<script>
+// EMMA station: a page whose sign-in has gone (signed out, expired, user removed) goes to
+// the login page as soon as its connection closes, instead of reconnecting for ever.
+(() => {
+  const Native = window.WebSocket;
+  const check = async () => {
+    try {
+      const me = await (await fetch("/api/v1/me", {credentials: "same-origin"})).json();
+      if (me.user === null) window.location.href = "/login?next=/";
+    } catch (error) {}
+  };
+  class Watched extends Native {
+    constructor(...args) {
+      super(...args);
+      this.addEventListener("close", check);
+    }
+  }
+  window.WebSocket = Watched;
+})();
+</script>"""
+"""Runs before viser's own script (the page's first)."""
+
 
 def _page() -> str:
     global _PAGE
     if _PAGE is None:
-        _PAGE = VISER_PAGE.read_text(encoding="utf-8")
+        page = VISER_PAGE.read_text(encoding="utf-8")
+        at = page.find("<script")
+        _PAGE = page[:at] + SIGNED_OUT_WATCH + page[at:] if at >= 0 else page
     return _PAGE

@@ -239,6 +239,8 @@ class OperatorPanel:
         self.release.on_click(self._clicked(lambda c: commands.release_control(c)))
         self.decline.on_click(self._clicked(lambda c: commands.decline_requests(c)))
         self.estop.on_click(self._clicked(lambda c: commands.estop(c)))
+        self.estop_uuid: str = self.estop._impl.uuid
+        """The E-STOP button's id on the wire (the door watches for its presses)."""
         self.reset.on_click(self._clicked(lambda c: commands.reset(c)))
         self.activate.on_click(
             self._clicked(lambda c: commands.activate_table(c, self.table_pick.value))

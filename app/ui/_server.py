@@ -23,7 +23,7 @@ import viser
 from app.access.roles import ANONYMOUS, Action, Identity, allowed
 from app.errors import ControlNotHeldError, ControlRequestError
 from app.ui import _view
-from app.ui._admission import Admission
+from app.ui._admission import Admission, close_client
 from app.ui._camera import GRIPPER_FOV_RAD, camera_pose, gripper_camera, side_on_stale
 from app.ui._control import ControlRequests
 from app.ui._panel import OperatorPanel, audit_markdown
@@ -68,6 +68,12 @@ PROBE_PERIOD_S = 0.25
 """How often the holder's page is asked for a round trip (each answer is a heartbeat)."""
 PROBE_SYNC_S = 0.1
 """How often the UI checks which page to probe, and sends the at-rest heartbeat."""
+RIGHTS_PERIOD_S = 0.5
+"""How often each browser's sign-in is checked again (a removed user, a lowered role, a
+signed-out or expired session): its tab is told and dropped within a second."""
+RIGHTS_CLOSE_CODE = 4001
+"""The websocket close code of a browser whose rights changed (the page then reloads: to
+the login page, or the UI for its new role)."""
 REST_BEFORE_UNPROBED_S = 0.5
 """The arm rests this long (no path, no jog) before the holder's page is no longer probed."""
 SNAP_TRIES = 3
@@ -99,6 +105,8 @@ class _Session:
     view: str | None = None
     view_mast: float | None = None
     camera_on: bool = False
+    dropped: bool = False
+    """Its rights changed: it is being disconnected (commands are refused meanwhile)."""
 
     @property
     def me(self) -> str:
@@ -201,6 +209,10 @@ class StationUi:
             target=self._camera_loop, name="emma-ui-camera", daemon=True
         )
         self._camera.start()
+        self._rights = threading.Thread(
+            target=self._rights_loop, name="emma-ui-rights", daemon=True
+        )
+        self._rights.start()
 
     @property
     def port(self) -> int:
@@ -218,6 +230,7 @@ class StationUi:
         self._beat.join(timeout=5.0)
         self._camera_wake.set()
         self._camera.join(timeout=5.0)
+        self._rights.join(timeout=5.0)
         self._probe_page(None)
         with self._lock:
             for client_id in list(self._sessions):
@@ -279,12 +292,15 @@ class StationUi:
         self._refresh_panel(session, self._build_view(self._latest))
         with self._lock:
             self._sessions[client.client_id] = session
+        door = self._station.door
+        if door is not None:  # its presses take the door's lane (`app.door._ui`)
+            door.estop_button(panel.estop_uuid, present=True)
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
         me = operator_id(client.client_id)
         self.admission.forget(client.client_id)
         with self._lock:
-            self._sessions.pop(client.client_id, None)
+            session = self._sessions.pop(client.client_id, None)
             self.requests.forget(me)
             # The holder's page is gone: a controlled stop now, and control frees itself
             # (requests addressed to this holder lapse with it).
@@ -292,6 +308,9 @@ class StationUi:
                 self._controller.operator_disconnected(me)
         if self._probed == me:
             self._probe_page(None)
+        door = self._station.door
+        if door is not None and session is not None:
+            door.estop_button(session.panel.estop_uuid, present=False)
 
     def _on_gizmo(self, session: _Session, event: viser.TransformControlsEvent) -> None:
         if event.client is None:
@@ -760,6 +779,35 @@ class StationUi:
             pending=self._pending,
             resync_sliders=time.monotonic() < self._resync_until,
         )
+
+    # ------------------------------------------------------------------ rights
+
+    def _rights_loop(self) -> None:
+        while not self._stopping.wait(RIGHTS_PERIOD_S):
+            with self._lock:
+                sessions = list(self._sessions.values())
+            for session in sessions:
+                try:
+                    self._recheck(session)
+                except Exception as error:  # one bad check never ends the others
+                    log_once(f"emma ui: rights check failed: {type(error).__name__}: {error}")
+
+    def _recheck(self, session: _Session) -> None:
+        """A browser whose sign-in changed since it connected is told, loses control, and
+        is dropped: the page reconnects as what it is now (or goes to the login page)."""
+        _, changed = self._station.gate.recheck(session.identity)
+        if changed is None or session.dropped:
+            return
+        session.dropped = True
+        me = session.me
+        self._station.audit.record(
+            "rights", session.identity, "ui", {"browser": me}, outcome="refused", reason=changed
+        )
+        if self._holder() == me:
+            self._controller.operator_disconnected(me)
+        self.requests.forget(me)
+        session.panel.tell("Signed in no longer as before", f"{changed}: this page reloads.")
+        close_client(self.server, session.client.client_id, RIGHTS_CLOSE_CODE, changed)
 
     # ------------------------------------------------------------------ operator rule
 

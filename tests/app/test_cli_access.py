@@ -58,7 +58,8 @@ def test_audit_verify_catches_an_edited_record(
     assert users(tmp_path, "add", "vic", "--role", "viewer", "--no-password") == 0
     assert users(tmp_path, "token", "vic") == 0
     assert main(["audit", "--data", str(tmp_path), "verify"]) == 0
-    assert "intact: 2 records" in capsys.readouterr().out
+    # Two changes, each written ahead (its request) and then its outcome.
+    assert "intact: 4 records" in capsys.readouterr().out
     db = sqlite3.connect(tmp_path / "station.sqlite3")
     db.execute("UPDATE audit SET user='mallory' WHERE seq=1")
     db.commit()

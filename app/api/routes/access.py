@@ -44,9 +44,15 @@ def audit(
     kind: Annotated[str | None, Query(max_length=32)] = None,
     limit: Annotated[int, Query(ge=1, le=10_000)] = 100,
     format: Literal["json", "csv"] = "json",
+    requests: Annotated[
+        bool,
+        Query(description="Also each command's request, stored before it ran (written ahead)."),
+    ] = False,
 ) -> Response:
     station.audit.flush(1.0)
-    records = station.audit.query(since=since, until=until, user=user, kind=kind, limit=limit)
+    records = station.audit.query(
+        since=since, until=until, user=user, kind=kind, limit=limit, requests=requests
+    )
     if format == "csv":
         return Response(
             to_csv(records),

@@ -10,19 +10,23 @@ command answers the first state published after it took effect (the next tick).
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import AsyncIterator, Callable
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Query, Request, Response
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
-from app.access.roles import Action
+from app.access.roles import Action, allowed
 from app.api.convert import state_out, timing_out
 from app.api.deps import Actor, StationDep, Watch
 from app.api.feed import STREAM_POLL_S
 from app.api.problems import problem_responses
 from app.api.schemas.requests import JointsIn, ModeIn, SpeedIn, TargetIn
 from app.api.schemas.responses import StateOut, TimingOut
+
+RIGHTS_PERIOD_S = 1.0
+"""How often an event stream checks that its sender may still watch."""
 
 router = APIRouter(tags=["controller"])
 reads = APIRouter(dependencies=[Watch], responses=problem_responses(401, 403))
@@ -63,19 +67,27 @@ async def get_state(request: Request) -> Response:
 async def stream_state(
     request: Request,
     station: StationDep,
+    actor: Actor,
     rate_hz: Annotated[
         float, Query(gt=0.0, le=50.0, description="Events a second at most (default 10).")
     ] = 10.0,
 ) -> AsyncIterator[ServerSentEvent]:
     """Event `state`, data a `StateOut`, id the tick: each new state as soon as it is
     published, at most `rate_hz` a second (every tick at 50 Hz, every fifth at 10 Hz). The
-    stream ends when the station shuts down."""
+    stream ends when the station shuts down, and within a second of its sender's right to
+    watch going (a token revoked, a session signed out, a user removed)."""
     feed = request.app.state.feed
     tick_s = 1.0 / station.settings.rate_hz
     # Ticks are `tick_s` apart: half a tick's slack keeps 50 Hz at every tick, not every other.
     spacing_s = max(1.0 / rate_hz, tick_s) - tick_s / 2.0
     last_tick, last_time_s = -1, -math.inf
+    checked = time.monotonic()
     while not station.closing.is_set():
+        if time.monotonic() - checked >= RIGHTS_PERIOD_S:
+            checked = time.monotonic()
+            actor, _ = station.gate.recheck(actor)
+            if not allowed(actor, "watch"):
+                return
         item = await feed.next_after(last_tick, timeout_s=STREAM_POLL_S)
         if item is None:
             continue  # no new state in that time: look again whether the station closes

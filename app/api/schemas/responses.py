@@ -248,7 +248,12 @@ class AuditRecordOut(Response):
     source: str = Field(description="ui, rest, cli or station.")
     kind: str
     params: dict[str, Any]
-    outcome: Literal["accepted", "refused"]
+    outcome: Literal["requested", "accepted", "refused"] = Field(
+        description=(
+            "requested: stored before the command ran (written ahead); accepted or "
+            "refused: its outcome, `params.request` naming the request's seq."
+        )
+    )
     reason: str | None
     prev: str
     hash: str
