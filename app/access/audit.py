@@ -390,8 +390,7 @@ class AuditTrail:
             return
         if head is None:
             raise TrailChangedError(
-                f"the trail holds {end[0]} records but its head file {self.head_path} is "
-                "missing"
+                f"the trail holds {end[0]} records but its head file {self.head_path} is missing"
             )
         raise TrailChangedError(
             f"the trail ends at record {end[0]} but its head says {head[0]}: the trail was "

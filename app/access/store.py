@@ -250,8 +250,7 @@ class AccessStore:
         """The user of the token with id `token_id` while it exists, else None."""
         with self._lock:
             row = self._db.execute(
-                "SELECT u.name, u.role FROM tokens t JOIN users u ON u.name = t.user "
-                "WHERE t.id=?",
+                "SELECT u.name, u.role FROM tokens t JOIN users u ON u.name = t.user WHERE t.id=?",
                 (token_id,),
             ).fetchone()
         return None if row is None else User(row[0], row[1])

@@ -182,7 +182,7 @@ def test_an_operators_work_is_recorded_and_readable_by_an_engineer(station: Stat
         # Written ahead: the request was stored before the command ran.
         request = records[1]["params"]["request"]
         ahead = eve.get("/api/v1/audit", params={"user": "ana", "requests": True}).json()
-        assert [r for r in ahead["records"] if r["seq"] == request][0]["outcome"] == "requested"
+        assert next(r for r in ahead["records"] if r["seq"] == request)["outcome"] == "requested"
         assert records[1]["client"].startswith("token-") and records[1]["source"] == "rest"
         csv = eve.get("/api/v1/audit", params={"format": "csv", "kind": "mode"})
         assert csv.headers["content-type"].startswith("text/csv")
