@@ -317,11 +317,12 @@ class AuditTrail:
             self._problem = why
             # A synchronous record that was not stored never happened: its command is
             # refused. The queued ones wait for the store (in order).
-            for item in [i for i in batch if i.event is not None]:
-                item.error = why
-                self._unstored.remove(item)
-                item.event.set()
-                self._done(1)
+            for item in batch:
+                if item.event is not None:
+                    item.error = why
+                    self._unstored.remove(item)
+                    item.event.set()
+                    self._done(1)
             return
         if self._problem is not None:
             log.warning("audit records stored again (%d waited)", len(batch))
