@@ -266,3 +266,12 @@ class SignInThrottledError(StationError):
         self.retry_after_s = float(retry_after_s)
         self.unreported: int | None = None
         """To be recorded now, with this many earlier refusals not recorded (else None)."""
+
+
+class DiskFullError(StationError):
+    """The station's disk (its data folder) is full: what needed it was not done."""
+
+    status = 503
+    slug = "disk-full"
+    title = "Disk full"
+    headers: ClassVar[dict[str, str]] = {"Retry-After": "10"}

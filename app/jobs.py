@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import json
+import logging
 import multiprocessing
 import os
 import queue
@@ -36,6 +37,7 @@ from typing import IO, TYPE_CHECKING, Any, Literal
 from app.errors import (
     DamagedStoreError,
     DataFolderInUseError,
+    DiskFullError,
     GridTooLargeError,
     InvalidJobError,
     JobFinishedError,
@@ -53,6 +55,8 @@ if TYPE_CHECKING:
     from app.settings import Settings
     from app.worlds import WorldArchive
     from emma.model import Model
+
+log = logging.getLogger(__name__)
 
 JobStatus = Literal["queued", "running", "succeeded", "failed", "cancelled", "interrupted"]
 JOB_STATUSES: tuple[JobStatus, ...] = (
@@ -143,6 +147,16 @@ class JobStore:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
         self._lock = threading.Lock()
+        self._waiting: dict[str, JobRecord] = {}
+        self.problem: str | None = None
+        """Why job records cannot be stored now (None: they are)."""
+        if path.exists() and path.stat().st_size == 0:
+            # SQLite would take an empty file for a new store: the history would be gone
+            # without a word.
+            raise DamagedStoreError(
+                f"the job store {path} is empty (0 bytes): its job history is gone; start "
+                "with --reset-jobs to move it aside (it is kept, renamed) and begin a new one"
+            )
         try:
             self._db = sqlite3.connect(path, check_same_thread=False, isolation_level=None)
             self._db.execute("PRAGMA journal_mode=WAL")
@@ -158,26 +172,52 @@ class JobStore:
 
     def close(self) -> None:
         with self._lock:
+            self._write_waiting()
+            if self._waiting:
+                log.error("job store closed with %d records not stored", len(self._waiting))
             self._db.close()
 
     def insert(self, record: JobRecord) -> None:
+        """Store a new job (`DiskFullError` when the store cannot take it: no job then)."""
         with self._lock:
-            self._db.execute(
-                f"INSERT INTO jobs ({_COLUMNS}) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                _row(record),
-            )
+            try:
+                self._db.execute(
+                    f"INSERT INTO jobs ({_COLUMNS}) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                    _row(record),
+                )
+            except sqlite3.OperationalError as error:
+                raise DiskFullError(f"the job store cannot take a new job: {error}") from None
 
     def update(self, record: JobRecord) -> None:
+        """Store a job's new state. One the store cannot take (a full disk) is kept here,
+        shown by `get` and `records` as it is, and stored as soon as the store takes it:
+        a job never shows "running" after it has ended."""
         with self._lock:
-            self._db.execute(
-                "UPDATE jobs SET name=?, status=?, spec=?, created_at=?, started_at=?, "
-                "finished_at=?, progress=?, table_name=?, error=?, cancel_requested=? "
-                "WHERE id=?",
-                (*_row(record)[1:], record.id),
-            )
+            self._waiting[record.id] = record
+            self._write_waiting()
+
+    def _write_waiting(self) -> None:
+        for job_id, record in list(self._waiting.items()):
+            try:
+                self._db.execute(
+                    "UPDATE jobs SET name=?, status=?, spec=?, created_at=?, started_at=?, "
+                    "finished_at=?, progress=?, table_name=?, error=?, cancel_requested=? "
+                    "WHERE id=?",
+                    (*_row(record)[1:], record.id),
+                )
+            except sqlite3.OperationalError as error:
+                if self.problem is None:
+                    log.error("job records cannot be stored: %s", error)
+                self.problem = f"the job store cannot record: {error}"
+                return
+            del self._waiting[job_id]
+        self.problem = None
 
     def get(self, job_id: str) -> JobRecord | None:
         with self._lock:
+            waiting = self._waiting.get(job_id)
+            if waiting is not None:
+                return waiting
             row = self._db.execute(f"SELECT {_COLUMNS} FROM jobs WHERE id=?", (job_id,)).fetchone()
         return None if row is None else _record(row)
 
@@ -190,8 +230,15 @@ class JobStore:
             args = (status,)
         query += " ORDER BY seq DESC LIMIT ?"
         with self._lock:
+            if self._waiting:
+                self._write_waiting()
             rows = self._db.execute(query, (*args, limit)).fetchall()
-        return [_record(row) for row in rows]
+            waiting = dict(self._waiting)
+        found = [waiting.get(r.id, r) for r in (_record(row) for row in rows)]
+        shown = {r.id for r in found}
+        found += [r for r in waiting.values() if r.id not in shown]
+        found.sort(key=lambda r: r.created_at, reverse=True)
+        return [r for r in found if status is None or r.status == status][:limit]
 
     def mark_interrupted(self, message: str) -> list[str]:
         """Every queued or running record becomes interrupted; returns their ids."""
@@ -637,14 +684,6 @@ def _check_trainer_inputs(spec: dict[str, Any]) -> None:
 
 def reset_job_store(path: Path) -> Path | None:
     """Move a (damaged) job store and its WAL files aside; returns the kept copy's path."""
-    path = Path(path)
-    if not path.exists():
-        return None
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    kept = path.with_name(f"{path.name}.damaged-{stamp}")
-    path.rename(kept)
-    for suffix in ("-wal", "-shm"):
-        extra = path.with_name(path.name + suffix)
-        if extra.exists():
-            extra.rename(kept.with_name(kept.name + suffix))
-    return kept
+    from app.data_folder import move_aside
+
+    return move_aside(path)

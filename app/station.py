@@ -44,7 +44,9 @@ from app.access.store import AccessStore
 from app.access.throttle import SignInThrottle
 from app.access.web import Gate
 from app.control.port import ControllerHealth, ControllerPort
+from app.data_folder import move_aside, secure_data_folder
 from app.errors import (
+    DamagedStoreError,
     NotStoppedError,
     OperatorHoldsControlError,
     StationError,
@@ -116,6 +118,7 @@ class Station:
     ) -> None:
         from emma.world import EMPTY, load_world
 
+        secure_data_folder(settings.data)
         self.settings = settings
         self.world = EMPTY if settings.world is None else load_world(settings.world)
         """The tank's contents (`emma serve --world`)."""
@@ -166,7 +169,13 @@ class Station:
         self.worlds.keep(self.world)
         self.jobs = JobRunner(settings, model=self.model, tables=self.tables)
         self.jobs.worlds = self.worlds
-        found = check_trail(settings.data)
+        try:
+            found = check_trail(settings.data)
+        except DamagedStoreError:
+            if not settings.accept_audit_damage:
+                raise
+            kept = move_aside(settings.store_path)
+            found = f"the station store could not be read; it was moved aside to {kept}"
         if found is not None and not settings.accept_audit_damage:
             raise AuditDamagedError(
                 f"the audit trail is not as the station left it: {found}. Restore the data "
@@ -252,9 +261,33 @@ class Station:
         health = self.controller.health()
         if health.status in ("lost", "restarting") or health.error is not None:
             return "degraded"
+        if self.problems():
+            return "degraded"
         if health.status != "running" or not self._web_ready.is_set():
             return "starting"
         return "ready"
+
+    def problems(self) -> list[str]:
+        """What keeps the station from working fully now, in words (`/health`)."""
+        found = []
+        health = self.controller.health()
+        if health.status in ("lost", "restarting"):
+            found.append(f"the controller is {health.status}: {health.last_loss}")
+        if health.error is not None:
+            found.append(f"the controller could not start: {health.error}")
+        audit = self.audit.problem
+        if audit is not None:
+            waiting = self.audit.unstored
+            found.append(
+                f"the audit trail cannot record ({audit}; {waiting} records wait): commands "
+                "are refused, the e-stop acts"
+            )
+        if self.jobs.store.problem is not None:
+            found.append(self.jobs.store.problem)
+        door = self.door
+        if door is not None and not door.alive:
+            found.append("the door process (the station's port) is down: it is restarting")
+        return found
 
     def controller_health(self) -> ControllerHealth:
         """The controller's status, process, restarts and last loss."""

@@ -249,8 +249,20 @@ class ControllerState:
 
     @property
     def at_rest(self) -> bool:
-        """No commanded motion and the measured joints still (below 1e-4 rad/s)."""
-        return not self.dq_commanded.any() and float(np.max(np.abs(self.dq_measured))) < 1e-4
+        """No commanded motion and the measured joints still (below `REST_RAD_S`)."""
+        return at_rest(self.dq_commanded, self.dq_measured)
+
+
+MIN_SPEED_SCALE = 0.01
+"""The smallest speed scale: below it the arm crawls so slowly that it seems stopped
+while it is not (a denormal such as 5e-324 was once accepted)."""
+REST_RAD_S = 1e-4
+"""Measured joints slower than this are still: with no commanded motion, the arm rests."""
+
+
+def at_rest(dq_commanded: np.ndarray, dq_measured: np.ndarray) -> bool:
+    """No commanded motion and every measured joint slower than `REST_RAD_S`."""
+    return not np.any(dq_commanded) and float(np.max(np.abs(dq_measured))) < REST_RAD_S
 
 
 APPROACH_LIFTS_FT = (0.0, 2.0, 4.0, 6.0, 8.0)
@@ -360,6 +372,7 @@ class Controller:
         self._dq11 = np.zeros(N_INDEPENDENT)
         self._margins: np.ndarray | None = None  # limiter margins of _q11, when known
         self._q_measured = self._expand(q11)
+        self._dq_measured = np.zeros_like(self._q_measured)
         self._mode: Mode = "stopped"
         self._speed_scale = 1.0
         self._joint_targets = q11.copy()
@@ -993,13 +1006,15 @@ class Controller:
         return follower, float(answer.error_ft[0])
 
     def set_speed_scale(self, scale: float, *, client_id: str | None = None) -> int:
-        """The operator's speed scale, 0 < scale <= 1: multiplies the TCP speed limit
-        (robotic) and the joint speeds (teleop, jog)."""
+        """The operator's speed scale, `MIN_SPEED_SCALE` <= scale <= 1: multiplies the TCP
+        speed limit (robotic) and the joint speeds (teleop, jog)."""
         with self._lock:
             self._require_control(client_id)
             scale = float(scale)
-            if not (math.isfinite(scale) and 0.0 < scale <= 1.0):
-                raise self._reject(f"speed scale must be in (0, 1]; got {scale}")
+            if not (math.isfinite(scale) and MIN_SPEED_SCALE <= scale <= 1.0):
+                raise self._reject(
+                    f"speed scale must be from {MIN_SPEED_SCALE:g} to 1; got {scale:g}"
+                )
             self._speed_scale = scale
             return self._tick
 
@@ -1031,8 +1046,11 @@ class Controller:
             self._require_control(client_id)
             if self._estop_requests:
                 raise ModeError("an e-stop is being latched; reset once the arm is at rest")
-            if self._dq11.any():
-                raise ModeError("the arm is still stopping; reset once it is at rest")
+            if not at_rest(self._dq11, self._dq_measured):
+                raise ModeError(
+                    "the arm is still stopping (the state says at_rest: false); reset once "
+                    "it is at rest"
+                )
             if self._fault is not None:
                 self._q11 = np.clip(
                     self._reduce(self._q_measured), self._limiter.lower, self._limiter.upper
@@ -1089,7 +1107,7 @@ class Controller:
             return self._tick
 
     def _require_at_rest(self, what: str) -> None:
-        if self._mode != "stopped" or self._dq11.any():
+        if self._mode != "stopped" or not at_rest(self._dq11, self._dq_measured):
             raise ModeError(f"{what} can change only when the arm is stopped at rest")
 
     # ------------------------------------------------------------------ one tick
@@ -1135,6 +1153,7 @@ class Controller:
             previous = self._q_measured
             self._q_measured = np.asarray(self._plant.update(q_commanded, self.dt), dtype=float)
             dq_measured = (self._q_measured - previous) / self.dt
+            self._dq_measured = dq_measured
             error = np.abs(q_commanded - self._q_measured)
             worst = int(np.argmax(error))
             if error[worst] > self.settings.following_error_rad and self._fault is None:

@@ -17,6 +17,7 @@ import math
 import os
 import tempfile
 import zipfile
+import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -336,12 +337,25 @@ def save_table(table: Table, path: str | os.PathLike[str]) -> Path:
     return target
 
 
+_UNREADABLE = (
+    zipfile.BadZipFile,
+    zipfile.LargeZipFile,
+    NotImplementedError,  # a compression method this build lacks
+    OSError,
+    EOFError,
+    ValueError,  # UnicodeDecodeError and numpy's format errors among them
+    zlib.error,
+    RecursionError,
+)
+"""What reading a damaged table file raises (every one becomes a `TableError`)."""
+
+
 def _open(path: Path) -> zipfile.ZipFile:
     if not path.is_file():
         raise TableError(f"no table file at {path}")
     try:
         return zipfile.ZipFile(path, "r")
-    except (zipfile.BadZipFile, OSError, EOFError) as error:
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError, zlib.error) as error:
         raise TableError(
             f"{path} is not a readable table file (corrupt or truncated zip): {error}"
         ) from None
@@ -352,7 +366,7 @@ def _read_meta(path: Path, archive: zipfile.ZipFile) -> dict[str, Any]:
         meta = json.loads(archive.read(META_MEMBER))
     except KeyError:
         raise TableError(f"{path} is not an EMMA table: it has no {META_MEMBER}") from None
-    except (zipfile.BadZipFile, OSError, EOFError, ValueError, UnicodeDecodeError) as error:
+    except _UNREADABLE as error:
         raise TableError(f"{path}: its metadata cannot be read (corrupt file): {error}") from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise TableError(f"{path} is not an EMMA table (format is not {FORMAT!r})")
@@ -426,7 +440,7 @@ def load_table(path: str | os.PathLike[str], model: Model | None = None) -> Tabl
                     array = np.lib.format.read_array(member, allow_pickle=False)
             except KeyError:
                 raise TableError(f"{p}: array {name!r} is missing (truncated file?)") from None
-            except (zipfile.BadZipFile, OSError, EOFError, ValueError) as error:
+            except _UNREADABLE as error:
                 raise TableError(f"{p}: array {name!r} cannot be read (corrupt): {error}") from None
             if array.dtype != dtype or array.shape != want:
                 raise TableError(

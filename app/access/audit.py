@@ -478,6 +478,12 @@ def check_trail(data: Path) -> str | None:
     trail = AuditTrail(data)
     try:
         result = trail.verify()
+    except sqlite3.DatabaseError as error:
+        raise DamagedStoreError(
+            f"the station store {store} (users, tokens, the audit trail) is damaged "
+            f"({error}): restore the data folder from a backup; --accept-audit-damage "
+            "moves the damaged store aside (kept) and begins a new one, recorded"
+        ) from None
     finally:
         trail.close()
     return None if result.ok else str(result.problem)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import secrets
 import socket
 import threading
@@ -39,6 +40,8 @@ from app.access.store import AccessStore, User
 from app.settings import Settings, is_loopback
 
 SESSION_COOKIE = "emma_session"
+_HOST = re.compile(r"(\[[0-9a-f:.]+\]|[a-z0-9][a-z0-9.-]*)(?::[0-9]{1,5})?")
+"""A Host header: a name, an IPv4 address or a bracketed IPv6 one, then maybe a port."""
 LOCAL_USER = "local"
 """The user that `emma serve`'s printed login URL signs in (an admin, no password)."""
 TICKET_TTL_S = 24 * 3600.0
@@ -158,12 +161,13 @@ class Gate:
     # ------------------------------------------------------------------ the door
 
     def host_allowed(self, host_header: str) -> bool:
-        host = host_header.strip().lower()
-        if host.startswith("["):
-            host = host[1 : host.find("]")] if "]" in host else host
-        else:
-            host = host.rsplit(":", 1)[0] if host.count(":") == 1 else host
-        return host in self.allowed_hosts or (is_loopback(host) and host != "")
+        """A `Host` header that names this station: a name or address, and at most a port
+        of digits (nothing else: `localhost:8080@evil.example` names evil.example)."""
+        match = _HOST.fullmatch(host_header.strip().lower())
+        if match is None:
+            return False
+        host = match.group(1).strip("[]")
+        return host in self.allowed_hosts or is_loopback(host)
 
     def same_origin(self, origin: str, host_header: str) -> bool:
         parts = urlsplit(origin)
@@ -188,28 +192,46 @@ class GateMiddleware:
         if scope["type"] not in ("http", "websocket"):
             await self.app(scope, receive, send)
             return
-        headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope["headers"]}
+        raw = scope["headers"]
+        headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in raw}
         host = headers.get("host", "")
+        estop = scope.get("path") == ESTOP_PATH
+        changes = scope["type"] == "websocket" or scope.get("method") not in SAFE_METHODS
+        origin = headers.get("origin")
         why = None
-        if not self.gate.host_allowed(host):
+        identity = ANONYMOUS
+        if sum(1 for k, _ in raw if k.lower() == b"host") > 1:
+            why = "a request may carry one Host header, not several"
+        elif not self.gate.host_allowed(host):
             why = (
                 f"Host {host!r} is not one this station answers to (allowed: "
                 f"{', '.join(sorted(self.gate.allowed_hosts))}; add it with --allowed-hosts)"
             )
+        elif (
+            changes and not estop and origin is not None and not self.gate.same_origin(origin, host)
+        ):
+            why = f"a request from another site ({origin}) may not change anything here"
         else:
-            origin = headers.get("origin")
-            changes = scope["type"] == "websocket" or scope.get("method") not in SAFE_METHODS
+            identity = self.gate.identify(headers)
+            fetched_here = headers.get("sec-fetch-site") in ("same-origin", "none")
+            # A browser always names its page's origin on a change; a request that carries
+            # the session cookie without it did not come from this station's pages (a
+            # bearer token needs no Origin: that is a script).
             if (
-                origin is not None
-                and changes
-                and scope.get("path") != ESTOP_PATH
-                and not self.gate.same_origin(origin, host)
+                changes
+                and not estop
+                and identity.via == "session"
+                and origin is None
+                and (not fetched_here)
             ):
-                why = f"a request from another site ({origin}) may not change anything here"
+                why = (
+                    "a change signed in by the session cookie must come from this "
+                    "station's own pages (it carries no Origin header)"
+                )
         if why is not None:
             await _refuse(scope, receive, send, why)
             return
-        scope.setdefault("state", {})["identity"] = self.gate.identify(headers)
+        scope.setdefault("state", {})["identity"] = identity
         await self.app(scope, receive, send)
 
 

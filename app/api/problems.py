@@ -182,7 +182,26 @@ def _http_error(request: Request, error: Exception) -> ProblemResponse:
     )
 
 
+def _disk_full(error: BaseException) -> bool:
+    import errno
+    import sqlite3
+
+    if isinstance(error, OSError) and error.errno == errno.ENOSPC:
+        return True
+    return isinstance(error, sqlite3.OperationalError) and "full" in str(error).lower()
+
+
 def _unexpected_error(request: Request, error: Exception) -> ProblemResponse:
+    if _disk_full(error):
+        log.error("disk full on %s %s: %s", request.method, request.url.path, error)
+        return problem_response(
+            request,
+            status=503,
+            slug="disk-full",
+            title="Disk full",
+            detail=f"the station's disk is full ({error}); nothing was changed",
+            headers={"Retry-After": "10"},
+        )
     log.error("unexpected error on %s %s", request.method, request.url.path, exc_info=error)
     return problem_response(
         request,

@@ -72,10 +72,12 @@ def run(args: argparse.Namespace) -> int:
     from app.access.audit import AuditTrail, AuditUnavailableError
     from app.access.roles import local_admin
     from app.access.store import AccessStore
+    from app.data_folder import secure_data_folder
     from app.errors import UserError
     from app.settings import load_settings
 
     data = args.data if args.data is not None else load_settings().data
+    secure_data_folder(Path(data))
     store = AccessStore(Path(data) / "station.sqlite3")
     trail = AuditTrail(Path(data))
     actor = local_admin()

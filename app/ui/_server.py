@@ -22,7 +22,7 @@ import viser
 
 from app.access.roles import ANONYMOUS, Action, Identity, allowed
 from app.errors import ControlNotHeldError, ControlRequestError
-from app.ui import _view
+from app.ui import _view, _viser_fixes
 from app.ui._admission import Admission, close_client
 from app.ui._camera import GRIPPER_FOV_RAD, camera_pose, gripper_camera, side_on_stale
 from app.ui._control import ControlRequests
@@ -490,7 +490,11 @@ class StationUi:
                     last_audit = time.monotonic()
                     self._refresh_audit()
             except Exception as error:  # the UI must outlive one bad update
-                print(f"emma ui: update failed: {type(error).__name__}: {error}", file=sys.stderr)
+                import traceback
+
+                where = "".join(traceback.format_exception(error)[-4:])
+                print(f"emma ui: update failed: {type(error).__name__}: {error}\n{where}",
+                      file=sys.stderr)  # fmt: skip
 
     def _probe_loop(self) -> None:
         # While the arm moves (or may move without a new command: a path, a jog stream),
@@ -1296,6 +1300,7 @@ def start_ui(
             f"the station is not ready after {START_TIMEOUT_S:g} s (controller "
             f"{health.status}{': ' + health.error if health.error else ''}); the UI cannot start"
         )
+    _viser_fixes.apply()
     return StationUi(
         station,
         host=host,

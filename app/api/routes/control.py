@@ -9,6 +9,7 @@ command answers the first state published after it took effect (the next tick).
 
 from __future__ import annotations
 
+import asyncio
 import math
 import time
 from collections.abc import AsyncIterator, Callable
@@ -24,6 +25,7 @@ from app.api.feed import STREAM_POLL_S
 from app.api.problems import problem_responses
 from app.api.schemas.requests import JointsIn, ModeIn, SpeedIn, TargetIn
 from app.api.schemas.responses import StateOut, TimingOut
+from app.errors import ControllerUnavailableError
 
 RIGHTS_PERIOD_S = 1.0
 """How often an event stream checks that its sender may still watch."""
@@ -88,7 +90,13 @@ async def stream_state(
             actor, _ = station.gate.recheck(actor)
             if not allowed(actor, "watch"):
                 return
-        item = await feed.next_after(last_tick, timeout_s=STREAM_POLL_S)
+        try:
+            item = await feed.next_after(last_tick, timeout_s=STREAM_POLL_S)
+        except ControllerUnavailableError:
+            # Opened while the controller starts (no state yet) or restarts: the stream
+            # waits for its first state, it does not fail.
+            await asyncio.sleep(STREAM_POLL_S / 5)
+            continue
         if item is None:
             continue  # no new state in that time: look again whether the station closes
         last_tick = item.tick

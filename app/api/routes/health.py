@@ -18,6 +18,7 @@ def health(station: StationDep) -> HealthOut:
     controller = station.controller_health()
     return HealthOut(
         status=station.status,
+        problems=station.problems(),
         version=station_version(),
         controller_running=station.controller_running,
         controller=ControllerHealthOut(**dataclasses.asdict(controller)),

@@ -26,6 +26,7 @@ from pydantic import (
 
 from app.tables import TABLE_NAME_PATTERN, check_table_name
 from emma import default_model
+from emma.controller import MIN_SPEED_SCALE
 from emma.model import INDEPENDENT_JOINT_NAMES
 from emma.profiles import PROFILES
 from emma.tiles import DEFAULT_TILE_NODES, TILE_NODES_RANGE
@@ -142,7 +143,12 @@ ObjectIn = Annotated[CylinderIn | BoxIn, Field(discriminator="kind")]
 
 class SpeedIn(Request):
     speed_scale: Number = Field(
-        gt=0.0, le=1.0, description="Fraction of the velocity limits and TCP speed, (0, 1]."
+        ge=MIN_SPEED_SCALE,
+        le=1.0,
+        description=(
+            f"Fraction of the velocity limits and TCP speed, {MIN_SPEED_SCALE:g} to 1 (below "
+            "that the arm would seem stopped while it is not)."
+        ),
     )
 
 

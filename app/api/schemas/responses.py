@@ -29,8 +29,12 @@ class HealthOut(Response):
     status: Literal["starting", "ready", "degraded", "stopping"] = Field(
         description=(
             "starting: kernels compiling (motion commands answer 503); ready; degraded: "
-            "the controller process was lost and restarts latched; stopping."
+            "something in `problems` (the controller lost and restarting latched, the "
+            "audit trail unable to record, the door down); stopping."
         )
+    )
+    problems: list[str] = Field(
+        default_factory=list, description="What keeps the station from working fully, in words."
     )
     version: str
     controller_running: bool
