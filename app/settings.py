@@ -174,6 +174,30 @@ class Settings(BaseSettings):
         "'ray://host:port' or 'host:port'; 'local': a cluster of this machine's cores started "
         "per job). None: jobs may not use Ray. A request never names a cluster itself.",
     )
+    door_head_timeout_s: float = Field(
+        default=10.0,
+        gt=0.0,
+        le=300.0,
+        description="A request's head must arrive within this (a slow client is cut off).",
+    )
+    door_body_timeout_s: float = Field(
+        default=30.0, gt=0.0, le=600.0, description="A request's body must arrive within this."
+    )
+    door_idle_timeout_s: float = Field(
+        default=5.0,
+        gt=0.0,
+        le=600.0,
+        description="A keep-alive connection with no request for this long is closed.",
+    )
+    door_connections_per_client: int = Field(
+        default=256,
+        ge=1,
+        le=100_000,
+        description=(
+            "Open connections one client address may hold; beyond, requests are answered "
+            "503 (an e-stop never is)."
+        ),
+    )
     accept_audit_damage: bool = Field(
         default=False,
         description=(

@@ -119,6 +119,19 @@ class Station:
         from emma.world import EMPTY, load_world
 
         secure_data_folder(settings.data)
+        try:
+            found = check_trail(settings.data)
+        except DamagedStoreError:
+            if not settings.accept_audit_damage:
+                raise
+            kept = move_aside(settings.store_path)
+            found = f"the station store could not be read; it was moved aside to {kept}"
+        if found is not None and not settings.accept_audit_damage:
+            raise AuditDamagedError(
+                f"the audit trail is not as the station left it: {found}. Restore the data "
+                "folder from a backup, or start with --accept-audit-damage to go on from "
+                "here (what was found is recorded)"
+            )
         self.settings = settings
         self.world = EMPTY if settings.world is None else load_world(settings.world)
         """The tank's contents (`emma serve --world`)."""
@@ -169,19 +182,6 @@ class Station:
         self.worlds.keep(self.world)
         self.jobs = JobRunner(settings, model=self.model, tables=self.tables)
         self.jobs.worlds = self.worlds
-        try:
-            found = check_trail(settings.data)
-        except DamagedStoreError:
-            if not settings.accept_audit_damage:
-                raise
-            kept = move_aside(settings.store_path)
-            found = f"the station store could not be read; it was moved aside to {kept}"
-        if found is not None and not settings.accept_audit_damage:
-            raise AuditDamagedError(
-                f"the audit trail is not as the station left it: {found}. Restore the data "
-                "folder from a backup, or start with --accept-audit-damage to go on from "
-                "here (what was found is recorded)"
-            )
         if workers is None:
             workers = clock is None
         self.pool: WorkerPool | None = WorkerPool(station_lanes(settings)) if workers else None

@@ -477,6 +477,10 @@ def check_trail(data: Path) -> str | None:
         return None
     trail = AuditTrail(data)
     try:
+        # A damaged page anywhere (users, tokens, sessions too), not only in the trail.
+        checked = trail._db.execute("PRAGMA quick_check").fetchone()
+        if checked is None or checked[0] != "ok":
+            raise sqlite3.DatabaseError(f"quick_check: {checked[0] if checked else 'no answer'}")
         result = trail.verify()
     except sqlite3.DatabaseError as error:
         raise DamagedStoreError(

@@ -14,6 +14,7 @@ once, when it is made.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import re
 import secrets
@@ -25,7 +26,7 @@ from pathlib import Path
 from typing import Protocol
 
 from app.access.roles import Role, check_role
-from app.errors import DamagedStoreError, UserError
+from app.errors import DamagedStoreError, DiskFullError, UserError
 
 USER_NAME_PATTERN = r"^[a-z][a-z0-9_.-]{0,31}$"
 _USER_NAME = re.compile(USER_NAME_PATTERN)
@@ -240,10 +241,12 @@ class AccessStore:
                 "WHERE t.token_hash=?",
                 (_digest(token),),
             ).fetchone()
-            # "last used" to the minute: a write per request would cost every request.
+            # "last used" to the minute: a write per request would cost every request. A
+            # full disk keeps it unwritten, never the request from being answered.
             if row is not None and now - self._used.get(row[0], 0.0) > USE_RESOLUTION_S:
                 self._used[row[0]] = now
-                self._db.execute("UPDATE tokens SET last_used_at=? WHERE id=?", (now, row[0]))
+                with contextlib.suppress(sqlite3.OperationalError):
+                    self._db.execute("UPDATE tokens SET last_used_at=? WHERE id=?", (now, row[0]))
         return None if row is None else (User(row[1], row[2]), str(row[0]))
 
     def user_of_token_id(self, token_id: str) -> User | None:
@@ -279,11 +282,16 @@ class AccessStore:
         session = secrets.token_urlsafe(32)
         now = time.time()
         with self._lock:
-            self._db.execute("DELETE FROM sessions WHERE expires_at < ?", (now,))
-            self._db.execute(
-                "INSERT INTO sessions (id_hash, user, created_at, expires_at) VALUES (?,?,?,?)",
-                (_digest(session), name, now, now + ttl_s),
-            )
+            try:
+                self._db.execute("DELETE FROM sessions WHERE expires_at < ?", (now,))
+                self._db.execute(
+                    "INSERT INTO sessions (id_hash, user, created_at, expires_at) VALUES (?,?,?,?)",
+                    (_digest(session), name, now, now + ttl_s),
+                )
+            except sqlite3.OperationalError as error:
+                raise DiskFullError(
+                    f"no session could be stored: the disk is full ({error})"
+                ) from None
         return session
 
     def identify_session(self, session: str) -> User | None:

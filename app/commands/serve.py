@@ -16,6 +16,7 @@ import io
 import logging
 import os
 import signal
+import sqlite3
 import sys
 import threading
 import time
@@ -69,6 +70,13 @@ def register(subparsers: Any) -> None:
         "--reset-jobs",
         action="store_true",
         help="move a damaged job store aside (kept, renamed) and start a new one",
+    )
+    parser.add_argument(
+        "--accept-audit-damage",
+        action="store_true",
+        default=None,
+        help="start although the audit trail is not as the station left it (what was found "
+        "is recorded); without it such a station refuses to start",
     )
     parser.add_argument("--log-level", default="info", help="uvicorn log level (default info)")
     parser.set_defaults(handler=run)
@@ -136,6 +144,7 @@ def run(args: argparse.Namespace) -> int:
             tls_key=args.tls_key,
             insecure_http=args.insecure_http,
             allowed_hosts=args.allowed_hosts,
+            accept_audit_damage=args.accept_audit_damage,
         )
     except ValidationError as error:
         _say(f"refusing to start: {_settings_problem(error)}")
@@ -154,7 +163,7 @@ def run(args: argparse.Namespace) -> int:
         _say(f"job store moved aside to {kept}" if kept else "no job store to reset")
     try:
         station = Station(settings)
-    except (EmmaError, StationError) as error:
+    except (EmmaError, StationError, sqlite3.DatabaseError) as error:
         world = f", world {settings.world}" if settings.world else ""
         _say(f"cannot start (table {settings.table!r}{world}, data {settings.data}): {error}")
         return 2
@@ -167,9 +176,16 @@ def run(args: argparse.Namespace) -> int:
     bring_up = _BringUp(station, settings, app)
     # uvicorn restores this handler after its own shutdown and re-raises the signal into it.
     previous_sigterm = signal.signal(signal.SIGTERM, _on_sigterm)
-    from app.door import DoorError, DoorProcess
+    from app.door import DoorError, DoorProcess, Limits
 
-    door = DoorProcess(station, host=settings.host, port=settings.port)
+    limits = Limits(
+        head_timeout_s=settings.door_head_timeout_s,
+        body_timeout_s=settings.door_body_timeout_s,
+        idle_timeout_s=settings.door_idle_timeout_s,
+        per_client=settings.door_connections_per_client,
+        ws_message_bytes=WS_MESSAGE_BYTES,
+    )
+    door = DoorProcess(station, host=settings.host, port=settings.port, limits=limits)
     try:
         station.start()
         try:

@@ -55,6 +55,9 @@ HOP_BY_HOP = frozenset(
         b"x-forwarded-host",
         b"forwarded",
         b"x-real-ip",
+        # No websocket compression: the door reads the browser's messages (viser's own are
+        # compressed already, zstd, and a browser's are a few hundred bytes).
+        b"sec-websocket-extensions",
     }
 )
 """Headers a client may not send on through the door (the door sets its own)."""
@@ -89,6 +92,7 @@ class Request:
     local: str | None = None
     """Answered by the door itself: "estop" or "state" (a body is read and dropped)."""
     body: deque[bytes] = field(default_factory=deque)
+    head_done: bool = False
     complete: bool = False
     refusal: tuple[int, str] | None = None
 
@@ -240,6 +244,7 @@ class Downstream(asyncio.Protocol):
         request = self.parsing
         assert request is not None
         parser = self.parser
+        request.head_done = True
         request.method = parser.get_method()
         request.keep_alive = bool(parser.should_keep_alive())
         request.chunked = b"chunked" in (request.header(b"transfer-encoding") or b"").lower()
@@ -287,6 +292,8 @@ class Downstream(asyncio.Protocol):
         """Move the active request along: refuse it, answer it, or stream it upstream."""
         while self.requests and not self.closed:
             request = self.requests[0]
+            if not request.head_done:
+                return  # nothing goes on before its whole head has come (and been judged)
             if request.refusal is not None:
                 status, why = request.refusal
                 self._write_error(status, why, close=True)

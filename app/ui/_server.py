@@ -802,7 +802,6 @@ class StationUi:
         _, changed = self._station.gate.recheck(session.identity)
         if changed is None or session.dropped:
             return
-        session.dropped = True
         me = session.me
         self._station.audit.record(
             "rights", session.identity, "ui", {"browser": me}, outcome="refused", reason=changed
@@ -812,6 +811,7 @@ class StationUi:
         self.requests.forget(me)
         session.panel.tell("Signed in no longer as before", f"{changed}: this page reloads.")
         close_client(self.server, session.client.client_id, RIGHTS_CLOSE_CODE, changed)
+        session.dropped = True
 
     # ------------------------------------------------------------------ operator rule
 

@@ -80,6 +80,7 @@ class Serve:
         self, process: subprocess.Popen[str], api: str, data: Path, log: Path, verify: Any = True
     ) -> None:
         self.process, self.api, self.data, self.log = process, api, data, log
+        self.port = 0
         self.http = httpx.Client(base_url=api, timeout=10.0, verify=verify)
 
     def state(self) -> dict[str, Any]:
@@ -110,11 +111,18 @@ class Serve:
             store.close()
 
 
-def start_serve(data: Path, tables: Path, *extra: str, verify: Any = True) -> Serve:
+def start_serve(
+    data: Path,
+    tables: Path,
+    *extra: str,
+    verify: Any = True,
+    env: dict[str, str] | None = None,
+) -> Serve:
     """`emma serve` on a free port with `data` and the committed `tables`, ready (HTTPS
-    when `extra` gives a certificate: `verify` is then the client's SSL context)."""
+    when `extra` gives a certificate: `verify` is then the client's SSL context); `env`:
+    more settings (EMMA_...)."""
     port = free_port()
-    env = {**os.environ, "EMMA_TABLES_DIR": str(tables)}
+    env = {**os.environ, "EMMA_TABLES_DIR": str(tables), **(env or {})}
     log = data / "serve.log"
     data.mkdir(parents=True, exist_ok=True)
     process = subprocess.Popen(
@@ -124,6 +132,7 @@ def start_serve(data: Path, tables: Path, *extra: str, verify: Any = True) -> Se
     )  # fmt: skip
     scheme = "https" if "--tls-cert" in extra else "http"
     serve = Serve(process, f"{scheme}://127.0.0.1:{port}", data, log, verify)
+    serve.port = port
 
     def ready() -> bool:
         if process.poll() is not None:

@@ -37,7 +37,8 @@ PASSWORD = "correct horse battery"
 
 @pytest.fixture
 def stranger(station: Station) -> Iterator[TestClient]:
-    with TestClient(create_app(station)) as client:
+    # A browser: it names its page's origin on every change it sends.
+    with TestClient(create_app(station), headers={"origin": "http://testserver"}) as client:
         yield client
 
 
@@ -161,6 +162,15 @@ def test_a_cross_site_request_changes_nothing_but_a_stop_goes_through(
         assert browser.post("/api/v1/reset", headers=same_site).status_code == 200
         assert browser.post("/api/v1/estop", headers=evil).status_code == 200
         assert browser.get("/api/v1/state", headers=evil).status_code == 200  # a read
+        # The session cookie without any Origin (not from this station's pages): refused.
+        station.controller.estop("test")
+        station.controller.run_ticks(60)
+        assert_problem(browser.post("/api/v1/reset"), 403, "this station's own pages")
+        assert (
+            browser.post("/api/v1/reset", headers={"sec-fetch-site": "same-origin"}).status_code
+            == 200
+        )
+        assert browser.get("/api/v1/state").status_code == 200  # a read needs none
 
 
 def test_an_operators_work_is_recorded_and_readable_by_an_engineer(station: Station) -> None:
