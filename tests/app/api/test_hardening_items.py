@@ -4,6 +4,7 @@ are in tests/app/access/test_record.py and tests/app/door/test_door.py)."""
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import random
 import threading
 import time
@@ -56,10 +57,9 @@ def test_a_damaged_table_file_is_a_table_error_never_another(tmp_path: Path) -> 
     for i, data in enumerate(_mutations(120)):
         path = tmp_path / f"t{i}.npz"
         path.write_bytes(data)
-        try:
+        # What a damaged file must give (the rare intact copy loads); never another error.
+        with contextlib.suppress(TableError, ModelMismatchError):
             load_table(path, model)
-        except (TableError, ModelMismatchError):
-            pass  # what a damaged file must give (the rare intact copy loads)
 
 
 def test_damaged_tables_are_listed_with_their_error_and_refused_with_words(
