@@ -36,12 +36,9 @@ import argparse
 import asyncio
 import json
 import math
-import multiprocessing
 import os
 import platform
 import shutil
-import subprocess
-import sys
 import tempfile
 import threading
 import time
@@ -51,6 +48,9 @@ from typing import Any
 
 import httpx
 import numpy as np
+from _serve import Loads as _Loads
+from _serve import Serve as _Serve
+from _serve import spread
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = (
@@ -73,90 +73,11 @@ GOALS = {
 }
 
 
-def _free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def _spread(values: list[float]) -> dict[str, float | None]:
-    if not values:
-        return {"p50": None, "p99": None, "max": None, "n": 0}
-    array = np.asarray(values, dtype=float)
-    return {
-        "p50": round(float(np.percentile(array, 50)), 3),
-        "p99": round(float(np.percentile(array, 99)), 3),
-        "max": round(float(array.max()), 3),
-        "n": len(values),
-    }
-
-
-# ---------------------------------------------------------------------- the station
-
-
-class Serve:
+class Serve(_Serve):
     """`emma serve --no-ui` as a subprocess on a free port, with its own data folder."""
 
     def __init__(self, *, cache_dir: Path | None = None) -> None:
-        self.data = Path(tempfile.mkdtemp(prefix="emma-bench-stop-"))
-        self.port = _free_port()
-        env = {**os.environ, "EMMA_OPERATOR_TIMEOUT_S": "10"}
-        if cache_dir is not None:
-            env["NUMBA_CACHE_DIR"] = str(cache_dir)
-        self.log = (self.data / "serve.log").open("w")
-        self.started = time.monotonic()
-        self.process = subprocess.Popen(
-            [sys.executable, "-m", "app.cli", "serve", "--no-ui", "--port", str(self.port),
-             "--data", str(self.data), "--log-level", "warning"],
-            cwd=REPO, env=env, stdout=self.log, stderr=subprocess.STDOUT,
-        )  # fmt: skip
-        self.url = f"http://127.0.0.1:{self.port}"
-        self.http = httpx.Client(base_url=self.url, timeout=30.0)
-
-    def wait_ready(self, timeout_s: float = 900.0) -> float:
-        """Seconds from the start of the process to /health "ready"."""
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if self.process.poll() is not None:
-                raise SystemExit(f"bench/stop.py: emma serve exited: {self._log_tail()}")
-            try:
-                if self.http.get("/api/v1/health", timeout=2.0).json()["status"] == "ready":
-                    return time.monotonic() - self.started
-            except (httpx.HTTPError, ValueError, KeyError):
-                pass
-            time.sleep(0.05)
-        raise SystemExit(f"bench/stop.py: emma serve not ready: {self._log_tail()}")
-
-    def sign_in(self) -> str:
-        """An admin's bearer token (made in the station's store, as `emma users token`),
-        used from here on by this client; returned for the load generators."""
-        from app.access.store import AccessStore
-
-        store = AccessStore(self.data / "station.sqlite3")
-        store.add_user("bench", "admin", None)
-        token = store.create_token("bench", label="bench/stop.py")
-        store.close()
-        self.http.headers["Authorization"] = f"Bearer {token}"
-        return token
-
-    def _log_tail(self) -> str:
-        self.log.flush()
-        return (self.data / "serve.log").read_text()[-2000:]
-
-    def state(self) -> dict[str, Any]:
-        return dict(self.http.get("/api/v1/state").json())
-
-    def close(self) -> None:
-        self.http.close()
-        self.process.terminate()
-        try:
-            self.process.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-        self.log.close()
-        shutil.rmtree(self.data, ignore_errors=True)
+        super().__init__(ui=False, cache_dir=cache_dir)
 
 
 # ---------------------------------------------------------------------- load generators
@@ -248,44 +169,11 @@ LOADS: dict[str, list[tuple[str, Callable[..., None]]]] = {
 }
 
 
-def _generator(target: Callable[..., None], *args: Any) -> None:
-    # In the field the clients are other machines; here they share the station's cores,
-    # so they run below it (nice 10): the figures measure the station, not how much CPU
-    # the generators themselves take from it.
-    os.nice(10)
-    target(*args)
-
-
-class Loads:
+class Loads(_Loads):
     """The load generators of a scenario, each in its own process (nice 10)."""
 
     def __init__(self, url: str, token: str, loads: list[tuple[str, Callable[..., None]]]) -> None:
-        context = multiprocessing.get_context("spawn")
-        self.stop = context.Event()
-        self.counters: list[tuple[str, Any]] = []
-        self.processes = []
-        for name, target in loads:
-            counter = context.Value("q", 0)
-            self.counters.append((name, counter))
-            process = context.Process(
-                target=_generator, args=(target, url, token, self.stop, counter), daemon=True
-            )
-            process.start()
-            self.processes.append(process)
-        self.started = time.monotonic()
-
-    def close(self) -> dict[str, float]:
-        """Stop every generator; requests (or jobs) per second, by kind."""
-        seconds = time.monotonic() - self.started
-        self.stop.set()
-        for process in self.processes:
-            process.join(timeout=30.0)
-            if process.is_alive():
-                process.terminate()
-        rates: dict[str, float] = {}
-        for name, counter in self.counters:
-            rates[name] = rates.get(name, 0.0) + counter.value / seconds
-        return {name: round(rate, 2) for name, rate in rates.items()}
+        super().__init__([(name, target, (url, token)) for name, target in loads])
 
 
 # ---------------------------------------------------------------------- the stops
@@ -337,12 +225,12 @@ def stops(serve: Serve, count: int, *, robotic: bool, seed: int) -> dict[str, An
         "/api/v1/controller/timing", params={"since_tick": since, "samples": True}
     ).json()
     return {
-        "to_controller_ms": _spread(to_controller),
-        "to_tick_ms": _spread(to_tick),
-        "answer_ms": _spread(answer),
+        "to_controller_ms": spread(to_controller),
+        "to_tick_ms": spread(to_tick),
+        "answer_ms": spread(answer),
         "answers_without_the_stop": not_shown,
-        "tick_period_ms": _spread(timing["periods_ms"]),
-        "tick_duration_ms": _spread(timing["durations_ms"]),
+        "tick_period_ms": spread(timing["periods_ms"]),
+        "tick_duration_ms": spread(timing["durations_ms"]),
         "late_ticks": timing["late_ticks"],
         "missed_ticks": timing["missed_ticks"],
         "ticks": timing["ticks"],
@@ -362,7 +250,7 @@ def first_targets(serve: Serve, count: int = 20) -> dict[str, Any]:
         times.append((time.monotonic() - sent) * 1e3)
     http.put("/api/v1/mode", json={"mode": "stopped"}).raise_for_status()
     http.post("/api/v1/estop")
-    return {"first_ms": round(times[0], 3), "next_ms": _spread(times[1:])}
+    return {"first_ms": round(times[0], 3), "next_ms": spread(times[1:])}
 
 
 def _goals(result: dict[str, Any]) -> dict[str, bool]:
