@@ -162,14 +162,21 @@ def ik_flood(url: str, token: str, stop: Any, counter: Any) -> None:
             count(counter)
 
 
+ATTACKER = "127.0.0.2"
+"""The slow clients' own address (loopback has all of 127/8): in the field an attacker has
+an address of its own, and the station's limits per address fall on it, not on the
+operators (the bench's own requests come from 127.0.0.1)."""
+
+
 def slow_connections(url: str, stop: Any, counter: Any) -> None:
     host, port = "127.0.0.1", int(url.rsplit(":", 1)[1])
+    source = (ATTACKER, 0)
     request = b"GET /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"
 
     async def idle() -> None:
         while not stop.is_set():
             try:
-                reader, writer = await asyncio.open_connection(host, port)
+                reader, writer = await asyncio.open_connection(host, port, local_addr=source)
                 writer.write(request)
                 await writer.drain()
                 await reader.read(65536)  # the answer; then the connection idles
@@ -186,7 +193,7 @@ def slow_connections(url: str, stop: Any, counter: Any) -> None:
     async def slowloris() -> None:
         while not stop.is_set():
             try:
-                reader, writer = await asyncio.open_connection(host, port)
+                reader, writer = await asyncio.open_connection(host, port, local_addr=source)
                 writer.write(b"GET /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: ")
                 while not stop.is_set() and not reader.at_eof():
                     writer.write(b"a")

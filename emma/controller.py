@@ -37,12 +37,13 @@ while the arm may move makes a controlled stop.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Literal, NamedTuple
 
@@ -51,7 +52,18 @@ import numpy as np
 from emma.clearance import clearance as clearance_of
 from emma.clearance import pair_clearances, surface_name, tank_clearances
 from emma.clock import Clock, RealClock
-from emma.errors import ConfigurationError, EmmaError, NonFiniteError, ShapeError
+from emma.errors import (
+    CancelledCommandError,
+    CommandError,
+    ConfigurationError,
+    ControlHeldError,
+    EmmaError,
+    ModeError,
+    NonFiniteError,
+    OutOfWorkspaceError,
+    ShapeError,
+    StalePlanError,
+)
 from emma.follower import PathFollower
 from emma.limiter import Limiter, LimiterSettings, slew_velocity
 from emma.mailbox import Mailbox
@@ -64,9 +76,14 @@ from emma.model import (
     N_JOINTS,
     Model,
 )
-from emma.paths import JoinedPath, PolylinePath
+from emma.planning import (
+    LocalPlanning,
+    Planning,
+    Speeds,
+    TaskState,
+    TaskStatus,
+)
 from emma.plant import Plant, SimulatedPlant
-from emma.sweep import gripper_down
 
 if TYPE_CHECKING:
     from emma.ik import TableIK
@@ -82,54 +99,6 @@ HOME_Q11_DEG: tuple[float, ...] = (0.0, 15.0, 25.0, 35.0, 25.0, 0.0, 20.0, 0.0, 
 
 
 # ---------------------------------------------------------------------- errors
-
-
-class ControlHeldError(EmmaError):
-    """A motion command while a browser operator holds control and the command is not theirs
-    (the API answers 409)."""
-
-
-class ModeError(EmmaError):
-    """A command that the present mode or stop does not allow, for example a joint target
-    outside teleop or a mode change while the e-stop is latched (the API answers 409)."""
-
-
-class StalePlanError(ModeError):
-    """A robotic target whose plan was overtaken while it was computed (an e-stop, a stop, a
-    mode change or a newer target came in): the plan is dropped and nothing moves for it."""
-
-
-class CancelledCommandError(StalePlanError):
-    """A command cancelled before it took effect (its sender stopped waiting for it):
-    nothing moved for it."""
-
-
-class CommandError(EmmaError, ValueError):
-    """A command with a value outside what is allowed (the API answers 422)."""
-
-
-class OutOfWorkspaceError(CommandError):
-    """A robotic target the table IK cannot serve within its tolerance; nothing moves.
-
-    reason: "out of workspace" (outside the reached cells), another `emma.ik` reason
-    (e.g. "error above tolerance"), "path error above tolerance" (the path to it
-    passes where the IK is off by more than the tolerance) or "no way round the contents"
-    (every path found brings the arm too near an object or the waste). nearest_ft: (3,) the nearest
-    reachable point (the target itself when the reason is not "out of workspace").
-    """
-
-    def __init__(self, message: str, *, nearest_ft: np.ndarray, reason: str) -> None:
-        super().__init__(message)
-        self.nearest_ft = np.asarray(nearest_ft, dtype=float).copy()
-        self.reason = reason
-
-    def __reduce__(self) -> tuple[object, ...]:
-        # Keyword-only fields: pickled by hand, so the error crosses a process boundary.
-        return (_out_of_workspace, (str(self), self.nearest_ft, self.reason))
-
-
-def _out_of_workspace(message: str, nearest_ft: np.ndarray, reason: str) -> OutOfWorkspaceError:
-    return OutOfWorkspaceError(message, nearest_ft=nearest_ft, reason=reason)
 
 
 # ---------------------------------------------------------------------- settings and state
@@ -265,33 +234,6 @@ def at_rest(dq_commanded: np.ndarray, dq_measured: np.ndarray) -> bool:
     return not np.any(dq_commanded) and float(np.max(np.abs(dq_measured))) < REST_RAD_S
 
 
-APPROACH_LIFTS_FT = (0.0, 2.0, 4.0, 6.0, 8.0)
-"""How far above a sweep's first point its approach may end, to go straight down from
-there, where no path to the point itself keeps the arm clear of the waste."""
-
-TaskStatus = Literal["approaching", "running", "pausing", "paused", "finished", "ended"]
-
-
-@dataclass(frozen=True)
-class TaskState:
-    """A task the arm runs in robotic mode (a sweep): its path after an approach to its
-    first point. status: approaching (the way to its first point), running, pausing
-    (slowing down along the path), paused (at rest on it), finished, or ended (stopped,
-    cancelled, given up, or replaced: `note` says which and why). progress_ft, length_ft:
-    along the task itself; approach_ft: the approach's length."""
-
-    kind: str
-    status: TaskStatus
-    progress_ft: float
-    length_ft: float
-    approach_ft: float
-    note: str | None = None
-
-    @property
-    def active(self) -> bool:
-        return self.status not in ("finished", "ended")
-
-
 TIMING_TICKS = 3000
 """How many recent ticks `Controller.timing` remembers (one minute at 50 Hz)."""
 
@@ -334,6 +276,8 @@ class Controller:
     settings: speeds, time-outs, limiter settings. initial_q: (20,) rad start (default home).
     estop_reason: start with the e-stop latched for this reason (a restart after a loss).
     planner: plans a robotic target (default `PathFollower.plan`; tests slow it down).
+    planning: where plans are made (default `LocalPlanning(planner)`: the caller's thread;
+    the controller process makes them in a planner process of their own).
     """
 
     def __init__(
@@ -348,6 +292,7 @@ class Controller:
         initial_q: np.ndarray | None = None,
         estop_reason: str | None = None,
         planner: Callable[..., PathFollower] | None = None,
+        planning: Planning | None = None,
     ) -> None:
         if not (math.isfinite(rate_hz) and rate_hz > 0):
             raise ConfigurationError(f"rate_hz must be a positive number; got {rate_hz}")
@@ -383,7 +328,7 @@ class Controller:
         self._follower: PathFollower | None = None
         self._task: TaskState | None = None  # the follower's task, when it follows one
         self._task_cancel = False
-        self._planner = planner if planner is not None else PathFollower.plan
+        self._planning: Planning = planning if planning is not None else LocalPlanning(planner)
         # Bumped by everything that makes a plan in progress stale (see `set_target`).
         self._epoch = 0
         # E-stop requests: appended without a lock, latched by the next tick.
@@ -763,7 +708,10 @@ class Controller:
             self._epoch += 1
             epoch, ik = self._epoch, self._ik
             q11, dq11 = self._q11.copy(), self._dq11.copy()
-        follower, answer_error = self._plan(ik, target, q11, dq11)
+        with self._rejecting():
+            follower, answer_error = self._planning.target(
+                ik, self._limiter, self.model, target, q11, dq11, self._speeds()
+            )
         return self._install(follower, target, answer_error, epoch, None, cancelled)
 
     def _install(
@@ -833,64 +781,11 @@ class Controller:
             self._epoch += 1
             epoch, ik = self._epoch, self._ik
             q11, dq11 = self._q11.copy(), self._dq11.copy()
-        approach, answer_error, descent = self._approach(ik, points, q11, dq11)
-        try:
-            task_path = PolylinePath(
-                ik, np.concatenate([descent, points]), self._expand(q11), turn=gripper_down
+        with self._rejecting():
+            follower, answer_error, task, end = self._planning.sweep(
+                ik, self._limiter, self.model, points, q11, dq11, self._speeds()
             )
-        except ConfigurationError as error:
-            raise self._reject(f"sweep refused: {error}; nothing moved") from None
-        if task_path.max_error_ft > ik.tolerance_ft:
-            raise self._reject(
-                f"sweep refused: the table IK is {task_path.max_error_ft * 12:.2f} in off "
-                f"along it (allowed {ik.tolerance_ft * 12:.2f} in); nothing moved"
-            )
-        legal = self.model.arm.tank_clearance_ft
-        if task_path.min_tank_clearance_ft < legal:
-            raise self._reject(
-                f"sweep refused: along it the arm comes within "
-                f"{task_path.min_tank_clearance_ft:.2f} ft of the tank or its contents (legal "
-                f"{legal:.2f} ft); nothing moved (a higher standoff, or another region)"
-            )
-        joined = JoinedPath(approach.path, task_path)
-        follower = PathFollower(
-            joined,
-            self._limiter,
-            tcp_speed_ft_s=self.settings.tcp_speed_ft_s,
-            tcp_acceleration_ft_s2=self.settings.tcp_acceleration_ft_s2,
-            sdot_ft_s=approach.sdot_ft_s,
-            ik_error_ft=answer_error,
-            tolerance_ft=ik.tolerance_ft,
-        )
-        down_ft = float(
-            np.linalg.norm(np.diff(np.concatenate([descent, points[:1]]), axis=0), axis=1).sum()
-        )
-        approach_ft = joined.split_ft + down_ft
-        task = TaskState("sweep", "approaching", 0.0, joined.length_ft - approach_ft, approach_ft)
-        return self._install(follower, points[-1], answer_error, epoch, task, cancelled)
-
-    def _approach(
-        self, ik: TableIK, points: np.ndarray, q11: np.ndarray, dq11: np.ndarray
-    ) -> tuple[PathFollower, float, np.ndarray]:
-        """A way to a task's first point: planned to it, or, where no plan keeps the arm
-        clear that low (near the waste), to a point above it and then straight down
-        (the descent's points, served by the table, come back: they start the task's
-        path). The lowest that works; the refusal of the plan to the point itself else."""
-        first = points[0]
-        refusal: EmmaError | None = None
-        for lift in APPROACH_LIFTS_FT:
-            above = first + np.array([0.0, 0.0, lift])
-            descent = np.linspace(above, first, max(2, math.ceil(lift / 0.25) + 1))[:-1]
-            if lift and not bool(np.all(ik.solve(descent).ok)):
-                continue
-            try:
-                follower, error = self._plan(ik, above, q11, dq11)
-            except EmmaError as error:
-                refusal = refusal or error
-                continue
-            return follower, error, descent.reshape(-1, 3)
-        assert refusal is not None
-        raise refusal
+        return self._install(follower, end, answer_error, epoch, task, cancelled)
 
     def _require_task(self, client_id: str | None, action: str) -> PathFollower:
         self._require_control(client_id)
@@ -949,61 +844,17 @@ class Controller:
             status = "approaching" if follower.progress_ft < task.approach_ft else "running"
         self._task = replace(task, status=status, progress_ft=min(done, task.length_ft))
 
-    def _plan(
-        self, ik: TableIK, target: np.ndarray, q11: np.ndarray, dq11: np.ndarray
-    ) -> tuple[PathFollower, float]:
-        """Solve and plan a robotic target (no lock held); refusals are recorded."""
-        answer = ik.solve(target[None])
-        if not bool(answer.ok[0]):
-            nearest = np.asarray(answer.nearest_ft[0], dtype=float)
-            reason = str(answer.reason[0])
-            where = _point(target)
-            if reason == "out of workspace":
-                why = f"is out of the workspace; the nearest reachable point is {_point(nearest)}"
-            else:
-                why = f"is refused by the table IK ({reason}, {answer.error_ft[0] * 12:.2f} in)"
-            raise self._refuse(f"target {where} {why}; nothing moved", nearest, reason)
+    def _speeds(self) -> Speeds:
+        return Speeds(self.settings.tcp_speed_ft_s, self.settings.tcp_acceleration_ft_s2)
+
+    @contextlib.contextmanager
+    def _rejecting(self) -> Iterator[None]:
+        """A plan refused says why in `state.rejected` (its own words, or the planner's)."""
         try:
-            follower = self._planner(
-                ik,
-                self._limiter,
-                q11=q11,
-                dq11=dq11,
-                target_ft=target,
-                tcp_speed_ft_s=self.settings.tcp_speed_ft_s,
-                tcp_acceleration_ft_s2=self.settings.tcp_acceleration_ft_s2,
-                ik_error_ft=float(answer.error_ft[0]),
-            )
+            yield
         except EmmaError as error:
-            self._rejected = f"no path to the target: {error}"
+            self._rejected = getattr(error, "rejected", None) or str(error)
             raise
-        path_error = float(getattr(follower.path, "max_error_ft", 0.0))
-        if path_error > ik.tolerance_ft:
-            # Never a silent wrong pose: the TCP would leave the path there.
-            raise self._refuse(
-                f"the path to target {_point(target)} passes where the table IK is "
-                f"{path_error * 12:.2f} in off (allowed {ik.tolerance_ft * 12:.2f} "
-                "in); nothing moved (a finer table, or another target)",
-                target,
-                "path error above tolerance",
-            )
-        path = follower.path
-        clearance = float(getattr(path, "min_tank_clearance_ft", math.inf))
-        legal = self.model.arm.tank_clearance_ft
-        if clearance < legal and not self.model.tank.is_empty:
-            # No way round the tank's contents: say where the arm would come too near.
-            q = np.asarray(path.waypoints_q)
-            c = clearance_of(self.model, q)
-            worst = int(np.argmin(c.tank_ft))
-            raise self._refuse(
-                f"no way round to target {_point(target)}: along every path the planner "
-                f"found, the arm comes within {clearance:.2f} ft (legal {legal:.2f} ft): "
-                f"{c.describe(self.model.tank, (worst,))} near {_point(path.waypoints_ft[worst])}; "
-                "nothing moved (another target, or a table trained for this world)",
-                target,
-                "no way round the contents",
-            )
-        return follower, float(answer.error_ft[0])
 
     def set_speed_scale(self, scale: float, *, client_id: str | None = None) -> int:
         """The operator's speed scale, `MIN_SPEED_SCALE` <= scale <= 1: multiplies the TCP

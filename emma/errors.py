@@ -7,6 +7,8 @@ callers that only know the standard library still catch them.
 
 from __future__ import annotations
 
+import numpy as np
+
 
 class EmmaError(Exception):
     """Base of every error that `emma` raises on purpose."""
@@ -46,3 +48,54 @@ class ModelMismatchError(TableError):
 
 class CancelledError(EmmaError):
     """A long computation (training) was cancelled by its caller."""
+
+
+# ---------------------------------------------------------------------- the controller's
+
+
+class ControlHeldError(EmmaError):
+    """A motion command while a browser operator holds control and the command is not theirs
+    (the API answers 409)."""
+
+
+class ModeError(EmmaError):
+    """A command that the present mode or stop does not allow, for example a joint target
+    outside teleop or a mode change while the e-stop is latched (the API answers 409)."""
+
+
+class StalePlanError(ModeError):
+    """A robotic target whose plan was overtaken while it was computed (an e-stop, a stop, a
+    mode change or a newer target came in): the plan is dropped and nothing moves for it."""
+
+
+class CancelledCommandError(StalePlanError):
+    """A command cancelled before it took effect (its sender stopped waiting for it):
+    nothing moved for it."""
+
+
+class CommandError(EmmaError, ValueError):
+    """A command with a value outside what is allowed (the API answers 422)."""
+
+
+class OutOfWorkspaceError(CommandError):
+    """A robotic target the table IK cannot serve within its tolerance; nothing moves.
+
+    reason: "out of workspace" (outside the reached cells), another `emma.ik` reason
+    (e.g. "error above tolerance"), "path error above tolerance" (the path to it
+    passes where the IK is off by more than the tolerance) or "no way round the contents"
+    (every path found brings the arm too near an object or the waste). nearest_ft: (3,) the nearest
+    reachable point (the target itself when the reason is not "out of workspace").
+    """
+
+    def __init__(self, message: str, *, nearest_ft: np.ndarray, reason: str) -> None:
+        super().__init__(message)
+        self.nearest_ft = np.asarray(nearest_ft, dtype=float).copy()
+        self.reason = reason
+
+    def __reduce__(self) -> tuple[object, ...]:
+        # Keyword-only fields: pickled by hand, so the error crosses a process boundary.
+        return (_out_of_workspace, (str(self), self.nearest_ft, self.reason))
+
+
+def _out_of_workspace(message: str, nearest_ft: np.ndarray, reason: str) -> OutOfWorkspaceError:
+    return OutOfWorkspaceError(message, nearest_ft=nearest_ft, reason=reason)

@@ -205,6 +205,14 @@ class PathFollower:
         self._off = np.empty(0, dtype=bool)
         self._add(ahead, None)
 
+    def adopt(self, limiter: Limiter) -> PathFollower:
+        """Follow under `limiter` (the controller's own: a plan made in another process
+        came with a copy of it). Returns self."""
+        self.limiter = limiter
+        self._v_max = limiter.velocity_limits[:N_POSITIONING]
+        self._a_max = limiter.acceleration_limits[:N_POSITIONING]
+        return self
+
     @classmethod
     def plan(
         cls,

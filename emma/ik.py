@@ -109,7 +109,7 @@ from emma._ik_kernels import (
 )
 from emma._kernels import OP_KIND, ROT_X, ROT_Y, ROT_Z, TRANS_Z
 from emma.clearance import clearance_from_points, self_pairs, tank_clearances
-from emma.errors import ConfigurationError, ModelMismatchError, ShapeError
+from emma.errors import ConfigurationError, EmmaError, ModelMismatchError, ShapeError
 from emma.es import CLEARANCE_MARGIN_FT
 from emma.kinematics import chain_ops, tcp_and_jacobian, wrap_angle
 from emma.model import (
@@ -1000,6 +1000,25 @@ class _Raw(NamedTuple):
         return cls(q, raw, np.empty((n, 3)), np.empty(n), np.empty(n, int8), np.empty(n, int8))
 
 
+SHARED_KEEP = 4
+"""How many shared IKs a process keeps (the active one and a few it just replaced)."""
+_SHARED: dict[str, TableIK] = {}
+
+
+class UnsharedIKError(EmmaError):
+    """A pickled plan names a table IK this process does not hold (the table changed)."""
+
+
+def _shared_ik(key: str) -> TableIK:
+    ik = _SHARED.get(key)
+    if ik is None:
+        raise UnsharedIKError(
+            f"a plan names the table IK {key[:12]}..., which this process does not hold: "
+            "the table or the world changed while it was planned"
+        )
+    return ik
+
+
 class TableIK:
     """IK from a trained table for one model (immutable once built).
 
@@ -1054,6 +1073,13 @@ class TableIK:
             raise ConfigurationError(f"seam_deg must be positive (inf: no seams); got {seam_deg}")
         if not table.reached.any():
             raise ConfigurationError("the table has no reached node: nothing is reachable")
+        options = (tolerance_ft, iterations, damping, extra_iterations, retry_ft, seam_deg)
+        self._share_key = hashlib.sha256(
+            repr(
+                (table.meta.get("checksum_sha256"), model.hash, options, extrapolate,
+                 use_kernels, edge_layer)
+            ).encode()
+        ).hexdigest()  # fmt: skip
         use = _kernels.AVAILABLE if use_kernels is None else bool(use_kernels)
         if use and not _kernels.AVAILABLE:
             raise ConfigurationError("use_kernels=True but numba is off (EMMA_NUMBA=0)")
@@ -1140,6 +1166,27 @@ class TableIK:
                 self._cell_args = _cell_args(self._cells)
 
     # ---------------------------------------------------------------- properties
+
+    # ------------------------------------------------------------------ sharing
+
+    @property
+    def share_key(self) -> str:
+        """What names this IK across processes: its table's checksum, the model's hash and
+        the options. Two processes that build the IK of the same file for the same model
+        get the same key."""
+        return self._share_key
+
+    def share(self) -> TableIK:
+        """Let plans pickled in another process name this IK instead of carrying it: a
+        pickled `TableIK` is its key, and unpickles to the IK this process shared under it
+        (`UnsharedIKError` if none). Returns self."""
+        _SHARED[self._share_key] = self
+        while len(_SHARED) > SHARED_KEEP:
+            _SHARED.pop(next(iter(_SHARED)))
+        return self
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (_shared_ik, (self._share_key,))
 
     @property
     def model(self) -> Model:

@@ -94,7 +94,9 @@ class _Generation:
             target=run_controller,
             args=(config, child_conn, child_notify, board.memory),
             name="emma-controller",
-            daemon=True,
+            # Not a daemon: it has a child of its own (the planner), and a web tier that
+            # exits waits for it to bring the arm to rest instead of killing it mid-motion.
+            daemon=False,
         )
         self.send_lock = threading.Lock()
         self.pending: dict[int, _Pending] = {}

@@ -55,6 +55,7 @@ from app.control.messages import (
     Shutdown,
     Timing,
 )
+from app.control.planner import PlannerConfig, ProcessPlanning
 
 log = logging.getLogger("emma.controller-process")
 
@@ -149,8 +150,16 @@ class _Host:
 
         model = config.model
         path = config.table_path
-        ik = None if path is None else TableIK(model, load_table(path, model))
+        ik = None if path is None else TableIK(model, load_table(path, model)).share()
+        # Plans are made in a process of their own (`app.control.planner`): it loads the
+        # same table and warms up meanwhile.
+        self._planning = ProcessPlanning(
+            PlannerConfig(model, path, config.rate_hz, config.settings, config.plan_delay_s)
+        )
+        planner = threading.Thread(target=self._start_planner, name="emma-planner-start")
+        planner.start()
         warm = warm_up(model, ik)
+        planner.join()
         initial_q = None if config.initial_q is None else np.asarray(config.initial_q, dtype=float)
         self.controller = Controller(
             model,
@@ -160,7 +169,7 @@ class _Host:
             settings=config.settings,
             initial_q=initial_q,
             estop_reason=config.estop_reason,
-            planner=self._delayed_planner() if config.plan_delay_s > 0 else None,
+            planning=self._planning,
         )
         if ik is None:
             self.controller.set_ik(None, why_none=config.why_no_table)
@@ -175,16 +184,11 @@ class _Host:
         gc.freeze()
         gc.disable()
 
-    def _delayed_planner(self) -> Any:
-        from emma.follower import PathFollower
-
-        delay = self._config.plan_delay_s
-
-        def plan(*args: Any, **kwargs: Any) -> PathFollower:
-            time.sleep(delay)
-            return PathFollower.plan(*args, **kwargs)
-
-        return plan
+    def _start_planner(self) -> None:
+        try:
+            self._planning.start()
+        except Exception as error:  # it is started again on the first plan
+            log.error("the planner did not start: %s", error)
 
     # ------------------------------------------------------------------ the loop
 
@@ -196,6 +200,7 @@ class _Host:
         threading.Thread(target=self._listen, name="emma-estop", daemon=True).start()
         self._send(Ready(os.getpid(), self._warm_up_s, self._ready_specializations, priority))
         self.controller.run(self._halt, before_tick=self._inputs, after_tick=self._outputs)
+        self._planning.close()
         state = self.controller.state
         why = "shutdown" if self._shutdown_id is not None else "the station is gone"
         rest = "at rest" if state.at_rest else "NOT at rest"
@@ -346,7 +351,9 @@ class _Host:
         from emma.table import load_table
 
         model = self.controller.model
-        return self.controller.set_ik(TableIK(model, load_table(message.path, model)))
+        tick = self.controller.set_ik(TableIK(model, load_table(message.path, model)).share())
+        self._planning.set_context(model, message.path)
+        return tick
 
     def _set_world(self, message: SetWorld) -> int:
         from emma.ik import TableIK
@@ -354,8 +361,10 @@ class _Host:
 
         model = message.model
         path = message.table_path
-        ik = None if path is None else TableIK(model, load_table(path, model))
-        return self.controller.set_model(model, ik, why_none=message.why_none)
+        ik = None if path is None else TableIK(model, load_table(path, model)).share()
+        tick = self.controller.set_model(model, ik, why_none=message.why_none)
+        self._planning.set_context(model, path)
+        return tick
 
     def _stop_for_shutdown(self) -> None:
         from emma.errors import EmmaError
