@@ -184,7 +184,11 @@ class Station:
         self.jobs.worlds = self.worlds
         if workers is None:
             workers = clock is None
-        self.pool: WorkerPool | None = WorkerPool(station_lanes(settings)) if workers else None
+        self.pool: WorkerPool | None = (
+            WorkerPool(station_lanes(settings, work.IkContext.of(self._active.path, self.model)))
+            if workers
+            else None
+        )
         """The worker processes of the heavy work (None: it runs in the caller's thread)."""
         self.tables.render = lambda path, model, title: self.work(
             "plot", work.render_table_png, path, model, title
@@ -246,11 +250,14 @@ class Station:
         self._web_ready.set()
 
     def wait_ready(self, timeout_s: float) -> bool:
-        """Wait until the controller ticks and this process's kernels are compiled."""
+        """Wait until the controller ticks, this process's kernels are compiled and the
+        workers started with the station are warm."""
         deadline = time.monotonic() + timeout_s
         if not self.controller.wait_ready(timeout_s):
             return False
-        return self._web_ready.wait(max(0.0, deadline - time.monotonic()))
+        if not self._web_ready.wait(max(0.0, deadline - time.monotonic())):
+            return False
+        return self.pool is None or self.pool.wait_ready(max(0.0, deadline - time.monotonic()))
 
     @property
     def status(self) -> StationStatus:
@@ -264,6 +271,8 @@ class Station:
         if self.problems():
             return "degraded"
         if health.status != "running" or not self._web_ready.is_set():
+            return "starting"
+        if self.pool is not None and not self.pool.wait_ready(0.0):
             return "starting"
         return "ready"
 

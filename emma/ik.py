@@ -72,10 +72,17 @@ target takes a short path through Python (about 20 us raw).
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import hashlib
 import itertools
 import math
+import os
+import tempfile
+import zipfile
+import zlib
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -413,6 +420,62 @@ def _one_side(
 _EDGE_LAYERS: dict[tuple[Any, ...], tuple[np.ndarray, np.ndarray]] = {}
 """Edge layers computed in this process, by model, table contents and settings (a table
 is immutable; every TableIK of the same ones shares its layer)."""
+
+
+def edge_cache_dir() -> Path:
+    """Where edge layers are kept between processes: `EMMA_CACHE_DIR`, else
+    `$XDG_CACHE_HOME/emma` (`~/.cache/emma`)."""
+    folder = os.environ.get("EMMA_CACHE_DIR")
+    if folder:
+        return Path(folder)
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "emma"
+
+
+@functools.cache
+def _code_digest() -> str:
+    """A digest of the code that builds an edge layer: another version builds it anew."""
+    digest = hashlib.blake2b(digest_size=16)
+    here = Path(__file__).resolve().parent
+    for name in ("ik.py", "_ik_kernels.py", "_kernels.py", "clearance.py", "kinematics.py"):
+        with contextlib.suppress(OSError):
+            digest.update((here / name).read_bytes())
+    return digest.hexdigest()
+
+
+def _layer_file(key: tuple[Any, ...]) -> Path:
+    name = hashlib.blake2b(repr((key, _code_digest())).encode(), digest_size=16).hexdigest()
+    return edge_cache_dir() / f"edge-layer-{name}.npz"
+
+
+def _cached_layer(key: tuple[Any, ...]) -> tuple[np.ndarray, np.ndarray] | None:
+    """An edge layer another process built for the same table, model, settings and code
+    (a layer takes seconds to build for a large table; it is a fixed function of them)."""
+    path = _layer_file(key)
+    try:
+        with np.load(path, allow_pickle=False) as stored:
+            if str(stored["key"]) != repr((key, _code_digest())):
+                return None
+            q10, filled = np.array(stored["q10"]), np.array(stored["filled"])
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError, zlib.error):
+        return None
+    q10.flags.writeable = filled.flags.writeable = False
+    return q10, filled
+
+
+def _keep_layer(key: tuple[Any, ...], layer: tuple[np.ndarray, np.ndarray]) -> None:
+    """Write an edge layer for the next process (atomically; a cache that cannot be
+    written is only slower)."""
+    path = _layer_file(key)
+    with contextlib.suppress(OSError):
+        path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+        handle, temporary = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        try:
+            with os.fdopen(handle, "wb") as file:
+                np.savez(file, key=repr((key, _code_digest())), q10=layer[0], filled=layer[1])
+            os.replace(temporary, path)
+        finally:
+            with contextlib.suppress(OSError):
+                os.unlink(temporary)
 
 
 def _table_digest(table: Table) -> str:
@@ -1153,12 +1216,13 @@ class TableIK:
                 extra_iterations,
                 retry_ft,
             )
-            layer = _EDGE_LAYERS.get(key)
+            layer = _EDGE_LAYERS.get(key) or _cached_layer(key)
             if layer is None:
                 layer = self._edge_layer()
+                _keep_layer(key, layer)
                 if len(_EDGE_LAYERS) >= 16:
                     _EDGE_LAYERS.clear()
-                _EDGE_LAYERS[key] = layer
+            _EDGE_LAYERS[key] = layer
             q10, filled = layer
             if filled.any():
                 self._layer = filled

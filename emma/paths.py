@@ -291,7 +291,13 @@ def _corner_edges(
             if rule is not None:
                 keep &= rule(i, j, a, b)
             pairs.append(np.stack([a[keep], b[keep]], axis=1))
-    return np.unique(np.concatenate(pairs), axis=0)
+    both = np.concatenate(pairs).astype(np.int64)
+    # One integer per pair, so that the sort is numpy's plain one: `np.unique(axis=0)`
+    # sorts rows as opaque records, slowly and holding the interpreter all along (the
+    # largest stall of a sweep's planning in the example world). Same pairs, same order.
+    base = int(both.max(initial=0)) + 1
+    keys = np.unique(both[:, 0] * base + both[:, 1])
+    return np.stack([keys // base, keys % base], axis=1)
 
 
 _EDGE_STEP_FT = 0.25

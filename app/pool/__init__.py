@@ -19,17 +19,19 @@ from typing import TYPE_CHECKING
 from app.pool._pool import Lane, WorkerPool
 
 if TYPE_CHECKING:
+    from app.pool.tasks import IkContext
     from app.settings import Settings
 
 __all__ = ["Lane", "WorkerPool", "station_lanes"]
 
 
-def station_lanes(settings: Settings) -> tuple[Lane, ...]:
-    """The lanes an `emma serve` station runs, from its settings."""
+def station_lanes(settings: Settings, context: IkContext | None = None) -> tuple[Lane, ...]:
+    """The lanes an `emma serve` station runs, from its settings; the IK lanes warm up
+    on `context` (the active table), so that its first query finds its IK built."""
     from app.access.passwords import warm_argon2
     from app.pool import tasks
 
-    warm = functools.partial(tasks.warm_kernels, None)
+    warm = functools.partial(tasks.warm_kernels, context)
     return (
         Lane("sign-in", workers=1, queue=8, timeout_s=10.0, retry_after_s=1.0, nice=5,
              warm=warm_argon2),

@@ -75,17 +75,21 @@ class _Worker:
         )
         self.process.start()
         child.close()
-        self.ready = False
+        self.ready = threading.Event()
         self.started = time.monotonic()
+        threading.Thread(target=self._await_ready, name="emma-work-start", daemon=True).start()
+
+    def _await_ready(self) -> None:
+        """The worker says "ready" once warm (kernels loaded, the table's IK built)."""
+        with contextlib.suppress(EOFError, OSError):
+            if self.conn.poll(START_TIMEOUT_S):
+                self.conn.recv()
+        self.ready.set()
 
     def call(self, function: Callable[..., Any], args: tuple[Any, ...], timeout_s: float) -> Any:
         """Run `function(*args)` in the process: its value, or its exception raised here."""
-        if not self.ready:
-            # The first call waits for the worker's "ready" (kernels loaded).
-            if not self.conn.poll(START_TIMEOUT_S):
-                raise WorkTimeoutError("the worker did not start")
-            self.conn.recv()
-            self.ready = True
+        if not self.ready.wait(START_TIMEOUT_S):
+            raise WorkTimeoutError("the worker did not start")
         self.conn.send((function, args))
         if not self.conn.poll(timeout_s):
             raise TimeoutError
@@ -113,6 +117,7 @@ class _LaneState:
         self.refused = 0
         self.timed_out = 0
         self.spawned = False
+        self.workers: list[_Worker] = []
         # Threads that wait for this lane's workers: its own, never the shared ones.
         self.limiter = anyio.CapacityLimiter(lane.workers + lane.queue)
 
@@ -146,7 +151,9 @@ class WorkerPool:
                 return
             state.spawned = True
         for _ in range(state.lane.workers):
-            state.idle.put(_Worker(state.lane, self._context))
+            worker = _Worker(state.lane, self._context)
+            state.workers.append(worker)
+            state.idle.put(worker)
 
     def close(self) -> None:
         """End every worker (a call in progress fails with `WorkUnavailableError`)."""
@@ -158,6 +165,15 @@ class WorkerPool:
                     state.idle.get_nowait().kill()
                 except queue.Empty:
                     break
+
+    def wait_ready(self, timeout_s: float) -> bool:
+        """Wait until every spawned worker is warm; False after `timeout_s`."""
+        deadline = time.monotonic() + timeout_s
+        for state in self._lanes.values():
+            for worker in list(state.workers):
+                if not worker.ready.wait(max(0.0, deadline - time.monotonic())):
+                    return False
+        return True
 
     def lane(self, name: str) -> Lane:
         return self._lanes[name].lane
@@ -208,6 +224,13 @@ class WorkerPool:
             self._run_admitted, name, function, args, limiter=state.limiter
         )
 
+    def _replace(self, state: _LaneState, worker: _Worker) -> _Worker:
+        worker.kill()
+        fresh = _Worker(state.lane, self._context)
+        with state.lock:
+            state.workers = [fresh if w is worker else w for w in state.workers]
+        return fresh
+
     def _run_admitted(self, name: str, function: Callable[..., T], args: tuple[Any, ...]) -> T:
         state = self._lanes[name]
         lane = state.lane
@@ -237,16 +260,14 @@ class WorkerPool:
         except TimeoutError:
             state.timed_out += 1
             log.warning("a %s call took over %g s: its worker is replaced", name, lane.timeout_s)
-            worker.kill()
-            worker = _Worker(lane, self._context)
+            worker = self._replace(state, worker)
             raise WorkTimeoutError(
                 f"the {name} work took longer than its limit of {lane.timeout_s:g} s and "
                 "was stopped"
             ) from None
         except (EOFError, OSError, BrokenPipeError) as error:
             log.warning("a %s worker was lost (%s): it is replaced", name, error)
-            worker.kill()
-            worker = _Worker(lane, self._context)
+            worker = self._replace(state, worker)
             raise WorkUnavailableError(f"the {name} worker was lost ({error}); try again") from None
         finally:
             with state.lock:
