@@ -76,6 +76,8 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
+OPERATOR_BACKSTOP = 2.0
+"""The controller's own operator watchdog, in units of `operator_timeout_s`."""
 SWITCH_INTERVAL_S = 0.0005
 """The interpreter's thread switch interval while a station runs (see `Station.start`)."""
 
@@ -152,7 +154,10 @@ class Station:
         self._listeners: Listeners[ActiveTable] = Listeners("table activation")
         self._active = self._load_active(settings.table)
         self.controller_settings = controller_settings = ControllerSettings(
-            operator_timeout_s=settings.operator_timeout_s,
+            # The UI judges the holder's page (its own silence, the station's lateness
+            # not counted) and stops the arm itself; the controller's watchdog is the
+            # backstop for a UI that says nothing at all.
+            operator_timeout_s=OPERATOR_BACKSTOP * settings.operator_timeout_s,
             link_timeout_s=None if clock is not None else settings.link_timeout_s,
             late_tick_s=settings.late_tick_ms / 1000.0,
         )

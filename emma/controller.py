@@ -585,11 +585,12 @@ class Controller:
                 self._operator_seen = self._clock.now()
             return self._tick
 
-    def operator_disconnected(self, client_id: str) -> int:
-        """The holder's browser is gone: controlled stop and control released."""
+    def operator_disconnected(self, client_id: str, reason: str | None = None) -> int:
+        """The holder's browser is gone (or its page fell silent: `reason` says how long):
+        controlled stop and control released."""
         with self._lock:
             if self._operator == client_id:
-                self._operator_lost(f"operator lost: {client_id} disconnected")
+                self._operator_lost(reason or f"operator lost: {client_id} disconnected")
             return self._tick
 
     def _operator_lost(self, reason: str) -> None:

@@ -328,8 +328,8 @@ class ProcessController:
             self._call("operator_heartbeat", client_id, reply=False)
         return self._latest_tick()
 
-    def operator_disconnected(self, client_id: str) -> int:
-        return int(self._call("operator_disconnected", client_id))
+    def operator_disconnected(self, client_id: str, reason: str | None = None) -> int:
+        return int(self._call("operator_disconnected", client_id, reason))
 
     def set_mode(self, mode: str, *, client_id: str | None = None) -> int:
         return int(self._call("set_mode", mode, client_id=client_id))

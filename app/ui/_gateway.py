@@ -72,6 +72,7 @@ async def ui_socket(websocket: WebSocket) -> None:
         await websocket.close(code=1011)
         return
     await websocket.accept(subprotocol=protocol)
+    ui.lag.watch(asyncio.get_running_loop())  # it carries the pages' messages too
     await _pump(websocket, upstream)
 
 

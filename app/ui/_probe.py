@@ -10,9 +10,10 @@ proves that the page runs and draws; `client.get_render` would prove the same at
 of a picture.
 
 `LivenessProbe` sends such a request every `period_s` without waiting for the answers
-(up to `max_in_flight` at once); each answer calls `on_answer`. The UI forwards answers of
-the holder's page as `operator_heartbeat`, and the controller's watchdog stops the arm when
-they stop for `operator_timeout_s` (1 s).
+(up to `max_in_flight` at once); each answer calls `on_answer`. The UI counts the holder's
+page alive while its own silence (the station's own lateness, `app.ui._lag`, not counted)
+stays under `operator_timeout_s`, heartbeats the controller for it meanwhile, and stops
+the arm itself when it does not; the controller's own watchdog is the backstop.
 """
 
 from __future__ import annotations

@@ -26,6 +26,7 @@ from app.ui import _view, _viser_fixes
 from app.ui._admission import Admission, close_client
 from app.ui._camera import GRIPPER_FOV_RAD, camera_pose, gripper_camera, side_on_stale
 from app.ui._control import ControlRequests
+from app.ui._lag import LagMeter
 from app.ui._panel import OperatorPanel, audit_markdown
 from app.ui._pending import Pending, joint_pending, target_pending
 from app.ui._probe import LivenessProbe, ProbeTarget, viser_round_trip
@@ -156,6 +157,9 @@ class StationUi:
         self.requests = ControlRequests(self._controller)
         self._probe: LivenessProbe | None = None
         self._probed: str | None = None
+        self.lag = LagMeter()
+        """How late the station itself runs (never counted against a browser)."""
+        self._answered = (time.monotonic(), 0.0)
         self._rest_since: float | None = None
         self._wake = threading.Event()
         self._stopping = threading.Event()
@@ -232,6 +236,7 @@ class StationUi:
         self._camera.join(timeout=5.0)
         self._rights.join(timeout=5.0)
         self._probe_page(None)
+        self.lag.stop()
         with self._lock:
             for client_id in list(self._sessions):
                 self._release(client_id)
@@ -265,6 +270,9 @@ class StationUi:
         self._wake.set()
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
+        viser_loop = self.server._websock_server._background_event_loop
+        if viser_loop is not None:  # the loop that carries the probe's round trips
+            self.lag.watch(viser_loop)
         me = operator_id(client.client_id)
         identity = self.admission.identity(client.client_id) or ANONYMOUS
         identity = replace(identity, client=me)
@@ -498,12 +506,14 @@ class StationUi:
 
     def _probe_loop(self) -> None:
         # While the arm moves (or may move without a new command: a path, a jog stream),
-        # the holder's page is probed and only its answers are heartbeats: a page that
-        # stops answering (frozen, or too slow to draw a frame) lets the controller's
-        # watchdog stop the arm after operator_timeout_s. At rest nothing moves until the
-        # page commands (a command is a heartbeat too), so a connected page counts as
-        # alive: the probe's round trips cost the page a frame each, and a page drawn by
-        # software (no GPU) would otherwise draw all the time.
+        # the holder's page is probed, and it is alive while its own silence (the time
+        # since its last answer, less what the station itself ran late meanwhile: its
+        # threads, its event loops) stays under operator_timeout_s: the station heartbeats
+        # the controller for it, and else stops the arm saying how long the page was
+        # silent. At rest nothing moves until the page commands (a command is a heartbeat
+        # too), so a connected page counts as alive: the probe's round trips cost the page
+        # a frame each, and a page drawn by software (no GPU) would otherwise draw all the
+        # time.
         while not self._stopping.wait(PROBE_SYNC_S):
             holder = self._holder()
             connected = holder is not None and self._session_of(holder) is not None
@@ -512,6 +522,26 @@ class StationUi:
                 self._probe_page(want)
             if connected and want is None and holder is not None:
                 self._controller.operator_heartbeat(holder)
+            elif want is not None:
+                self._judge(want)
+
+    def page_silence_s(self) -> tuple[float, float]:
+        """The probed page's own silence (s) and how late the station ran meanwhile (s)."""
+        answered_at, late_then = self._answered
+        excused = self.lag.late_s - late_then
+        return max(0.0, time.monotonic() - answered_at - excused), excused
+
+    def _judge(self, me: str) -> None:
+        silent, excused = self.page_silence_s()
+        timeout = self._station.settings.operator_timeout_s
+        if silent < timeout:
+            self._controller.operator_heartbeat(me)
+            return
+        self._controller.operator_disconnected(
+            me,
+            f"operator lost: {me} silent for {silent:.2f} s (the station's own "
+            f"{excused:.2f} s late meanwhile not counted)",
+        )
 
     def _motion_possible(self) -> bool:
         """Whether the arm moves or may move without a new command (with a short hold
@@ -539,16 +569,18 @@ class StationUi:
             if round_trip is None:  # a viser without the round trip: connected counts
                 round_trip = _connected_round_trip
             self._probed = me
-            # A probe is lost when the controller's watchdog would give up on the page anyway.
-            timeout_s = self._controller.settings.operator_timeout_s
+            self._answered = (time.monotonic(), self.lag.late_s)  # a full timeout to answer
+            timeout_s = self._station.settings.operator_timeout_s
             self._probe = LivenessProbe(
                 round_trip,
                 on_answer=lambda rtt_s: self._on_probe_answer(me, rtt_s),
                 period_s=min(PROBE_PERIOD_S, timeout_s / 4.0),
-                timeout_s=timeout_s,
+                # An answer that comes late because the station was late still counts.
+                timeout_s=2.0 * timeout_s,
             )
 
     def _on_probe_answer(self, me: str, rtt_s: float) -> None:
+        self._answered = (time.monotonic(), self.lag.late_s)
         self._controller.operator_heartbeat(me)
         if self.stats is not None:
             self.stats.probe_rtt_s.append(rtt_s)

@@ -185,9 +185,11 @@ def test_the_holders_page_is_probed_and_its_silence_stops_the_arm(ui, commands, 
     assert controller.state.mode == "teleop" and not controller.state.at_rest
     page.alive.clear()  # the tab freezes, its websocket still open
     _wait(lambda: controller.operator is None, "the watchdog", timeout_s=30.0)
+    _wait(lambda: controller.state.mode == "stopped", "the controlled stop")
     state = controller.state
-    assert state.mode == "stopped"
     assert any(f"{operator_id(90)} silent" in reason for reason in state.stop_reasons)
+    # The silence is the page's own: what the station ran late meanwhile is not counted.
+    assert any("not counted" in reason for reason in state.stop_reasons)
     _wait(lambda: ui._probed is None, "the probe's end")
 
 
@@ -463,3 +465,38 @@ def test_a_sweep_runs_from_the_ui_and_pauses_and_stops(ui, commands, connect):
     assert world.task(1, "cancel") is None
     _wait(lambda: not controller.state.task.active, "the stop", 30.0)
     assert controller.state.task.note == "cancelled"
+
+
+def test_the_station_running_late_is_not_blamed_on_the_page(ui, commands, connect):
+    """The page's round trips ride on the station's event loop: when that loop is stuck
+    (the station, not the browser, is late), the answers come late, and that silence is
+    excused; the page keeps control and the arm moves on."""
+    import asyncio
+
+    controller = ui._controller
+    page = connect(91)
+    loop = asyncio.new_event_loop()
+    thread = threading.Thread(target=loop.run_forever, daemon=True)
+    thread.start()
+    ui.lag.watch(loop)
+
+    def through_the_loop(key: str, timeout: float | None = None) -> None:
+        # An answer reaches the UI only once the (station's) loop runs.
+        asyncio.run_coroutine_threadsafe(asyncio.sleep(0), loop).result(timeout=30)
+
+    page.client.local_storage.get_item = through_the_loop
+    assert commands.take_control(91) is None
+    assert commands.set_mode(91, "teleop") is None
+    _wait(lambda: controller.state.mode == "teleop", "teleop mode")
+    mast_deg = float(np.degrees(controller.state.joint_targets[0]))
+    goal_deg = mast_deg + 60.0 if mast_deg < 100.0 else mast_deg - 60.0
+    assert commands.set_joint_target(91, 0, goal_deg) is None and commands.go(91) is None
+    _wait(lambda: ui._probed == operator_id(91), "the probe of the holder's page")
+    timeout_s = ui._station.settings.operator_timeout_s
+    late_before = ui.lag.late_s
+    loop.call_soon_threadsafe(time.sleep, 1.5 * timeout_s)  # the station stuck, not the page
+    time.sleep(1.5 * timeout_s + 1.0)
+    assert ui.lag.late_s - late_before >= timeout_s  # the meter saw the station's lateness
+    assert controller.operator == operator_id(91), controller.state.stop_reasons
+    assert controller.state.mode == "teleop"
+    loop.call_soon_threadsafe(loop.stop)
