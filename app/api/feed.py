@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from app.api.convert import state_out
+from app.errors import ControllerUnavailableError
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -50,8 +51,16 @@ class StateFeed:
         self._unsubscribe: Callable[[], None] | None = None
 
     def latest(self) -> FeedItem:
-        """The newest state."""
-        state = self._station.controller.state
+        """The newest state; `ControllerUnavailableError` while the controller is lost or
+        restarting (its last state is not the arm's now)."""
+        controller = self._station.controller
+        health = controller.health()
+        if health.status in ("lost", "restarting"):
+            raise ControllerUnavailableError(
+                f"the controller is {health.status} ({health.last_loss}): its last state is "
+                "not the arm's now; it comes back stopped with the e-stop latched"
+            )
+        state = controller.state
         # The tick alone does not name a state: a restarted controller counts from 0.
         key = (state.tick, state.time_s, self._station.active_table.name)
         with self._lock:

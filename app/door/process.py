@@ -42,7 +42,10 @@ from app.door._proxy import Downstream, Limits, Request, Tally
 log = logging.getLogger("emma.door")
 
 ESTOP_ANSWER_TIMEOUT_S = 0.5
-"""No latched state in this long (the controller restarting): the latest state answers."""
+"""No latched state in this long (the controller restarting): the answer says so."""
+STALE_S = 0.5
+"""A board whose state has not changed for this long is not the arm's state now (the
+controller is lost, hung or restarting): the door does not give it as current."""
 PROBLEM_SLUGS = {
     400: "bad-request",
     401: "sign-in-required",
@@ -121,6 +124,8 @@ class Door:
         self._state_body = state_body
         self._state_key: tuple[int, float, str] | None = None
         self._state_json = b""
+        self._board_seq = -1
+        self._board_changed = time.monotonic()
         state = self._latest_state()
         if state is not None:
             state_body(state, active_table=self.active_table).model_dump_json()
@@ -218,10 +223,22 @@ class Door:
         if waiter.done:
             return
         state = self._latest_state()
-        if state is None or (not state.estopped and not late):
-            if not late:
-                # The ack came before its state reached the board: look again shortly.
-                self.loop.call_later(0.001, self._answer, waiter, False)
+        if late and (state is None or not state.estopped or self.stale_s()):
+            waiter.done = True
+            with contextlib.suppress(ValueError):
+                self.waiters.remove(waiter)
+            body, extra = self.problem(
+                503,
+                "the e-stop was sent, but the controller publishes no state (lost or "
+                "restarting): a controller that comes back comes back latched",
+                slug="controller-unavailable",
+                title="Controller unavailable",
+            )
+            waiter.down.answer(waiter.request, 503, body, extra)
+            return
+        if state is None or not state.estopped:
+            # The ack came before its state reached the board: look again shortly.
+            self.loop.call_later(0.001, self._answer, waiter, False)
             return
         waiter.done = True
         with contextlib.suppress(ValueError):
@@ -232,6 +249,18 @@ class Door:
     def _latest_state(self) -> Any:
         _, data = self.board.latest()
         return None if data is None else pickle.loads(data)
+
+    def watch_board(self) -> None:
+        """Note when the board last changed (every 0.1 s, from the door's loop)."""
+        seq = self.board.sequence
+        if seq != self._board_seq:
+            self._board_seq, self._board_changed = seq, time.monotonic()
+        self.loop.call_later(0.1, self.watch_board)
+
+    def stale_s(self) -> float:
+        """How long the board has shown no new state (0 while the controller ticks)."""
+        silent = time.monotonic() - self._board_changed
+        return silent if silent > STALE_S else 0.0
 
     # ------------------------------------------------------------------ the state lane
 
@@ -261,8 +290,16 @@ class Door:
             down.answer(request, status, body, extra)
             return
         state = self._latest_state()
-        if state is None:
-            body, extra = self.problem(503, "the controller is starting: no state yet")
+        stale = self.stale_s()
+        if state is None or stale:
+            why = (
+                "the controller is starting: no state yet"
+                if state is None
+                else f"the controller has published no state for {stale:.1f} s (lost, hung "
+                f"or restarting); its last one (tick {state.tick}) is not the arm's now"
+            )
+            body, extra = self.problem(503, why, slug="controller-unavailable",
+                                       title="Controller unavailable")  # fmt: skip
             down.answer(request, 503, body, extra)
             return
         key = (state.tick, state.time_s, self.active_table)
@@ -319,6 +356,7 @@ async def _serve(config: DoorConfig, conn: Connection) -> None:
     door = Door(config, conn)
     loop.add_reader(door.estop_socket.fileno(), door.on_ack)
     loop.add_reader(conn.fileno(), door.on_message)
+    door.watch_board()
     try:
         context = _ssl_context(config.settings)
         tls: dict[str, Any] = (

@@ -75,7 +75,9 @@ async def stream_state(
     ] = 10.0,
 ) -> AsyncIterator[ServerSentEvent]:
     """Event `state`, data a `StateOut`, id the tick: each new state as soon as it is
-    published, at most `rate_hz` a second (every tick at 50 Hz, every fifth at 10 Hz). The
+    published, at most `rate_hz` a second (every tick at 50 Hz, every fifth at 10 Hz).
+    Event `unavailable` (data `{"detail"}`) once when the controller is starting, lost or
+    restarting: no state of its is the arm's then; the states follow when it is back. The
     stream ends when the station shuts down, and within a second of its sender's right to
     watch going (a token revoked, a session signed out, a user removed)."""
     feed = request.app.state.feed
@@ -84,6 +86,7 @@ async def stream_state(
     spacing_s = max(1.0 / rate_hz, tick_s) - tick_s / 2.0
     last_tick, last_time_s = -1, -math.inf
     checked = time.monotonic()
+    unavailable = False
     while not station.closing.is_set():
         if time.monotonic() - checked >= RIGHTS_PERIOD_S:
             checked = time.monotonic()
@@ -92,11 +95,15 @@ async def stream_state(
                 return
         try:
             item = await feed.next_after(last_tick, timeout_s=STREAM_POLL_S)
-        except ControllerUnavailableError:
-            # Opened while the controller starts (no state yet) or restarts: the stream
-            # waits for its first state, it does not fail.
+        except ControllerUnavailableError as error:
+            # Starting (no state yet), lost or restarting: the stream says so once, and
+            # goes on with the states when they come again; it does not fail.
+            if not unavailable:
+                unavailable = True
+                yield ServerSentEvent(data={"detail": str(error)}, event="unavailable")
             await asyncio.sleep(STREAM_POLL_S / 5)
             continue
+        unavailable = False
         if item is None:
             continue  # no new state in that time: look again whether the station closes
         last_tick = item.tick

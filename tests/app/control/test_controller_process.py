@@ -268,3 +268,41 @@ def test_a_new_world_reaches_the_controller_process_and_survives_its_restart(
     controller.set_mode("robotic")
     with pytest.raises(ModeError, match=why):
         controller.set_target((25.0, 0.0, 16.0))
+
+
+def test_the_web_tiers_state_and_stream_say_the_controller_is_lost(
+    make_settings: Callable[..., Any],
+) -> None:
+    import signal
+
+    from _station_helpers import signed_in_client
+
+    from app.station import Station
+
+    station = Station(make_settings(eager_workers=False))
+    try:
+        station.start()
+        assert station.wait_ready(300.0)
+        with signed_in_client(station, "viewer") as client:
+            assert client.get("/api/v1/state").status_code == 200
+            pid = station.controller_health().pid
+            assert pid is not None
+            os.kill(pid, signal.SIGKILL)
+            deadline = time.monotonic() + 10
+            while station.controller_health().status == "running":
+                assert time.monotonic() < deadline
+                time.sleep(0.02)
+            answer = client.get("/api/v1/state")
+            if station.controller_health().status in ("lost", "restarting"):
+                assert answer.status_code == 503
+            with client.stream("GET", "/api/v1/state/stream", params={"rate_hz": 50}) as events:
+                kinds = []
+                for line in events.iter_lines():
+                    if line.startswith("event:"):
+                        kinds.append(line.split(":", 1)[1].strip())
+                    if "state" in kinds:
+                        break
+            if kinds[0] == "unavailable":
+                assert kinds[-1] == "state"  # then the states again, once it is back
+    finally:
+        station.close()

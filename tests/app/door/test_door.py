@@ -332,3 +332,27 @@ def test_a_forged_client_address_does_not_escape_the_sign_in_back_off(serve: Ser
     finally:
         client.close()
     assert refused >= 3  # the client limit (10 a minute) counts the real address
+
+
+def test_the_state_of_a_lost_controller_is_not_given_as_current(serve: Serve) -> None:
+    """Kill the controller: while it is lost and restarts, `GET /state` answers 503 (from
+    the door and the web tier alike), never its last state; it comes back latched."""
+    _reset(serve)
+    pid = serve.http.get("/api/v1/health").json()["controller"]["pid"]
+    os.kill(pid, signal.SIGKILL)
+    seen: set[int] = set()
+    deadline = time.monotonic() + 120
+    came_back = None
+    while time.monotonic() < deadline:
+        response = serve.http.get("/api/v1/state")
+        seen.add(response.status_code)
+        if response.status_code == 503:
+            assert response.json()["type"].endswith("controller-unavailable")
+        elif 503 in seen:
+            came_back = response.json()
+            break
+        time.sleep(0.05)
+    assert 503 in seen, "the old state was given while the controller was lost"
+    assert came_back is not None and came_back["estop"] is True  # back, latched
+    assert "restarted after a loss" in " ".join(came_back["stop_reasons"])
+    _reset(serve)
