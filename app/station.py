@@ -415,7 +415,11 @@ class Station:
             )
             raise ModelMismatchError(f"{error}{hint}") from None
         path = self.tables.entry(name).path
-        return ActiveTable(name=name, path=path, table=table, ik=TableIK(self.model, table))
+        from emma.warmup import compiling
+
+        with compiling(large_batches=True):  # its edge layer's kernels: one compiler a time
+            ik = TableIK(self.model, table)
+        return ActiveTable(name=name, path=path, table=table, ik=ik)
 
     def _tables_for_this_world(self) -> list[str]:
         """Names of the tables that load for this station's model (and so its world)."""

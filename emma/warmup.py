@@ -12,8 +12,15 @@ table's IK, so that afterwards `emma._kernels.specializations()` does not grow:
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import hashlib
 import math
+import os
+import threading
 import time
+from collections.abc import Iterator
+from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
@@ -36,6 +43,62 @@ class WarmUp(NamedTuple):
     specializations: int
 
 
+def _marker(large_batches: bool) -> Path:
+    """The file that says a warm-up of this code, numba and cache folder has run on this
+    machine (its kernels are then in numba's disk cache)."""
+    import numba
+
+    from emma.ik import edge_cache_dir
+
+    digest = hashlib.blake2b(digest_size=12)
+    here = Path(__file__).resolve().parent
+    for name in sorted(p.name for p in here.glob("_*kernels.py")):
+        digest.update((here / name).read_bytes())
+    digest.update(f"{numba.__version__} {os.environ.get('NUMBA_CACHE_DIR', '')}".encode())
+    size = "large" if large_batches else "small"
+    return edge_cache_dir() / f"warm-{digest.hexdigest()}-{size}.done"
+
+
+def compiled_here() -> bool:
+    """Whether a warm-up of this code has run on this machine (its kernels are cached)."""
+    return _marker(False).exists() and _marker(True).exists()
+
+
+@contextlib.contextmanager
+def compiling(*, large_batches: bool = False) -> Iterator[None]:
+    """Hold this machine's compile lock while kernels may be compiled (building a table's
+    IK, a warm-up), unless a warm-up of the same code has run here already.
+
+    On a first start every process of the station (the controller, the planner, the web
+    tier, the workers) would compile the same kernels at once, on the same cores: one at a
+    time, the first compiles and writes numba's cache, and the others load from it."""
+    global _held
+    marker = _marker(large_batches)
+    if marker.exists() or _held:
+        yield
+        return
+    marker.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+    # One compiler per kind of warm-up (the controller's and the web tier's run side by
+    # side, as two processes always have; the planner and the workers wait for theirs).
+    with _holding, open(marker.with_suffix(".lock"), "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if marker.exists():  # another process compiled meanwhile: load alongside the rest
+            fcntl.flock(lock, fcntl.LOCK_UN)
+            yield
+            return
+        _held = True
+        try:
+            yield
+        finally:
+            _held = False
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+_holding = threading.Lock()
+_held = False
+"""This process holds the compile lock (its threads nest inside one holder)."""
+
+
 def warm_up(model: Model, ik: TableIK | None, *, large_batches: bool = False) -> WarmUp:
     """Call every kernel with the argument types the station uses.
 
@@ -43,6 +106,15 @@ def warm_up(model: Model, ik: TableIK | None, *, large_batches: bool = False) ->
     controller's teleop path). large_batches: also the batch sizes that spread over numba's
     threads (the web tier's bulk IK queries; the controller never makes them).
     """
+
+    with compiling(large_batches=large_batches):
+        report = _warm_up(model, ik, large_batches=large_batches)
+    with contextlib.suppress(OSError):
+        _marker(large_batches).touch()
+    return report
+
+
+def _warm_up(model: Model, ik: TableIK | None, *, large_batches: bool) -> WarmUp:
     from emma.controller import Controller
 
     started = time.perf_counter()

@@ -103,6 +103,19 @@ def _world_words(station: Any) -> str:
     return words
 
 
+def _kernel_words() -> str:
+    """What the start-up waits for: compiling the kernels (a first start on this machine),
+    or loading them from numba's cache."""
+    from emma.warmup import compiled_here
+
+    if compiled_here():
+        return "loading kernels (compiled on an earlier start: about 10 s)…"
+    return (
+        "compiling kernels: a first start on this machine takes about 1.5 minutes on 2 "
+        "idle cores (longer beside other work); later starts about 10 s…"
+    )
+
+
 def _say(message: str) -> None:
     print(f"emma serve: {message}", file=sys.stderr, flush=True)
 
@@ -165,7 +178,9 @@ def run(args: argparse.Namespace) -> int:
         station = Station(settings)
     except (EmmaError, StationError, sqlite3.DatabaseError) as error:
         world = f", world {settings.world}" if settings.world else ""
-        _say(f"cannot start (table {settings.table!r}{world}, data {settings.data}): {error}")
+        _say(
+            f"cannot start (table {settings.table!r}{world}, data folder {settings.data}): {error}"
+        )
         return 2
 
     logging.basicConfig(level=logging.INFO, format="emma serve: %(message)s")
@@ -194,7 +209,7 @@ def run(args: argparse.Namespace) -> int:
             _say(f"cannot start: the station's port {settings.port} on {settings.host}: {error}")
             return 2
         station.door = door
-        _say("compiling kernels (first start only)…")
+        _say(_kernel_words())
         bring_up.start()
         config = uvicorn.Config(
             app,
@@ -214,7 +229,7 @@ def run(args: argparse.Namespace) -> int:
         _say(
             f"station {base}/ (REST {base}/api/v1, docs {base}/docs; /api/v1/health says "
             f"'starting' until the kernels are ready), table {station.active_table.name!r}, "
-            f"{_world_words(station)}, data {settings.data}"
+            f"{_world_words(station)}, data folder {settings.data.resolve()}"
         )
         _say(f"sign in (once) at {base}/login?ticket={station.gate.login_ticket()}")
         with contextlib.suppress(KeyboardInterrupt, _TerminatedError):

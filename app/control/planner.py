@@ -121,10 +121,11 @@ def run_planner(config: PlannerConfig, conn: Connection) -> None:
     with contextlib.suppress(OSError):
         os.nice(PLANNER_NICE)
     try:
-        from emma.warmup import warm_up
+        from emma.warmup import compiling, warm_up
 
-        planner = _Planner(config)
-        warm_up(planner.model, planner.ik)
+        with compiling():
+            planner = _Planner(config)
+            warm_up(planner.model, planner.ik)
     except Exception as error:
         with contextlib.suppress(OSError):
             conn.send(("failed", f"{type(error).__name__}: {error}"))

@@ -128,7 +128,7 @@ class _Host:
         from emma.controller import Controller
         from emma.ik import TableIK
         from emma.table import load_table
-        from emma.warmup import warm_up
+        from emma.warmup import compiling, warm_up
 
         self._config = config
         self._commands = commands
@@ -150,15 +150,17 @@ class _Host:
 
         model = config.model
         path = config.table_path
-        ik = None if path is None else TableIK(model, load_table(path, model)).share()
         # Plans are made in a process of their own (`app.control.planner`): it loads the
-        # same table and warms up meanwhile.
+        # same table and warms up meanwhile (after this process, on a first start: one
+        # process compiles at a time, the others load what it compiled).
         self._planning = ProcessPlanning(
             PlannerConfig(model, path, config.rate_hz, config.settings, config.plan_delay_s)
         )
         planner = threading.Thread(target=self._start_planner, name="emma-planner-start")
         planner.start()
-        warm = warm_up(model, ik)
+        with compiling():
+            ik = None if path is None else TableIK(model, load_table(path, model)).share()
+            warm = warm_up(model, ik)
         planner.join()
         initial_q = None if config.initial_q is None else np.asarray(config.initial_q, dtype=float)
         self.controller = Controller(

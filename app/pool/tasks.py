@@ -57,12 +57,13 @@ class IkContext:
 def warm_kernels(context: IkContext | None = None) -> None:
     """Load (or compile) the kernels, and the IK of `context`, before the first call."""
     from emma.model import default_model
-    from emma.warmup import warm_up
+    from emma.warmup import compiling, warm_up
 
-    if context is None:
-        warm_up(default_model(), None, large_batches=True)
-        return
-    warm_up(context.model, context.ik(), large_batches=True)
+    with compiling(large_batches=True):
+        if context is None:
+            warm_up(default_model(), None, large_batches=True)
+            return
+        warm_up(context.model, context.ik(), large_batches=True)
 
 
 # ---------------------------------------------------------------------- tables and IK
