@@ -1,7 +1,7 @@
 """`emma train`: train an IK table with a progress bar; Ctrl-C stops and writes nothing.
 
-emma train                       # the default plane table -> data/tables/default.npz
-emma train --grid dome           # the region under the dome -> data/tables/dome.npz
+emma train                       # the default plane grid -> data/tables/plane.npz
+emma train --grid dome           # the region under the dome -> data/tables/under-dome.npz
 emma train --spacing 3 --output coarse --seed 7         # -> data/tables/coarse.npz
 emma train --output tables/default.npz --force          # retrain a committed table
 emma train --grid volume --spacing 1 --output tank-1ft  # the whole ring, every core
@@ -42,6 +42,10 @@ from emma.tiles import DEFAULT_TILE_NODES, train_tiled
 from emma.trainer import SCHEDULES, TrainerSettings, TrainingProgress, retrain_for_world
 
 DEFAULT_NAMES = {"plane": "default", "dome": "dome", "volume": "volume"}
+"""The grids' names (recorded in the table)."""
+DEFAULT_OUTPUTS = {"plane": "plane", "dome": "under-dome", "volume": "volume"}
+"""Where a table goes without --output: names no committed table has, so that a station
+on the data folder lists it (a committed table of the same name would hide it)."""
 
 
 def register(subparsers: Any) -> None:
@@ -51,7 +55,7 @@ def register(subparsers: Any) -> None:
         description=(
             "Train an IK table on a grid of the mast-angle-0 plane and write it atomically. "
             "Without options: the default plane grid (x 15..36 ft, z 1..29 ft, 1 ft), "
-            "the default profile and schedule, seed 0, written to data/tables/default.npz "
+            "the default profile and schedule, seed 0, written to data/tables/plane.npz "
             "(an existing table, or one in the committed tables/ folder, only with --force)."
         ),
     )
@@ -140,7 +144,8 @@ def register(subparsers: Any) -> None:
         "--output",
         default=None,
         metavar="NAME|PATH",
-        help="a name (written to DATA/tables/NAME.npz) or a path; default: default or dome",
+        help="a name (written to DATA/tables/NAME.npz; not a committed table's) or a path; "
+        "default: plane, under-dome or volume",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--data", type=Path, default=None, help="the station's data folder")
@@ -209,7 +214,7 @@ def output_path(args: argparse.Namespace) -> Path:
     from app.settings import COMMITTED_TABLES_DIR, load_settings
     from app.tables import check_table_name
 
-    name = args.output or DEFAULT_NAMES[args.grid]
+    name = args.output or DEFAULT_OUTPUTS[args.grid]
     if "/" in name or name.endswith(".npz"):
         path = Path(name)
     else:
@@ -218,6 +223,15 @@ def output_path(args: argparse.Namespace) -> Path:
         except InvalidTableNameError as error:
             print(f"emma train: {error}", file=sys.stderr)
             raise SystemExit(2) from None
+        shadowed = COMMITTED_TABLES_DIR / f"{name}.npz"
+        if shadowed.exists():
+            print(
+                f"emma train: a table named {name!r} is committed ({shadowed}): one trained "
+                "under that name would be hidden by it in a station's list; choose another "
+                "--output (or give the committed file's path with --force to retrain it)",
+                file=sys.stderr,
+            )
+            raise SystemExit(2)
         data = args.data if args.data is not None else load_settings().data
         path = Path(data) / "tables" / f"{name}.npz"
     committed = path.resolve().parent == COMMITTED_TABLES_DIR.resolve()

@@ -38,8 +38,9 @@ RISER: Rgb = (110, 115, 120)
 CONTENTS: Rgb = (140, 120, 100)
 CONTENTS_PREVIEW: Rgb = (230, 170, 60)
 """An object being edited, where Apply would put it (translucent)."""
-SWEEP_PREVIEW: Rgb = (40, 160, 220)
-"""A planned sweep's raster."""
+SWEEP_PREVIEW: Rgb = (255, 255, 255)
+"""A planned sweep's raster: white, apart from the nodes' blue-to-yellow ramp, the path's
+magenta and the waste's browns."""
 """Objects in the tank (pipes, circulators, trees): solid, a dull bronze."""
 
 _LINK_STAGE: tuple[Rgb, ...] = (
@@ -99,3 +100,9 @@ def ramp_colors(values: np.ndarray, *, low: float, high: float) -> np.ndarray:
     f = (x - i)[:, None]
     rgb = _RAMP[i] * (1.0 - f) + _RAMP[i + 1] * f
     return np.round(rgb).astype(np.uint8)
+
+
+def ramp_css() -> str:
+    """The nodes' colour ramp as a CSS gradient (for the legend)."""
+    stops = ", ".join(f"rgb({int(r)},{int(g)},{int(b)})" for r, g, b in _RAMP)
+    return f"linear-gradient(to right, {stops})"

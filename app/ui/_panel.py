@@ -14,6 +14,7 @@ import numpy as np
 import viser
 
 from app.access.roles import ANONYMOUS, Identity, allowed
+from app.ui._palette import UNREACHED, ramp_css
 from app.ui._view import MODES, JobView, Mode, StationView, format_length, format_point
 from emma.grid import DEFAULT_PLANE_X_FT, DEFAULT_PLANE_Z_FT
 from emma.model import INDEPENDENT_JOINT_NAMES, Model
@@ -132,6 +133,11 @@ class OperatorPanel:
         gui = client.gui
 
         self.status = gui.add_html("", order=0)
+        # A command that waits for Go sits right under the banner, at the panel's top,
+        # not down among the controls where it could be out of view.
+        self.pending_text = gui.add_markdown("", visible=False, order=0.2)
+        self.go = gui.add_button(GO_LABEL, color="green", visible=False, order=0.3)
+        self.cancel = gui.add_button(CANCEL_LABEL, visible=False, order=0.4)
         with gui.add_folder("Control", order=1):
             self.who = gui.add_markdown(who_markdown(identity))
             self.control_text = gui.add_markdown("")
@@ -154,9 +160,6 @@ class OperatorPanel:
                 hint="Follow live: the arm follows a short drag; a far target waits for Go. "
                 "Preview: every drag waits for Go.",
             )
-            self.pending_text = gui.add_markdown("", visible=False)
-            self.go = gui.add_button(GO_LABEL, color="green", visible=False)
-            self.cancel = gui.add_button(CANCEL_LABEL, visible=False)
         with gui.add_folder("Read-outs", order=2):
             self.readout = gui.add_markdown("")
         with gui.add_folder("Joints", order=3):
@@ -184,7 +187,7 @@ class OperatorPanel:
                 )
                 steps.on_click(self._joint_step_callback(i))
                 self.joint_steps.append(steps)
-        with gui.add_folder("Move TCP", order=3.5, expand_by_default=False):
+        with gui.add_folder("Move TCP", order=3.5, expand_by_default=True):
             self.tcp_step = gui.add_dropdown(
                 TCP_STEP_LABEL, tuple(TCP_STEPS_FT), initial_value="6 in"
             )
@@ -206,6 +209,7 @@ class OperatorPanel:
             self.node_color = gui.add_dropdown(
                 NODE_COLOR_LABEL, ("error", "penalty"), initial_value="error"
             )
+            self.node_legend = gui.add_html(node_legend("error"))
         self._training = gui.add_folder("Training", order=5, expand_by_default=False)
         with self._training:
             self.train_name = gui.add_text("New table name", initial_value="trained-1")
@@ -319,6 +323,7 @@ class OperatorPanel:
         return self._changed(lambda c, h: self._commands.set_joint_target(c, joint, float(h.value)))
 
     def _node_view(self) -> None:
+        self.node_legend.content = node_legend(str(self.node_color.value))
         self._commands.set_node_view(
             visible=bool(self.show_nodes.value), coloring=str(self.node_color.value)
         )
@@ -354,7 +359,7 @@ class OperatorPanel:
         """Draw `view`; this browser's controls are live while it holds control."""
         is_holder = view.holder == self.me
         self._is_holder = is_holder
-        self.status.content = _status_html(view, is_holder=is_holder)
+        self.status.content = _status_html(view, is_holder=is_holder, may_command=self._may_command)
         self.control_text.content = control_markdown(view, self.me)
         asked = self.me in view.asking
         self.take.visible = not is_holder and not asked
@@ -478,6 +483,20 @@ def control_markdown(view: StationView, me: str) -> str:
     )
 
 
+def node_legend(coloring: str) -> str:
+    """What the grid nodes' colours say."""
+    low, high = ("0 in", "1.2 in or more") if coloring == "error" else ("0", "top 5 %")
+    what = "TCP error" if coloring == "error" else "neighbour penalty"
+    red = "rgb({},{},{})".format(*UNREACHED)
+    return (
+        f'<div style="font-size:12px">Reached nodes by {what}:'
+        f'<div style="height:10px;border-radius:3px;background:{ramp_css()}"></div>'
+        f'<div style="display:flex;justify-content:space-between"><span>{low}</span>'
+        f"<span>{high}</span></div>"
+        f'<span style="color:{red}">&#9679;</span> unreached</div>'
+    )
+
+
 def who_markdown(identity: Identity) -> str:
     """Who is signed in here and what that role may do (with the sign-out link)."""
     if not identity.signed_in:
@@ -513,13 +532,23 @@ def _assign(handle: Any, value: Any) -> None:
     handle.value = value
 
 
-def _status_html(view: StationView, *, is_holder: bool) -> str:
+def _reset_words(is_holder: bool, may_command: bool) -> str:
+    """How this tab clears a latched stop (its button is greyed out until it may)."""
+    if is_holder:
+        return f"press {RESET_LABEL}, then choose a mode"
+    if may_command:
+        return f"take control, then press {RESET_LABEL}"
+    return f"an operator takes control and presses {RESET_LABEL}"
+
+
+def _status_html(view: StationView, *, is_holder: bool, may_command: bool = True) -> str:
+    reset = _reset_words(is_holder, may_command)
     if view.controller_lost:
         color, text = "#c62828", f"CONTROLLER LOST: {view.controller_lost}"
     elif view.estopped:
-        color, text = "#c62828", f"E-STOP LATCHED: press {RESET_LABEL}, then choose a mode"
+        color, text = "#c62828", f"E-STOP LATCHED: {reset}"
     elif view.fault:
-        color, text = "#c62828", f"FAULT: {view.fault}; press {RESET_LABEL} once at rest"
+        color, text = "#c62828", f"FAULT: {view.fault}; once at rest, {reset}"
     elif view.stopped_by:
         color, text = "#c62828", "STOPPED: " + "; ".join(view.stopped_by)
     elif view.mode == "stopped":

@@ -412,9 +412,7 @@ class StationUi:
                 v_max=np.asarray(model.velocity_limits)[list(FIRST_JOINT_OF_INDEPENDENT)],
                 a_max=np.asarray(model.acceleration_limits)[list(FIRST_JOINT_OF_INDEPENDENT)],
             )
-            self._resync_until = time.monotonic() + RESYNC_S
-            self._panels_due = True
-            self._wake.set()
+            self._resync_sliders()
             return None
         self._pending = None
         return self._commands_call(
@@ -424,6 +422,12 @@ class StationUi:
             {"angles_deg": {n: math.degrees(v) for n, v in joints_rad.items()}},
             lambda me: self._controller.set_joint_targets(joints_rad, client_id=me),
         )
+
+    def _resync_sliders(self) -> None:
+        """Show the controller's joint targets on every slider, the holder's too, now."""
+        self._resync_until = time.monotonic() + RESYNC_S
+        self._panels_due = True
+        self._wake.set()
 
     def _go(self, client_id: int) -> str | None:
         me = operator_id(client_id)
@@ -455,9 +459,7 @@ class StationUi:
         pending = self._pending
         if pending is not None and pending.owner == operator_id(client_id):
             self._pending = None
-            self._resync_until = time.monotonic() + RESYNC_S
-            self._panels_due = True
-            self._wake.set()
+            self._resync_sliders()
         return None
 
     def _drop_stale_pending(self, state: ControllerState) -> None:
@@ -1039,7 +1041,11 @@ class _Commands:
             self._ui._model.independent_upper[joint],
         )
         target = float(np.clip(current + math.radians(step_deg), lower, upper))
-        return self._ui._joint_move(client_id, {name: target})
+        message = self._ui._joint_move(client_id, {name: target})
+        # The stepping tab's own slider and number box show the new target too (they are
+        # left alone only while a person drags them).
+        self._ui._resync_sliders()
+        return message
 
     def step_target(self, client_id: int, axis: str, step_ft: float) -> str | None:
         """Move the robotic target by `step_ft` along `axis` (x, y, z, radial, or along

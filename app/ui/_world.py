@@ -314,7 +314,7 @@ class WorldPanel:
             SWEEP_PATH_NAME,
             np.stack([points[:-1], points[1:]], axis=1),
             colors=SWEEP_PREVIEW,
-            thickness=2.0,
+            thickness=4.0,
             thickness_units="screen",
         )
         return None

@@ -29,6 +29,24 @@ def test_train_writes_to_the_data_folder_and_overwrites_only_with_force(
     assert written.stat().st_mtime_ns != stamp
 
 
+def test_a_table_trained_without_an_output_is_listed_by_a_station_on_its_folder(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from app.settings import Settings
+    from app.station import Station
+    from emma.clock import FakeClock
+
+    data = tmp_path / "data"
+    assert main(["train", *SMALL, "--data", str(data)]) == 0
+    with Station(Settings(data=data), clock=FakeClock()) as station:
+        listed = {entry.name: entry.source for entry in station.tables.entries()}
+    assert listed.get("plane") == "trained", listed
+    # A committed table's name would hide the trained one: refused, saying why.
+    with pytest.raises(SystemExit) as refused:
+        main(["train", *SMALL, "--data", str(data), "--output", "default"])
+    assert refused.value.code == 2 and "is committed" in capsys.readouterr().err
+
+
 def test_train_never_writes_into_the_committed_tables_by_default(
     capsys: pytest.CaptureFixture[str],
 ) -> None:

@@ -134,6 +134,13 @@ def test_a_joint_step_moves_that_joint_by_exactly_the_step(pages, station_server
         what="stage2_pitch's target one step on",
     )
     assert state["joint_targets_deg"]["stage2_pitch"] == pytest.approx(goal, abs=1e-9)
+    # The stepping tab's own slider and number box show the new target (not only a
+    # watching tab's).
+    slider = page.locator(f'[id="{element_id(page, "stage2_pitch (deg)")}"] [role=slider]')
+    deadline = time.monotonic() + 20
+    while abs(float(slider.get_attribute("aria-valuenow") or "nan") - goal) > 0.05:
+        assert time.monotonic() < deadline, "the stepping tab's slider kept the old value"
+        time.sleep(0.1)
 
 
 def test_a_slider_slip_commands_nothing_beyond_the_bound(pages, station_server):
