@@ -200,6 +200,7 @@ class OperatorPanel:
             self.views = gui.add_button_group("Camera", VIEWS)
             self.views.on_click(self._clicked_value(lambda c, v: commands.set_view(c, v)))
             self.gripper_camera = gui.add_checkbox(CAMERA_LABEL, initial_value=False)
+            self.camera_note = gui.add_markdown("", visible=False)
             self.gripper_image: Any = None
         with gui.add_folder("Workspace", order=4, expand_by_default=False):
             self.table_text = gui.add_markdown("")
@@ -311,8 +312,15 @@ class OperatorPanel:
         """The operator chose Preview: every gizmo drag waits for Go."""
         return self.drag_mode.value == PREVIEW
 
+    def show_camera_note(self, note: str | None) -> None:
+        """Why the gripper camera shows no (new) picture, or None."""
+        self.camera_note.visible = note is not None
+        if note is not None:
+            _assign_content(self.camera_note, note)
+
     def show_gripper_image(self, image: np.ndarray) -> None:
         """The gripper camera's latest picture (H, W, 3) uint8, under the View folder."""
+        self.show_camera_note(None)
         if self.gripper_image is None:
             with self._client.gui.add_folder("Gripper camera view", order=3.8):
                 self.gripper_image = self._client.gui.add_image(image, format="jpeg")

@@ -55,6 +55,8 @@ CAMERA_FPS = 3.0
 """The gripper camera's pictures a second (each rendered by the browser's own page)."""
 CAMERA_WIDTH, CAMERA_HEIGHT = 240, 180
 CAMERA_TIMEOUT_S = 3.0
+CAMERA_BACKOFF_MAX_S = 30.0
+"""A page that renders no picture is asked again after 1, 2, 4 ... s, at most this."""
 SIDE_ON_TURN_RAD = math.radians(1.0)
 """A side-on camera turns with the mast once the mast has turned this far."""
 PREVIEW_PERIOD_S = 0.15
@@ -106,6 +108,9 @@ class _Session:
     view: str | None = None
     view_mast: float | None = None
     camera_on: bool = False
+    camera_failures: int = 0
+    camera_next: float = 0.0
+    """When the gripper camera may next ask this page for a picture (monotonic s)."""
     dropped: bool = False
     """Its rights changed: it is being disconnected (commands are refused meanwhile)."""
 
@@ -741,31 +746,51 @@ class StationUi:
 
     def _camera_loop(self) -> None:
         """Each browser that asked for it gets a picture from the gripper camera, rendered
-        by its own page, at most `CAMERA_FPS` a second."""
+        by its own page, at most `CAMERA_FPS` a second, one request at a time. A page that
+        does not render in time (software WebGL on a loaded machine) is asked again only
+        after a back-off that doubles, up to `CAMERA_BACKOFF_MAX_S`: the camera never
+        floods a slow page, and its panel says why there is no picture."""
         while not self._stopping.is_set():
             with self._lock:
                 sessions = [s for s in self._sessions.values() if s.camera_on]
+            now = time.monotonic()
+            due = [s for s in sessions if s.camera_next <= now]
             if not sessions:
                 self._camera_wake.wait(1.0)
                 self._camera_wake.clear()
                 continue
             started = time.monotonic()
-            wxyz, position = gripper_camera(np.asarray(self._latest.q_measured), self._model)
-            for session in sessions:
-                try:
-                    image = session.client.get_render(
-                        CAMERA_HEIGHT, CAMERA_WIDTH, wxyz=wxyz, position=position,
-                        fov=GRIPPER_FOV_RAD, timeout=CAMERA_TIMEOUT_S,
-                    )  # fmt: skip
-                    session.panel.show_gripper_image(image)
-                    if self.stats is not None:
-                        self.stats.camera_frames += 1
-                        self.stats.camera_bytes += int(image.nbytes)
-                except Exception as error:  # a page that cannot render now: try later
-                    if self.stats is not None:
-                        self.stats.camera_failures += 1
-                    log_once(f"gripper camera: {type(error).__name__}: {error}")
-            self._stopping.wait(max(0.0, 1.0 / CAMERA_FPS - (time.monotonic() - started)))
+            if due:
+                wxyz, position = gripper_camera(np.asarray(self._latest.q_measured), self._model)
+            for session in due:
+                self._render_camera(session, wxyz, position)
+            self._stopping.wait(max(0.05, 1.0 / CAMERA_FPS - (time.monotonic() - started)))
+
+    def _render_camera(self, session: _Session, wxyz: np.ndarray, position: np.ndarray) -> None:
+        try:
+            image = session.client.get_render(
+                CAMERA_HEIGHT, CAMERA_WIDTH, wxyz=wxyz, position=position,
+                fov=GRIPPER_FOV_RAD, timeout=CAMERA_TIMEOUT_S,
+            )  # fmt: skip
+        except Exception as error:  # a page that cannot render now: later, and say so
+            if self.stats is not None:
+                self.stats.camera_failures += 1
+            session.camera_failures += 1
+            wait = min(CAMERA_BACKOFF_MAX_S, 2.0 ** (session.camera_failures - 1))
+            session.camera_next = time.monotonic() + wait
+            session.panel.show_camera_note(
+                f"*No picture from the gripper camera:* this page did not render one within "
+                f"{CAMERA_TIMEOUT_S:g} s ({session.camera_failures} tries; its renderer is "
+                f"slow, or the machine is busy). Next try in {wait:g} s."
+            )
+            log_once(f"gripper camera: {type(error).__name__}: {error}")
+            return
+        session.camera_failures = 0
+        session.camera_next = 0.0
+        session.panel.show_gripper_image(image)
+        if self.stats is not None:
+            self.stats.camera_frames += 1
+            self.stats.camera_bytes += int(image.nbytes)
 
     def _refresh_audit(self) -> None:
         with self._lock:

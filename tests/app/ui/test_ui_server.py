@@ -500,3 +500,23 @@ def test_the_station_running_late_is_not_blamed_on_the_page(ui, commands, connec
     assert controller.operator == operator_id(91), controller.state.stop_reasons
     assert controller.state.mode == "teleop"
     loop.call_soon_threadsafe(loop.stop)
+
+
+def test_a_page_that_renders_no_picture_is_asked_less_and_told_why(ui, connect):
+    page = connect(92)
+    calls: list[float] = []
+    notes: list[str | None] = []
+
+    def get_render(*args: Any, **kwargs: Any) -> Any:
+        calls.append(time.monotonic())
+        raise TimeoutError("Render request timed out after 3.0s")
+
+    page.client.get_render = get_render
+    page.panel.show_camera_note = notes.append
+    page.panel.show_gripper_image = lambda image: None
+    assert ui.set_gripper_camera(92, True) is None
+    time.sleep(4.0)
+    assert ui.set_gripper_camera(92, False) is None
+    # At 3 pictures a second that would be 12 requests: backing off 1, 2, 4 s, it is 3.
+    assert 2 <= len(calls) <= 4, calls
+    assert notes and notes[-1] is not None and "No picture from the gripper camera" in notes[-1]
