@@ -171,6 +171,7 @@ class ControllerState:
       skipped because the loop was late.
     worst_tick_s, worst_period_s: since start, the longest tick computing time and period.
     task: the task in robotic mode (a sweep), running or the last one, or None.
+    planning: what is being planned now (a target, a sweep), or None.
     """
 
     tick: int
@@ -208,6 +209,9 @@ class ControllerState:
     worst_tick_s: float = 0.0
     worst_period_s: float = 0.0
     task: TaskState | None = None
+    planning: str | None = None
+    """A robotic target or task being planned now (its words), or None: the arm is about
+    to move, so it is not at rest."""
 
     def __setstate__(self, values: dict[str, object]) -> None:
         # Unpickled arrays come back writable: a state stays read-only across processes.
@@ -218,8 +222,10 @@ class ControllerState:
 
     @property
     def at_rest(self) -> bool:
-        """No commanded motion and the measured joints still (below `REST_RAD_S`)."""
-        return at_rest(self.dq_commanded, self.dq_measured)
+        """No commanded motion, the measured joints still (below `REST_RAD_S`), and no
+        target or task being planned: "at rest" means arrived or stopped, not "about to
+        go"."""
+        return self.planning is None and at_rest(self.dq_commanded, self.dq_measured)
 
 
 MIN_SPEED_SCALE = 0.01
@@ -329,6 +335,8 @@ class Controller:
         self._task: TaskState | None = None  # the follower's task, when it follows one
         self._task_cancel = False
         self._planning: Planning = planning if planning is not None else LocalPlanning(planner)
+        self._planning_what: str | None = None  # what is being planned now (the state says)
+        self._planning_epoch = -1
         # Bumped by everything that makes a plan in progress stale (see `set_target`).
         self._epoch = 0
         # E-stop requests: appended without a lock, latched by the next tick.
@@ -709,11 +717,11 @@ class Controller:
             self._epoch += 1
             epoch, ik = self._epoch, self._ik
             q11, dq11 = self._q11.copy(), self._dq11.copy()
-        with self._rejecting():
+        with self._rejecting(), self._planning_of(epoch, f"target {_point(target)}"):
             follower, answer_error = self._planning.target(
                 ik, self._limiter, self.model, target, q11, dq11, self._speeds()
             )
-        return self._install(follower, target, answer_error, epoch, None, cancelled)
+            return self._install(follower, target, answer_error, epoch, None, cancelled)
 
     def _install(
         self,
@@ -782,11 +790,11 @@ class Controller:
             self._epoch += 1
             epoch, ik = self._epoch, self._ik
             q11, dq11 = self._q11.copy(), self._dq11.copy()
-        with self._rejecting():
+        with self._rejecting(), self._planning_of(epoch, f"sweep of {len(points)} points"):
             follower, answer_error, task, end = self._planning.sweep(
                 ik, self._limiter, self.model, points, q11, dq11, self._speeds()
             )
-        return self._install(follower, end, answer_error, epoch, task, cancelled)
+            return self._install(follower, end, answer_error, epoch, task, cancelled)
 
     def _require_task(self, client_id: str | None, action: str) -> PathFollower:
         self._require_control(client_id)
@@ -847,6 +855,19 @@ class Controller:
 
     def _speeds(self) -> Speeds:
         return Speeds(self.settings.tcp_speed_ft_s, self.settings.tcp_acceleration_ft_s2)
+
+    @contextlib.contextmanager
+    def _planning_of(self, epoch: int, what: str) -> Iterator[None]:
+        """While the plan of `epoch` is made and installed, the state says so (and the arm
+        is not at rest); a newer plan takes the words over."""
+        with self._lock:
+            self._planning_what, self._planning_epoch = what, epoch
+        try:
+            yield
+        finally:
+            with self._lock:
+                if self._planning_epoch == epoch:
+                    self._planning_what = None
 
     @contextlib.contextmanager
     def _rejecting(self) -> Iterator[None]:
@@ -1167,6 +1188,7 @@ class Controller:
             following_error_rad=following_error,
             rejected=self._rejected,
             task=self._task,
+            planning=self._planning_what,
             tick_duration_s=duration,
             tick_period_s=period,
             late_ticks=self._late_ticks,

@@ -1063,6 +1063,10 @@ class _Raw(NamedTuple):
         return cls(q, raw, np.empty((n, 3)), np.empty(n), np.empty(n, int8), np.empty(n, int8))
 
 
+NEAREST_BACK_FT = 0.003
+"""A nearest point is moved this far back from its target, so that the IK answers it."""
+NEAREST_GAIN_FT = 1e-3
+"""A nearer point found by `TableIK.nearest_answered` counts only when this much nearer."""
 SHARED_KEEP = 4
 """How many shared IKs a process keeps (the active one and a few it just replaced)."""
 _SHARED: dict[str, TableIK] = {}
@@ -1370,6 +1374,40 @@ class TableIK:
         """Nearest reachable world point `(..., 3)` to each point (itself when inside)."""
         p = as_points(points)
         return self._world(p, self.nearest_grid(self.grid_coordinates(p)))
+
+    def nearest_answered(self, target_ft: np.ndarray, nearest_ft: np.ndarray) -> np.ndarray:
+        """For one unreachable target `(3,)` ft, the nearest point `(3,)` that a legal arm
+        reaches and this IK answers, searched beyond the continuation's own nearest point
+        `nearest_ft` (a local answer: near the mast, where the table has no cells, it can
+        be feet from the true nearest).
+
+        A short multi-start search (`emma.reachability.nearest_legal`, 4 starts and the
+        continuation's answer, about 0.1 s) finds a nearer legal point; of it, and of the
+        points on the way to it, the first the IK answers (moved `NEAREST_BACK_FT` back
+        from the target, as the continuation's own is) is returned, else `nearest_ft`.
+        For a single target that is refused (a command), not for bulk queries.
+        """
+        from emma.reachability import nearest_legal
+
+        target = np.asarray(target_ft, dtype=np.float64).reshape(3)
+        start = np.asarray(nearest_ft, dtype=np.float64).reshape(3)
+        own = float(np.linalg.norm(start - target))
+        q10 = self._model.reduce(np.asarray(self.solve(start[None]).q))[:, :N_POSITIONING]
+        found = nearest_legal(
+            self._model, target[None], starts=4, stop_when_exact=False, extra_starts=q10[:, None]
+        )
+        candidate = np.asarray(found.tcp_ft[0], dtype=np.float64)
+        if not (np.all(np.isfinite(candidate)) and found.distance_ft[0] < own - NEAREST_GAIN_FT):
+            return start
+        for share in (1.0, 0.75, 0.5, 0.25):
+            point = start + share * (candidate - start)
+            away = target - point
+            point = point - NEAREST_BACK_FT * away / max(float(np.linalg.norm(away)), 1e-12)
+            if float(np.linalg.norm(point - target)) >= own:
+                break
+            if bool(self.solve(point[None]).ok[0]):
+                return point
+        return start
 
     def interpolate(self, points: np.ndarray) -> np.ndarray:
         """The bare table interpolation `(..., 20)` rad for world points `(..., 3)` (ft):

@@ -114,6 +114,10 @@ def follow_target(
     if not bool(answer.ok[0]):
         nearest = np.asarray(answer.nearest_ft[0], dtype=float)
         reason = str(answer.reason[0])
+        if reason == "out of workspace":
+            # The nearest point the operator is offered must be the nearest (one target,
+            # refused: worth a tenth of a second of search beyond the continuation's).
+            nearest = ik.nearest_answered(target, nearest)
         where = _point(target)
         if reason == "out of workspace":
             why = f"is out of the workspace; the nearest reachable point is {_point(nearest)}"

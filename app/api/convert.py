@@ -173,6 +173,7 @@ def state_body(state: ControllerState, *, active_table: str) -> StateOut:
         estop_received_s=state.estop_received_s,
         fault=state.fault,
         at_rest=state.at_rest,
+        planning=state.planning,
         clearance=ClearanceOut(
             tank_ft=_finite_or_none(state.tank_clearance_ft),
             self_ft=_finite_or_none(state.self_clearance_ft),

@@ -125,7 +125,13 @@ class StateOut(Response):
         description="Controller clock time at which the latched e-stop's request arrived."
     )
     fault: str | None
-    at_rest: bool
+    at_rest: bool = Field(
+        description="Arrived or stopped: no commanded motion, the joints still, and nothing "
+        "being planned (a target just sent is not at rest while its path is planned)."
+    )
+    planning: str | None = Field(
+        default=None, description="A robotic target or task being planned now, or null."
+    )
     clearance: ClearanceOut
     path_length_ft: float | None
     path_progress_ft: float | None
