@@ -63,7 +63,8 @@ def test_a_target_being_planned_is_not_at_rest(ik: TableIK) -> None:
     controller = _robotic(ik, planner=slow)
     assert controller.step().at_rest
     tcp = np.asarray(controller.state.tcp_commanded_ft)
-    sent = threading.Thread(target=controller.set_target, args=(tcp + [1.0, 0.0, 0.0],))
+    goal = tcp + np.array([1.0, 0.0, 0.0])
+    sent = threading.Thread(target=controller.set_target, args=(goal,))
     sent.start()
     deadline = time.monotonic() + 10.0
     while controller.step().planning is None:
