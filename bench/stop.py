@@ -21,11 +21,17 @@ and over the whole scenario the tick periods and computing times, from
 - state_pollers: 50 clients polling `/state` at once;
 - training_job: a training job (the default 638-node grid) running;
 - replan: a new robotic target every tick (50 Hz) while the arm follows;
-- all: every load at once (robotic with the re-plans).
+- all: every load at once (robotic with the re-plans);
+- world_plans: the example world, the arm moving to far targets while two clients ask for
+  previews across the tank's contents back to back, beside a CPU-bound program;
+- sweep_start: the example world, each stop of the arm on the docs' sweep just started
+  (its planning: an approach round the contents, the gripper-down raster), beside a
+  CPU-bound program.
 
 Goals (issue 11): to_tick p99 <= 20 ms and max <= 40 ms in every case; answer p99 <= 50 ms;
 tick period p99 <= 22 ms and no missed tick; the first target on a cold start answered in
-<= 50 ms; the tick's own cost p99 < 2 ms in robotic mode with a moving target.
+<= 50 ms; the tick's own cost p99 < 2 ms in robotic mode with a moving target. And (issue
+32) no stop for a silent station (link lost) and no controller loss in any scenario.
 
     python bench/stop.py [--stops 20] [--scenarios idle,ik_flood,...]
 """
@@ -39,6 +45,7 @@ import math
 import os
 import platform
 import shutil
+import sys
 import tempfile
 import threading
 import time
@@ -48,11 +55,10 @@ from typing import Any
 
 import httpx
 import numpy as np
+from _serve import REPO, Neighbour, spread
 from _serve import Loads as _Loads
 from _serve import Serve as _Serve
-from _serve import spread
 
-REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = (
     "idle",
     "cold_start",
@@ -61,7 +67,19 @@ SCENARIOS = (
     "training_job",
     "replan",
     "all",
+    "world_plans",
+    "sweep_start",
 )
+WORLD = ("world_plans", "sweep_start")
+"""Scenarios in the example world (`--world worlds/example-tank.toml`), each beside a
+CPU-bound program: planning round its contents is the heaviest work the station does."""
+WORLD_ARGS = ("--world", str(REPO / "worlds" / "example-tank.toml"), "--table", "example-tank")
+SWEEP = {
+    "region": {"x_min_ft": 22, "x_max_ft": 30, "y_min_ft": -6, "y_max_ft": 6},
+    "spacing_ft": 1.0,
+    "standoff_ft": 2.5,
+}
+"""The docs' sweep (docs/rest.md)."""
 GOALS = {
     "to_tick_p99_ms": 20.0,
     "to_tick_max_ms": 40.0,
@@ -76,8 +94,8 @@ GOALS = {
 class Serve(_Serve):
     """`emma serve --no-ui` as a subprocess on a free port, with its own data folder."""
 
-    def __init__(self, *, cache_dir: Path | None = None) -> None:
-        super().__init__(ui=False, cache_dir=cache_dir)
+    def __init__(self, *, cache_dir: Path | None = None, args: tuple[str, ...] = ()) -> None:
+        super().__init__(ui=False, cache_dir=cache_dir, args=args)
 
 
 # ---------------------------------------------------------------------- load generators
@@ -153,7 +171,19 @@ def _training(url: str, token: str, stop: Any, counter: Any) -> None:
             http.post(job["links"]["cancel"])
 
 
+def _world_plans(url: str, token: str, stop: Any, counter: Any) -> None:
+    """Previews across the example world's contents, back to back (the issue's /plan that
+    held the web tier long enough to silence its heartbeat)."""
+    with httpx.Client(base_url=url, timeout=120.0, headers=_auth(token)) as http:
+        while not stop.is_set():
+            http.post("/api/v1/plan", json={"x_ft": -13.0, "y_ft": 0.0, "z_ft": 10.0})
+            with counter.get_lock():
+                counter.value += 1
+
+
 LOADS: dict[str, list[tuple[str, Callable[..., None]]]] = {
+    "world_plans": [("plans", _world_plans)] * 2,
+    "sweep_start": [],
     "idle": [],
     "cold_start": [],
     "ik_flood": [("ik_flood", _ik_flood)] * 4,
@@ -188,11 +218,32 @@ def _until(serve: Serve, predicate: Callable[[dict[str, Any]], bool], timeout_s:
     return False
 
 
-def _move(serve: Serve, robotic: bool, sign: float) -> None:
-    """Reset the latched stop (at rest) and set the arm moving."""
+def _move(serve: Serve, robotic: bool | str, sign: float) -> None:
+    """Reset the latched stop (at rest) and set the arm moving: teleop (False), following
+    the re-planner's targets (True), to a far target in the world ("target") or along the
+    docs' sweep ("sweep")."""
     http = serve.http
-    _until(serve, lambda s: s["at_rest"], 30.0)
+    _until(serve, lambda s: s["at_rest"], 60.0)
     http.post("/api/v1/reset").raise_for_status()
+    if robotic in ("target", "sweep"):
+        http.put("/api/v1/mode", json={"mode": "robotic"}).raise_for_status()
+        if robotic == "sweep":
+            started = http.post("/api/v1/tasks/sweep/start", json=SWEEP, timeout=120.0)
+            if started.status_code == 422:
+                # Stopped where no sweep starts from (low over the waste, by a pipe): back
+                # to the sweep's own start, then again.
+                print(f"bench/stop.py: sweep refused ({started.json()['detail']}); retrying",
+                      file=sys.stderr)  # fmt: skip
+                home = {"x_ft": 25.0, "y_ft": 0.0, "z_ft": 14.0}
+                http.put("/api/v1/target", json=home, timeout=120.0).raise_for_status()
+                _until(serve, lambda s: s["at_rest"] and s["path_length_ft"] is None, 120.0)
+                started = http.post("/api/v1/tasks/sweep/start", json=SWEEP, timeout=120.0)
+            started.raise_for_status()
+        else:
+            far = {"x_ft": 30.0 if sign > 0 else 24.0, "y_ft": 0.0, "z_ft": 10.0}
+            http.put("/api/v1/target", json=far, timeout=120.0).raise_for_status()
+        _until(serve, lambda s: not s["at_rest"], 10.0)
+        return
     if robotic:
         http.put("/api/v1/mode", json={"mode": "robotic"}).raise_for_status()
         # The re-planner sends the targets; wait until the arm follows one.
@@ -203,7 +254,7 @@ def _move(serve: Serve, robotic: bool, sign: float) -> None:
     response.raise_for_status()
 
 
-def stops(serve: Serve, count: int, *, robotic: bool, seed: int) -> dict[str, Any]:
+def stops(serve: Serve, count: int, *, robotic: bool | str, seed: int) -> dict[str, Any]:
     """`count` e-stops of a moving arm at random moments; latencies and tick timing."""
     rng = np.random.default_rng(seed)
     since = serve.state()["tick"]
@@ -224,7 +275,10 @@ def stops(serve: Serve, count: int, *, robotic: bool, seed: int) -> dict[str, An
     timing = serve.http.get(
         "/api/v1/controller/timing", params={"since_tick": since, "samples": True}
     ).json()
+    log = serve.log_tail()
     return {
+        "link_lost_stops": log.count("link lost"),
+        "controller_losses": log.count("controller lost"),
         "to_controller_ms": spread(to_controller),
         "to_tick_ms": spread(to_tick),
         "answer_ms": spread(answer),
@@ -260,6 +314,8 @@ def _goals(result: dict[str, Any]) -> dict[str, bool]:
         "answer_p99": (result["answer_ms"]["p99"] or 0) <= GOALS["answer_p99_ms"],
         "tick_period_p99": (result["tick_period_ms"]["p99"] or 0) <= GOALS["tick_period_p99_ms"],
         "no_missed_tick": result["missed_ticks"] == GOALS["missed_ticks"],
+        "no_link_lost_stop": result["link_lost_stops"] == 0,
+        "no_controller_loss": result["controller_losses"] == 0,
     }
     if "first_target" in result:
         met["first_target"] = result["first_target"]["first_ms"] <= GOALS["first_target_ms"]
@@ -268,19 +324,23 @@ def _goals(result: dict[str, Any]) -> dict[str, bool]:
 
 def run_scenario(name: str, count: int, seed: int) -> dict[str, Any]:
     cache = Path(tempfile.mkdtemp(prefix="emma-bench-numba-")) if name == "cold_start" else None
-    serve = Serve(cache_dir=cache)
+    serve = Serve(cache_dir=cache, args=WORLD_ARGS if name in WORLD else ())
     try:
         result: dict[str, Any] = {"ready_s": round(serve.wait_ready(), 2)}
         token = serve.sign_in()
         if name == "cold_start":
             result["first_target"] = first_targets(serve)
-        loads = Loads(serve.url, token, LOADS[name])
-        time.sleep(2.0)  # the loads under way
-        robotic = name in ("replan", "all")
-        try:
-            result.update(stops(serve, count, robotic=robotic, seed=seed))
-        finally:
-            result["load_per_s"] = loads.close()
+        robotic: bool | str = name in ("replan", "all")
+        if name in WORLD:
+            robotic = "sweep" if name == "sweep_start" else "target"
+        with Neighbour(1 if name in WORLD else 0):
+            loads = Loads(serve.url, token, LOADS[name])
+            time.sleep(2.0)  # the loads under way
+            try:
+                result.update(stops(serve, count, robotic=robotic, seed=seed))
+            finally:
+                result["load_per_s"] = loads.close()
+        result["neighbour"] = name in WORLD
         result["goals_met"] = _goals(result)
         return result
     finally:
