@@ -278,6 +278,7 @@ def _read_states(port: int, token: str, stop: Any, out: Any) -> None:
     failures = 0
     connection = http.client.HTTPConnection("127.0.0.1", port, timeout=30.0)
     headers = {"Authorization": f"Bearer {token}"}
+    out.send("reading")
     while not stop.wait(0.05):
         sent = time.monotonic()
         try:
@@ -312,8 +313,11 @@ class StateReads:
         self._process.start()
         self.ms: list[float] = []
         self.failures = 0
+        self._out.poll(60.0)  # reading: the stops begin only once it reads
+        self._out.recv()
 
     def close(self) -> None:
+        time.sleep(0.2)  # at least a few reads, however short the scenario
         self._stop.set()
         if self._out.poll(30.0):
             self.ms, self.failures = self._out.recv()

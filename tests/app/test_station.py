@@ -65,9 +65,14 @@ def test_close_stops_the_arm_even_while_a_browser_holds_control(
 def test_the_operator_timeout_setting_reaches_the_controllers_watchdog(
     make_settings: Callable[..., Settings],
 ) -> None:
+    from app.station import OPERATOR_BACKSTOP
+
     station = Station(make_settings(operator_timeout_s=3.5))
     try:
-        assert station.controller.settings.operator_timeout_s == 3.5
+        # The UI judges the page at the setting (its own silence); the controller's own
+        # watchdog is the backstop behind it.
+        assert station.settings.operator_timeout_s == 3.5
+        assert station.controller.settings.operator_timeout_s == OPERATOR_BACKSTOP * 3.5
     finally:
         station.close()
     assert Settings().operator_timeout_s == 1.0  # SPEC: the operator's 1 s watchdog

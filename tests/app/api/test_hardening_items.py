@@ -100,10 +100,15 @@ def test_a_state_stream_opened_while_the_controller_starts_waits_for_its_state(
             signed_in_client(station, "viewer") as client,
             client.stream("GET", "/api/v1/state/stream", params={"rate_hz": 50}) as events,
         ):
+            kinds = []
             for line in events.iter_lines():
-                if line.startswith("data:"):
+                if line.startswith("event:"):
+                    kinds.append(line.split(":", 1)[1].strip())
+                elif line.startswith("data:") and kinds and kinds[-1] == "state":
                     assert '"tick"' in line
                     break
+            # It said the controller was not there yet, or came straight to the states.
+            assert set(kinds) <= {"unavailable", "state"} and kinds[-1] == "state"
     finally:
         station.close()
 

@@ -238,11 +238,24 @@ def test_a_slow_body_is_cut_off(serve: Serve) -> None:
     _reset(serve)
 
 
+def _read_response(connection: socket.socket) -> bytes:
+    """One whole response (head and Content-Length body) off a kept-alive connection."""
+    connection.settimeout(10)
+    data = b""
+    while b"\r\n\r\n" not in data:
+        data += connection.recv(65536)
+    head, _, body = data.partition(b"\r\n\r\n")
+    length = int(next(line for line in head.split(b"\r\n") if line.lower().startswith(
+        b"content-length:")).split(b":")[1])  # fmt: skip
+    while len(body) < length:
+        body += connection.recv(65536)
+    return head + b"\r\n\r\n" + body
+
+
 def test_an_idle_keep_alive_connection_is_closed(serve: Serve) -> None:
     connection = _raw(serve)
     connection.sendall(b"GET /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n")
-    connection.settimeout(5)
-    assert connection.recv(65536).startswith(b"HTTP/1.1 200")
+    assert _read_response(connection).startswith(b"HTTP/1.1 200")
     started = time.monotonic()
     assert _read_all(connection) == b"" and time.monotonic() - started < 5.0
 
