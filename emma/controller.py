@@ -80,6 +80,7 @@ from emma.planning import (
     LocalPlanning,
     Planning,
     Speeds,
+    TaskPlan,
     TaskState,
     TaskStatus,
 )
@@ -718,9 +719,9 @@ class Controller:
             epoch, ik = self._epoch, self._ik
             q11, dq11 = self._q11.copy(), self._dq11.copy()
         with self._rejecting(), self._planning_of(epoch, f"target {_point(target)}"):
-            follower, answer_error = self._planning.target(
-                ik, self._limiter, self.model, target, q11, dq11, self._speeds()
-            )
+            follower, answer_error = self._planning.plan(
+                "target", ik, self._limiter, self.model, target, q11, dq11, self._speeds()
+            )[:2]
             return self._install(follower, target, answer_error, epoch, None, cancelled)
 
     def _install(
@@ -791,9 +792,11 @@ class Controller:
             epoch, ik = self._epoch, self._ik
             q11, dq11 = self._q11.copy(), self._dq11.copy()
         with self._rejecting(), self._planning_of(epoch, f"sweep of {len(points)} points"):
-            follower, answer_error, task, end = self._planning.sweep(
-                ik, self._limiter, self.model, points, q11, dq11, self._speeds()
+            plan = self._planning.plan(
+                "sweep", ik, self._limiter, self.model, points, q11, dq11, self._speeds()
             )
+            assert isinstance(plan, TaskPlan)
+            follower, answer_error, task, end = plan
             return self._install(follower, end, answer_error, epoch, task, cancelled)
 
     def _require_task(self, client_id: str | None, action: str) -> PathFollower:

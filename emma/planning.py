@@ -254,30 +254,25 @@ def follow_sweep(
     return TaskPlan(follower, answer_error, task, points[-1])
 
 
+PlanKind = Literal["target", "sweep"]
+
+
 class Planning(Protocol):
-    """Where plans are made (the controller calls it with no lock held)."""
+    """Where plans are made (the controller calls it with no lock held). kind "target":
+    `goal` is a target `(3,)` ft and the plan a `TargetPlan`; "sweep": `goal` is the
+    sweep's points `(N, 3)` ft and the plan a `TaskPlan`."""
 
-    def target(
+    def plan(
         self,
+        kind: PlanKind,
         ik: TableIK,
         limiter: Limiter,
         model: Model,
-        target: np.ndarray,
+        goal: np.ndarray,
         q11: np.ndarray,
         dq11: np.ndarray,
         speeds: Speeds,
-    ) -> TargetPlan: ...
-
-    def sweep(
-        self,
-        ik: TableIK,
-        limiter: Limiter,
-        model: Model,
-        points: np.ndarray,
-        q11: np.ndarray,
-        dq11: np.ndarray,
-        speeds: Speeds,
-    ) -> TaskPlan: ...
+    ) -> TargetPlan | TaskPlan: ...
 
 
 class LocalPlanning:
@@ -287,26 +282,16 @@ class LocalPlanning:
     def __init__(self, planner: Planner | None = None) -> None:
         self.planner: Planner = planner if planner is not None else PathFollower.plan
 
-    def target(
+    def plan(
         self,
+        kind: PlanKind,
         ik: TableIK,
         limiter: Limiter,
         model: Model,
-        target: np.ndarray,
+        goal: np.ndarray,
         q11: np.ndarray,
         dq11: np.ndarray,
         speeds: Speeds,
-    ) -> TargetPlan:
-        return follow_target(ik, limiter, model, target, q11, dq11, speeds, self.planner)
-
-    def sweep(
-        self,
-        ik: TableIK,
-        limiter: Limiter,
-        model: Model,
-        points: np.ndarray,
-        q11: np.ndarray,
-        dq11: np.ndarray,
-        speeds: Speeds,
-    ) -> TaskPlan:
-        return follow_sweep(ik, limiter, model, points, q11, dq11, speeds, self.planner)
+    ) -> TargetPlan | TaskPlan:
+        follow = follow_target if kind == "target" else follow_sweep
+        return follow(ik, limiter, model, goal, q11, dq11, speeds, self.planner)

@@ -220,9 +220,7 @@ class AuditTrail:
         if self._closed:
             log.warning("audit trail closed: %s by %s not recorded", kind, actor.describe())
             return
-        with self._written:
-            self._pending += 1
-        self._queue.put(_Pending(self._fields(kind, actor, source, params, outcome, reason), False))
+        self._enqueue(self._fields(kind, actor, source, params, outcome, reason), waited=False)
 
     def append(
         self,
@@ -243,10 +241,7 @@ class AuditTrail:
                 f"the audit trail cannot record now ({problem or 'it is closed'}): refused "
                 "until it can; the e-stop always acts"
             )
-        item = _Pending(self._fields(kind, actor, source, params, outcome, reason), True)
-        with self._written:
-            self._pending += 1
-        self._queue.put(item)
+        item = self._enqueue(self._fields(kind, actor, source, params, outcome, reason), True)
         assert item.event is not None
         if not item.event.wait(timeout_s):
             item.error = item.error or f"not stored within {timeout_s:g} s"
@@ -256,6 +251,13 @@ class AuditTrail:
                 "the e-stop always acts"
             )
         return item.seq
+
+    def _enqueue(self, fields: dict[str, Any], waited: bool) -> _Pending:
+        item = _Pending(fields, waited)
+        with self._written:
+            self._pending += 1
+        self._queue.put(item)
+        return item
 
     @property
     def problem(self) -> str | None:

@@ -39,7 +39,7 @@ if TYPE_CHECKING:
     from emma.ik import TableIK
     from emma.limiter import Limiter
     from emma.model import Model
-    from emma.planning import Speeds, TargetPlan, TaskPlan
+    from emma.planning import PlanKind, Speeds, TargetPlan, TaskPlan
 
 log = logging.getLogger("emma.planner")
 
@@ -111,8 +111,7 @@ class _Planner:
                 "the planner holds another table than the controller (it changed while the "
                 "plan was asked for); nothing moved"
             )
-        run = self.planning.target if kind == "target" else self.planning.sweep
-        return run(ik, self.limiter, self.model, *args)
+        return self.planning.plan(kind, ik, self.limiter, self.model, *args)  # type: ignore[arg-type]
 
 
 def run_planner(config: PlannerConfig, conn: Connection) -> None:
@@ -253,26 +252,15 @@ class ProcessPlanning:
             process.kill()
         log.error("the planner is started again")
 
-    def target(
+    def plan(
         self,
+        kind: PlanKind,
         ik: TableIK,
         limiter: Limiter,
         model: Model,
-        target: np.ndarray,
+        goal: np.ndarray,
         q11: np.ndarray,
         dq11: np.ndarray,
         speeds: Speeds,
-    ) -> TargetPlan:
-        return self._ask("target", ik, limiter, (target, q11, dq11, speeds))
-
-    def sweep(
-        self,
-        ik: TableIK,
-        limiter: Limiter,
-        model: Model,
-        points: np.ndarray,
-        q11: np.ndarray,
-        dq11: np.ndarray,
-        speeds: Speeds,
-    ) -> TaskPlan:
-        return self._ask("sweep", ik, limiter, (points, q11, dq11, speeds))
+    ) -> TargetPlan | TaskPlan:
+        return self._ask(kind, ik, limiter, (goal, q11, dq11, speeds))

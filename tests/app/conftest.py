@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import os
 import shutil
+import subprocess
+import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -83,3 +85,19 @@ def _no_station_environment(monkeypatch: pytest.MonkeyPatch) -> None:
     for name in list(os.environ):
         if name.startswith("EMMA_") and name != "EMMA_NUMBA":
             monkeypatch.delenv(name)
+
+
+NEIGHBOUR = "while True:\n    sum(i * i for i in range(1000))\n"
+"""A CPU-bound program (its own interpreter, at the normal priority)."""
+
+
+@pytest.fixture
+def neighbour() -> Iterator[None]:
+    """Another program's CPU-bound process beside the station, for the test's length (the
+    station shares its machine)."""
+    process = subprocess.Popen([sys.executable, "-c", NEIGHBOUR])
+    try:
+        yield
+    finally:
+        process.kill()
+        process.wait()

@@ -4,15 +4,12 @@ sweep starts and runs, with another program's CPU-bound process on the same core
 
 from __future__ import annotations
 
-import subprocess
-import sys
 import time
 from collections.abc import Iterator
 
 import pytest
 from _station_helpers import REPO, Serve, start_serve
 
-NEIGHBOUR = "while True:\n    sum(i * i for i in range(1000))\n"
 SWEEP = {
     "region": {"x_min_ft": 22, "x_max_ft": 30, "y_min_ft": -6, "y_max_ft": 6},
     "spacing_ft": 1.0,
@@ -35,16 +32,6 @@ def world(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Serve]:
     yield station
     station.process.terminate()
     station.process.wait(30)
-
-
-@pytest.fixture
-def neighbour() -> Iterator[None]:
-    process = subprocess.Popen([sys.executable, "-c", NEIGHBOUR])
-    try:
-        yield
-    finally:
-        process.kill()
-        process.wait()
 
 
 def _fresh(world: Serve) -> None:

@@ -17,8 +17,6 @@ from app.settings import Settings
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
-NEIGHBOUR = "while True:\n    sum(i * i for i in range(1000))\n"
-
 
 @pytest.fixture(scope="module")
 def default_timeout_server() -> Iterator[StationServer]:
@@ -27,20 +25,20 @@ def default_timeout_server() -> Iterator[StationServer]:
         yield server
 
 
-@pytest.fixture
-def neighbour() -> Iterator[None]:
-    process = subprocess.Popen([sys.executable, "-c", NEIGHBOUR])
-    try:
-        yield
-    finally:
-        process.kill()
-        process.wait()
-
-
 def test_a_joint_step_beside_a_busy_program_keeps_control(
-    playwright_driver: Any, default_timeout_server: StationServer, neighbour: None
+    playwright_driver: Any, default_timeout_server: StationServer
 ) -> None:
     server = default_timeout_server
+    busy = "while True:\n    sum(i * i for i in range(1000))\n"  # another program, CPU-bound
+    neighbour = subprocess.Popen([sys.executable, "-c", busy])
+    try:
+        _step_keeps_control(playwright_driver, server)
+    finally:
+        neighbour.kill()
+        neighbour.wait()
+
+
+def _step_keeps_control(playwright_driver: Any, server: StationServer) -> None:
     with signed_in(playwright_driver, server) as context:
         page = open_station(context, server.ui)
         page.get_by_role("button", name="Take control").click()
