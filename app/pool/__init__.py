@@ -36,8 +36,10 @@ def station_lanes(settings: Settings, context: IkContext | None = None) -> tuple
         Lane("sign-in", workers=1, queue=8, timeout_s=10.0, retry_after_s=1.0, nice=5,
              warm=warm_argon2),
         Lane("plot", workers=1, queue=4, timeout_s=300.0, retry_after_s=10.0, nice=10),
+        # The IK and planning lanes run at the normal priority: below the door, the web
+        # tier and the tick, level with other programs (their answers are awaited).
         Lane("ik", workers=settings.ik_concurrency, queue=8, timeout_s=60.0, retry_after_s=2.0,
-             nice=10, warm=warm),
+             nice=0, warm=warm),
         Lane("plan", workers=settings.plan_workers, queue=8, timeout_s=60.0,
-             retry_after_s=1.0, nice=5, warm=warm),
+             retry_after_s=1.0, nice=0, warm=warm),
     )  # fmt: skip
