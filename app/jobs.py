@@ -12,7 +12,7 @@ Policy (documented in README.md, section "Architecture", "Station"):
   except that cancelling a cancelled job is a no-op.
 - At start, records still `running` or `queued` (the previous server died) become
   `interrupted`. Workers also stop themselves when their parent process disappears.
-- A finished job's table is written atomically by `emma.table.save_table` into
+- A finished job's table is written atomically by `emma.tables.table.save_table` into
   `<data>/tables/<name>.npz` and is then listed by the table registry.
 """
 
@@ -49,12 +49,12 @@ from app.errors import (
 from app.listeners import Listeners
 from app.tables import TableRegistry, check_table_name
 from app.worker import backend_from_spec, grid_from_spec, planned_node_count, run_training_job
-from emma.tiles import DEFAULT_TILE_NODES
+from emma.training.tiles import DEFAULT_TILE_NODES
 
 if TYPE_CHECKING:
     from app.settings import Settings
     from app.worlds import WorldArchive
-    from emma.model import Model
+    from emma.arm.model import Model
 
 log = logging.getLogger(__name__)
 
@@ -422,7 +422,7 @@ class JobRunner:
         """For retraining table `name`: the model of the world it was trained in, its file
         and its grid spec; `InvalidJobError` when it cannot be retrained here."""
         from emma.errors import EmmaError
-        from emma.table import read_table_meta
+        from emma.tables.table import read_table_meta
 
         entry = self.tables.entry(name)
         try:
@@ -577,7 +577,7 @@ class JobRunner:
             target=run_training_job,
             args=(self.model, record.spec, str(path), events, cancel, os.getpid(), old),
             name=f"emma-train-{record.name}",
-            # Not a daemon: a job's tiles run in processes of its own (emma.backends); it
+            # Not a daemon: a job's tiles run in processes of its own (emma.training.backends); it
             # is terminated by cancel and close, and ends itself when the station is gone.
             daemon=False,
         )
@@ -675,8 +675,8 @@ def _lock_folder(folder: Path) -> IO[str]:
 
 def _check_trainer_inputs(spec: dict[str, Any]) -> None:
     """Raise if the trainer would refuse the spec's settings or profile."""
-    from emma.profiles import get_profile
-    from emma.trainer import TrainerSettings
+    from emma.training.profiles import get_profile
+    from emma.training.trainer import TrainerSettings
 
     get_profile(spec.get("profile", "default"))
     TrainerSettings.from_dict(spec.get("settings") or {})

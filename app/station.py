@@ -60,19 +60,20 @@ from app.pool import WorkerPool, station_lanes
 from app.pool import tasks as work
 from app.tables import ActiveTable, TableRegistry
 from app.worlds import WorldArchive, WorldChange, table_world_hash
-from emma.controller import CommandError, ControllerSettings, ControllerState, ModeError
+from emma.arm.spec import INDEPENDENT_JOINT_NAMES
+from emma.control.controller import CommandError, ControllerSettings, ControllerState, ModeError
 from emma.errors import EmmaError, JointLimitError
-from emma.ik import TableIK
-from emma.model import INDEPENDENT_JOINT_NAMES
-from emma.preview import PlanPreview
+from emma.ik.table_ik import TableIK
+from emma.motion.preview import PlanPreview
 
 if TYPE_CHECKING:
     from app.door import DoorProcess
     from app.settings import Settings
-    from emma.clock import Clock
-    from emma.model import Model, Obstacle
-    from emma.sweep import SweepPlan
-    from emma.world import World
+    from emma.arm.model import Model
+    from emma.arm.tank import Obstacle
+    from emma.control.clock import Clock
+    from emma.motion.sweep import SweepPlan
+    from emma.world.file import World
 
 log = logging.getLogger(__name__)
 
@@ -118,7 +119,7 @@ class Station:
         clock: Clock | None = None,
         workers: bool | None = None,
     ) -> None:
-        from emma.world import EMPTY, load_world
+        from emma.world.file import EMPTY, load_world
 
         secure_data_folder(settings.data)
         try:
@@ -245,7 +246,7 @@ class Station:
             threading.Thread(target=self._warm_up, name="emma-warm-up", daemon=True).start()
 
     def _warm_up(self) -> None:
-        from emma.warmup import warm_up
+        from emma.control.warmup import warm_up
 
         try:
             self.warm_up_s = warm_up(self.model, self.active_table.ik, large_batches=True).seconds
@@ -415,7 +416,7 @@ class Station:
             )
             raise ModelMismatchError(f"{error}{hint}") from None
         path = self.tables.entry(name).path
-        from emma.warmup import compiling
+        from emma.control.warmup import compiling
 
         with compiling(large_batches=True):  # its edge layer's kernels: one compiler a time
             ik = TableIK(self.model, table)
@@ -474,7 +475,7 @@ class Station:
         would come within the legal clearance of the arm where it stands), an
         `emma.WorldFileError` (an object that does not fit the tank).
         """
-        from emma.world import table_impact
+        from emma.world.impact import table_impact
 
         self.require_stopped("editing the world")
         # The impact and the new IK (compiled kernels, a fraction of a second) are worked
@@ -612,7 +613,7 @@ class Station:
     def plan_sweep(
         self, region_ft: tuple[float, float, float, float], spacing_ft: float, standoff_ft: float
     ) -> SweepPlan:
-        """A sweep's raster over the waste (`emma.sweep.plan_sweep`), planned in a worker
+        """A sweep's raster over the waste (`emma.motion.sweep.plan_sweep`), planned in a worker
         of the "plan" lane."""
         return self.work(
             "plan", work.sweep, self.ik_context("a sweep"), region_ft, spacing_ft, standoff_ft

@@ -20,9 +20,9 @@ import numpy as np
 from app.errors import InvalidTableNameError, TableNameTakenError, UnknownTableError
 
 if TYPE_CHECKING:
-    from emma.ik import TableIK
-    from emma.model import Model
-    from emma.table import Table
+    from emma.arm.model import Model
+    from emma.ik.table_ik import TableIK
+    from emma.tables.table import Table
 
 TABLE_NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$"
 _NAME = re.compile(TABLE_NAME_PATTERN)
@@ -137,7 +137,7 @@ class TableRegistry:
 
         Raises `emma.TableError` (or `ModelMismatchError`) for a file that cannot be used.
         """
-        from emma.table import load_table
+        from emma.tables.table import load_table
 
         entry = self.entry(name)
         stamp = _stamp(entry.path)
@@ -158,7 +158,7 @@ class TableRegistry:
 
     def plot_png(self, name: str) -> bytes:
         """A PNG of the table's TCP error, neighbour penalty, reachability and a few arms
-        (`emma.plotting.render_png`, cached per file version)."""
+        (`emma.tables.plotting.render_png`, cached per file version)."""
         entry = self.entry(name)
         table = self.load(name)
         stamp = _stamp(entry.path)

@@ -22,9 +22,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 if TYPE_CHECKING:
-    from emma.backends import Backend
-    from emma.grid import Grid
-    from emma.model import Model
+    from emma.arm.model import Model
+    from emma.tables.grid import Grid
+    from emma.training.backends import Backend
 
 
 WORKER_NICENESS = 19
@@ -47,7 +47,7 @@ def grid_from_spec(model: Model, spec: dict[str, Any]) -> Grid:
     spec: {"kind": "plane", "x_range_ft": [a, b], "z_range_ft": [a, b], "spacing_ft": s}
     or {"kind": "dome", "spacing_ft": s}. Raises `emma.ConfigurationError` when inconsistent.
     """
-    from emma import grid as grids
+    from emma.tables import grid as grids
 
     kind = spec["kind"]
     spacing = float(spec["spacing_ft"])
@@ -70,8 +70,8 @@ def backend_from_spec(spec: dict[str, Any]) -> Backend:
     """The tile backend a job spec asks for ({"kind": "inline" | "local" | "ray",
     "workers": n or None (every core), "address": the Ray cluster or None}); raises
     `emma.ConfigurationError` naming what is wrong (Ray asked for but not installed, too)."""
-    from emma.backends import make_backend
     from emma.errors import ConfigurationError
+    from emma.training.backends import make_backend
 
     options = spec.get("backend") or {}
     if not isinstance(options, dict):
@@ -94,7 +94,7 @@ def backend_from_spec(spec: dict[str, Any]) -> Backend:
 
 def planned_node_count(spec: dict[str, Any]) -> int:
     """Nodes a grid spec asks for, computed before any array is allocated."""
-    from emma import grid as grids
+    from emma.tables import grid as grids
 
     spacing = float(spec["spacing_ft"])
     if spec["kind"] == "volume":
@@ -144,7 +144,7 @@ def run_training_job(
     """Train the table a job spec describes and write it atomically to `table_path`.
 
     old: (the model of an earlier world, the file of a volume table trained in it): retrain
-    that table incrementally for `model` (`emma.trainer.retrain_for_world`) instead.
+    that table incrementally for `model` (`emma.training.trainer.retrain_for_world`) instead.
     Never raises: every outcome is sent on `events`. The job also counts as cancelled when
     the station process (`parent_pid`) has gone, so an orphan never writes a table.
     """
@@ -157,9 +157,9 @@ def run_training_job(
         return cancel.is_set() or os.getppid() != parent_pid
 
     try:
-        from emma.table import load_table, save_table
-        from emma.tiles import DEFAULT_TILE_NODES, train_tiled
-        from emma.trainer import TrainerSettings, retrain_for_world
+        from emma.tables.table import load_table, save_table
+        from emma.training.tiles import DEFAULT_TILE_NODES, train_tiled
+        from emma.training.trainer import TrainerSettings, retrain_for_world
 
         settings = TrainerSettings.from_dict(spec.get("settings") or {})
         last_sent = 0.0

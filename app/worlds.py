@@ -18,9 +18,10 @@ from typing import TYPE_CHECKING, Any
 from emma.errors import EmmaError
 
 if TYPE_CHECKING:
-    from emma.model import Obstacle
-    from emma.table import Table
-    from emma.world import TableImpact, World
+    from emma.arm.tank import Obstacle
+    from emma.tables.table import Table
+    from emma.world.file import World
+    from emma.world.impact import TableImpact
 
 HISTORY = "history"
 
@@ -34,7 +35,7 @@ def object_params(obstacle: Obstacle) -> dict[str, Any]:
 
 def table_world_hash(table: Table) -> str:
     """The hash of the world `table` was trained in (the empty tank's for older tables)."""
-    from emma.table import EMPTY_CONTENTS_HASH
+    from emma.tables.table import EMPTY_CONTENTS_HASH
 
     return str(table.meta.get("world_hash") or EMPTY_CONTENTS_HASH)
 
@@ -64,7 +65,7 @@ class WorldArchive:
 
     def keep(self, world: World) -> Path:
         """Keep `world` in the history (once per revision and hash); returns its file."""
-        from emma.world import save_world
+        from emma.world.file import save_world
 
         path = self._history_path(world)
         with self._lock:
@@ -75,7 +76,7 @@ class WorldArchive:
 
     def save_current(self, world: World) -> Path:
         """Write `world` as the edited world's file (and keep it in the history)."""
-        from emma.world import save_world
+        from emma.world.file import save_world
 
         self.keep(world)
         path = self.folder / f"{world.name}.toml"
@@ -85,7 +86,7 @@ class WorldArchive:
 
     def find(self, world_hash: str) -> World | None:
         """The world of hash `world_hash` that this station ran (the empty tank too)."""
-        from emma.world import EMPTY, load_world
+        from emma.world.file import EMPTY, load_world
 
         if world_hash == EMPTY.hash:
             return EMPTY

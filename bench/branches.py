@@ -43,9 +43,9 @@ from scipy.sparse.csgraph import maximum_flow
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from emma import default_model, load_table
-from emma.es import Batch, StrategyParameters, es_pass, polish
-from emma.model import INDEPENDENT_JOINT_NAMES, N_POSITIONING
-from emma.profiles import get_profile
+from emma.arm.spec import INDEPENDENT_JOINT_NAMES, N_POSITIONING
+from emma.training.es import Batch, StrategyParameters, es_pass, polish
+from emma.training.profiles import get_profile
 
 STAGE4_PITCH = INDEPENDENT_JOINT_NAMES.index("stage4_pitch")
 RESOLUTION_DEG = 2.5

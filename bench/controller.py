@@ -42,10 +42,10 @@ from typing import Any
 import numpy as np
 
 from emma import TableIK, default_model, load_table
-from emma.clock import FakeClock
-from emma.controller import Controller, ControllerState, OutOfWorkspaceError
-from emma.model import Model
-from emma.table import Table
+from emma.arm.model import Model
+from emma.control.clock import FakeClock
+from emma.control.controller import Controller, ControllerState, OutOfWorkspaceError
+from emma.tables.table import Table
 
 INCH = 1.0 / 12.0
 DEFAULT_TABLE = Path(__file__).resolve().parents[1] / "tables" / "default.npz"
@@ -57,8 +57,8 @@ def load(path: Path | None, model: Model) -> tuple[Table, str]:
         return load_table(path, model), str(path)
     if DEFAULT_TABLE.exists():
         return load_table(DEFAULT_TABLE, model), "tables/default.npz"
-    from emma.grid import plane_grid
-    from emma.trainer import train
+    from emma.tables.grid import plane_grid
+    from emma.training.trainer import train
 
     table = train(model, plane_grid((15.0, 36.0), (1.0, 29.0), 3.0), seed=0)
     return table, "trained in this run (3 ft grid; no tables/default.npz)"

@@ -8,7 +8,7 @@ latency of one scalar call in microseconds (the median of many single calls per 
 
     python bench/fk.py [--batch 100000] [--repeats 5]
 
-The numpy fallback is the same code with `emma._kernels.AVAILABLE` off (as EMMA_NUMBA=0);
+The numpy fallback is the same code with `emma.arm._kernels.AVAILABLE` off (as EMMA_NUMBA=0);
 its batches are smaller where it is slow, which does not change a per-second figure much.
 """
 
@@ -26,7 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from emma import _kernels, default_model
+from emma import default_model
+from emma.arm import _kernels
 
 GOALS = {
     "tcp_per_s": 1_000_000,

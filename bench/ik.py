@@ -6,7 +6,7 @@ Prints one JSON object. Peers:
 - `scipy_fixed_seed`: scipy least squares (trust region, bounds = joint limits, analytic
   Jacobian of the coupled model) over the 10 positioning joints, always from one seed;
 - `scipy_warm`: the same, started from the previous solution along paths and loops;
-- `ikpy`: ikpy on the URDF of `emma.urdf`. ikpy knows no mimic joints, so it gets the free
+- `ikpy`: ikpy on the URDF of `emma.arm.urdf`. ikpy knows no mimic joints, so it gets the free
   chain (the 18 joints between the base and the TCP; the jaws are off that chain) and may
   break the stage coupling: the JSON says how often it does.
 
@@ -16,7 +16,7 @@ full cells and at random targets in reached cells (median, p99, max in inches, s
 within 1 inch; also off the table's seams, cells whose corners differ by more than 20 deg
 in a joint), the largest joint step per 0.1-inch TCP step along random straight paths,
 the joint drift after closed loops, the share of answers that break the coupling, the
-limits or the clearances, and paths planned by `emma.paths.plan_path` between random
+limits or the clearances, and paths planned by `emma.motion.paths.plan_path` between random
 targets (time, largest TCP error). Ratios compare peers measured here, in this run.
 
     python bench/ik.py [--table tables/default.npz] [--targets 10000] [--paths 100]
@@ -26,7 +26,7 @@ The workspace section (`workspace` in the JSON; `--workspace` runs only it and w
 bench/results/ik_workspace.json): targets uniform in the volume of the table's annulus
 (every azimuth), answered by the table IK with and without the continuation beyond the
 reached cells (`TableIK(extrapolate=...)`); every refusal of the hull-only IK is searched
-by `emma.reachability.nearest_legal` (least squares from many starts, all 10 positioning
+by `emma.training.reachability.nearest_legal` (least squares from many starts, all 10 positioning
 joints free, judged by `is_legal`), which says which refusals a legal arm reaches and how
 near an unreachable target it can get. Figures: the share answered, the share refused
 though reachable, latency of single extrapolated and unreachable queries, the nearest
@@ -59,18 +59,18 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from emma import TableIK, default_model, load_table
-from emma import _kernels as core_kernels
-from emma.kinematics import tcp_and_jacobian, wrap_angle
-from emma.model import (
+from emma.arm import _kernels as core_kernels
+from emma.arm.kinematics import tcp_and_jacobian, wrap_angle
+from emma.arm.model import Model
+from emma.arm.spec import (
     FIRST_JOINT_OF_INDEPENDENT,
     INDEPENDENT_OF_JOINT,
     JOINT_NAMES,
     N_POSITIONING,
-    Model,
 )
-from emma.reachability import least_joint_change, nearest_legal
-from emma.symmetry import twins
-from emma.table import Table
+from emma.arm.symmetry import twins
+from emma.tables.table import Table
+from emma.training.reachability import least_joint_change, nearest_legal
 
 INCH = 1.0 / 12.0
 STEP_FT = 0.1 * INCH
@@ -125,12 +125,12 @@ class IkpyIK:
     def __init__(self, model: Model, seed_q: np.ndarray) -> None:
         import ikpy.chain
 
-        from emma.model import CHAIN_POINT_NAMES
-        from emma.urdf import write_urdf
+        from emma.arm.spec import CHAIN_POINT_NAMES
+        from emma.arm.urdf import write_urdf
 
         self.model = model
         folder = tempfile.mkdtemp(prefix="emma-bench-")
-        path = write_urdf(model, os.path.join(folder, "emma.urdf"), units="ft")
+        path = write_urdf(model, os.path.join(folder, "emma.arm.urdf"), units="ft")
         root = ET.parse(path).getroot()
         parent_of: dict[str, tuple[str, str]] = {
             str(j.find("child").get("link")): (  # type: ignore[union-attr]
@@ -252,7 +252,7 @@ def corner_spread_deg(ik: TableIK, points: np.ndarray) -> np.ndarray:
 
 def planned_paths(ik: TableIK, n: int, rng: np.random.Generator) -> dict[str, Any]:
     """plan_path between random pairs of targets in the reached cells."""
-    from emma.paths import plan_path
+    from emma.motion.paths import plan_path
 
     ends = random_targets(ik, 2 * n, rng).reshape(n, 2, 3)
     starts = ik.solve(ends[:, 0]).q
@@ -414,7 +414,7 @@ def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
     A step over 0.1 deg is sampled again 100 times finer: where its largest part is still
     over half of it, it is a jump (a discontinuity), else a steep but continuous stretch;
     jumps are counted apart in seam cells (where the branch switch is the table's known
-    discontinuity, which `emma.paths` goes round) and elsewhere."""
+    discontinuity, which `emma.motion.paths` goes round) and elsewhere."""
     inside, beyond = [], []
     floors: list[tuple[float, ...]] = []
     floors_ms: list[tuple[float, ...]] = []
@@ -470,7 +470,7 @@ def hull_paths_steps_deg(ik: TableIK, targets: np.ndarray) -> dict[str, Any]:
         "floor": {
             "what": "least largest joint change from the last answer inside the reached "
             "cells to any configuration (within the joint limits) reaching the path's end, "
-            "per 0.1-in step beyond (emma.reachability.least_joint_change, a local search "
+            "per 0.1-in step beyond (emma.training.reachability.least_joint_change, a local search "
             "from 5 starts): no continuous IK that keeps that answer steps less",
             "floor_beyond_deg": _summary(beyond_floor),
             "beyond_max_over_floor": _summary(ours / beyond_floor),
@@ -627,7 +627,7 @@ def workspace(
         },
         "continuity": hull_paths_steps_deg(ik, targets[extrapolated]),
         "search": {
-            "method": "emma.reachability.nearest_legal: 8 screened + 8 random starts, "
+            "method": "emma.training.reachability.nearest_legal: 8 screened + 8 random starts, "
             "least squares (joint limits as bounds, clearances 0.001 ft above the legal "
             "ones as residuals), judged by is_legal; exact within 1e-4 ft",
             "targets": len(refused),
@@ -645,8 +645,8 @@ def load(path: Path | None, model: Model) -> tuple[Table, str]:
         return load_table(path, model), str(path)
     if DEFAULT_TABLE.exists():
         return load_table(DEFAULT_TABLE, model), "tables/default.npz"
-    from emma.grid import default_plane_grid
-    from emma.trainer import train
+    from emma.tables.grid import default_plane_grid
+    from emma.training.trainer import train
 
     return train(model, default_plane_grid(), seed=0), "trained in this run (no tables/default.npz)"
 

@@ -43,16 +43,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from emma import default_model  # noqa: E402
-from emma.grid import default_plane_grid  # noqa: E402
-from emma.model import Model  # noqa: E402
-from emma.table import Table, neighbour_penalty  # noqa: E402
-from emma.trainer import (  # noqa: E402
-    Coevolution,
-    TrainerSettings,
-    TrainingProgress,
-    WarmStart,
-    train,
-)
+from emma.arm.model import Model  # noqa: E402
+from emma.tables.grid import default_plane_grid  # noqa: E402
+from emma.tables.table import Table, neighbour_penalty  # noqa: E402
+from emma.training.trainer import Coevolution, TrainerSettings, TrainingProgress, WarmStart, train  # noqa: E402
 
 RESULTS = ROOT / "bench" / "results"
 STRATEGIES: tuple[Coevolution, ...] = ("penalty_strict", "penalty_relaxed", "both", "alternating")

@@ -4,7 +4,7 @@ Ray, the whole tank's 3-D table at 1 ft, and a projection to a 64-core cluster.
 Prints one JSON object (bench/results/scale.json). In one run:
 
 - scaling: the ring r 15..36 ft, z 1..29 ft at 1.5 ft (28 272 nodes, 32 tiles of
-  `emma.tiles.DEFAULT_TILE_NODES`) trained with the default schedule by the untiled
+  `emma.training.tiles.DEFAULT_TILE_NODES`) trained with the default schedule by the untiled
   trainer (the peer) and tiled on `local` and `ray` with 1 and 2 workers: seconds, nodes
   per second, scaling efficiency (nodes/s at 2 workers over twice that at 1), Ray's
   overhead over the pool on the same work (whole run, and its cluster's start apart), and
@@ -38,12 +38,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from emma.backends import make_backend  # noqa: E402
-from emma.grid import annulus_grid  # noqa: E402
-from emma.model import default_model  # noqa: E402
-from emma.table import Table  # noqa: E402
-from emma.tiles import Step, edge_smoothness, plan_steps, plan_tiles, train_tiled  # noqa: E402
-from emma.trainer import train  # noqa: E402
+from emma.arm.model import default_model  # noqa: E402
+from emma.tables.grid import annulus_grid  # noqa: E402
+from emma.tables.table import Table  # noqa: E402
+from emma.training.backends import make_backend  # noqa: E402
+from emma.training.tile import Step  # noqa: E402
+from emma.training.tiles import edge_smoothness, plan_steps, plan_tiles, train_tiled  # noqa: E402
+from emma.training.trainer import train  # noqa: E402
 
 NETWORK_BYTES_PER_S = 1e9 / 8  # 1 Gbit/s between the driver and a cluster node
 WORKERS = (1, 2, 4, 8, 16, 32, 64)
@@ -320,7 +321,7 @@ def main() -> None:
         result["whole_tank"], table = whole_tank()
         print(json.dumps({"whole_tank": result["whole_tank"]}), file=sys.stderr, flush=True)
         if args.save_table is not None:
-            from emma.table import save_table
+            from emma.tables.table import save_table
 
             save_table(table, args.save_table)
         result["projection"] = projection(

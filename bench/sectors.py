@@ -5,7 +5,7 @@ Prints one JSON object and writes it to bench/results/sectors.json (`--out`). In
 on the example world (worlds/example-tank.toml: five pipes and trees, a scanned waste
 surface):
 
-- volume: the ring r 15..36 ft, z 1..29 ft at 2 ft (`emma.grid.annulus_grid`), trained
+- volume: the ring r 15..36 ft, z 1..29 ft at 2 ft (`emma.tables.grid.annulus_grid`), trained
   from scratch in this process (the committed tables/example-tank.npz is compared with it);
 - sectors, for each K of `--sectors`: the mast angle split into K sectors of equal width,
   each served by its own plane table (x 15..36 ft, z 1..29 ft at `--spacing`; x runs on to
@@ -16,14 +16,14 @@ surface):
   highest of the turned surfaces (resampled on its own grid). Every reached node is then
   checked in the true world at those angles (its configuration turned by the mast, its
   target's margin from the contents): one that is illegal at any of them is dropped. The
-  IK of a sector is `emma.ik.TableIK` on its plane with the true world's model (the
+  IK of a sector is `emma.ik.table_ik.TableIK` on its plane with the true world's model (the
   table's model fields relabelled to it: the plane's joints other than the mast do not
   depend on the angle), so the contents are checked at the target's own azimuth, as the
   station would.
 
 For each: training time (all K planes together) and nodes; coverage: the share of
 `--targets` targets drawn uniformly in the ring (every azimuth, inside the tank and clear
-of the contents by the TCP margin, `emma.grid.inside_tank`) answered with a legal
+of the contents by the TCP margin, `emma.tables.grid.inside_tank`) answered with a legal
 configuration within 1 inch (the IK's answer checked again by `model.is_legal` and the
 FK), also over the targets at r 16..35 ft alone, away from the ring's edges where a grid's
 outer cells lose corners; continuity: the largest joint change (deg, any joint) between
@@ -57,19 +57,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from emma import default_model  # noqa: E402
-from emma.grid import annulus_grid, inside_tank, plane_grid  # noqa: E402
-from emma.ik import TableIK  # noqa: E402
-from emma.model import N_JOINTS, Cylinder, Model, Obstacle, WasteSurface  # noqa: E402
-from emma.table import (  # noqa: E402
-    Reason,
-    Table,
-    load_table,
-    model_meta,
-    neighbour_penalty,
-    save_table,
-)
-from emma.trainer import train  # noqa: E402
-from emma.world import World, load_world  # noqa: E402
+from emma.arm.model import Model  # noqa: E402
+from emma.arm.spec import N_JOINTS  # noqa: E402
+from emma.arm.tank import Cylinder, Obstacle, WasteSurface  # noqa: E402
+from emma.ik.table_ik import TableIK  # noqa: E402
+from emma.tables.grid import annulus_grid, inside_tank, plane_grid  # noqa: E402
+from emma.tables.table import Reason, Table, load_table, model_meta, neighbour_penalty, save_table  # noqa: E402
+from emma.training.trainer import train  # noqa: E402
+from emma.world.file import World, load_world  # noqa: E402
 
 WORLD = ROOT / "worlds" / "example-tank.toml"
 TABLE = ROOT / "tables" / "example-tank.npz"

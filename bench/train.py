@@ -38,12 +38,13 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from emma import default_model
-from emma.grid import Grid, default_plane_grid, plane_grid
-from emma.model import N_POSITIONING, Model
-from emma.profiles import Profile, evaluate, expand10, get_profile
-from emma.reachability import _Problem, _solve
-from emma.table import neighbour_penalty, neighbour_step_deg
-from emma.trainer import TrainerSettings, train
+from emma.arm.model import Model
+from emma.arm.spec import N_POSITIONING
+from emma.tables.grid import Grid, default_plane_grid, plane_grid
+from emma.tables.table import neighbour_penalty, neighbour_step_deg
+from emma.training.profiles import Profile, evaluate, expand10, get_profile
+from emma.training.reachability import _Problem, _solve
+from emma.training.trainer import TrainerSettings, train
 
 TOLERANCE_FT = 1.0 / 12.0
 CONVERGED_FT = TrainerSettings().converged_ft

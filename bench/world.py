@@ -9,7 +9,7 @@ peer in the same process, the empty tank:
   and the whole world; medians of `--repeats`;
 - training: the example world's 3-D table (the ring r 15..36 ft, z 1..29 ft at 2 ft) from
   scratch: time, nodes reached, TCP error, neighbour steps; then one pipe moved 2 ft and
-  the table retrained in full and incrementally (`emma.trainer.retrain_for_world`), the
+  the table retrained in full and incrementally (`emma.training.trainer.retrain_for_world`), the
   time ratio and both tables' figures (`--skip-training` to leave all that out);
 - planning: a move whose straight line crosses a pipe, planned round it with the committed
   table: the first plan (which builds the table's contents-checked graph) and the median
@@ -47,14 +47,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from emma.clearance import clearance_from_points, contents_distance  # noqa: E402
-from emma.grid import annulus_grid, tank_margin_ft  # noqa: E402
-from emma.ik import TableIK  # noqa: E402
-from emma.model import Model  # noqa: E402
-from emma.paths import plan_path  # noqa: E402
-from emma.table import load_table  # noqa: E402
-from emma.trainer import retrain_for_world, train  # noqa: E402
-from emma.world import load_world  # noqa: E402
+from emma.arm.clearance import clearance_from_points, contents_distance  # noqa: E402
+from emma.arm.model import Model  # noqa: E402
+from emma.ik.table_ik import TableIK  # noqa: E402
+from emma.motion.paths import plan_path  # noqa: E402
+from emma.tables.grid import annulus_grid, tank_margin_ft  # noqa: E402
+from emma.tables.table import load_table  # noqa: E402
+from emma.training.trainer import retrain_for_world, train  # noqa: E402
+from emma.world.file import load_world  # noqa: E402
 
 WORLD = ROOT / "worlds" / "example-tank.toml"
 TABLE = ROOT / "tables" / "example-tank.npz"
@@ -199,7 +199,7 @@ meet the waste, and the table leaves it out."""
 
 def sweep() -> dict[str, Any]:
     """Sweeps over patches of the example world's waste with the committed table."""
-    from emma.sweep import plan_sweep
+    from emma.motion.sweep import plan_sweep
 
     model = load_world(WORLD).model()
     ik = TableIK(model, load_table(TABLE, model))
@@ -220,7 +220,7 @@ def sweep() -> dict[str, Any]:
 
 
 def _plan_figures(model: Model, plan: Any) -> dict[str, Any]:
-    from emma.sweep import surface_height
+    from emma.motion.sweep import surface_height
 
     p = plan.points_ft
     t = np.linspace(0.0, 1.0, 40)[None, :, None]
@@ -242,9 +242,9 @@ def _run_sweep(model: Model, ik: TableIK, plan: Any) -> dict[str, Any]:
     """The controller runs `plan` from home (stepped, simulated time)."""
     from scipy.spatial import cKDTree
 
-    from emma.clock import FakeClock
-    from emma.controller import Controller
-    from emma.profiles import gripper_from_down_rad
+    from emma.control.clock import FakeClock
+    from emma.control.controller import Controller
+    from emma.training.profiles import gripper_from_down_rad
 
     controller = Controller(model, ik, clock=FakeClock())
     controller.set_mode("robotic")
@@ -284,10 +284,10 @@ def _run_sweep(model: Model, ik: TableIK, plan: Any) -> dict[str, Any]:
 def ticks(repeats: int) -> dict[str, Any]:
     """The controller's tick computing time (ms) following the same robotic moves in the
     empty tank (default table) and in the example world (its table), same process."""
-    from emma.clock import FakeClock
-    from emma.controller import Controller
-    from emma.warmup import warm_up
-    from emma.world import EMPTY
+    from emma.control.clock import FakeClock
+    from emma.control.controller import Controller
+    from emma.control.warmup import warm_up
+    from emma.world.file import EMPTY
 
     cases = {
         "empty": (EMPTY, ROOT / "tables" / "default.npz"),

@@ -1,8 +1,11 @@
 """EMMA: the robot, its kinematics, clearance and IK tables. Knows nothing of the web."""
 
-from emma.clearance import Clearance
-from emma.clock import FakeClock, RealClock
-from emma.controller import (
+from emma.arm.clearance import Clearance
+from emma.arm.model import Model, default_model
+from emma.arm.spec import INDEPENDENT_JOINT_NAMES, JOINT_NAMES, LINK_NAMES, ArmConfig, JointSpec
+from emma.arm.tank import Box, Cylinder, TankConfig, WasteSurface
+from emma.control.clock import FakeClock, RealClock
+from emma.control.controller import (
     CommandError,
     ControlHeldError,
     Controller,
@@ -23,21 +26,8 @@ from emma.errors import (
     ShapeError,
     TableError,
 )
-from emma.ik import IKResult, TableIK
-from emma.model import (
-    INDEPENDENT_JOINT_NAMES,
-    JOINT_NAMES,
-    LINK_NAMES,
-    ArmConfig,
-    Box,
-    Cylinder,
-    JointSpec,
-    Model,
-    TankConfig,
-    WasteSurface,
-    default_model,
-)
-from emma.table import Table, load_table
+from emma.ik.table_ik import IKResult, TableIK
+from emma.tables.table import Table, load_table
 
 __all__ = [
     "INDEPENDENT_JOINT_NAMES",

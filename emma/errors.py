@@ -73,6 +73,10 @@ class CancelledCommandError(StalePlanError):
     nothing moved for it."""
 
 
+class WorldFileError(EmmaError, ValueError):
+    """A world file (or world data) that cannot be used; the message says where and why."""
+
+
 class CommandError(EmmaError, ValueError):
     """A command with a value outside what is allowed (the API answers 422)."""
 
@@ -80,7 +84,7 @@ class CommandError(EmmaError, ValueError):
 class OutOfWorkspaceError(CommandError):
     """A robotic target the table IK cannot serve within its tolerance; nothing moves.
 
-    reason: "out of workspace" (outside the reached cells), another `emma.ik` reason
+    reason: "out of workspace" (outside the reached cells), another `emma.ik.table_ik` reason
     (e.g. "error above tolerance"), "path error above tolerance" (the path to it
     passes where the IK is off by more than the tolerance) or "no way round the contents"
     (every path found brings the arm too near an object or the waste). nearest_ft: (3,) the nearest

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from emma import _kernels
+from emma.arm import _kernels
 from emma.errors import NonFiniteError, ShapeError
 
 _FLOAT64 = np.dtype(np.float64)

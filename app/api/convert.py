@@ -28,11 +28,11 @@ from app.api.schemas.responses import (
     TimingOut,
     TrainingJobOut,
 )
-from emma.controller import ControllerState
+from emma.arm.spec import INDEPENDENT_JOINT_NAMES
+from emma.control.controller import ControllerState
 from emma.errors import EmmaError
-from emma.ik import IKResult
-from emma.model import INDEPENDENT_JOINT_NAMES
-from emma.preview import PlanPreview
+from emma.ik.table_ik import IKResult
+from emma.motion.preview import PlanPreview
 
 if TYPE_CHECKING:
     from app.jobs import JobRecord

@@ -16,7 +16,7 @@ from app.errors import InvalidObjectNameError
 from app.jobs import JobRecord
 from app.station import Station
 from app.tables import TABLE_NAME_PATTERN, check_table_name
-from emma.world import NAME_PATTERN
+from emma.world.file import NAME_PATTERN
 
 
 async def get_station(request: Request) -> Station:

@@ -19,7 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.errors import StationError
-from emma.controller import (
+from emma.control.controller import (
     CancelledCommandError,
     ControlHeldError,
     ModeError,

@@ -7,7 +7,7 @@ import sys
 from typing import Any
 
 from emma import default_model
-from emma.urdf import to_urdf, write_urdf
+from emma.arm.urdf import to_urdf, write_urdf
 
 
 def register(subparsers: Any) -> None:

@@ -12,8 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from emma import EmmaError, default_model
-from emma.plotting import PANELS, write_pngs
-from emma.table import load_table
+from emma.tables.plotting import PANELS, write_pngs
+from emma.tables.table import load_table
 
 
 def register(subparsers: Any) -> None:

@@ -85,7 +85,7 @@ def register(subparsers: Any) -> None:
 def _world_words(station: Any) -> str:
     """The world, for the start-up line: "world example-tank (5 objects, waste), hash ..."."""
     from emma.errors import EmmaError
-    from emma.world import load_world
+    from emma.world.file import load_world
 
     world = station.world
     if world.is_empty:
@@ -106,7 +106,7 @@ def _world_words(station: Any) -> str:
 def _kernel_words() -> str:
     """What the start-up waits for: compiling the kernels (a first start on this machine),
     or loading them from numba's cache."""
-    from emma.warmup import compiled_here
+    from emma.control.warmup import compiled_here
 
     if compiled_here():
         return "loading kernels (compiled on an earlier start: about 10 s)…"

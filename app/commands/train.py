@@ -24,9 +24,9 @@ from types import FrameType
 from typing import Any
 
 from emma import EmmaError, default_model
-from emma.backends import BACKENDS, make_backend
+from emma.arm.model import Model
 from emma.errors import CancelledError
-from emma.grid import (
+from emma.tables.grid import (
     DEFAULT_DOME_X_FT,
     DEFAULT_DOME_Z_FT,
     DEFAULT_PLANE_X_FT,
@@ -35,11 +35,11 @@ from emma.grid import (
     annulus_grid,
     plane_grid,
 )
-from emma.model import Model
-from emma.profiles import PROFILES
-from emma.table import Table, load_table, save_table
-from emma.tiles import DEFAULT_TILE_NODES, train_tiled
-from emma.trainer import SCHEDULES, TrainerSettings, TrainingProgress, retrain_for_world
+from emma.tables.table import Table, load_table, save_table
+from emma.training.backends import BACKENDS, make_backend
+from emma.training.profiles import PROFILES
+from emma.training.tiles import DEFAULT_TILE_NODES, train_tiled
+from emma.training.trainer import SCHEDULES, TrainerSettings, TrainingProgress, retrain_for_world
 
 DEFAULT_NAMES = {"plane": "default", "dome": "dome", "volume": "volume"}
 """The grids' names (recorded in the table)."""
@@ -181,7 +181,7 @@ def build_grid(args: argparse.Namespace, model: Model) -> Grid:
 
 def _old_table(args: argparse.Namespace) -> tuple[Model, Table] | None:
     """The table to retrain incrementally and the model it was trained for, or None."""
-    from emma.world import load_world
+    from emma.world.file import load_world
 
     if args.from_table is None:
         if args.from_world is not None:
@@ -289,7 +289,7 @@ class _Bar:
 
 
 def run(args: argparse.Namespace) -> int:
-    from emma.world import load_world
+    from emma.world.file import load_world
 
     try:
         model = default_model() if args.world is None else load_world(args.world).model()

@@ -9,7 +9,7 @@
     controller.stop()                  # the arm to rest, then the process exits
 
 It implements `ControllerPort`, so the UI and the API use it exactly as they would use
-`emma.controller.Controller`. Threads here: the reader (replies), the dispatcher (a byte
+`emma.control.controller.Controller`. Threads here: the reader (replies), the dispatcher (a byte
 on the notify pipe per state: read the board, hand the state to subscribers; end of file:
 the process is gone), the heartbeat (bumps the board's counter every 0.1 s and notices a
 controller that stopped publishing). A lost controller is reported (`health()`, motion
@@ -53,12 +53,12 @@ from app.control.messages import (
 )
 from app.control.port import ControllerHealth, ControllerStatus
 from app.errors import ControllerUnavailableError
-from emma.controller import ControllerSettings, ControllerState, TickTiming
-from emma.mailbox import Mailbox
+from emma.control.controller import ControllerSettings, ControllerState, TickTiming
+from emma.control.mailbox import Mailbox
 
 if TYPE_CHECKING:
     from app.tables import ActiveTable
-    from emma.model import Model
+    from emma.arm.model import Model
 
 log = logging.getLogger(__name__)
 

@@ -2,7 +2,7 @@
 
 The station's tests use it with a `FakeClock` and step it (`run_for`, `run_ticks`), so
 the web tier's rules are tested without a machine's timing; `emma serve` never does (it
-runs `ProcessController`). Everything else is `emma.controller.Controller` itself.
+runs `ProcessController`). Everything else is `emma.control.controller.Controller` itself.
 """
 
 from __future__ import annotations
@@ -13,11 +13,11 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from app.control.port import ControllerHealth
-from emma.controller import Controller, ControllerState
+from emma.control.controller import Controller, ControllerState
 
 if TYPE_CHECKING:
     from app.tables import ActiveTable
-    from emma.model import Model
+    from emma.arm.model import Model
 
 
 class ThreadController(Controller):

@@ -28,8 +28,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from emma.controller import ControllerSettings
-from emma.model import Model
+from emma.arm.model import Model
+from emma.control.controller import ControllerSettings
 
 COMMANDS = frozenset(
     {
@@ -49,7 +49,7 @@ COMMANDS = frozenset(
         "operator_disconnected",
     }
 )
-"""The `emma.controller.Controller` methods a `Call` may name (the e-stop is not one)."""
+"""The `emma.control.controller.Controller` methods a `Call` may name (the e-stop is not one)."""
 CANCELLABLE = frozenset({"set_target", "start_sweep"})
 """Commands that plan before they take effect: a `Cancel` can still stop them then."""
 
@@ -131,7 +131,7 @@ class Inspect:
 @dataclass(frozen=True)
 class Timing:
     """Ask for the recent ticks' periods and computing times after `since_tick`
-    (`emma.controller.TickTiming`)."""
+    (`emma.control.controller.TickTiming`)."""
 
     id: int
     since_tick: int = 0

@@ -5,8 +5,8 @@ Planning a path takes milliseconds to seconds of Python and numpy (a sweep's gri
 configurations, routing round the tank's contents); in the controller process it would
 share an interpreter with the tick, which could then wait for it. So the controller
 process's command thread hands each plan to this process (`ProcessPlanning`, the
-controller's `emma.planning.Planning`) and only waits on a pipe. The plan comes back
-pickled with its table IK named by key, not copied (`emma.ik.TableIK.share`): it unpickles
+controller's `emma.motion.planning.Planning`) and only waits on a pipe. The plan comes back
+pickled with its table IK named by key, not copied (`emma.ik.table_ik.TableIK.share`): it unpickles
 onto the controller's own IK of the same table, and is installed (or dropped as stale)
 exactly as a plan made in place.
 
@@ -35,11 +35,11 @@ from emma.errors import EmmaError, StalePlanError
 if TYPE_CHECKING:
     import numpy as np
 
-    from emma.controller import ControllerSettings
-    from emma.ik import TableIK
-    from emma.limiter import Limiter
-    from emma.model import Model
-    from emma.planning import PlanKind, Speeds, TargetPlan, TaskPlan
+    from emma.arm.model import Model
+    from emma.control.controller import ControllerSettings
+    from emma.ik.table_ik import TableIK
+    from emma.motion.limiter import Limiter
+    from emma.motion.planning import PlanKind, Speeds, TargetPlan, TaskPlan
 
 log = logging.getLogger("emma.planner")
 
@@ -72,8 +72,8 @@ class PlannerConfig:
 
 class _Planner:
     def __init__(self, config: PlannerConfig) -> None:
-        from emma.limiter import Limiter
-        from emma.planning import LocalPlanning
+        from emma.motion.limiter import Limiter
+        from emma.motion.planning import LocalPlanning
 
         self.config = config
         self.model = config.model
@@ -83,7 +83,7 @@ class _Planner:
         self.set_context(config.model, config.table_path)
 
     def _delayed(self) -> Any:
-        from emma.follower import PathFollower
+        from emma.motion.follower import PathFollower
 
         delay = self.config.plan_delay_s
 
@@ -94,9 +94,9 @@ class _Planner:
         return plan
 
     def set_context(self, model: Model, table_path: Path | None) -> None:
-        from emma.ik import TableIK
-        from emma.limiter import Limiter
-        from emma.table import load_table
+        from emma.ik.table_ik import TableIK
+        from emma.motion.limiter import Limiter
+        from emma.tables.table import load_table
 
         self.model = model
         self.limiter = Limiter(model, 1.0 / self.config.rate_hz, self.config.settings.limiter)
@@ -120,7 +120,7 @@ def run_planner(config: PlannerConfig, conn: Connection) -> None:
     with contextlib.suppress(OSError):
         os.nice(PLANNER_NICE)
     try:
-        from emma.warmup import compiling, warm_up
+        from emma.control.warmup import compiling, warm_up
 
         with compiling():
             planner = _Planner(config)
@@ -160,7 +160,7 @@ def run_planner(config: PlannerConfig, conn: Connection) -> None:
 
 
 class ProcessPlanning:
-    """`emma.planning.Planning` in a planner process (see the module's docstring). Used by
+    """`emma.motion.planning.Planning` in a planner process (see the module's docstring). Used by
     the controller process's command thread, one plan at a time."""
 
     def __init__(self, config: PlannerConfig) -> None:

@@ -15,8 +15,8 @@ from typing import TYPE_CHECKING, Literal, Protocol
 
 if TYPE_CHECKING:
     from app.tables import ActiveTable
-    from emma.controller import ControllerSettings, ControllerState, TickTiming
-    from emma.model import Model
+    from emma.arm.model import Model
+    from emma.control.controller import ControllerSettings, ControllerState, TickTiming
 
 ControllerStatus = Literal["not started", "starting", "running", "lost", "restarting", "stopped"]
 
@@ -44,7 +44,7 @@ class ControllerHealth:
 
 
 class ControllerPort(Protocol):
-    """The controller as the web tier sees it (see `emma.controller.Controller`)."""
+    """The controller as the web tier sees it (see `emma.control.controller.Controller`)."""
 
     @property
     def settings(self) -> ControllerSettings: ...

@@ -2,7 +2,7 @@
 
 `run_controller` is the process's entry point (spawned by `app.control.client`). It binds
 the e-stop socket first (e-stops sent during start-up wait there and latch on the first
-tick), loads the table, compiles or loads every kernel (`emma.warmup`), and only then
+tick), loads the table, compiles or loads every kernel (`emma.control.warmup`), and only then
 says `Ready` and starts ticking. Three threads:
 
 - the tick (the main thread, `Controller.run`): drains the e-stop socket, notes the
@@ -57,7 +57,7 @@ from app.control.messages import (
 )
 from app.control.planner import PlannerConfig, ProcessPlanning
 
-log = logging.getLogger("emma.controller-process")
+log = logging.getLogger("emma.control.controller-process")
 
 SWITCH_INTERVAL_S = 0.0001
 """The interpreter's thread switch interval here: each time the tick wants the GIL back
@@ -123,12 +123,12 @@ class _Host:
         board: StateBoard,
         estop_socket: socket.socket,
     ) -> None:
-        from emma._kernels import specializations
-        from emma.clock import RealClock
-        from emma.controller import Controller
-        from emma.ik import TableIK
-        from emma.table import load_table
-        from emma.warmup import compiling, warm_up
+        from emma.arm._kernels import specializations
+        from emma.control.clock import RealClock
+        from emma.control.controller import Controller
+        from emma.control.warmup import compiling, warm_up
+        from emma.ik.table_ik import TableIK
+        from emma.tables.table import load_table
 
         self._config = config
         self._commands = commands
@@ -310,7 +310,7 @@ class _Host:
                 self._send(answer)
 
     def _handle(self, message: Any) -> Reply | None:
-        from emma.controller import CancelledCommandError
+        from emma.control.controller import CancelledCommandError
         from emma.errors import EmmaError
 
         if isinstance(message, Call):
@@ -335,7 +335,7 @@ class _Host:
         if isinstance(message, SetWorld):
             return self._reply(message.id, self._set_world(message))
         if isinstance(message, Inspect):
-            from emma._kernels import specializations
+            from emma.arm._kernels import specializations
 
             after = specializations() - self._ready_specializations
             web = tuple(m for m in ("fastapi", "starlette", "uvicorn", "viser") if m in sys.modules)
@@ -349,8 +349,8 @@ class _Host:
         raise EmmaError(f"the controller does not understand {type(message).__name__}")
 
     def _set_table(self, message: SetTable) -> int:
-        from emma.ik import TableIK
-        from emma.table import load_table
+        from emma.ik.table_ik import TableIK
+        from emma.tables.table import load_table
 
         model = self.controller.model
         tick = self.controller.set_ik(TableIK(model, load_table(message.path, model)).share())
@@ -358,8 +358,8 @@ class _Host:
         return tick
 
     def _set_world(self, message: SetWorld) -> int:
-        from emma.ik import TableIK
-        from emma.table import load_table
+        from emma.ik.table_ik import TableIK
+        from emma.tables.table import load_table
 
         model = message.model
         path = message.table_path

@@ -16,11 +16,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from emma.ik import TableIK
-    from emma.limiter import LimiterSettings
-    from emma.model import Model
-    from emma.preview import PlanPreview
-    from emma.sweep import SweepPlan
+    from emma.arm.model import Model
+    from emma.ik.table_ik import TableIK
+    from emma.motion.limiter import LimiterSettings
+    from emma.motion.preview import PlanPreview
+    from emma.motion.sweep import SweepPlan
 
 
 @dataclass(frozen=True)
@@ -43,8 +43,8 @@ class IkContext:
         from app.pool._worker import cached
 
         def build() -> TableIK:
-            from emma.ik import TableIK
-            from emma.table import load_table
+            from emma.ik.table_ik import TableIK
+            from emma.tables.table import load_table
 
             return TableIK(self.model, load_table(self.table_path, self.model))
 
@@ -56,8 +56,8 @@ class IkContext:
 
 def warm_kernels(context: IkContext | None = None) -> None:
     """Load (or compile) the kernels, and the IK of `context`, before the first call."""
-    from emma.model import default_model
-    from emma.warmup import compiling, warm_up
+    from emma.arm.model import default_model
+    from emma.control.warmup import compiling, warm_up
 
     with compiling(large_batches=True):
         if context is None:
@@ -70,9 +70,9 @@ def warm_kernels(context: IkContext | None = None) -> None:
 
 
 def render_table_png(table_path: Path, model: Model, title: str) -> bytes:
-    """The table's picture (`emma.plotting.render_png`)."""
-    from emma.plotting import render_png
-    from emma.table import load_table
+    """The table's picture (`emma.tables.plotting.render_png`)."""
+    from emma.tables.plotting import render_png
+    from emma.tables.table import load_table
 
     return render_png(load_table(table_path, model), model, title=title)
 
@@ -103,9 +103,9 @@ def preview(
     tcp_acceleration_ft_s2: float,
     speed_scale: float,
 ) -> PlanPreview:
-    """What a robotic target would do from `q11` (`emma.preview.preview_target`)."""
-    from emma.limiter import Limiter
-    from emma.preview import preview_target
+    """What a robotic target would do from `q11` (`emma.motion.preview.preview_target`)."""
+    from emma.motion.limiter import Limiter
+    from emma.motion.preview import preview_target
 
     limiter = Limiter(context.model, 1.0 / rate_hz, limiter_settings)
     return preview_target(
@@ -125,8 +125,8 @@ def sweep(
     spacing_ft: float,
     standoff_ft: float,
 ) -> SweepPlan:
-    """A sweep's raster (`emma.sweep.plan_sweep`)."""
-    from emma.sweep import plan_sweep
+    """A sweep's raster (`emma.motion.sweep.plan_sweep`)."""
+    from emma.motion.sweep import plan_sweep
 
     return plan_sweep(
         context.ik(),

@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 import viser.transforms as vtf
 
-from emma.model import Model
+from emma.arm.model import Model
 
 VIEWS = ("Overview", "Top", "Side-on", "Gripper close-up")
 GRIPPER_FOV_RAD = math.radians(70.0)

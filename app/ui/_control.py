@@ -13,7 +13,7 @@ from typing import NamedTuple, Protocol
 
 
 class OperatorRule(Protocol):
-    """The controller's side of the rule (`emma.controller.Controller` has it)."""
+    """The controller's side of the rule (`emma.control.controller.Controller` has it)."""
 
     @property
     def operator(self) -> str | None: ...

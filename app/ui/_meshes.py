@@ -12,7 +12,8 @@ import math
 import numpy as np
 import trimesh
 
-from emma.model import ArmConfig, Box, Obstacle, TankConfig, WasteSurface
+from emma.arm.spec import ArmConfig
+from emma.arm.tank import Box, Obstacle, TankConfig, WasteSurface
 
 # Links with a hinge (pure pitch) at their start: the three stages. Links 4-9 start at a
 # two-axis coupling (pitch and yaw); link 10 (wrist) at the roll-pitch wrist joint.

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from emma.model import N_LINKS
+from emma.arm.spec import N_LINKS
 
 Rgb = tuple[int, int, int]
 

@@ -16,8 +16,9 @@ import viser
 from app.access.roles import ANONYMOUS, Identity, allowed
 from app.ui._palette import UNREACHED, ramp_css
 from app.ui._view import MODES, JobView, Mode, StationView, format_length, format_point
-from emma.grid import DEFAULT_PLANE_X_FT, DEFAULT_PLANE_Z_FT
-from emma.model import INDEPENDENT_JOINT_NAMES, Model
+from emma.arm.model import Model
+from emma.arm.spec import INDEPENDENT_JOINT_NAMES
+from emma.tables.grid import DEFAULT_PLANE_X_FT, DEFAULT_PLANE_Z_FT
 
 ESTOP_LABEL = "E-STOP"
 RESET_LABEL = "Reset stop"

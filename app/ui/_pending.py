@@ -2,7 +2,7 @@
 Preview mode. The operator sees what it would do (the ghost arm at its end, the path, the
 figures in a line) before anything moves; *Go* sends it, *Cancel* drops it.
 
-    pending = target_pending(preview, owner="browser-3", ghost_q=q)     # from emma.preview
+    pending = target_pending(preview, owner="browser-3", ghost_q=q)     # from emma.motion.preview
     pending.text     # "12.30 ft (13.05 ft of path), about 18 s; mast_roll turns 31.4 deg"
 """
 
@@ -14,8 +14,8 @@ from typing import Literal
 
 import numpy as np
 
-from emma.model import INDEPENDENT_JOINT_NAMES, INDEPENDENT_OF_JOINT
-from emma.preview import PlanPreview
+from emma.arm.spec import INDEPENDENT_JOINT_NAMES, INDEPENDENT_OF_JOINT
+from emma.motion.preview import PlanPreview
 
 
 @dataclass(frozen=True, eq=False)

@@ -16,7 +16,9 @@ import viser
 import viser.transforms as vtf
 
 from app.ui import _meshes, _palette
-from emma.model import LINK_NAMES, Model, TankConfig
+from emma.arm.model import Model
+from emma.arm.spec import LINK_NAMES
+from emma.arm.tank import TankConfig
 
 ArmStatus = Literal["ok", "limited", "stopped"]
 NodeColoring = Literal["error", "penalty"]

@@ -34,15 +34,15 @@ from app.ui._scene import StationScene
 from app.ui._view import Mode, StationView
 from app.ui._world import WorldPanel
 from app.worlds import object_params
-from emma.model import FIRST_JOINT_OF_INDEPENDENT, INDEPENDENT_JOINT_NAMES
+from emma.arm.spec import FIRST_JOINT_OF_INDEPENDENT, INDEPENDENT_JOINT_NAMES
 
 if TYPE_CHECKING:
     from app.control.port import ControllerHealth
     from app.station import ActiveTable, Station
     from app.worlds import WorldChange
-    from emma.controller import ControllerState
-    from emma.model import Obstacle
-    from emma.sweep import SweepPlan
+    from emma.arm.tank import Obstacle
+    from emma.control.controller import ControllerState
+    from emma.motion.sweep import SweepPlan
 
 TARGET_NAME = "/target"
 OPERATOR_PREFIX = "browser-"
@@ -358,7 +358,7 @@ class StationUi:
     def _send_target(self, point_ft: np.ndarray, me: str) -> None:
         """Send a gizmo target; outside the workspace, send the nearest reachable point and
         say so (the ghost is drawn snapped there)."""
-        from emma.controller import OutOfWorkspaceError
+        from emma.control.controller import OutOfWorkspaceError
 
         try:
             self._controller.set_target(point_ft, client_id=me)

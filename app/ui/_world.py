@@ -24,12 +24,12 @@ import viser
 from app.ui import _meshes
 from app.ui._palette import CONTENTS_PREVIEW, SWEEP_PREVIEW
 from app.ui._panel import _assign
-from emma.model import Box, Cylinder, Obstacle
+from emma.arm.tank import Box, Cylinder, Obstacle
 
 if TYPE_CHECKING:
-    from emma.controller import TaskState
-    from emma.sweep import SweepPlan
-    from emma.world import World
+    from emma.control.controller import TaskState
+    from emma.motion.sweep import SweepPlan
+    from emma.world.file import World
 
 NEW_CYLINDER = "(new cylinder)"
 NEW_BOX = "(new box)"

@@ -23,10 +23,10 @@ from fastapi.testclient import TestClient
 from app.settings import Settings
 from app.station import Station
 from emma import default_model
-from emma.clock import FakeClock
-from emma.grid import plane_grid
-from emma.table import save_table
-from emma.trainer import TrainerSettings, train
+from emma.control.clock import FakeClock
+from emma.tables.grid import plane_grid
+from emma.tables.table import save_table
+from emma.training.trainer import TrainerSettings, train
 
 COARSE_SPACING_FT = 3.0
 

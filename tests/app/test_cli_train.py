@@ -34,7 +34,7 @@ def test_a_table_trained_without_an_output_is_listed_by_a_station_on_its_folder(
 ) -> None:
     from app.settings import Settings
     from app.station import Station
-    from emma.clock import FakeClock
+    from emma.control.clock import FakeClock
 
     data = tmp_path / "data"
     assert main(["train", *SMALL, "--data", str(data)]) == 0
@@ -64,8 +64,8 @@ def test_train_never_writes_into_the_committed_tables_by_default(
 def test_train_retrains_a_world_table_incrementally_after_a_pipe_moves(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from emma.table import load_table
-    from emma.world import load_world, save_world
+    from emma.tables.table import load_table
+    from emma.world.file import load_world, save_world
 
     repo = COMMITTED_TABLES_DIR.parent
     example = repo / "worlds" / "example-tank.toml"
@@ -96,7 +96,7 @@ def test_train_spreads_a_volume_grid_over_a_local_pool_with_the_inline_table(
 ) -> None:
     import numpy as np
 
-    from emma.table import load_table
+    from emma.tables.table import load_table
 
     data = tmp_path / "data"
     ring = ["--grid", "volume", *SMALL, "--tile-nodes", "150", "--data", str(data)]

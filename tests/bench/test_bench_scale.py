@@ -10,7 +10,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 
 import scale
 
-from emma.tiles import Step
+from emma.training.tile import Step
 
 A, B, C, D = (Step(1, n) for n in range(4))
 GRAPH = {A: (), B: (A,), C: (A,), D: (B, C)}

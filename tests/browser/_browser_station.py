@@ -109,7 +109,7 @@ def serve(*options: str, operator_timeout_s: float = 5.0) -> Iterator[StationSer
     # Software WebGL stalls the page's main thread for over a second when the scene changes
     # (seen: 1.2 s as robotic mode starts), and the page's liveness probe then goes silent:
     # the station's default 1 s would stop the arm mid-check. The watchdog's own timing is
-    # tested with a fake clock (tests/emma/test_controller.py, tests/app/ui).
+    # tested with a fake clock (tests/emma/control/test_controller.py, tests/app/ui).
     env = {
         **os.environ,
         "EMMA_DATA": str(data),

@@ -1,4 +1,4 @@
-"""A coarse IK table trained by `emma.trainer` once per test session, for the controller.
+"""A coarse IK table trained by `emma.training.trainer` once per test session, for the controller.
 
 The default grid's extent at 3 ft spacing (8 x 10 nodes), default settings: a few seconds.
 """
@@ -8,10 +8,10 @@ from __future__ import annotations
 from functools import cache
 
 from emma import default_model
-from emma.grid import plane_grid
-from emma.ik import TableIK
-from emma.table import Table
-from emma.trainer import train
+from emma.ik.table_ik import TableIK
+from emma.tables.grid import plane_grid
+from emma.tables.table import Table
+from emma.training.trainer import train
 
 
 @cache

@@ -1,6 +1,6 @@
 """Small IK tables for the IK and path tests, built once per test session.
 
-`trained_table()` is a coarse plane table trained by `emma.trainer` (a few seconds).
+`trained_table()` is a coarse plane table trained by `emma.training.trainer` (a few seconds).
 `with_hole(table, ...)` marks a block of its nodes unreached, so that tests of partial
 cells, of the reached region's boundary and of routing do not depend on which nodes the
 trainer happens to reach.
@@ -13,9 +13,9 @@ from functools import cache
 import numpy as np
 
 from emma import default_model
-from emma.grid import plane_grid
-from emma.table import Reason, Table, neighbour_penalty
-from emma.trainer import train
+from emma.tables.grid import plane_grid
+from emma.tables.table import Reason, Table, neighbour_penalty
+from emma.training.trainer import train
 
 X_RANGE_FT = (22.0, 34.0)
 Z_RANGE_FT = (8.0, 26.0)

@@ -10,7 +10,7 @@ from app.api.convert import joints_out
 from app.api.deps import StationDep, Watch
 from app.api.problems import problem_responses
 from app.api.schemas.responses import RobotOut, TankOut
-from emma.model import INDEPENDENT_JOINT_NAMES, JOINT_NAMES, LINK_NAMES
+from emma.arm.spec import INDEPENDENT_JOINT_NAMES, JOINT_NAMES, LINK_NAMES
 
 router = APIRouter(tags=["robot"], dependencies=[Watch], responses=problem_responses(401, 403))
 

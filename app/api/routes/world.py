@@ -22,8 +22,8 @@ from app.api.schemas.responses import (
     WorldRevisionOut,
 )
 from app.worlds import WorldChange, object_params
-from emma.model import Box, Cylinder, Obstacle
-from emma.sweep import SweepPlan
+from emma.arm.tank import Box, Cylinder, Obstacle
+from emma.motion.sweep import SweepPlan
 
 router = APIRouter(tags=["world"], dependencies=[Watch], responses=problem_responses(401, 403))
 tasks = APIRouter(tags=["tasks"], responses=problem_responses(401, 403, 409, 422))

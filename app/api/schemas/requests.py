@@ -26,11 +26,11 @@ from pydantic import (
 
 from app.tables import TABLE_NAME_PATTERN, check_table_name
 from emma import default_model
-from emma.controller import MIN_SPEED_SCALE
-from emma.model import INDEPENDENT_JOINT_NAMES
-from emma.profiles import PROFILES
-from emma.tiles import DEFAULT_TILE_NODES, TILE_NODES_RANGE
-from emma.trainer import SETTING_RANGES, WHOLE_SETTINGS, TrainerSettings
+from emma.arm.spec import INDEPENDENT_JOINT_NAMES
+from emma.control.controller import MIN_SPEED_SCALE
+from emma.training.profiles import PROFILES
+from emma.training.tiles import DEFAULT_TILE_NODES, TILE_NODES_RANGE
+from emma.training.trainer import SETTING_RANGES, WHOLE_SETTINGS, TrainerSettings
 
 MAX_IK_POINTS = 10_000
 
@@ -197,7 +197,7 @@ class DomeGridIn(Request):
 
 def _trainer_settings_model() -> type[BaseModel]:
     """`TrainerSettings` as a request schema: each field optional, its type strict and its
-    range the trainer's own (`emma.trainer.SETTING_RANGES`)."""
+    range the trainer's own (`emma.training.trainer.SETTING_RANGES`)."""
     hints = get_type_hints(TrainerSettings)
     fields: dict[str, Any] = {}
     for field in dataclasses.fields(TrainerSettings):
@@ -211,7 +211,10 @@ def _trainer_settings_model() -> type[BaseModel]:
             kind = Flag
         fields[field.name] = (kind | None, Field(default=None, ge=low, le=high))
     model: type[BaseModel] = create_model(
-        "TrainerSettingsIn", __base__=Request, __doc__="emma.trainer.TrainerSettings", **fields
+        "TrainerSettingsIn",
+        __base__=Request,
+        __doc__="emma.training.trainer.TrainerSettings",
+        **fields,
     )
     return model
 
@@ -230,7 +233,7 @@ class VolumeGridIn(Request):
 
 
 class BackendIn(Request):
-    """Where the job's tiles train (emma.backends)."""
+    """Where the job's tiles train (emma.training.backends)."""
 
     kind: Literal["inline", "local", "ray"] = Field(
         default="local",
@@ -255,16 +258,18 @@ class TrainingJobIn(Request):
         "retrained (the grid is that table's).",
     )
     profile: Literal[tuple(PROFILES)] = Field(  # type: ignore[valid-type]
-        default="default", description="Constraint profile (emma.profiles)."
+        default="default", description="Constraint profile (emma.training.profiles)."
     )
     seed: Integer = Field(default=0, ge=0, le=2**32 - 1)
     settings: TrainerSettingsIn = Field(  # type: ignore[valid-type]
         default_factory=TrainerSettingsIn,
-        description="Trainer settings by name (emma.trainer.TrainerSettings); others default.",
+        description=(
+            "Trainer settings by name (emma.training.trainer.TrainerSettings); others default."
+        ),
     )
     backend: BackendIn = Field(
         default_factory=BackendIn,
-        description="Where the tiles train: the same table on every backend (emma.tiles).",
+        description="Where the tiles train: the same table on every backend (emma.training.tiles).",
     )
     tile_nodes: Integer = Field(
         default=DEFAULT_TILE_NODES,

@@ -20,7 +20,7 @@ from app.access.roles import Identity
 from app.cli import main
 from app.settings import Settings
 from app.station import Station
-from emma.clock import FakeClock
+from emma.control.clock import FakeClock
 
 ANA = Identity("ana", "operator", "session", "browser-1")
 

@@ -8,7 +8,7 @@ from fastapi.testclient import TestClient
 
 from app.api.main import create_app
 from app.station import Station
-from emma.model import INDEPENDENT_JOINT_NAMES, JOINT_NAMES
+from emma.arm.spec import INDEPENDENT_JOINT_NAMES, JOINT_NAMES
 
 
 def test_health_names_the_active_table(client: TestClient) -> None:

@@ -12,7 +12,7 @@ from _station_helpers import REPO, signed_in_client
 
 from app.settings import Settings
 from app.station import Station
-from emma.clock import FakeClock
+from emma.control.clock import FakeClock
 from emma.errors import ModelMismatchError
 
 EXAMPLE_WORLD = REPO / "worlds" / "example-tank.toml"
@@ -73,7 +73,7 @@ def test_a_bad_world_file_stops_the_start_with_its_line(
 ) -> None:
     bad = tmp_path / "w.toml"
     bad.write_text('format = "emma-world/1"\nname = "w"\n\n[[object]]\nname = "x"\nkind = "cone"\n')
-    from emma.world import WorldFileError
+    from emma.world.file import WorldFileError
 
     with pytest.raises(WorldFileError, match=r"w\.toml:6: object\[0\]\.kind"):
         Station(make_settings(world=bad), clock=clock)

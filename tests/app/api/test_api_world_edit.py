@@ -14,9 +14,9 @@ from test_api_jobs import events
 
 from app.settings import Settings
 from app.station import Station
-from emma.clearance import tank_clearances
-from emma.clock import FakeClock
-from emma.world import load_world
+from emma.arm.clearance import tank_clearances
+from emma.control.clock import FakeClock
+from emma.world.file import load_world
 
 EXAMPLE_WORLD = REPO / "worlds" / "example-tank.toml"
 # A vertical pipe in the plane the arm works in at home (mast angle 0): clear of the arm

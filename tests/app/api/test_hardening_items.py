@@ -21,11 +21,11 @@ from app.cli import main
 from app.settings import Settings
 from app.station import Station
 from app.ui._viser_fixes import LoopSafeEvent
-from emma.clock import FakeClock
-from emma.controller import CommandError, Controller, ModeError
+from emma.arm.model import default_model
+from emma.control.clock import FakeClock
+from emma.control.controller import CommandError, Controller, ModeError
 from emma.errors import ModelMismatchError, TableError
-from emma.model import default_model
-from emma.table import load_table
+from emma.tables.table import load_table
 
 DEFAULT_TABLE = Path(__file__).resolve().parents[3] / "tables" / "default.npz"
 

@@ -14,9 +14,9 @@ from pathlib import Path
 from app.control.client import ProcessController
 from app.tables import ActiveTable
 from emma import default_model
-from emma.controller import ControllerSettings
-from emma.ik import TableIK
-from emma.table import load_table
+from emma.control.controller import ControllerSettings
+from emma.ik.table_ik import TableIK
+from emma.tables.table import load_table
 
 
 def main() -> None:

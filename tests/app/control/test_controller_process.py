@@ -25,9 +25,9 @@ from app.control.client import ProcessController
 from app.errors import ControllerUnavailableError
 from app.tables import ActiveTable
 from emma import default_model
-from emma.controller import ControllerSettings, ControllerState, ModeError
-from emma.ik import TableIK
-from emma.table import load_table
+from emma.control.controller import ControllerSettings, ControllerState, ModeError
+from emma.ik.table_ik import TableIK
+from emma.tables.table import load_table
 
 MODEL = default_model()
 HERE = Path(__file__).resolve().parent
@@ -234,8 +234,8 @@ def test_emma_estop_reaches_the_controller_without_the_web_tier(
 def test_a_new_world_reaches_the_controller_process_and_survives_its_restart(
     start: Callable[..., ProcessController],
 ) -> None:
-    from emma.model import Cylinder
-    from emma.world import World
+    from emma.arm.tank import Cylinder
+    from emma.world.file import World
 
     controller = start()
     before = controller.wait_state(-1, timeout_s=10.0).tank_clearance_ft

@@ -13,7 +13,7 @@ from _station_helpers import assert_problem, signed_in_client
 from app.errors import ControllerUnavailableError
 from app.settings import Settings
 from app.station import Station
-from emma.controller import CancelledCommandError
+from emma.control.controller import CancelledCommandError
 
 
 @pytest.fixture

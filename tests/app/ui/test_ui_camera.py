@@ -10,7 +10,7 @@ import pytest
 
 from app.ui._camera import VIEWS, camera_pose, gripper_camera, side_on_stale
 from emma import default_model
-from emma.controller import home_q
+from emma.control.controller import home_q
 
 MODEL = default_model()
 

@@ -4,7 +4,7 @@ import pytest
 
 from app.ui._control import ControlRequests
 from emma import Controller, FakeClock, default_model
-from emma.controller import ControlHeldError
+from emma.control.controller import ControlHeldError
 
 
 @pytest.fixture

@@ -93,7 +93,7 @@ def test_a_frozen_page_brings_a_controlled_stop():
     # Real threads on the real clock (the probe's pacing and the watchdog meet here), so the
     # watchdog gets 3 s rather than 1: a starved thread on a loaded machine must not look
     # like a frozen page. The 1-s watchdog itself is tested on a fake clock
-    # (tests/emma/test_controller.py, tests/app/ui/test_ui_control.py).
+    # (tests/emma/control/test_controller.py, tests/app/ui/test_ui_control.py).
     settings = ControllerSettings(operator_timeout_s=3.0)
     controller = Controller(default_model(), None, settings=settings)  # its own thread
     controller.start()

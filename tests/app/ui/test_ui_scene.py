@@ -109,7 +109,7 @@ def test_path_is_drawn_replaced_and_removed(server):
 
 
 def test_the_contents_are_drawn_where_they_are_and_the_waste_by_height():
-    from emma.model import Box, Cylinder, TankConfig, WasteSurface
+    from emma.arm.tank import Box, Cylinder, TankConfig, WasteSurface
 
     pipe = Cylinder("pipe", (10.0, -5.0, 20.0), (10.0, 5.0, 20.0), 0.5)
     crate = Box("crate", (-15.0, 5.0, 2.0), (2.0, 4.0, 4.0), 90.0)

@@ -409,7 +409,7 @@ def test_step_points_move_along_each_axis() -> None:
 
 def test_an_engineer_edits_the_world_from_the_ui_and_the_scene_redraws(ui, commands, connect):
     from app.ui._server import _WorldCommands
-    from emma.model import Box
+    from emma.arm.tank import Box
 
     world = _WorldCommands(ui)
     told: list[tuple[str, str]] = []

@@ -1,0 +1,1251 @@
+"""Inverse kinematics from a trained table: cell interpolation, then refinement (SPEC 7).
+
+A world target p (ft) maps to the table's grid coordinates: for a plane table
+(r, z) = (hypot(x, y), z) with the mast at phi = atan2(y, x); for a volume table the world
+point itself. The raw configuration interpolates the 10 positioning joints of the reached
+corners of the target's cell (bilinear / trilinear weights, renormalised over the reached
+corners of a partial cell). The reached region is the union, over cells, of the convex
+hull of their reached corners; a target outside it is answered from the region's edge
+(below), or is "out of workspace" and answered for the nearest reachable point instead,
+with `ok` False.
+
+Seam cells. Where the table's neighbours lie on different branches of solutions (corners
+more than `seam_deg`, 30 deg, apart in some joint; by the floor near the mast the default
+table has such cells that no table can avoid, see bench/branches.py), the interpolation of
+the corners is far from every target. There a target takes the branch of its cell's
+corner of largest weight and interpolates only the corners of that branch (those within
+`seam_deg` of it), like a partial cell: `seam` and `partial` say so, and `cell_note` reads
+"seam cell: one branch". The map stays continuous within each branch's part of the cell and
+across cell edges; it jumps only where the branch switches inside a seam cell, so paths
+should not cross seam cells (`emma.motion.paths` goes round them when it can).
+
+Refinement (on by default) takes a fixed number of damped Gauss-Newton steps that project
+the raw configuration onto the target: each step finds the configuration nearest the raw
+one (joint metric weighted by the velocity limits, so slow joints move least) whose
+linearised TCP is the target; a joint that would pass a limit is held at it, a chain point
+that would come nearer the tank (floor, wall, dome) than the table's nodes keep (the legal
+clearance and the trainer's margin, `emma.training.es.CLEARANCE_MARGIN_FT`) is held at that
+distance, and the step solved again. The result is a continuous, single-valued function of
+the target: a closed TCP path gives a closed joint path. Where the fixed steps leave the TCP
+more than `retry_ft` (1e-7 ft) from the target (a start far from it: a seam cell's branch),
+up to `extra_iterations` more steps follow until it is within 1e-10 ft; the answer then
+differs from the fixed steps' by less than their error, so the map stays continuous to
+that order. For a plane table the mast stays at phi and the other 9 positioning joints are
+refined, but in a cell with corners of the edge layer (below): there the mast is free too,
+its weight scaled by those corners' share of the interpolation (`_ik_kernels._layer_share`:
+0 on a face the cell shares with a cell of reached corners, so the map stays continuous
+there, and 1 at a layer node; it turns on past -180 or 180 deg, one pose). Every answer
+is checked: TCP error, joint limits, tank and self clearance (SPEC section 3).
+
+The edge layer (issue 18). The reached cells are not the arm's reach: beside unreached
+nodes some targets outside the hull of a cell's reached corners are reached by a legal arm.
+So `TableIK` gives the unreached nodes round the reached ones configurations of their own
+(`_edge_layer`, computed once per table in a process, `edge_layer`): in up to `EDGE_LAYERS`
+rounds, each unreached node with a filled face neighbour takes the legal configuration
+nearest it that the continuation (below) finds from that neighbour's, keeping within
+`seam_deg` of the filled nodes round it (no new seam cell; only where those lie on different
+branches already is the nearest legal one taken, a seam cell). A plane table's layer may
+turn the mast off the plane (the yaws then reach out of it), to either side; each piece of
+face-connected layer nodes is then put on one side (`_one_side`: mirror twins), so that no
+cell interpolates the mast back through the plane between two sides. The interpolated mast of a
+plane table is 0 at its nodes and that offset at the layer's, added to the target's
+azimuth. The cells then interpolate the layer's corners like reached ones, so a target
+beyond the hull of the reached corners is interpolated and refined like any other: a
+single-valued function of the target (a closed TCP path gives a closed joint path),
+continuous where the refinement converges. An exact (within `retry_ft`), legal answer there is `ok`
+and `extrapolated`, with `hull_distance_ft` its distance from the hull of the reached
+corners; `contains` and `nearest` keep to that hull.
+
+Where the layer's answer is not exact or not legal (or the target lies beyond the layer), a
+refined query is answered by continuation (`_ik_kernels.extend_kernel`): from the layer's
+legal answer, else the answer at the hull's nearest point, the target moves out in equal
+steps, each refined with every positioning joint free and checked for legality; where that
+does not reach, a search moves the TCP towards the target while it gets nearer legally,
+and either reaches it (`extrapolated`) or names the nearest point a legal configuration
+reaches (`nearest_ft` of an "out of workspace" answer). `extrapolate=False` keeps the hull
+alone: no layer, and the hull's nearest point.
+
+The work runs in one numba kernel per batch (`emma.ik._ik_kernels`; split over threads for
+large batches) with a numpy version of each step when numba is off; a single float64
+target takes a short path through Python (about 20 us raw).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from emma.arm import _kernels
+from emma.arm._kernels import OP_KIND, ROT_Z, TRANS_Z
+from emma.arm.clearance import self_pairs, tank_clearances
+from emma.arm.kinematics import chain_ops, wrap_angle
+from emma.arm.model import Model
+from emma.arm.spec import (
+    FIRST_JOINT_OF_INDEPENDENT,
+    N_JOINTS,
+    N_LINKS,
+    N_POINTS,
+    N_POSITIONING,
+)
+from emma.errors import ConfigurationError, EmmaError, ModelMismatchError, ShapeError
+from emma.ik import _ik_kernels
+from emma.ik._ik_kernels import (
+    CHECK_OK,
+    CHUNK,
+    CONVERGED_FT,
+    R_ILLEGAL,
+    R_OK,
+    R_OUT,
+    R_PARTIAL,
+    R_REFINE_ILLEGAL,
+    R_SEAM,
+    R_TOLERANCE,
+    STATUS_EXTRAPOLATED,
+    STATUS_OUTSIDE,
+    STATUS_PARTIAL,
+    STATUS_SEAM,
+)
+from emma.ik._numpy import (
+    _INDEPENDENT_OF_JOINT,
+    _beyond_numpy,
+    _check_numpy,
+    _interpolate_numpy,
+    _refine_numpy,
+    _turned,
+)
+from emma.ik.cells import _build_cells, _cell_args, _one_side, expand_q10
+from emma.ik.layer_cache import _cached_layer, _keep_layer, _table_digest
+from emma.ik.nearest import _kernel_input, _nearest_in_grid
+from emma.tables.table import Table
+from emma.training.es import CLEARANCE_MARGIN_FT
+from emma.training.reachability import nearest_legal
+from emma.validate import as_array, as_points
+
+OUT_OF_WORKSPACE = "out of workspace"
+"""Reason: the target lies outside the table's reached cells (q is for `nearest_ft`)."""
+NOT_LEGAL = "not legal"
+"""Reason: the configuration breaks a joint limit or a clearance (raw query)."""
+REFINEMENT_NOT_LEGAL = "refinement not legal"
+"""Reason: the raw configuration is legal but the refined one is not."""
+PARTIAL_CELL = "partial cell"
+"""Reason: a cell with unreached corners gave a configuration beyond the tolerance."""
+ABOVE_TOLERANCE = "error above tolerance"
+"""Reason: the TCP error is beyond the tolerance."""
+SEAM_CELL = "seam cell: one branch"
+"""Reason: a seam cell, interpolated over one branch's corners, gave a configuration beyond
+the tolerance; also the `cell_note` of every target in a seam cell."""
+
+REASONS = (
+    "",
+    OUT_OF_WORKSPACE,
+    NOT_LEGAL,
+    REFINEMENT_NOT_LEGAL,
+    PARTIAL_CELL,
+    ABOVE_TOLERANCE,
+    SEAM_CELL,
+)
+"""Every reason string `IKResult.reason` can hold ("" when ok), indexed by the R_* codes."""
+
+EXTRAPOLATED = "extrapolated"
+"""`cell_note` of a target beyond the reached cells answered exactly from their edge."""
+
+SLIDE_DAMPING = (1e-2, 3e-3)
+"""Relative damping of the first two marches of the nearest-point search
+(`_ik_kernels.extend_kernel`; the third has the refinement's): the first moves near the
+singular configurations at the edge of reach, the second closes in (chosen on the
+nearest points of bench/ik.py --workspace: 1e-2 alone left them 0.6 in off at most)."""
+
+
+CELL_NOTES = ("", PARTIAL_CELL, OUT_OF_WORKSPACE, SEAM_CELL, EXTRAPOLATED)
+"""`IKResult.cell_note` by status: how the target's cell was interpolated."""
+
+EDGE_MARGIN_FT = 0.003
+"""Beyond the reached cells the continuation holds chain points this far beyond the legal
+tank clearance (ft), not the trainer's margin: the workspace edge is the legal one."""
+
+EDGE_LAYERS = 6
+"""Rounds of the edge layer (`TableIK._edge_layer`): each fills the unreached nodes next to
+the filled ones."""
+
+SEAM_DEG = 30.0
+"""Corners of a cell further apart than this in one joint lie on different branches (deg;
+`emma.training.trainer` takes a step this large for a seam between branches too)."""
+
+DEFAULT_TOLERANCE_FT = 1.0 / 12.0
+
+
+@dataclass(frozen=True, eq=False)
+class IKResult:
+    """IK answers for a batch of targets `(...)`.
+
+    q: `(..., 20)` rad, refined when asked, else raw; for an out-of-workspace target the
+    configuration for `nearest_ft`. error_ft: `(...)` TCP distance to the target (ft).
+    nearest_ft: `(..., 3)` nearest reachable point (the target itself when reachable).
+    raw_q: `(..., 20)` the interpolated configuration (beyond the reached cells: at the
+    nearest point of their hull). refined: whether `q` is refined.
+    code: `(...)` int8 index into `REASONS`; status: `(...)` int8 where the target lies
+    (`emma.ik._ik_kernels` STATUS_FULL, STATUS_PARTIAL, STATUS_OUTSIDE, STATUS_SEAM, and
+    `STATUS_EXTRAPOLATED`). `ok`, `reason`, `partial`, `seam`, `extrapolated` and
+    `cell_note` read them. hull_distance_ft: `(...)` the target's distance from the
+    reached cells (0 inside; ft).
+    """
+
+    q: np.ndarray
+    error_ft: np.ndarray
+    nearest_ft: np.ndarray
+    raw_q: np.ndarray
+    refined: bool
+    code: np.ndarray
+    status: np.ndarray
+    hull_distance_ft: np.ndarray
+
+    @property
+    def ok(self) -> np.ndarray:
+        """`(...)` bool: in the workspace, legal and within the tolerance."""
+        return np.asarray(self.code == R_OK)
+
+    @property
+    def reason(self) -> np.ndarray:
+        """`(...)` str: "" when ok, else one of `REASONS`."""
+        return np.asarray(_REASON_ARRAY[self.code])
+
+    @property
+    def partial(self) -> np.ndarray:
+        """`(...)` bool: the answer interpolates only some of its cell's corners: a cell
+        with unreached corners (its reached part) or a seam cell (one branch's corners)."""
+        return np.asarray((self.status == STATUS_PARTIAL) | (self.status == STATUS_SEAM))
+
+    @property
+    def seam(self) -> np.ndarray:
+        """`(...)` bool: the target lies in a seam cell, where the table's answer switches
+        between branches of solutions (a path crossing it jumps)."""
+        return np.asarray(self.status == STATUS_SEAM)
+
+    @property
+    def extrapolated(self) -> np.ndarray:
+        """`(...)` bool: the target lies beyond the reached cells (`hull_distance_ft` from
+        them) and was answered exactly, by continuation from the nearest point of their
+        hull (or, where that does not reach, by the nearest-point search: deterministic,
+        but not continuous with its neighbours); `ok` where legal."""
+        return np.asarray(self.status == STATUS_EXTRAPOLATED)
+
+    @property
+    def cell_note(self) -> np.ndarray:
+        """`(...)` str: "" (a full cell of one branch), "partial cell", "seam cell: one
+        branch", "out of workspace" or "extrapolated"; says why `partial` is set even
+        where `ok` is."""
+        return np.asarray(_CELL_NOTE_ARRAY[self.status])
+
+
+_EDGE_LAYERS: dict[tuple[Any, ...], tuple[np.ndarray, np.ndarray]] = {}
+"""Edge layers computed in this process, by model, table contents and settings (a table
+is immutable; every TableIK of the same ones shares its layer)."""
+_FIRST_JOINT = np.array(FIRST_JOINT_OF_INDEPENDENT, dtype=np.int64)
+_LEGAL_REASON = np.isin(np.arange(len(REASONS)), [R_OK, R_PARTIAL, R_TOLERANCE, R_SEAM])
+"""Per reason code: whether an answer of that reason has a legal configuration (exact or
+not)."""
+_REASON_ARRAY = np.array(REASONS)
+_CELL_NOTE_ARRAY = np.array(CELL_NOTES)
+_NO_MAST = np.empty(0)
+_NO_OFFSET = np.empty((0, N_POSITIONING))
+_PARALLEL_FROM = 4 * CHUNK  # batches at least this large are spread over threads
+
+
+def _bend_bounds(model: Model) -> np.ndarray:
+    """Per chain point k, a bound (rad) on the angle between links k - 1 and k, from the
+    joint limits: the sum of the largest x and y rotations there (z turns no link axis)."""
+    ops = chain_ops(model.arm).table
+    bounds = np.full(N_POINTS, np.inf)
+    point, bend = 0, 0.0
+    for kind, joint, cos, sin, _ in ops:
+        if int(kind) == TRANS_Z:
+            point += 1
+            if point >= 2:
+                bounds[point - 1] = bend
+            bend = 0.0
+        elif int(kind) != ROT_Z:
+            j = int(joint)
+            if j >= 0:
+                bend += max(abs(float(model.lower[j])), abs(float(model.upper[j])))
+            else:
+                bend += abs(math.atan2(sin, cos))
+    return bounds
+
+
+def _pair_reach2(model: Model) -> np.ndarray:
+    """Per checked link pair, the squared centre distance beyond which the two capsules
+    are clear whatever their directions (ft²), -1 for pairs that the joint limits keep
+    clear, then the self clearance (ft): `(P + 1,)`.
+
+    Links i and i + 2 are clear when both bends between them stay under 90 deg: along the
+    middle link, link i lies behind its start and link i + 2 beyond its end, so they are at
+    least the middle link's length apart. (The check tests the limits first.)
+    """
+    pairs = self_pairs()
+    arm = model.arm
+    lengths, radii = np.array(arm.link_lengths_ft), np.array(arm.link_radii_ft)
+    reach = (0.5 * lengths + radii)[pairs].sum(axis=1) + arm.self_clearance_ft
+    reach2 = reach**2
+    bend = _bend_bounds(model)
+    i, j = pairs[:, 0], pairs[:, 1]
+    straight = (j == i + 2) & (bend[np.minimum(i + 1, N_POINTS - 1)] < math.pi / 2)
+    straight &= bend[np.minimum(i + 2, N_POINTS - 1)] < math.pi / 2
+    gap = lengths[np.minimum(i + 1, N_LINKS - 1)] - radii[i] - radii[j]
+    reach2[straight & (gap >= arm.self_clearance_ft)] = -1.0
+    return np.append(reach2, arm.self_clearance_ft)
+
+
+def _checked_pairs(model: Model) -> tuple[np.ndarray, np.ndarray]:
+    """The link pairs the kernel checks `(P, 2)` and their `_pair_reach2` `(P + 1,)`:
+    those that the joint limits keep clear are left out."""
+    reach2 = _pair_reach2(model)
+    kept = reach2[:-1] >= 0
+    pairs = np.ascontiguousarray(self_pairs()[kept])
+    return np.append(reach2[:-1][kept], reach2[-1]), pairs
+
+
+def _point_required(model: Model, margin_ft: float = CLEARANCE_MARGIN_FT) -> np.ndarray:
+    """Per chain point, the tank distance refinement keeps it at `(13,)` (ft): the legal
+    clearance plus a margin (the trainer's) plus the largest radius of the links that end
+    there; -inf (not held) for point 0, in the riser, and for the TCP, which the target
+    places."""
+    arm = model.arm
+    radii = np.array(arm.link_radii_ft)
+    required = np.full(N_POINTS, -np.inf)
+    for point in range(1, N_POINTS - 1):
+        links = [link for link in (point - 1, point) if 1 <= link < N_LINKS]
+        required[point] = arm.tank_clearance_ft + margin_ft + radii[links].max()
+    return required
+
+
+def _point_ops(ops: np.ndarray) -> np.ndarray:
+    """Per chain point, the index of the operation that ends its link `(13,)` (0 for the
+    actuation package): the operations before it move the point."""
+    ends = np.flatnonzero(ops[:, OP_KIND] == TRANS_Z)
+    return np.concatenate([[0], ends]).astype(np.int64)
+
+
+class _Raw(NamedTuple):
+    """What the solve kernel (or its numpy version) writes for a flat batch of N targets."""
+
+    q: np.ndarray  # (N, 20) rad
+    raw: np.ndarray  # (N, 20) rad
+    tcp: np.ndarray  # (N, 3) ft, of q
+    error: np.ndarray  # (N,) ft, of q to the target
+    status: np.ndarray  # (N,) STATUS_*
+    reason: np.ndarray  # (N,) R_*
+
+    @classmethod
+    def allocate(cls, n: int, refine: bool) -> _Raw:
+        """Outputs for n targets; without refinement q and raw are one array (equal)."""
+        q = np.empty((n, N_JOINTS))
+        raw = np.empty((n, N_JOINTS)) if refine else q
+        int8 = np.int8
+        return cls(q, raw, np.empty((n, 3)), np.empty(n), np.empty(n, int8), np.empty(n, int8))
+
+
+NEAREST_BACK_FT = 0.003
+"""A nearest point is moved this far back from its target, so that the IK answers it."""
+NEAREST_GAIN_FT = 1e-3
+"""A nearer point found by `TableIK.nearest_answered` counts only when this much nearer."""
+SHARED_KEEP = 4
+"""How many shared IKs a process keeps (the active one and a few it just replaced)."""
+_SHARED: dict[str, TableIK] = {}
+
+
+class UnsharedIKError(EmmaError):
+    """A pickled plan names a table IK this process does not hold (the table changed)."""
+
+
+def _shared_ik(key: str) -> TableIK:
+    ik = _SHARED.get(key)
+    if ik is None:
+        raise UnsharedIKError(
+            f"a plan names the table IK {key[:12]}..., which this process does not hold: "
+            "the table or the world changed while it was planned"
+        )
+    return ik
+
+
+class TableIK:
+    """IK from a trained table for one model (immutable once built).
+
+    tolerance_ft: TCP error allowed for `ok` (default: the table's tolerance, else 1 inch).
+    iterations, damping: refinement steps and their relative damping.
+    extra_iterations, retry_ft: steps added (at most) where the fixed ones leave the TCP
+    more than retry_ft (ft) from the target; they stop within 1e-10 ft.
+    seam_deg: cell corners further apart than this in one joint are on different branches
+    (the cell is a seam cell; inf: never).
+    extrapolate: answer refined queries beyond the reached cells, from the edge layer or
+    by continuation (`IKResult.extrapolated`), and find the nearest point an unreachable
+    target's continuation reaches (default); False: the reached cells' hull alone.
+    use_kernels: force the numba kernels on or off (default: on when numba runs).
+    edge_layer: build the edge layer (with `extrapolate`; default: when numba runs, which
+    builds it whatever use_kernels says; without numba the loops take about a minute for
+    the default table, so it is left out unless asked for, and targets beyond the reached
+    cells go to the continuation).
+    """
+
+    def __init__(
+        self,
+        model: Model,
+        table: Table,
+        *,
+        tolerance_ft: float | None = None,
+        iterations: int = 5,
+        damping: float = 1e-9,
+        extra_iterations: int = 25,
+        retry_ft: float = 1e-7,
+        seam_deg: float = SEAM_DEG,
+        extrapolate: bool = True,
+        use_kernels: bool | None = None,
+        edge_layer: bool | None = None,
+    ) -> None:
+        if table.model_hash and table.model_hash != model.hash:
+            raise ModelMismatchError(
+                "the table was trained for another robot/tank model than the one given; "
+                "retrain it or pass the model it was trained for"
+            )
+        if tolerance_ft is None:
+            tolerance_ft = float(table.meta.get("tolerance_ft", DEFAULT_TOLERANCE_FT))
+        if not (math.isfinite(tolerance_ft) and tolerance_ft > 0):
+            raise ConfigurationError(f"tolerance_ft must be positive; got {tolerance_ft}")
+        if iterations < 0 or extra_iterations < 0:
+            raise ConfigurationError(
+                f"iterations and extra_iterations must be >= 0; got {iterations}, "
+                f"{extra_iterations}"
+            )
+        if not retry_ft > 0:
+            raise ConfigurationError(f"retry_ft must be positive; got {retry_ft}")
+        if not seam_deg > 0:
+            raise ConfigurationError(f"seam_deg must be positive (inf: no seams); got {seam_deg}")
+        if not table.reached.any():
+            raise ConfigurationError("the table has no reached node: nothing is reachable")
+        options = (tolerance_ft, iterations, damping, extra_iterations, retry_ft, seam_deg)
+        self._share_key = hashlib.sha256(
+            repr(
+                (table.meta.get("checksum_sha256"), model.hash, options, extrapolate,
+                 use_kernels, edge_layer)
+            ).encode()
+        ).hexdigest()  # fmt: skip
+        use = _kernels.AVAILABLE if use_kernels is None else bool(use_kernels)
+        if use and not _kernels.AVAILABLE:
+            raise ConfigurationError("use_kernels=True but numba is off (EMMA_NUMBA=0)")
+        self._model = model
+        self._table = table
+        self._tolerance_ft = float(tolerance_ft)
+        self._plane = table.grid.kind == "plane"
+        self._seam_deg = float(seam_deg)
+        self._hull_cells = _build_cells(table, math.radians(seam_deg))
+        self._kernels = use
+        # The compiled check knows the tank, not its contents: with contents, every answer
+        # it passes is checked again by emma.arm.clearance's world kernels (`_contents_check`).
+        self._numpy_check = not use
+        self._contents = not model.tank.is_empty
+        free = np.ones(N_POSITIONING, dtype=bool)
+        free[0] = not self._plane  # a plane table's mast is the target's azimuth
+        ops = chain_ops(model.arm)
+        self._refine_args = (
+            free,
+            np.ascontiguousarray(model.independent_velocity_limits[:N_POSITIONING] ** 2),
+            np.ascontiguousarray(model.independent_lower[:N_POSITIONING]),
+            np.ascontiguousarray(model.independent_upper[:N_POSITIONING]),
+            _INDEPENDENT_OF_JOINT,
+            int(iterations),
+            float(damping),
+            _point_required(model),
+            np.array(
+                [model.tank.radius_ft, model.tank.dome_center_z_ft, model.tank.dome_radius_ft]
+            ),
+            int(extra_iterations),
+            float(retry_ft),
+            _point_ops(ops.table),
+        )
+        self._extrapolate = bool(extrapolate)
+        # Beyond the reached cells: every positioning joint free (a plane table's mast may
+        # leave the target's azimuth: the yaws then reach out of the plane), the chain
+        # points held at the legal clearance.
+        self._edge_refine_args = (
+            np.ones(N_POSITIONING, dtype=bool),
+            *self._refine_args[1:7],
+            _point_required(model, EDGE_MARGIN_FT),
+            *self._refine_args[8:],
+        )
+        self._slide_refine_args = tuple(
+            (*self._edge_refine_args[:6], damping, *self._edge_refine_args[7:])
+            for damping in SLIDE_DAMPING
+        )
+        arm, tank = model.arm, model.tank
+        self._check_args = (
+            ops.table,
+            float(ops.z_top),
+            np.ascontiguousarray(model.lower),
+            np.ascontiguousarray(model.upper),
+            np.array(arm.link_radii_ft),
+            np.array([tank.radius_ft, tank.dome_center_z_ft, tank.dome_radius_ft]),
+            float(arm.tank_clearance_ft),
+            *_checked_pairs(model),
+        )
+        self._hull_cell_args = _cell_args(self._hull_cells)
+        self._cells, self._cell_args = self._hull_cells, self._hull_cell_args
+        self._layer = np.zeros(table.grid.size, dtype=bool)
+        if edge_layer is None:
+            edge_layer = _kernels.AVAILABLE
+        if self._extrapolate and edge_layer:
+            key = (
+                model.hash,
+                _table_digest(table),
+                self._seam_deg,
+                iterations,
+                damping,
+                extra_iterations,
+                retry_ft,
+            )
+            layer = _EDGE_LAYERS.get(key) or _cached_layer(key)
+            if layer is None:
+                layer = self._edge_layer()
+                _keep_layer(key, layer)
+                if len(_EDGE_LAYERS) >= 16:
+                    _EDGE_LAYERS.clear()
+            _EDGE_LAYERS[key] = layer
+            q10, filled = layer
+            if filled.any():
+                self._layer = filled
+                self._cells = _build_cells(table, math.radians(seam_deg), (q10, filled))
+                self._cell_args = _cell_args(self._cells)
+
+    # ---------------------------------------------------------------- properties
+
+    # ------------------------------------------------------------------ sharing
+
+    @property
+    def share_key(self) -> str:
+        """What names this IK across processes: its table's checksum, the model's hash and
+        the options. Two processes that build the IK of the same file for the same model
+        get the same key."""
+        return self._share_key
+
+    def share(self) -> TableIK:
+        """Let plans pickled in another process name this IK instead of carrying it: a
+        pickled `TableIK` is its key, and unpickles to the IK this process shared under it
+        (`UnsharedIKError` if none). Returns self."""
+        _SHARED[self._share_key] = self
+        while len(_SHARED) > SHARED_KEEP:
+            _SHARED.pop(next(iter(_SHARED)))
+        return self
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (_shared_ik, (self._share_key,))
+
+    @property
+    def model(self) -> Model:
+        """The model the table serves."""
+        return self._model
+
+    @property
+    def table(self) -> Table:
+        """The table interpolated."""
+        return self._table
+
+    @property
+    def tolerance_ft(self) -> float:
+        """The TCP error allowed for `ok` (ft)."""
+        return self._tolerance_ft
+
+    @property
+    def is_plane(self) -> bool:
+        """True for a plane table (the mast carries it round the tank)."""
+        return self._plane
+
+    @property
+    def uses_kernels(self) -> bool:
+        """True when the numba kernels run."""
+        return self._kernels
+
+    @property
+    def ndim(self) -> int:
+        """Number of grid coordinates: 2 (plane: r, z) or 3 (volume: x, y, z)."""
+        return int(self._cells.axes.shape[0])
+
+    # ---------------------------------------------------------------- the reached region
+
+    def grid_coordinates(self, points: np.ndarray) -> np.ndarray:
+        """World points `(..., 3)` -> the table's grid coordinates `(..., ndim)` (ft)."""
+        p = as_points(points)
+        if self._plane:
+            return np.stack([np.hypot(p[..., 0], p[..., 1]), p[..., 2]], axis=-1)
+        return p.copy()
+
+    def contains_grid(self, coords: np.ndarray) -> np.ndarray:
+        """Per grid coordinate `(..., ndim)` (ft): inside the reached cells, the hull of
+        their reached corners (bool `(...)`)."""
+        coords = as_array(coords, (self.ndim,), "coords")
+        flat = _kernel_input(coords.reshape(-1, self.ndim))
+        status = self._interpolate(flat, hull=True)[1]
+        return (status != STATUS_OUTSIDE).reshape(coords.shape[:-1])
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """Per world point `(..., 3)`: inside the reached cells (bool `(...)`)."""
+        return self.contains_grid(self.grid_coordinates(points))
+
+    def cell_index(self, coords: np.ndarray) -> np.ndarray:
+        """Flat index `(...)` of the cell holding each grid coordinate `(..., ndim)` (ft);
+        points beyond the grid get the nearest cell."""
+        coords = as_array(coords, (self.ndim,), "coords")
+        cells = self._cells
+        index = np.zeros(coords.shape[:-1], dtype=np.int64)
+        for a in range(self.ndim):
+            length = int(cells.axis_len[a])
+            axis = cells.axes[a, :length]
+            c = np.clip(np.searchsorted(axis, coords[..., a], side="right") - 1, 0, length - 2)
+            index += c * cells.strides[a, 0]
+        return index
+
+    def cell_spread(self, coords: np.ndarray) -> np.ndarray:
+        """Per grid coordinate `(..., ndim)`: the largest range of one joint (rad) over the
+        reached corners of its cell (the mast left out for a plane table). A large spread
+        marks a seam of the table, where neighbours take different arm shapes and their
+        interpolation is far from any target."""
+        return np.asarray(self._cells.spread[self.cell_index(coords)])
+
+    @property
+    def cell_spreads(self) -> np.ndarray:
+        """`cell_spread` of every cell `(cells,)` (rad), by flat cell index, read-only."""
+        return self._cells.spread
+
+    @property
+    def seam_deg(self) -> float:
+        """Corners further apart than this in one joint lie on different branches (deg)."""
+        return self._seam_deg
+
+    @property
+    def seam_cells(self) -> np.ndarray:
+        """Per cell `(cells,)` by flat cell index: a seam cell (its corners lie on more than
+        one branch: `cell_spread` beyond `seam_deg`), read-only."""
+        return self._cells.seam
+
+    @property
+    def edge_layer(self) -> np.ndarray:
+        """Per node `shape`: filled by the edge layer (unreached, given a legal
+        configuration near it; see the module docstring), read-only."""
+        return self._layer.reshape(self._table.grid.shape)
+
+    @property
+    def edge_cells(self) -> np.ndarray:
+        """Per cell `(cells,)` by flat cell index: a corner of the cell is the edge layer's
+        (its interpolation uses it; a plane table's mast turns off the azimuth there)."""
+        return self._cells.pattern != self._cells.reached_pattern
+
+    def in_seam_cell(self, coords: np.ndarray) -> np.ndarray:
+        """Per grid coordinate `(..., ndim)` (ft): its cell is a seam cell (bool `(...)`)."""
+        return np.asarray(self._cells.seam[self.cell_index(coords)])
+
+    def nearest_grid(self, coords: np.ndarray) -> np.ndarray:
+        """Nearest grid coordinates `(..., ndim)` of the reached cells (the point itself when
+        inside; `solve` names the nearest point a legal configuration reaches)."""
+        coords = as_array(coords, (self.ndim,), "coords")
+        flat = _kernel_input(coords.reshape(-1, self.ndim))
+        out = flat.copy()
+        outside = self._interpolate(flat, hull=True)[1] == STATUS_OUTSIDE
+        if outside.any():
+            out[outside] = _nearest_in_grid(self._hull_cells, flat[outside])
+        return out.reshape(coords.shape)
+
+    def nearest(self, points: np.ndarray) -> np.ndarray:
+        """Nearest reachable world point `(..., 3)` to each point (itself when inside)."""
+        p = as_points(points)
+        return self._world(p, self.nearest_grid(self.grid_coordinates(p)))
+
+    def nearest_answered(self, target_ft: np.ndarray, nearest_ft: np.ndarray) -> np.ndarray:
+        """For one unreachable target `(3,)` ft, the nearest point `(3,)` that a legal arm
+        reaches and this IK answers, searched beyond the continuation's own nearest point
+        `nearest_ft` (a local answer: near the mast, where the table has no cells, it can
+        be feet from the true nearest).
+
+        A short multi-start search (`emma.training.reachability.nearest_legal`, 4 starts and the
+        continuation's answer, about 0.1 s) finds a nearer legal point; of it, and of the
+        points on the way to it, the first the IK answers (moved `NEAREST_BACK_FT` back
+        from the target, as the continuation's own is) is returned, else `nearest_ft`.
+        For a single target that is refused (a command), not for bulk queries.
+        """
+        target = np.asarray(target_ft, dtype=np.float64).reshape(3)
+        start = np.asarray(nearest_ft, dtype=np.float64).reshape(3)
+        own = float(np.linalg.norm(start - target))
+        q10 = self._model.reduce(np.asarray(self.solve(start[None]).q))[:, :N_POSITIONING]
+        found = nearest_legal(
+            self._model, target[None], starts=4, stop_when_exact=False, extra_starts=q10[:, None]
+        )
+        candidate = np.asarray(found.tcp_ft[0], dtype=np.float64)
+        if not (np.all(np.isfinite(candidate)) and found.distance_ft[0] < own - NEAREST_GAIN_FT):
+            return start
+        for share in (1.0, 0.75, 0.5, 0.25):
+            point = start + share * (candidate - start)
+            away = target - point
+            point = point - NEAREST_BACK_FT * away / max(float(np.linalg.norm(away)), 1e-12)
+            if float(np.linalg.norm(point - target)) >= own:
+                break
+            if bool(self.solve(point[None]).ok[0]):
+                return point
+        return start
+
+    def interpolate(self, points: np.ndarray) -> np.ndarray:
+        """The bare table interpolation `(..., 20)` rad for world points `(..., 3)` (ft):
+        no refinement, no checks, NaN where a point is outside the cells (the reached
+        corners' and the edge layer's). For previews and bulk use; `solve` is the checked
+        answer."""
+        p = as_points(points)
+        flat = _kernel_input(p.reshape(-1, 3))
+        q10, status = self._interpolate(self._coords(flat))
+        if self._plane:
+            q10[:, 0] = _turned(q10[:, 0], np.arctan2(flat[:, 1], flat[:, 0]))
+        q = expand_q10(q10)
+        q[status == STATUS_OUTSIDE] = np.nan
+        return q.reshape(*p.shape[:-1], N_JOINTS)
+
+    def _world(self, p: np.ndarray, coords: np.ndarray) -> np.ndarray:
+        """Grid coordinates back to world points, keeping the azimuth of `p` (plane)."""
+        if not self._plane:
+            return coords.copy()
+        phi = np.arctan2(p[..., 1], p[..., 0])
+        r = coords[..., 0]
+        return np.stack([r * np.cos(phi), r * np.sin(phi), coords[..., 1]], axis=-1)
+
+    def _interpolate(self, coords: np.ndarray, hull: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Raw q10 `(N, 10)` and status `(N,)` for grid coordinates `(N, ndim)`, in the
+        cells with the edge layer (hull: of the reached corners only)."""
+        cells, args = (
+            (self._hull_cells, self._hull_cell_args) if hull else (self._cells, self._cell_args)
+        )
+        if not self._kernels:
+            return _interpolate_numpy(cells, coords, not self._plane)[:2]
+        q10 = np.empty((len(coords), N_POSITIONING))
+        status = np.empty(len(coords), dtype=np.int8)
+        _ik_kernels.interpolate_kernel(coords, args, not self._plane, q10, status)
+        return q10, status
+
+    # ---------------------------------------------------------------- solving
+
+    def solve(
+        self,
+        points: np.ndarray,
+        refine: bool = True,
+        *,
+        mast: np.ndarray | None = None,
+        offset_q10: np.ndarray | None = None,
+    ) -> IKResult:
+        """IK for world targets `points` `(..., 3)` (ft).
+
+        refine: take the refinement steps (default) or return the raw interpolation.
+        mast: `(...)` rad, the mast angle to use instead of atan2(y, x) (plane tables;
+        paths pass a continuous angle); offset_q10: `(..., 10)` rad added to the raw
+        configuration before refining (paths blend from a start configuration with it).
+        Raises `ShapeError` or `NonFiniteError` for bad input; an unreachable target is a
+        result (`ok` False, reason "out of workspace"), not an error.
+        """
+        if mast is None and offset_q10 is None:
+            single = self._solve_single(points, refine)
+            if single is not None:
+                return single
+        p = as_points(points)
+        batch = p.shape[:-1]
+        flat = _kernel_input(p.reshape(-1, 3))
+        n = flat.shape[0]
+        mast_flat = _NO_MAST
+        if mast is not None:
+            values = as_array(np.asarray(mast, dtype=np.float64)[..., None], (1,), "mast")
+            if values.shape[:-1] != batch:
+                raise ShapeError(f"mast must have shape {batch}; got {values.shape[:-1]}")
+            mast_flat = _kernel_input(values.reshape(n))
+        offset = _NO_OFFSET
+        if offset_q10 is not None:
+            values = as_array(offset_q10, (N_POSITIONING,), "offset_q10")
+            if values.shape[:-1] != batch:
+                raise ShapeError(f"offset_q10 must have shape {(*batch, 10)}; got {values.shape}")
+            offset = _kernel_input(values.reshape(n, N_POSITIONING))
+        raw, n_outside = self._run(flat, mast_flat, offset, refine)
+        nearest, hull_distance = flat, np.zeros(n)
+        if n_outside or (raw.status == STATUS_EXTRAPOLATED).any():
+            nearest, hull_distance = self._answer_outside(flat, raw, mast_flat, offset, refine)
+        return IKResult(
+            q=raw.q.reshape(*batch, N_JOINTS),
+            error_ft=raw.error.reshape(batch),
+            nearest_ft=nearest.reshape(*batch, 3),
+            raw_q=raw.raw.reshape(*batch, N_JOINTS),
+            refined=bool(refine),
+            code=raw.reason.reshape(batch),
+            status=raw.status.reshape(batch),
+            hull_distance_ft=hull_distance.reshape(batch),
+        )
+
+    def _answer_outside(
+        self, flat: np.ndarray, raw: _Raw, mast: np.ndarray, offset: np.ndarray, refine: bool
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Answer the targets of flat `(N, 3)` that `raw` (the batch's answers, updated in
+        place) has outside the cells: for the nearest point of the reached cells' hull,
+        then (refined, `extrapolate`) by continuation, from the edge layer's legal answer
+        where it gave one that is not exact (`_settle_beyond`), else from the hull's
+        answer. Returns nearest_ft `(N, 3)` and hull_distance_ft `(N,)` (also of the edge
+        layer's answers)."""
+        hull_distance = np.zeros(len(flat))
+        nearest = flat.copy()
+        beyond = raw.status == STATUS_EXTRAPOLATED
+        if beyond.any():
+            near = _nearest_in_grid(self._hull_cells, self._coords(flat[beyond]))
+            hull_distance[beyond] = np.linalg.norm(
+                self._world(flat[beyond], near) - flat[beyond], axis=-1
+            )
+        outside = raw.status == STATUS_OUTSIDE
+        if not outside.any():
+            return nearest, hull_distance
+        near = self._world(
+            flat[outside], _nearest_in_grid(self._hull_cells, self._coords(flat[outside]))
+        )
+        index = np.flatnonzero(outside)
+        hull_distance[index] = np.linalg.norm(near - flat[index], axis=-1)
+        nearest[index] = near
+        # The edge layer's legal answers that are not exact keep their configuration: the
+        # continuation starts there. The others take the hull point's answer.
+        own = _LEGAL_REASON[raw.reason[index]]
+        nearest[index[own]] = raw.tcp[index[own]]
+        other = ~own
+        inner_ok = np.zeros(len(index), dtype=bool)
+
+        def at_hull(chosen: np.ndarray) -> _Raw:
+            """The answers at the hull points of the outside targets `chosen` (mask)."""
+            part = index[chosen]
+            return self._run(
+                near[chosen],
+                mast[part] if len(mast) else _NO_MAST,
+                offset[part] if len(offset) else _NO_OFFSET,
+                refine,
+            )[0]
+
+        if other.any():
+            inner = at_hull(other)
+            for name, values in zip(_Raw._fields, inner, strict=True):
+                getattr(raw, name)[index[other]] = values
+            inner_ok[other] = inner.reason == R_OK
+        raw.status[index] = STATUS_OUTSIDE
+        raw.reason[index] = R_OUT
+        if refine and self._extrapolate:
+            start = index[own | inner_ok]
+            self._extend(
+                flat,
+                start,
+                raw.q[start][:, _FIRST_JOINT[:N_POSITIONING]],
+                raw.tcp[start],
+                raw,
+                nearest,
+            )
+            # Where the layer's answer led to no exact one, once more from the hull's: the
+            # nearer legal answer stands (two tries at an unreachable target's nearest point).
+            again = own & (raw.status[index] != STATUS_EXTRAPOLATED)
+            if again.any():
+                inner = at_hull(again)
+                ok = inner.reason == R_OK
+                self._extend(
+                    flat,
+                    index[again][ok],
+                    inner.q[ok][:, _FIRST_JOINT[:N_POSITIONING]],
+                    inner.tcp[ok],
+                    raw,
+                    nearest,
+                    only_nearer=True,
+                )
+        raw.error[outside] = np.linalg.norm(raw.tcp[outside] - flat[outside], axis=-1)
+        return nearest, hull_distance
+
+    def _extend(
+        self,
+        flat: np.ndarray,
+        index: np.ndarray,
+        start_q10: np.ndarray,
+        start_tcp: np.ndarray,
+        raw: _Raw,
+        nearest: np.ndarray,
+        only_nearer: bool = False,
+    ) -> None:
+        """Answer targets beyond the cells by continuation (in place).
+
+        flat `(N, 3)` the targets; index `(M,)` those to answer, from the legal
+        configurations start_q10 `(M, 10)` whose TCPs are start_tcp `(M, 3)`; raw (the
+        whole batch) and nearest `(N, 3)` are updated. The continuation (`_continue`)
+        reaches the target exactly (ok, `STATUS_EXTRAPOLATED`) or stops at the nearest point
+        it can reach legally, which becomes `nearest_ft` (still out of workspace);
+        only_nearer: only where that is exact or nearer than `nearest` already is.
+        """
+        if not len(index):
+            return
+        q10, tcp, exact, legal = self._continue(flat[index], start_tcp, start_q10)
+        if only_nearer:
+            gap = np.linalg.norm(tcp - flat[index], axis=-1)
+            legal &= exact | (gap < np.linalg.norm(nearest[index] - flat[index], axis=-1))
+        # An answer too near the tank's contents falls back to the hull's.
+        index, q, tcp, exact = index[legal], expand_q10(q10[legal]), tcp[legal], exact[legal]
+        raw.q[index] = q
+        raw.tcp[index] = tcp
+        nearest[index] = np.where(exact[:, None], flat[index], tcp)
+        done = index[exact]
+        raw.status[done] = STATUS_EXTRAPOLATED
+        raw.reason[done] = R_OK
+
+    def _continue(
+        self,
+        targets: np.ndarray,
+        starts: np.ndarray,
+        start_q10: np.ndarray,
+        bounds: tuple[np.ndarray, np.ndarray] | None = None,
+        compiled: bool | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """From legal configurations start_q10 `(M, 10)` whose TCPs are starts `(M, 3)`,
+        the continuation towards targets `(M, 3)` (`_ik_kernels.extend_kernel`, reference:
+        the start): the configurations `(M, 10)`, their TCPs `(M, 3)`, whether they reach
+        the target `(M,)` and whether they are legal `(M,)` (the compiled check knows the
+        tank, not its contents: those are checked here). bounds: per target, lower and
+        upper `(M, 10)` rad that the refinement holds the joints within (inside the limits;
+        default: the limits). compiled: run the compiled kernel (default: when the IK uses
+        the kernels)."""
+        kernel = _ik_kernels.extend_kernel
+        if not (self._kernels if compiled is None else compiled):
+            kernel = getattr(kernel, "py_func", kernel)  # the same loop, uncompiled
+        m = len(targets)
+        q10, tcp, how = np.empty((m, N_POSITIONING)), np.empty((m, 3)), np.empty(m, np.int8)
+        bundles = (self._edge_refine_args, *self._slide_refine_args)
+        targets, starts = _kernel_input(targets), _kernel_input(starts)
+        start_q10 = np.array(start_q10, dtype=np.float64, order="C")
+        exact_ft = float(self._refine_args[10])
+        if bounds is None:
+            kernel(targets, starts, start_q10, exact_ft, *bundles, self._check_args, q10, tcp, how)
+            bounds_of: list[tuple[np.ndarray, np.ndarray]] = []
+        else:
+            bounds_of = list(zip(*bounds, strict=True))
+        for k, (low, high) in enumerate(bounds_of):
+            lower, upper = np.array(low, dtype=np.float64), np.array(high, dtype=np.float64)
+            # Read-only like the bundles' own limits: one compiled signature of the kernel.
+            lower.flags.writeable = upper.flags.writeable = False
+            kernel(
+                targets[k : k + 1],
+                starts[k : k + 1],
+                start_q10[k : k + 1],
+                exact_ft,
+                *((*b[:2], lower, upper, *b[4:]) for b in bundles),
+                self._check_args,
+                q10[k : k + 1],
+                tcp[k : k + 1],
+                how[k : k + 1],
+            )
+        legal = np.ones(m, dtype=bool)
+        if self._contents and m:
+            model = self._model
+            legal_ft = model.arm.tank_clearance_ft
+            points = model.chain_points(expand_q10(q10))
+            legal = tank_clearances(model, points, cap_ft=legal_ft + 0.5) >= legal_ft
+        return q10, tcp, how != _ik_kernels.NOT_REACHED, legal
+
+    def _edge_layer(self) -> tuple[np.ndarray, np.ndarray]:
+        """The edge layer of the table: configurations for the unreached nodes round the
+        reached ones (see the module docstring).
+
+        In up to `EDGE_LAYERS` rounds, every node not yet filled that has a filled face
+        neighbour (reached, or filled in an earlier round) gets the continuation
+        (`_continue`) from each such neighbour's configuration towards it. Of those that are
+        legal and keep within `seam_deg` in every joint of the filled nodes round it (no new
+        seam cell), the node takes the one that comes nearest it (the first of equals,
+        neighbours in index order); with none, it stays unfilled. Returns q10 `(nodes, 10)`
+        rad (a plane table's mast turned from the plane) and filled `(nodes,)` bool, the
+        layer's nodes only.
+        """
+        table = self._table
+        grid = table.grid
+        shape, size, d = grid.shape, grid.size, grid.ndim
+        q10 = table.q10.reshape(-1, N_POSITIONING).copy()
+        if self._plane:
+            q10[:, 0] = 0.0  # the plane of mast angle 0, where the nodes lie
+        filled = table.reached.reshape(-1).copy()
+        layer = np.zeros(size, dtype=bool)
+        nodes = grid.nodes.reshape(-1, 3)
+        # Per node, the index of each node round it (offsets in {-1, 0, 1}^d), -1 where none.
+        position = np.indices(shape).reshape(d, -1).T
+        offsets = [o for o in itertools.product((-1, 0, 1), repeat=d) if any(o)]
+        around = np.full((size, len(offsets)), -1, dtype=np.int64)
+        for k, offset in enumerate(offsets):
+            moved = position + np.array(offset)
+            inside = np.all((moved >= 0) & (moved < np.array(shape)), axis=1)
+            around[inside, k] = np.ravel_multi_index(tuple(moved[inside].T), shape)
+        faces = around[:, [k for k, o in enumerate(offsets) if sum(map(abs, o)) == 1]]
+        seam_rad = math.radians(self._seam_deg)
+        fast = _kernels.AVAILABLE  # compiled whenever numba runs: one layer per table
+        for _ in range(EDGE_LAYERS):
+            node, side = np.nonzero((faces >= 0) & ~filled[:, None] & filled[faces])
+            if not len(node):
+                break
+            source = faces[node, side]
+            order = np.lexsort((source, node))
+            node, source = node[order], source[order]
+            start_q10 = q10[source]
+            starts = self._model.chain_points(expand_q10(start_q10))[:, -1]
+            found, tcp, _, legal = self._continue(nodes[node], starts, start_q10, compiled=fast)
+            near = around[node]
+            known = (near >= 0) & filled[near]
+            difference = found[:, None, :] - q10[near]
+            if not self._plane:
+                difference[..., 0] = wrap_angle(difference[..., 0])
+            apart = np.where(known, np.abs(difference).max(axis=-1), 0.0).max(axis=1)
+            usable = legal & (apart <= seam_rad)
+            # Where no continuation keeps within the seam bound of the nodes round it, once
+            # more with every joint held within that bound of them (if the start is). Where
+            # those nodes lie on different branches already (more than twice the bound
+            # apart), no configuration can: the nearest legal one is taken, a seam cell.
+            again = np.flatnonzero(~np.isin(node, node[usable]))
+            if len(again):
+                limits = self._edge_refine_args[2:4]
+                values = np.where(known[again, :, None], q10[near[again]], np.nan)
+                lower = np.maximum(limits[0], np.nanmax(values, axis=1) - seam_rad)
+                upper = np.minimum(limits[1], np.nanmin(values, axis=1) + seam_rad)
+                between = np.any(lower > upper, axis=1)
+                usable[again[between]] = legal[again[between]]
+                fits = np.all((lower <= start_q10[again]) & (start_q10[again] <= upper), axis=1)
+                fits &= ~between
+                again = again[fits]
+                more = self._continue(
+                    nodes[node[again]],
+                    starts[again],
+                    start_q10[again],
+                    (lower[fits], upper[fits]),
+                    compiled=fast,
+                )
+                found[again], tcp[again] = more[0], more[1]
+                usable[again] = more[3]
+            distance = np.where(usable, np.linalg.norm(tcp - nodes[node], axis=-1), np.inf)
+            best = np.lexsort((distance, node))
+            first = best[np.r_[True, node[best][1:] != node[best][:-1]]]
+            first = first[np.isfinite(distance[first])]
+            if not len(first):
+                break
+            q10[node[first]] = found[first]
+            filled[node[first]] = True
+            layer[node[first]] = True
+        if self._plane:
+            _one_side(self._model, q10, layer, filled, faces, shape)
+        q10.flags.writeable = layer.flags.writeable = False  # shared (`_EDGE_LAYERS`)
+        return q10, layer
+
+    def _solve_single(self, points: object, refine: bool) -> IKResult | None:
+        """The scalar fast path of `solve` (one float64 target; the numba kernels on).
+
+        Returns None when it does not apply; `solve` then takes the general path.
+        """
+        if not (
+            self._kernels
+            and not self._numpy_check
+            and type(points) is np.ndarray
+            and points.shape == (3,)
+            and points.dtype == np.float64
+            and points.flags.writeable
+        ):
+            return None
+        x, y, z = points.tolist()
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+            as_points(points)  # raises NonFiniteError with the usual message
+        target = points.reshape(1, 3)
+        out = _Raw.allocate(1, refine)
+        outside = _ik_kernels.solve_kernel(
+            target,
+            _NO_MAST,
+            _NO_OFFSET,
+            self._plane,
+            bool(refine),
+            self._tolerance_ft,
+            self._cell_args,
+            self._refine_args,
+            self._check_args,
+            *out,
+        )
+        if self._contents:
+            self._contents_check(out)
+        nearest, hull_distance = points, np.zeros(())
+        if out.status[0] == STATUS_EXTRAPOLATED:
+            outside += self._settle_beyond(out, refine)
+        if outside or out.status[0] == STATUS_EXTRAPOLATED:
+            nearest, hull_distance = self._answer_outside(target, out, _NO_MAST, _NO_OFFSET, refine)
+            nearest, hull_distance = nearest.reshape(3), hull_distance.reshape(())
+        return IKResult(
+            q=out.q.reshape(N_JOINTS),
+            error_ft=out.error.reshape(()),
+            nearest_ft=nearest.copy(),
+            raw_q=out.raw.reshape(N_JOINTS),
+            refined=bool(refine),
+            code=out.reason.reshape(()),
+            status=out.status.reshape(()),
+            hull_distance_ft=hull_distance,
+        )
+
+    def _coords(self, p: np.ndarray) -> np.ndarray:
+        """Grid coordinates `(N, ndim)` of a flat batch of world points `(N, 3)`."""
+        if self._plane:
+            return np.stack([np.hypot(p[:, 0], p[:, 1]), p[:, 2]], axis=-1)
+        return np.ascontiguousarray(p)
+
+    def _run(
+        self, p: np.ndarray, mast: np.ndarray, offset: np.ndarray, refine: bool
+    ) -> tuple[_Raw, int]:
+        """Interpolate, refine and check a flat batch `(N, 3)`; also the number outside."""
+        if not self._kernels or self._numpy_check:
+            out = self._run_numpy(p, mast, offset, refine)
+            return out, int((out.status == STATUS_OUTSIDE).sum()) + self._settle_beyond(out, refine)
+        n = len(p)
+        out = _Raw.allocate(n, refine)
+        kernel = _ik_kernels.solve_kernel
+        if n >= _PARALLEL_FROM:
+            kernel = _ik_kernels.solve_kernel_parallel
+        outside = kernel(
+            p,
+            mast,
+            offset,
+            self._plane,
+            bool(refine),
+            self._tolerance_ft,
+            self._cell_args,
+            self._refine_args,
+            self._check_args,
+            *out,
+        )
+        if self._contents:
+            self._contents_check(out)
+        return out, int(outside) + self._settle_beyond(out, refine)
+
+    def _settle_beyond(self, out: _Raw, refine: bool) -> int:
+        """The edge layer's answers beyond the reached hull that are not exact (within
+        retry_ft) and legal, or not refined, become outside ones, for `_answer_outside` (in
+        place; a legal one keeps its configuration and reason, for the continuation to
+        start from); returns how many."""
+        failed = out.status == STATUS_EXTRAPOLATED
+        if refine:
+            failed &= (out.reason != R_OK) | (out.error > self._refine_args[10])
+        if not failed.any():
+            return 0
+        out.status[failed] = STATUS_OUTSIDE
+        if not refine:
+            out.reason[failed] = R_OUT
+        return int(failed.sum())
+
+    def _contents_check(self, out: _Raw) -> None:
+        """Mark answers that come too near the tank's contents as not legal (in place)."""
+        check = np.flatnonzero(out.reason != R_OUT)
+        if check.size == 0:
+            return
+        model = self._model
+        legal = model.arm.tank_clearance_ft
+        # Only below the legal clearance does it matter: measure no farther than that.
+        clearance = tank_clearances(model, model.chain_points(out.q[check]), cap_ft=legal + 0.5)
+        bad = check[clearance < legal]
+        out.reason[bad] = R_ILLEGAL
+
+    def _place_numpy(
+        self, raw10: np.ndarray, p: np.ndarray, mast: np.ndarray, offset: np.ndarray
+    ) -> np.ndarray:
+        """Numpy version of `_ik_kernels._place` over a batch."""
+        if self._plane:
+            raw10[:, 0] = _turned(raw10[:, 0], mast if len(mast) else np.arctan2(p[:, 1], p[:, 0]))
+        return raw10 + offset if len(offset) else raw10
+
+    def _answer_numpy(
+        self,
+        p: np.ndarray,
+        raw10: np.ndarray,
+        inside: np.ndarray,
+        refine: bool,
+        layer_share: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Numpy version of `_ik_kernels._answer` over a batch: q10, tcp, code, error
+        (layer_share: the edge layer's share of each interpolation, `_interpolate_numpy`)."""
+        q10 = raw10
+        share = layer_share if self._plane else None
+        if refine:
+            q10 = np.zeros_like(raw10)
+            q10[inside] = _refine_numpy(
+                self._model,
+                p[inside],
+                raw10[inside],
+                self._refine_args,
+                layer_share=None if share is None else share[inside],
+            )
+        tcp, code = _check_numpy(self._model, expand_q10(q10))
+        error = np.linalg.norm(tcp - p, axis=-1)
+        extra, retry_ft = self._refine_args[9:11]
+        retry = np.flatnonzero(inside & (error > retry_ft) & bool(refine and extra))
+        if len(retry):
+            q10[retry] = _refine_numpy(
+                self._model,
+                p[retry],
+                raw10[retry],
+                self._refine_args,
+                q_start=q10[retry],
+                iterations=extra,
+                stop_ft=CONVERGED_FT,
+                layer_share=None if share is None else share[retry],
+            )
+            tcp[retry], code[retry] = _check_numpy(self._model, expand_q10(q10[retry]))
+            error[retry] = np.linalg.norm(tcp[retry] - p[retry], axis=-1)
+        return q10, tcp, code, error
+
+    def _run_numpy(self, p: np.ndarray, mast: np.ndarray, offset: np.ndarray, refine: bool) -> _Raw:
+        """Numpy version of `_ik_kernels.solve_kernel`."""
+        coords = self._coords(p)
+        raw10, status, used, share = _interpolate_numpy(self._cells, coords, not self._plane)
+        raw10 = self._place_numpy(raw10, p, mast, offset)
+        inside = status != STATUS_OUTSIDE
+        raw10[~inside] = 0.0
+        q10, tcp, code, error = self._answer_numpy(p, raw10, inside, refine, share)
+        retry_ft = self._refine_args[10]
+        pending = refine & (status == STATUS_SEAM) & ~((code == CHECK_OK) & (error <= retry_ft))
+        tried = used
+        while pending.any():
+            # See solve_kernel: the next branch of a seam cell where one gave no answer.
+            index = np.flatnonzero(pending)
+            alt10, _, alt_used, alt_share = _interpolate_numpy(
+                self._cells, coords[index], not self._plane, tried[index]
+            )
+            left = alt_used != 0
+            index, alt10, alt_used = index[left], alt10[left], alt_used[left]
+            alt_share = alt_share[left]
+            tried[index] |= alt_used
+            alt10 = self._place_numpy(
+                alt10,
+                p[index],
+                mast[index] if len(mast) else mast,
+                offset[index] if len(offset) else offset,
+            )
+            alt = self._answer_numpy(
+                p[index], alt10, np.ones(len(index), dtype=bool), refine, alt_share
+            )
+            good = (alt[2] == CHECK_OK) & (alt[3] <= retry_ft)
+            taken = index[good]
+            raw10[taken] = alt10[good]
+            for whole, part in zip((q10, tcp, code, error), alt, strict=True):
+                whole[taken] = part[good]
+            pending[:] = False
+            pending[index[~good]] = True
+        q = expand_q10(q10)
+        raw_q = expand_q10(raw10)
+        raw_code = np.zeros_like(code)
+        illegal = code != CHECK_OK
+        if refine and illegal.any():
+            raw_code[illegal] = _check_numpy(self._model, raw_q[illegal])[1]
+        reason = np.full(len(p), R_OK, dtype=np.int8)
+        reason[error > self._tolerance_ft] = R_TOLERANCE
+        reason[(error > self._tolerance_ft) & (status == STATUS_PARTIAL)] = R_PARTIAL
+        reason[(error > self._tolerance_ft) & (status == STATUS_SEAM)] = R_SEAM
+        reason[illegal] = np.where(
+            refine & (raw_code[illegal] == CHECK_OK), R_REFINE_ILLEGAL, R_ILLEGAL
+        )
+        reason[~inside] = R_OUT
+        tcp[~inside] = 0.0
+        error[~inside] = np.inf
+        status[inside & _beyond_numpy(self._cells, coords)] = STATUS_EXTRAPOLATED
+        return _Raw(q, raw_q, tcp, error, status, reason)
