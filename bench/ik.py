@@ -130,7 +130,7 @@ class IkpyIK:
 
         self.model = model
         folder = tempfile.mkdtemp(prefix="emma-bench-")
-        path = write_urdf(model, os.path.join(folder, "emma.arm.urdf"), units="ft")
+        path = write_urdf(model, os.path.join(folder, "emma.urdf"), units="ft")
         root = ET.parse(path).getroot()
         parent_of: dict[str, tuple[str, str]] = {
             str(j.find("child").get("link")): (  # type: ignore[union-attr]

@@ -5,6 +5,10 @@ Threads: the controller's tick only drops its state in a mailbox (`_on_state`, a
 microseconds); the UI thread (`_run`) turns the latest state into one atomic scene update
 at most `max_rate_hz` times a second and refreshes the panels at `panel_rate_hz`.
 viser runs the browsers' callbacks in its thread pool; they call the station's objects.
+
+What a browser's panel asks is in `app.ui._commands` (each command checked against the
+sender's rights by `StationUi.attempt`); how a controller state reads on the page is in
+`app.ui._adapters`.
 """
 
 from __future__ import annotations
@@ -21,42 +25,35 @@ import numpy as np
 import viser
 
 from app.access.roles import ANONYMOUS, Action, Identity, allowed
-from app.errors import ControlNotHeldError, ControlRequestError
+from app.errors import ControlNotHeldError
 from app.ui import _view, _viser_fixes
 from app.ui._admission import Admission, close_client
-from app.ui._camera import GRIPPER_FOV_RAD, camera_pose, gripper_camera, side_on_stale
+from app.ui._camera import camera_pose, side_on_stale
 from app.ui._control import ControlRequests
+from app.ui._gripper import GripperFeed
 from app.ui._lag import LagMeter
+from app.ui._liveness import PageWatch
 from app.ui._panel import OperatorPanel, audit_markdown
 from app.ui._pending import Pending, joint_pending, target_pending
-from app.ui._probe import LivenessProbe, ProbeTarget, viser_round_trip
 from app.ui._scene import StationScene
-from app.ui._view import Mode, StationView
+from app.ui._view import StationView
 from app.ui._world import WorldPanel
-from app.worlds import object_params
 from emma.arm.spec import FIRST_JOINT_OF_INDEPENDENT, INDEPENDENT_JOINT_NAMES
 
 if TYPE_CHECKING:
-    from app.control.port import ControllerHealth
     from app.station import ActiveTable, Station
     from app.worlds import WorldChange
-    from emma.arm.tank import Obstacle
     from emma.control.controller import ControllerState
-    from emma.motion.sweep import SweepPlan
+
+from app.ui._adapters import _scene_inputs, _target_key, controller_lost, log_once, view_from_state
+from app.ui._commands import _Commands, _WorldCommands, operator_id
 
 TARGET_NAME = "/target"
-OPERATOR_PREFIX = "browser-"
 GIZMO_PX = 110.0
 """Size of the target gizmo on screen (pixels): the same at every zoom."""
 AUDIT_PERIOD_S = 2.0
 """How often the panels of engineers and admins redraw the latest audit records."""
 AUDIT_LINES = 8
-CAMERA_FPS = 3.0
-"""The gripper camera's pictures a second (each rendered by the browser's own page)."""
-CAMERA_WIDTH, CAMERA_HEIGHT = 240, 180
-CAMERA_TIMEOUT_S = 3.0
-CAMERA_BACKOFF_MAX_S = 30.0
-"""A page that renders no picture is asked again after 1, 2, 4 ... s, at most this."""
 SIDE_ON_TURN_RAD = math.radians(1.0)
 """A side-on camera turns with the mast once the mast has turned this far."""
 PREVIEW_PERIOD_S = 0.15
@@ -67,18 +64,12 @@ GIZMO_SNAP_FT = 0.01
 """A gizmo within this of the TCP is left where it is (no message for a hair's move)."""
 LIMITED_HOLD_S = 0.5
 """The arm stays painted "limited" this long after the last limited tick (no flicker)."""
-PROBE_PERIOD_S = 0.25
-"""How often the holder's page is asked for a round trip (each answer is a heartbeat)."""
-PROBE_SYNC_S = 0.1
-"""How often the UI checks which page to probe, and sends the at-rest heartbeat."""
 RIGHTS_PERIOD_S = 0.5
 """How often each browser's sign-in is checked again (a removed user, a lowered role, a
 signed-out or expired session): its tab is told and dropped within a second."""
 RIGHTS_CLOSE_CODE = 4001
 """The websocket close code of a browser whose rights changed (the page then reloads: to
 the login page, or the UI for its new role)."""
-REST_BEFORE_UNPROBED_S = 0.5
-"""The arm rests this long (no path, no jog) before the holder's page is no longer probed."""
 SNAP_TRIES = 3
 """A refused gizmo target is moved to the nearest reachable point the refusal names: tries
 at most (each refusal of that point names its own nearest)."""
@@ -87,11 +78,6 @@ EDGE_NOTE = (
     "expect more joint motion per inch)"
 )
 """The panel's note for a target the IK answers beyond the table's reached cells."""
-
-
-def operator_id(client_id: int) -> str:
-    """The operator id the controller sees for viser client `client_id`."""
-    return f"{OPERATOR_PREFIX}{client_id}"
 
 
 @dataclass
@@ -160,12 +146,10 @@ class StationUi:
         self._lock = threading.RLock()
         self._sessions: dict[int, _Session] = {}
         self.requests = ControlRequests(self._controller)
-        self._probe: LivenessProbe | None = None
-        self._probed: str | None = None
+        self.watch = PageWatch(self)
+        """The holder's page, probed while the arm may move (`app.ui._liveness`)."""
         self.lag = LagMeter()
         """How late the station itself runs (never counted against a browser)."""
-        self._answered = (time.monotonic(), 0.0)
-        self._rest_since: float | None = None
         self._wake = threading.Event()
         self._stopping = threading.Event()
         self._dirty_table = True
@@ -210,14 +194,10 @@ class StationUi:
         self._latest: ControllerState = self._controller.state
         self._thread = threading.Thread(target=self._run, name="emma-ui", daemon=True)
         self._thread.start()
-        # Its own thread, so a slow scene update never delays the operator's watchdog.
-        self._beat = threading.Thread(target=self._probe_loop, name="emma-ui-probe", daemon=True)
-        self._beat.start()
-        self._camera_wake = threading.Event()
-        self._camera = threading.Thread(
-            target=self._camera_loop, name="emma-ui-camera", daemon=True
-        )
-        self._camera.start()
+        self.watch.start()
+        self.gripper = GripperFeed(self)
+        """The gripper camera's pictures (`app.ui._gripper`)."""
+        self.gripper.start()
         self._rights = threading.Thread(
             target=self._rights_loop, name="emma-ui-rights", daemon=True
         )
@@ -236,11 +216,10 @@ class StationUi:
         for unsubscribe in self._unsubscribe:
             unsubscribe()
         self._thread.join(timeout=5.0)
-        self._beat.join(timeout=5.0)
-        self._camera_wake.set()
-        self._camera.join(timeout=5.0)
+        self.watch.join(timeout_s=5.0)
+        self.gripper.join(timeout_s=5.0)
         self._rights.join(timeout=5.0)
-        self._probe_page(None)
+        self.watch.probe_page(None)
         self.lag.stop()
         with self._lock:
             for client_id in list(self._sessions):
@@ -319,8 +298,8 @@ class StationUi:
             # (requests addressed to this holder lapse with it).
             if self._holder() == me:
                 self._controller.operator_disconnected(me)
-        if self._probed == me:
-            self._probe_page(None)
+        if self.watch.probed == me:
+            self.watch.probe_page(None)
         door = self._station.door
         if door is not None and session is not None:
             door.estop_button(session.panel.estop_uuid, present=False)
@@ -511,87 +490,6 @@ class StationUi:
                 print(f"emma ui: update failed: {type(error).__name__}: {error}\n{where}",
                       file=sys.stderr)  # fmt: skip
 
-    def _probe_loop(self) -> None:
-        # While the arm moves (or may move without a new command: a path, a jog stream),
-        # the holder's page is probed, and it is alive while its own silence (the time
-        # since its last answer, less what the station itself ran late meanwhile: its
-        # threads, its event loops) stays under operator_timeout_s: the station heartbeats
-        # the controller for it, and else stops the arm saying how long the page was
-        # silent. At rest nothing moves until the page commands (a command is a heartbeat
-        # too), so a connected page counts as alive: the probe's round trips cost the page
-        # a frame each, and a page drawn by software (no GPU) would otherwise draw all the
-        # time.
-        while not self._stopping.wait(PROBE_SYNC_S):
-            holder = self._holder()
-            connected = holder is not None and self._session_of(holder) is not None
-            want = holder if connected and self._motion_possible() else None
-            if want != self._probed:
-                self._probe_page(want)
-            if connected and want is None and holder is not None:
-                self._controller.operator_heartbeat(holder)
-            elif want is not None:
-                self._judge(want)
-
-    def page_silence_s(self) -> tuple[float, float]:
-        """The probed page's own silence (s) and how late the station ran meanwhile (s)."""
-        answered_at, late_then = self._answered
-        excused = self.lag.late_s - late_then
-        return max(0.0, time.monotonic() - answered_at - excused), excused
-
-    def _judge(self, me: str) -> None:
-        silent, excused = self.page_silence_s()
-        timeout = self._station.settings.operator_timeout_s
-        if silent < timeout:
-            self._controller.operator_heartbeat(me)
-            return
-        self._controller.operator_disconnected(
-            me,
-            f"operator lost: {me} silent for {silent:.2f} s (the station's own "
-            f"{excused:.2f} s late meanwhile not counted)",
-        )
-
-    def _motion_possible(self) -> bool:
-        """Whether the arm moves or may move without a new command (with a short hold
-        after it comes to rest, so that probing does not flap)."""
-        state = self._latest
-        if not state.at_rest or state.path_ft is not None or state.jog is not None:
-            self._rest_since = None
-            return True
-        now = time.monotonic()
-        if self._rest_since is None:
-            self._rest_since = now
-        return now - self._rest_since < REST_BEFORE_UNPROBED_S
-
-    def _probe_page(self, me: str | None) -> None:
-        """Probe the page of browser `me` (stop probing the previous one), or none."""
-        with self._lock:
-            if self._probe is not None:
-                self._probe.stop()
-                self._probe = None
-            self._probed = None
-            session = next((s for s in self._sessions.values() if s.me == me), None)
-            if me is None or session is None:
-                return
-            round_trip: ProbeTarget | None = viser_round_trip(session.client)
-            if round_trip is None:  # a viser without the round trip: connected counts
-                round_trip = _connected_round_trip
-            self._probed = me
-            self._answered = (time.monotonic(), self.lag.late_s)  # a full timeout to answer
-            timeout_s = self._station.settings.operator_timeout_s
-            self._probe = LivenessProbe(
-                round_trip,
-                on_answer=lambda rtt_s: self._on_probe_answer(me, rtt_s),
-                period_s=min(PROBE_PERIOD_S, timeout_s / 4.0),
-                # An answer that comes late because the station was late still counts.
-                timeout_s=2.0 * timeout_s,
-            )
-
-    def _on_probe_answer(self, me: str, rtt_s: float) -> None:
-        self._answered = (time.monotonic(), self.lag.late_s)
-        self._controller.operator_heartbeat(me)
-        if self.stats is not None:
-            self.stats.probe_rtt_s.append(rtt_s)
-
     def _update_scene(self, state: ControllerState) -> None:
         start = time.perf_counter()
         if self._dirty_table:
@@ -741,56 +639,8 @@ class StationUi:
             session = self._sessions.get(client_id)
             if session is not None:
                 session.camera_on = on
-        self._camera_wake.set()
+        self.gripper.wake()
         return None
-
-    def _camera_loop(self) -> None:
-        """Each browser that asked for it gets a picture from the gripper camera, rendered
-        by its own page, at most `CAMERA_FPS` a second, one request at a time. A page that
-        does not render in time (software WebGL on a loaded machine) is asked again only
-        after a back-off that doubles, up to `CAMERA_BACKOFF_MAX_S`: the camera never
-        floods a slow page, and its panel says why there is no picture."""
-        while not self._stopping.is_set():
-            with self._lock:
-                sessions = [s for s in self._sessions.values() if s.camera_on]
-            now = time.monotonic()
-            due = [s for s in sessions if s.camera_next <= now]
-            if not sessions:
-                self._camera_wake.wait(1.0)
-                self._camera_wake.clear()
-                continue
-            started = time.monotonic()
-            if due:
-                wxyz, position = gripper_camera(np.asarray(self._latest.q_measured), self._model)
-            for session in due:
-                self._render_camera(session, wxyz, position)
-            self._stopping.wait(max(0.05, 1.0 / CAMERA_FPS - (time.monotonic() - started)))
-
-    def _render_camera(self, session: _Session, wxyz: np.ndarray, position: np.ndarray) -> None:
-        try:
-            image = session.client.get_render(
-                CAMERA_HEIGHT, CAMERA_WIDTH, wxyz=wxyz, position=position,
-                fov=GRIPPER_FOV_RAD, timeout=CAMERA_TIMEOUT_S,
-            )  # fmt: skip
-        except Exception as error:  # a page that cannot render now: later, and say so
-            if self.stats is not None:
-                self.stats.camera_failures += 1
-            session.camera_failures += 1
-            wait = min(CAMERA_BACKOFF_MAX_S, 2.0 ** (session.camera_failures - 1))
-            session.camera_next = time.monotonic() + wait
-            session.panel.show_camera_note(
-                f"*No picture from the gripper camera:* this page did not render one within "
-                f"{CAMERA_TIMEOUT_S:g} s ({session.camera_failures} tries; its renderer is "
-                f"slow, or the machine is busy). Next try in {wait:g} s."
-            )
-            log_once(f"gripper camera: {type(error).__name__}: {error}")
-            return
-        session.camera_failures = 0
-        session.camera_next = 0.0
-        session.panel.show_gripper_image(image)
-        if self.stats is not None:
-            self.stats.camera_frames += 1
-            self.stats.camera_bytes += int(image.nbytes)
 
     def _refresh_audit(self) -> None:
         with self._lock:
@@ -941,399 +791,6 @@ class StationUi:
     def _target_or_tcp(self, state: ControllerState) -> np.ndarray:
         inputs = _scene_inputs(state)
         return inputs.target_ft if inputs.target_ft is not None else inputs.tcp_ft
-
-
-class _Commands:
-    """The panel's `Commands`: each browser action through the station's objects."""
-
-    def __init__(self, ui: StationUi) -> None:
-        self._ui = ui
-        self._controller = ui._controller
-
-    def _control(self, client_id: int, kind: str, act: Callable[[str], str | None]) -> str | None:
-        """A control request by browser `client_id` (operators and up), recorded."""
-
-        def run() -> None:
-            message = act(operator_id(client_id))
-            if message is not None:
-                raise ControlRequestError(message)
-
-        return self._ui.attempt(client_id, kind, "control", {}, run)
-
-    def take_control(self, client_id: int) -> str | None:
-        """Take free control, or ask the holder (whose panel then shows the request)."""
-        me = operator_id(client_id)
-        asked = self._ui._holder() not in (None, me)
-        message = self._control(
-            client_id, "control-request" if asked else "control-take", self._ui.requests.take
-        )
-        holder = self._ui._holder()
-        if message is None and holder not in (None, me):
-            session = self._ui._session_of(holder)
-            if session is not None:
-                session.panel.tell(
-                    f"{me} asks for control",
-                    "Release control to hand it over, or decline the request.",
-                )
-        self._ui._changed_hands()
-        return message
-
-    def withdraw_request(self, client_id: int) -> str | None:
-        message = self._control(
-            client_id, "control-withdraw", lambda me: self._ui.requests.withdraw(me)
-        )
-        self._ui._changed_hands()
-        return message
-
-    def release_control(self, client_id: int) -> str | None:
-        """Let go of control; the oldest browser that asked for it takes over."""
-        me = operator_id(client_id)
-        handovers: list[Any] = []
-
-        def release(me: str) -> None:
-            handovers.append(self._ui.requests.release(me))
-
-        message = self._control(client_id, "control-release", release)
-        if message is not None:
-            return message
-        handover = handovers[0]
-        if handover.to is not None:
-            session = self._ui._session_of(handover.to)
-            if session is not None:
-                session.panel.tell("You hold control", f"{me} handed control to you.")
-        self._ui._changed_hands()
-        return None
-
-    def decline_requests(self, client_id: int) -> str | None:
-        me = operator_id(client_id)
-        asking = self._ui.requests.asking()
-        message = self._control(client_id, "control-decline", self._ui.requests.decline)
-        if message is None:
-            for requester in asking:
-                session = self._ui._session_of(requester)
-                if session is not None:
-                    session.panel.tell("Request declined", f"{me} keeps control.")
-        self._ui._changed_hands()
-        return message
-
-    def set_mode(self, client_id: int, mode: Mode) -> str | None:
-        return self._ui._commands_call(
-            client_id,
-            "mode",
-            "motion",
-            {"mode": mode},
-            lambda me: self._controller.set_mode(mode, client_id=me),
-        )
-
-    def estop(self, client_id: int) -> str | None:
-        # The e-stop is accepted from anyone, always (recorded after it went out).
-        identity = self._ui.identity_of(client_id)
-        by = operator_id(client_id) + (f" ({identity.user})" if identity.user else "")
-        return self._ui.attempt(
-            client_id,
-            "estop",
-            "estop",
-            {"reason": "UI button"},
-            lambda: self._controller.estop("UI button", client_id=by),
-        )
-
-    def reset(self, client_id: int) -> str | None:
-        return self._ui._commands_call(
-            client_id, "reset", "reset", {}, lambda me: self._controller.reset(client_id=me)
-        )
-
-    def set_speed_scale(self, client_id: int, scale: float) -> str | None:
-        return self._ui._commands_call(
-            client_id,
-            "speed",
-            "motion",
-            {"speed_scale": float(scale)},
-            lambda me: self._controller.set_speed_scale(float(scale), client_id=me),
-        )
-
-    def set_joint_target(self, client_id: int, joint: int, angle_deg: float) -> str | None:
-        # One joint by name: the controller keeps the others' targets. A large move (a
-        # slip of the slider) waits for Go.
-        name = INDEPENDENT_JOINT_NAMES[joint]
-        return self._ui._joint_move(client_id, {name: float(np.radians(angle_deg))})
-
-    def step_joint(self, client_id: int, joint: int, step_deg: float) -> str | None:
-        """Move joint `joint`'s target by `step_deg` from where it is now (within limits)."""
-        name = INDEPENDENT_JOINT_NAMES[joint]
-        current = float(self._ui._latest.joint_targets[joint])
-        lower, upper = (
-            self._ui._model.independent_lower[joint],
-            self._ui._model.independent_upper[joint],
-        )
-        target = float(np.clip(current + math.radians(step_deg), lower, upper))
-        message = self._ui._joint_move(client_id, {name: target})
-        # The stepping tab's own slider and number box show the new target too (they are
-        # left alone only while a person drags them).
-        self._ui._resync_sliders()
-        return message
-
-    def step_target(self, client_id: int, axis: str, step_ft: float) -> str | None:
-        """Move the robotic target by `step_ft` along `axis` (x, y, z, radial, or along
-        the arc round the mast at the TCP's radius), from the target or the TCP."""
-        state = self._ui._latest
-        base = np.asarray(
-            state.target_ft
-            if state.path_ft is not None and state.target_ft is not None
-            else state.tcp_commanded_ft,
-            dtype=float,
-        )
-        point = step_point(base, axis, step_ft)
-        me = operator_id(client_id)
-        if abs(step_ft) > self._ui._station.settings.confirm_distance_ft:
-            return self._ui._preview_target(point, me)
-        return self._ui._commands_call(
-            client_id,
-            "target",
-            "motion",
-            {
-                "x_ft": point[0],
-                "y_ft": point[1],
-                "z_ft": point[2],
-                "step": f"{axis} {step_ft:+g} ft",
-            },
-            lambda me: self._ui._send_target(point, me),
-        )
-
-    def go(self, client_id: int) -> str | None:
-        return self._ui._go(client_id)
-
-    def cancel(self, client_id: int) -> str | None:
-        return self._ui._cancel(client_id)
-
-    def set_view(self, client_id: int, view: str) -> str | None:
-        return self._ui.set_view(client_id, view)
-
-    def set_gripper_camera(self, client_id: int, on: bool) -> str | None:
-        return self._ui.set_gripper_camera(client_id, on)
-
-    def activate_table(self, client_id: int, name: str) -> str | None:
-        return self._ui._commands_call(
-            client_id,
-            "table",
-            "tables",
-            {"name": name},
-            lambda me: self._ui._station.activate_table(name),
-        )
-
-    def start_training(self, client_id: int, spec: dict[str, Any]) -> str | None:
-        return self._ui._commands_call(
-            client_id, "training", "training", spec, lambda me: self._ui._station.jobs.submit(spec)
-        )
-
-    def cancel_job(self, client_id: int, job_id: str) -> str | None:
-        # The REST API's runner and rules: queued -> cancelled at once, running -> the
-        # trainer's cancel poll, finished -> refused with the reason.
-        return self._ui._commands_call(
-            client_id,
-            "cancel",
-            "training",
-            {"job": job_id},
-            lambda me: self._ui._station.jobs.cancel(job_id),
-        )
-
-    def set_node_view(self, *, visible: bool, coloring: str) -> None:
-        self._ui.scene.set_nodes_visible(visible)
-        self._ui.scene.set_node_coloring("penalty" if coloring == "penalty" else "error")
-
-
-class _WorldCommands:
-    """The Tank contents and Sweep folders' commands, through the station's one door."""
-
-    def __init__(self, ui: StationUi) -> None:
-        self._ui = ui
-
-    def _tell(self, client_id: int, title: str, text: str) -> None:
-        with self._ui._lock:
-            session = self._ui._sessions.get(client_id)
-        if session is not None:
-            session.panel.tell(title, text)
-
-    def _edit(
-        self, client_id: int, params: dict[str, Any], edit: Callable[[], WorldChange]
-    ) -> str | None:
-        changes: list[WorldChange] = []
-        message = self._ui._commands_call(
-            client_id, "world", "world", params, lambda me: changes.append(edit())
-        )
-        if message is None and changes:
-            self._tell(
-                client_id, "World changed", _view.world_change_text(changes[0], params["name"])
-            )
-        return message
-
-    def put_object(self, client_id: int, obstacle: Obstacle) -> str | None:
-        params = {"name": obstacle.name, **object_params(obstacle)}
-        return self._edit(client_id, params, lambda: self._ui._station.put_object(obstacle))
-
-    def delete_object(self, client_id: int, name: str) -> str | None:
-        params = {"name": name, "removed": True}
-        return self._edit(client_id, params, lambda: self._ui._station.delete_object(name))
-
-    def plan_sweep(
-        self, client_id: int, region: tuple[float, ...], spacing: float, standoff: float
-    ) -> SweepPlan | str:
-        try:
-            return self._ui._station.plan_sweep(region, spacing, standoff)  # type: ignore[arg-type]
-        except Exception as error:  # the planner's and the station's errors say what is wrong
-            return str(error) or type(error).__name__
-
-    def start_sweep(
-        self, client_id: int, region: tuple[float, ...], spacing: float, standoff: float
-    ) -> str | None:
-        plan = self.plan_sweep(client_id, region, spacing, standoff)
-        if isinstance(plan, str):
-            return plan
-        params = {"region_ft": list(region), "spacing_ft": spacing, "standoff_ft": standoff}
-        controller = self._ui._controller
-        return self._ui._commands_call(
-            client_id, "sweep", "motion", params,
-            lambda me: controller.start_sweep(plan.points_ft, client_id=me),
-        )  # fmt: skip
-
-    def task(self, client_id: int, action: str) -> str | None:
-        controller = self._ui._controller
-        run = {"pause": controller.pause_task, "resume": controller.resume_task,
-               "cancel": controller.cancel_task}[action]  # fmt: skip
-        return self._ui._commands_call(
-            client_id, f"task-{action}", "motion", {}, lambda me: run(client_id=me)
-        )
-
-
-def _connected_round_trip(*, timeout_s: float) -> None:
-    """The round trip of a viser without one: a connected page always answers (its
-    disconnect still stops the arm at once, through `operator_disconnected`)."""
-
-
-# ---------------------------------------------------------------------- state adapters
-
-
-@dataclass(frozen=True)
-class _SceneInputs:
-    q_rad: np.ndarray
-    tcp_ft: np.ndarray
-    target_ft: np.ndarray | None
-    path_ft: np.ndarray | None
-    status: Any
-
-
-def _scene_inputs(state: ControllerState) -> _SceneInputs:
-    view = view_from_state(state, holder=None, table_name="")
-    return _SceneInputs(
-        q_rad=view.q_rad,
-        tcp_ft=view.tcp_ft,
-        target_ft=view.target_ft,
-        path_ft=path_points(state),
-        status=view.arm_status,
-    )
-
-
-def joint_targets_deg(state: ControllerState) -> np.ndarray:
-    """The 11 independent joint targets in degrees (the teleop sliders' values)."""
-    return np.degrees(np.asarray(state.joint_targets, dtype=float))
-
-
-def _target_key(target_ft: np.ndarray) -> tuple[float, ...]:
-    """A target rounded to 1e-4 ft: the ghost is solved once per key."""
-    return tuple(np.round(np.asarray(target_ft, dtype=float), 4))
-
-
-def path_points(state: ControllerState) -> np.ndarray | None:
-    """The planned path's waypoints (M, 3) ft, or None."""
-    return None if state.path_ft is None else np.asarray(state.path_ft, dtype=float)
-
-
-def view_from_state(
-    state: ControllerState,
-    *,
-    holder: str | None,
-    table_name: str,
-    table_names: tuple[str, ...] = (),
-    jobs: tuple[_view.JobView, ...] = (),
-    workspace_note: str | None = None,
-    edge_note: str | None = None,
-    asking: tuple[str, ...] = (),
-    controller_lost: str | None = None,
-    pending: Pending | None = None,
-    resync_sliders: bool = False,
-) -> StationView:
-    """The controller state in the UI's words and units."""
-    mode: Mode = state.mode
-    q_rad = np.asarray(state.q_measured, dtype=float)
-    tcp = np.asarray(state.tcp_ft, dtype=float)
-    target = None if state.target_ft is None else np.asarray(state.target_ft, dtype=float)
-    if mode == "teleop":
-        q11_deg = joint_targets_deg(state)
-    else:
-        q11_deg = np.degrees(q_rad[list(FIRST_JOINT_OF_INDEPENDENT)])
-    limits = tuple(str(s) for s in state.limits)
-    if workspace_note:
-        limits = (*limits, workspace_note)
-    return StationView(
-        mode=mode,
-        q_rad=q_rad,
-        q11_deg=q11_deg,
-        tcp_ft=tcp,
-        target_ft=target,
-        tcp_to_target_ft=None if target is None else float(np.linalg.norm(target - tcp)),
-        ik_error_ft=state.ik_error_ft,
-        speed_scale=float(state.speed_scale),
-        estopped=bool(state.estopped),
-        stopped_by=tuple(str(s) for s in state.stop_reasons),
-        limits=limits,
-        fault=state.fault,
-        holder=holder,
-        table_name=table_name,
-        table_names=table_names,
-        jobs=jobs,
-        asking=asking,
-        controller_lost=controller_lost,
-        pending_text=None if pending is None else pending.text,
-        pending_owner=None if pending is None else pending.owner,
-        resync_sliders=resync_sliders,
-        tank_clearance_ft=float(state.tank_clearance_ft),
-        edge_note=edge_note,
-    )
-
-
-_LOGGED: set[str] = set()
-
-
-def log_once(message: str) -> None:
-    """Print a UI problem once (a page that cannot render would say it 3 times a second)."""
-    if message not in _LOGGED:
-        _LOGGED.add(message)
-        print(f"emma ui: {message}", file=sys.stderr)
-
-
-def step_point(base_ft: np.ndarray, axis: str, step_ft: float) -> np.ndarray:
-    """`base_ft` (3,) moved `step_ft` along x, y, z, radially from the mast, or along the
-    arc round the mast at its radius ("around the mast")."""
-    point = np.asarray(base_ft, dtype=float).copy()
-    if axis in ("x", "y", "z"):
-        point["xyz".index(axis)] += step_ft
-        return point
-    radius = float(math.hypot(point[0], point[1]))
-    angle = math.atan2(point[1], point[0])
-    if axis == "radial":
-        radius = max(radius + step_ft, 0.0)
-    elif axis == "around the mast":
-        angle += step_ft / max(radius, 1e-6)
-    else:
-        raise ValueError(f"axis {axis!r} is not x, y, z, radial or around the mast")
-    point[0], point[1] = radius * math.cos(angle), radius * math.sin(angle)
-    return point
-
-
-def controller_lost(health: ControllerHealth) -> str | None:
-    """The banner's words for a controller that is not running, or None when it is."""
-    if health.status not in ("lost", "restarting"):
-        return None
-    return f"{health.last_loss}; it restarts stopped, with the e-stop latched"
 
 
 START_TIMEOUT_S = 600.0

@@ -110,7 +110,7 @@ def write_urdf(
     """
     target = Path(path)
     if target.is_dir():
-        raise IsADirectoryError(f"{target} is a folder; give a file name such as emma.arm.urdf")
+        raise IsADirectoryError(f"{target} is a folder; give a file name such as emma.urdf")
     folder = target.parent
     if folder.exists() and not folder.is_dir():
         raise NotADirectoryError(f"{folder} is a file, not a folder")

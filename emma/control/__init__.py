@@ -1,12 +1,15 @@
 """The controller: the 50 Hz loop that drives the arm, its modes and its stops.
 
-- `controller`: `Controller`, teleop and robotic modes, the e-stop and faults, the
-  watchdogs (stale jog, operator heartbeat), tick health and the published state.
+- `controller`: `Controller`, the loop, the operator rule, teleop, the stops' commands;
+  its parts: `robotic` (targets, sweeps, tasks), `tick` (one tick), `base` (the state and
+  the checks every command makes), `stops` (the e-stop latch and faults), `watchdogs`
+  (stale jog, operator heartbeat, the link) and `health` (late and missed ticks);
+  `state`: the settings and the published state.
 - `plant`: the arm's drives (`SimulatedPlant` here); `clock`: real or fake time;
   `mailbox`: commands handed to the tick.
 - `warmup`: compiles every kernel before the first tick.
 
-Start reading at `Controller.step` (one tick).
+Start reading at the `controller` docstring, then `tick.Ticking.step` (one tick).
 """
 
 from emma.control.clock import FakeClock, RealClock

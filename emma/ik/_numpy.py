@@ -10,11 +10,7 @@ from emma.arm._kernels import ROT_X, ROT_Y, ROT_Z, TRANS_Z
 from emma.arm.clearance import clearance_from_points
 from emma.arm.kinematics import chain_ops, tcp_and_jacobian, wrap_angle
 from emma.arm.model import Model
-from emma.arm.spec import (
-    INDEPENDENT_OF_JOINT,
-    N_POINTS,
-    N_POSITIONING,
-)
+from emma.arm.spec import INDEPENDENT_OF_JOINT, N_POINTS, N_POSITIONING
 from emma.ik._ik_kernels import (
     ACTIVE_SET_TRIES,
     CHECK_LIMITS,

@@ -10,10 +10,7 @@ import numpy as np
 
 from emma.arm.kinematics import wrap_angle
 from emma.arm.model import Model
-from emma.arm.spec import (
-    INDEPENDENT_OF_JOINT,
-    N_POSITIONING,
-)
+from emma.arm.spec import INDEPENDENT_OF_JOINT, N_POSITIONING
 from emma.arm.symmetry import MAST, mirror
 from emma.errors import ConfigurationError
 from emma.tables.table import Table

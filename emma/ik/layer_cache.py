@@ -28,6 +28,8 @@ def edge_cache_dir() -> Path:
 
 _LAYER_CODE = (
     "ik/table_ik.py",
+    "ik/beyond.py",
+    "ik/answers.py",
     "ik/cells.py",
     "ik/_numpy.py",
     "ik/_ik_kernels.py",

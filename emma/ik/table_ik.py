@@ -73,25 +73,17 @@ target takes a short path through Python (about 20 us raw).
 from __future__ import annotations
 
 import hashlib
-import itertools
 import math
-from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
 from emma.arm import _kernels
 from emma.arm._kernels import OP_KIND, ROT_Z, TRANS_Z
 from emma.arm.clearance import self_pairs, tank_clearances
-from emma.arm.kinematics import chain_ops, wrap_angle
+from emma.arm.kinematics import chain_ops
 from emma.arm.model import Model
-from emma.arm.spec import (
-    FIRST_JOINT_OF_INDEPENDENT,
-    N_JOINTS,
-    N_LINKS,
-    N_POINTS,
-    N_POSITIONING,
-)
+from emma.arm.spec import N_JOINTS, N_LINKS, N_POINTS, N_POSITIONING
 from emma.errors import ConfigurationError, EmmaError, ModelMismatchError, ShapeError
 from emma.ik import _ik_kernels
 from emma.ik._ik_kernels import (
@@ -118,7 +110,27 @@ from emma.ik._numpy import (
     _refine_numpy,
     _turned,
 )
-from emma.ik.cells import _build_cells, _cell_args, _one_side, expand_q10
+from emma.ik.answers import (
+    _NO_MAST,
+    _NO_OFFSET,
+    ABOVE_TOLERANCE,
+    CELL_NOTES,
+    DEFAULT_TOLERANCE_FT,
+    EDGE_MARGIN_FT,
+    EXTRAPOLATED,
+    NOT_LEGAL,
+    OUT_OF_WORKSPACE,
+    PARTIAL_CELL,
+    REASONS,
+    REFINEMENT_NOT_LEGAL,
+    SEAM_CELL,
+    SEAM_DEG,
+    SLIDE_DAMPING,
+    IKResult,
+    _Raw,
+)
+from emma.ik.beyond import Beyond
+from emma.ik.cells import _build_cells, _cell_args, expand_q10
 from emma.ik.layer_cache import _cached_layer, _keep_layer, _table_digest
 from emma.ik.nearest import _kernel_input, _nearest_in_grid
 from emma.tables.table import Table
@@ -126,133 +138,9 @@ from emma.training.es import CLEARANCE_MARGIN_FT
 from emma.training.reachability import nearest_legal
 from emma.validate import as_array, as_points
 
-OUT_OF_WORKSPACE = "out of workspace"
-"""Reason: the target lies outside the table's reached cells (q is for `nearest_ft`)."""
-NOT_LEGAL = "not legal"
-"""Reason: the configuration breaks a joint limit or a clearance (raw query)."""
-REFINEMENT_NOT_LEGAL = "refinement not legal"
-"""Reason: the raw configuration is legal but the refined one is not."""
-PARTIAL_CELL = "partial cell"
-"""Reason: a cell with unreached corners gave a configuration beyond the tolerance."""
-ABOVE_TOLERANCE = "error above tolerance"
-"""Reason: the TCP error is beyond the tolerance."""
-SEAM_CELL = "seam cell: one branch"
-"""Reason: a seam cell, interpolated over one branch's corners, gave a configuration beyond
-the tolerance; also the `cell_note` of every target in a seam cell."""
-
-REASONS = (
-    "",
-    OUT_OF_WORKSPACE,
-    NOT_LEGAL,
-    REFINEMENT_NOT_LEGAL,
-    PARTIAL_CELL,
-    ABOVE_TOLERANCE,
-    SEAM_CELL,
-)
-"""Every reason string `IKResult.reason` can hold ("" when ok), indexed by the R_* codes."""
-
-EXTRAPOLATED = "extrapolated"
-"""`cell_note` of a target beyond the reached cells answered exactly from their edge."""
-
-SLIDE_DAMPING = (1e-2, 3e-3)
-"""Relative damping of the first two marches of the nearest-point search
-(`_ik_kernels.extend_kernel`; the third has the refinement's): the first moves near the
-singular configurations at the edge of reach, the second closes in (chosen on the
-nearest points of bench/ik.py --workspace: 1e-2 alone left them 0.6 in off at most)."""
-
-
-CELL_NOTES = ("", PARTIAL_CELL, OUT_OF_WORKSPACE, SEAM_CELL, EXTRAPOLATED)
-"""`IKResult.cell_note` by status: how the target's cell was interpolated."""
-
-EDGE_MARGIN_FT = 0.003
-"""Beyond the reached cells the continuation holds chain points this far beyond the legal
-tank clearance (ft), not the trainer's margin: the workspace edge is the legal one."""
-
-EDGE_LAYERS = 6
-"""Rounds of the edge layer (`TableIK._edge_layer`): each fills the unreached nodes next to
-the filled ones."""
-
-SEAM_DEG = 30.0
-"""Corners of a cell further apart than this in one joint lie on different branches (deg;
-`emma.training.trainer` takes a step this large for a seam between branches too)."""
-
-DEFAULT_TOLERANCE_FT = 1.0 / 12.0
-
-
-@dataclass(frozen=True, eq=False)
-class IKResult:
-    """IK answers for a batch of targets `(...)`.
-
-    q: `(..., 20)` rad, refined when asked, else raw; for an out-of-workspace target the
-    configuration for `nearest_ft`. error_ft: `(...)` TCP distance to the target (ft).
-    nearest_ft: `(..., 3)` nearest reachable point (the target itself when reachable).
-    raw_q: `(..., 20)` the interpolated configuration (beyond the reached cells: at the
-    nearest point of their hull). refined: whether `q` is refined.
-    code: `(...)` int8 index into `REASONS`; status: `(...)` int8 where the target lies
-    (`emma.ik._ik_kernels` STATUS_FULL, STATUS_PARTIAL, STATUS_OUTSIDE, STATUS_SEAM, and
-    `STATUS_EXTRAPOLATED`). `ok`, `reason`, `partial`, `seam`, `extrapolated` and
-    `cell_note` read them. hull_distance_ft: `(...)` the target's distance from the
-    reached cells (0 inside; ft).
-    """
-
-    q: np.ndarray
-    error_ft: np.ndarray
-    nearest_ft: np.ndarray
-    raw_q: np.ndarray
-    refined: bool
-    code: np.ndarray
-    status: np.ndarray
-    hull_distance_ft: np.ndarray
-
-    @property
-    def ok(self) -> np.ndarray:
-        """`(...)` bool: in the workspace, legal and within the tolerance."""
-        return np.asarray(self.code == R_OK)
-
-    @property
-    def reason(self) -> np.ndarray:
-        """`(...)` str: "" when ok, else one of `REASONS`."""
-        return np.asarray(_REASON_ARRAY[self.code])
-
-    @property
-    def partial(self) -> np.ndarray:
-        """`(...)` bool: the answer interpolates only some of its cell's corners: a cell
-        with unreached corners (its reached part) or a seam cell (one branch's corners)."""
-        return np.asarray((self.status == STATUS_PARTIAL) | (self.status == STATUS_SEAM))
-
-    @property
-    def seam(self) -> np.ndarray:
-        """`(...)` bool: the target lies in a seam cell, where the table's answer switches
-        between branches of solutions (a path crossing it jumps)."""
-        return np.asarray(self.status == STATUS_SEAM)
-
-    @property
-    def extrapolated(self) -> np.ndarray:
-        """`(...)` bool: the target lies beyond the reached cells (`hull_distance_ft` from
-        them) and was answered exactly, by continuation from the nearest point of their
-        hull (or, where that does not reach, by the nearest-point search: deterministic,
-        but not continuous with its neighbours); `ok` where legal."""
-        return np.asarray(self.status == STATUS_EXTRAPOLATED)
-
-    @property
-    def cell_note(self) -> np.ndarray:
-        """`(...)` str: "" (a full cell of one branch), "partial cell", "seam cell: one
-        branch", "out of workspace" or "extrapolated"; says why `partial` is set even
-        where `ok` is."""
-        return np.asarray(_CELL_NOTE_ARRAY[self.status])
-
-
 _EDGE_LAYERS: dict[tuple[Any, ...], tuple[np.ndarray, np.ndarray]] = {}
 """Edge layers computed in this process, by model, table contents and settings (a table
 is immutable; every TableIK of the same ones shares its layer)."""
-_FIRST_JOINT = np.array(FIRST_JOINT_OF_INDEPENDENT, dtype=np.int64)
-_LEGAL_REASON = np.isin(np.arange(len(REASONS)), [R_OK, R_PARTIAL, R_TOLERANCE, R_SEAM])
-"""Per reason code: whether an answer of that reason has a legal configuration (exact or
-not)."""
-_REASON_ARRAY = np.array(REASONS)
-_CELL_NOTE_ARRAY = np.array(CELL_NOTES)
-_NO_MAST = np.empty(0)
-_NO_OFFSET = np.empty((0, N_POSITIONING))
 _PARALLEL_FROM = 4 * CHUNK  # batches at least this large are spread over threads
 
 
@@ -330,25 +218,6 @@ def _point_ops(ops: np.ndarray) -> np.ndarray:
     return np.concatenate([[0], ends]).astype(np.int64)
 
 
-class _Raw(NamedTuple):
-    """What the solve kernel (or its numpy version) writes for a flat batch of N targets."""
-
-    q: np.ndarray  # (N, 20) rad
-    raw: np.ndarray  # (N, 20) rad
-    tcp: np.ndarray  # (N, 3) ft, of q
-    error: np.ndarray  # (N,) ft, of q to the target
-    status: np.ndarray  # (N,) STATUS_*
-    reason: np.ndarray  # (N,) R_*
-
-    @classmethod
-    def allocate(cls, n: int, refine: bool) -> _Raw:
-        """Outputs for n targets; without refinement q and raw are one array (equal)."""
-        q = np.empty((n, N_JOINTS))
-        raw = np.empty((n, N_JOINTS)) if refine else q
-        int8 = np.int8
-        return cls(q, raw, np.empty((n, 3)), np.empty(n), np.empty(n, int8), np.empty(n, int8))
-
-
 NEAREST_BACK_FT = 0.003
 """A nearest point is moved this far back from its target, so that the IK answers it."""
 NEAREST_GAIN_FT = 1e-3
@@ -372,7 +241,7 @@ def _shared_ik(key: str) -> TableIK:
     return ik
 
 
-class TableIK:
+class TableIK(Beyond):
     """IK from a trained table for one model (immutable once built).
 
     tolerance_ft: TCP error allowed for `ok` (default: the table's tolerance, else 1 inch).
@@ -782,259 +651,6 @@ class TableIK:
             hull_distance_ft=hull_distance.reshape(batch),
         )
 
-    def _answer_outside(
-        self, flat: np.ndarray, raw: _Raw, mast: np.ndarray, offset: np.ndarray, refine: bool
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Answer the targets of flat `(N, 3)` that `raw` (the batch's answers, updated in
-        place) has outside the cells: for the nearest point of the reached cells' hull,
-        then (refined, `extrapolate`) by continuation, from the edge layer's legal answer
-        where it gave one that is not exact (`_settle_beyond`), else from the hull's
-        answer. Returns nearest_ft `(N, 3)` and hull_distance_ft `(N,)` (also of the edge
-        layer's answers)."""
-        hull_distance = np.zeros(len(flat))
-        nearest = flat.copy()
-        beyond = raw.status == STATUS_EXTRAPOLATED
-        if beyond.any():
-            near = _nearest_in_grid(self._hull_cells, self._coords(flat[beyond]))
-            hull_distance[beyond] = np.linalg.norm(
-                self._world(flat[beyond], near) - flat[beyond], axis=-1
-            )
-        outside = raw.status == STATUS_OUTSIDE
-        if not outside.any():
-            return nearest, hull_distance
-        near = self._world(
-            flat[outside], _nearest_in_grid(self._hull_cells, self._coords(flat[outside]))
-        )
-        index = np.flatnonzero(outside)
-        hull_distance[index] = np.linalg.norm(near - flat[index], axis=-1)
-        nearest[index] = near
-        # The edge layer's legal answers that are not exact keep their configuration: the
-        # continuation starts there. The others take the hull point's answer.
-        own = _LEGAL_REASON[raw.reason[index]]
-        nearest[index[own]] = raw.tcp[index[own]]
-        other = ~own
-        inner_ok = np.zeros(len(index), dtype=bool)
-
-        def at_hull(chosen: np.ndarray) -> _Raw:
-            """The answers at the hull points of the outside targets `chosen` (mask)."""
-            part = index[chosen]
-            return self._run(
-                near[chosen],
-                mast[part] if len(mast) else _NO_MAST,
-                offset[part] if len(offset) else _NO_OFFSET,
-                refine,
-            )[0]
-
-        if other.any():
-            inner = at_hull(other)
-            for name, values in zip(_Raw._fields, inner, strict=True):
-                getattr(raw, name)[index[other]] = values
-            inner_ok[other] = inner.reason == R_OK
-        raw.status[index] = STATUS_OUTSIDE
-        raw.reason[index] = R_OUT
-        if refine and self._extrapolate:
-            start = index[own | inner_ok]
-            self._extend(
-                flat,
-                start,
-                raw.q[start][:, _FIRST_JOINT[:N_POSITIONING]],
-                raw.tcp[start],
-                raw,
-                nearest,
-            )
-            # Where the layer's answer led to no exact one, once more from the hull's: the
-            # nearer legal answer stands (two tries at an unreachable target's nearest point).
-            again = own & (raw.status[index] != STATUS_EXTRAPOLATED)
-            if again.any():
-                inner = at_hull(again)
-                ok = inner.reason == R_OK
-                self._extend(
-                    flat,
-                    index[again][ok],
-                    inner.q[ok][:, _FIRST_JOINT[:N_POSITIONING]],
-                    inner.tcp[ok],
-                    raw,
-                    nearest,
-                    only_nearer=True,
-                )
-        raw.error[outside] = np.linalg.norm(raw.tcp[outside] - flat[outside], axis=-1)
-        return nearest, hull_distance
-
-    def _extend(
-        self,
-        flat: np.ndarray,
-        index: np.ndarray,
-        start_q10: np.ndarray,
-        start_tcp: np.ndarray,
-        raw: _Raw,
-        nearest: np.ndarray,
-        only_nearer: bool = False,
-    ) -> None:
-        """Answer targets beyond the cells by continuation (in place).
-
-        flat `(N, 3)` the targets; index `(M,)` those to answer, from the legal
-        configurations start_q10 `(M, 10)` whose TCPs are start_tcp `(M, 3)`; raw (the
-        whole batch) and nearest `(N, 3)` are updated. The continuation (`_continue`)
-        reaches the target exactly (ok, `STATUS_EXTRAPOLATED`) or stops at the nearest point
-        it can reach legally, which becomes `nearest_ft` (still out of workspace);
-        only_nearer: only where that is exact or nearer than `nearest` already is.
-        """
-        if not len(index):
-            return
-        q10, tcp, exact, legal = self._continue(flat[index], start_tcp, start_q10)
-        if only_nearer:
-            gap = np.linalg.norm(tcp - flat[index], axis=-1)
-            legal &= exact | (gap < np.linalg.norm(nearest[index] - flat[index], axis=-1))
-        # An answer too near the tank's contents falls back to the hull's.
-        index, q, tcp, exact = index[legal], expand_q10(q10[legal]), tcp[legal], exact[legal]
-        raw.q[index] = q
-        raw.tcp[index] = tcp
-        nearest[index] = np.where(exact[:, None], flat[index], tcp)
-        done = index[exact]
-        raw.status[done] = STATUS_EXTRAPOLATED
-        raw.reason[done] = R_OK
-
-    def _continue(
-        self,
-        targets: np.ndarray,
-        starts: np.ndarray,
-        start_q10: np.ndarray,
-        bounds: tuple[np.ndarray, np.ndarray] | None = None,
-        compiled: bool | None = None,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """From legal configurations start_q10 `(M, 10)` whose TCPs are starts `(M, 3)`,
-        the continuation towards targets `(M, 3)` (`_ik_kernels.extend_kernel`, reference:
-        the start): the configurations `(M, 10)`, their TCPs `(M, 3)`, whether they reach
-        the target `(M,)` and whether they are legal `(M,)` (the compiled check knows the
-        tank, not its contents: those are checked here). bounds: per target, lower and
-        upper `(M, 10)` rad that the refinement holds the joints within (inside the limits;
-        default: the limits). compiled: run the compiled kernel (default: when the IK uses
-        the kernels)."""
-        kernel = _ik_kernels.extend_kernel
-        if not (self._kernels if compiled is None else compiled):
-            kernel = getattr(kernel, "py_func", kernel)  # the same loop, uncompiled
-        m = len(targets)
-        q10, tcp, how = np.empty((m, N_POSITIONING)), np.empty((m, 3)), np.empty(m, np.int8)
-        bundles = (self._edge_refine_args, *self._slide_refine_args)
-        targets, starts = _kernel_input(targets), _kernel_input(starts)
-        start_q10 = np.array(start_q10, dtype=np.float64, order="C")
-        exact_ft = float(self._refine_args[10])
-        if bounds is None:
-            kernel(targets, starts, start_q10, exact_ft, *bundles, self._check_args, q10, tcp, how)
-            bounds_of: list[tuple[np.ndarray, np.ndarray]] = []
-        else:
-            bounds_of = list(zip(*bounds, strict=True))
-        for k, (low, high) in enumerate(bounds_of):
-            lower, upper = np.array(low, dtype=np.float64), np.array(high, dtype=np.float64)
-            # Read-only like the bundles' own limits: one compiled signature of the kernel.
-            lower.flags.writeable = upper.flags.writeable = False
-            kernel(
-                targets[k : k + 1],
-                starts[k : k + 1],
-                start_q10[k : k + 1],
-                exact_ft,
-                *((*b[:2], lower, upper, *b[4:]) for b in bundles),
-                self._check_args,
-                q10[k : k + 1],
-                tcp[k : k + 1],
-                how[k : k + 1],
-            )
-        legal = np.ones(m, dtype=bool)
-        if self._contents and m:
-            model = self._model
-            legal_ft = model.arm.tank_clearance_ft
-            points = model.chain_points(expand_q10(q10))
-            legal = tank_clearances(model, points, cap_ft=legal_ft + 0.5) >= legal_ft
-        return q10, tcp, how != _ik_kernels.NOT_REACHED, legal
-
-    def _edge_layer(self) -> tuple[np.ndarray, np.ndarray]:
-        """The edge layer of the table: configurations for the unreached nodes round the
-        reached ones (see the module docstring).
-
-        In up to `EDGE_LAYERS` rounds, every node not yet filled that has a filled face
-        neighbour (reached, or filled in an earlier round) gets the continuation
-        (`_continue`) from each such neighbour's configuration towards it. Of those that are
-        legal and keep within `seam_deg` in every joint of the filled nodes round it (no new
-        seam cell), the node takes the one that comes nearest it (the first of equals,
-        neighbours in index order); with none, it stays unfilled. Returns q10 `(nodes, 10)`
-        rad (a plane table's mast turned from the plane) and filled `(nodes,)` bool, the
-        layer's nodes only.
-        """
-        table = self._table
-        grid = table.grid
-        shape, size, d = grid.shape, grid.size, grid.ndim
-        q10 = table.q10.reshape(-1, N_POSITIONING).copy()
-        if self._plane:
-            q10[:, 0] = 0.0  # the plane of mast angle 0, where the nodes lie
-        filled = table.reached.reshape(-1).copy()
-        layer = np.zeros(size, dtype=bool)
-        nodes = grid.nodes.reshape(-1, 3)
-        # Per node, the index of each node round it (offsets in {-1, 0, 1}^d), -1 where none.
-        position = np.indices(shape).reshape(d, -1).T
-        offsets = [o for o in itertools.product((-1, 0, 1), repeat=d) if any(o)]
-        around = np.full((size, len(offsets)), -1, dtype=np.int64)
-        for k, offset in enumerate(offsets):
-            moved = position + np.array(offset)
-            inside = np.all((moved >= 0) & (moved < np.array(shape)), axis=1)
-            around[inside, k] = np.ravel_multi_index(tuple(moved[inside].T), shape)
-        faces = around[:, [k for k, o in enumerate(offsets) if sum(map(abs, o)) == 1]]
-        seam_rad = math.radians(self._seam_deg)
-        fast = _kernels.AVAILABLE  # compiled whenever numba runs: one layer per table
-        for _ in range(EDGE_LAYERS):
-            node, side = np.nonzero((faces >= 0) & ~filled[:, None] & filled[faces])
-            if not len(node):
-                break
-            source = faces[node, side]
-            order = np.lexsort((source, node))
-            node, source = node[order], source[order]
-            start_q10 = q10[source]
-            starts = self._model.chain_points(expand_q10(start_q10))[:, -1]
-            found, tcp, _, legal = self._continue(nodes[node], starts, start_q10, compiled=fast)
-            near = around[node]
-            known = (near >= 0) & filled[near]
-            difference = found[:, None, :] - q10[near]
-            if not self._plane:
-                difference[..., 0] = wrap_angle(difference[..., 0])
-            apart = np.where(known, np.abs(difference).max(axis=-1), 0.0).max(axis=1)
-            usable = legal & (apart <= seam_rad)
-            # Where no continuation keeps within the seam bound of the nodes round it, once
-            # more with every joint held within that bound of them (if the start is). Where
-            # those nodes lie on different branches already (more than twice the bound
-            # apart), no configuration can: the nearest legal one is taken, a seam cell.
-            again = np.flatnonzero(~np.isin(node, node[usable]))
-            if len(again):
-                limits = self._edge_refine_args[2:4]
-                values = np.where(known[again, :, None], q10[near[again]], np.nan)
-                lower = np.maximum(limits[0], np.nanmax(values, axis=1) - seam_rad)
-                upper = np.minimum(limits[1], np.nanmin(values, axis=1) + seam_rad)
-                between = np.any(lower > upper, axis=1)
-                usable[again[between]] = legal[again[between]]
-                fits = np.all((lower <= start_q10[again]) & (start_q10[again] <= upper), axis=1)
-                fits &= ~between
-                again = again[fits]
-                more = self._continue(
-                    nodes[node[again]],
-                    starts[again],
-                    start_q10[again],
-                    (lower[fits], upper[fits]),
-                    compiled=fast,
-                )
-                found[again], tcp[again] = more[0], more[1]
-                usable[again] = more[3]
-            distance = np.where(usable, np.linalg.norm(tcp - nodes[node], axis=-1), np.inf)
-            best = np.lexsort((distance, node))
-            first = best[np.r_[True, node[best][1:] != node[best][:-1]]]
-            first = first[np.isfinite(distance[first])]
-            if not len(first):
-                break
-            q10[node[first]] = found[first]
-            filled[node[first]] = True
-            layer[node[first]] = True
-        if self._plane:
-            _one_side(self._model, q10, layer, filled, faces, shape)
-        q10.flags.writeable = layer.flags.writeable = False  # shared (`_EDGE_LAYERS`)
-        return q10, layer
-
     def _solve_single(self, points: object, refine: bool) -> IKResult | None:
         """The scalar fast path of `solve` (one float64 target; the numba kernels on).
 
@@ -1249,3 +865,20 @@ class TableIK:
         error[~inside] = np.inf
         status[inside & _beyond_numpy(self._cells, coords)] = STATUS_EXTRAPOLATED
         return _Raw(q, raw_q, tcp, error, status, reason)
+
+
+__all__ = [  # the answers' reasons and defaults live in emma.ik.answers
+    "ABOVE_TOLERANCE",
+    "CELL_NOTES",
+    "DEFAULT_TOLERANCE_FT",
+    "EXTRAPOLATED",
+    "NOT_LEGAL",
+    "OUT_OF_WORKSPACE",
+    "PARTIAL_CELL",
+    "REASONS",
+    "REFINEMENT_NOT_LEGAL",
+    "SEAM_CELL",
+    "IKResult",
+    "TableIK",
+    "UnsharedIKError",
+]

@@ -14,12 +14,7 @@ from emma.arm.model import Model
 from emma.tables.grid import Grid
 from emma.tables.table import Reason
 from emma.training.profiles import Profile
-from emma.training.trainer import (
-    CancelCallback,
-    TrainerSettings,
-    WarmStart,
-    train,
-)
+from emma.training.trainer import CancelCallback, TrainerSettings, WarmStart, train
 
 # ------------------------------------------------------------------ one tile's work
 

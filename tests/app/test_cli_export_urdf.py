@@ -11,7 +11,7 @@ from app.cli import main
 
 
 def test_export_urdf_writes_a_file_that_yourdfpy_loads(tmp_path: Path) -> None:
-    path = tmp_path / "emma.arm.urdf"
+    path = tmp_path / "emma.urdf"
     assert main(["export-urdf", str(path)]) == 0
     robot = yourdfpy.URDF.load(str(path), load_meshes=False, build_collision_scene_graph=False)
     assert robot.validate()
@@ -32,9 +32,9 @@ def test_export_urdf_dash_writes_to_standard_output(capsys: pytest.CaptureFixtur
 @pytest.mark.parametrize(
     ("relative", "message"),
     [
-        ("missing/emma.arm.urdf", "does not exist; create it first"),
+        ("missing/emma.urdf", "does not exist; create it first"),
         (".", "is a folder; give a file name"),
-        ("plain/emma.arm.urdf", "is a file, not a folder"),
+        ("plain/emma.urdf", "is a file, not a folder"),
     ],
 )
 def test_export_urdf_refuses_a_bad_path_with_a_clear_message(

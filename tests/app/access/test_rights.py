@@ -22,7 +22,8 @@ from app.api.main import create_app
 from app.settings import Settings
 from app.station import Station
 from app.ui import start_ui
-from app.ui._server import RIGHTS_PERIOD_S, _Commands, _Session, operator_id
+from app.ui._commands import _Commands, operator_id
+from app.ui._server import RIGHTS_PERIOD_S, _Session
 
 
 def _free_port() -> int:

@@ -69,9 +69,21 @@ def frozen(serve: Serve) -> Iterator[None]:
 
 
 def _reset(serve: Serve) -> None:
-    serve.wait(lambda: serve.state()["at_rest"], "the arm at rest")
-    if serve.state()["estop"]:
-        assert serve.http.post("/api/v1/reset").status_code == 200
+    """Wait for the arm at rest with no e-stop latched, resetting a latched one. A reset may
+    be refused while an e-stop is still being latched (409) or while a restarted controller
+    finishes starting (503): it is asked again until it is taken."""
+
+    def settled() -> bool:
+        state = serve.http.get("/api/v1/state")
+        if state.status_code != 200 or not state.json()["at_rest"]:
+            return False
+        if not state.json()["estop"]:
+            return True
+        reset = serve.http.post("/api/v1/reset")
+        assert reset.status_code in (200, 409, 503), reset.text
+        return False  # the next state says whether it was taken
+
+    serve.wait(settled, "the arm at rest with no e-stop latched", timeout_s=120)
 
 
 # ---------------------------------------------------------------------- the lanes

@@ -174,8 +174,8 @@ def test_reset_clears_an_estop_or_a_fault_for_the_holder_only(server):
 
 def test_a_lost_controller_turns_the_banner_and_the_arm_red():
     from app.control.port import ControllerHealth
+    from app.ui._adapters import controller_lost
     from app.ui._panel import _status_html
-    from app.ui._server import controller_lost
 
     running = ControllerHealth("running", "process", 7, 0, None, 0.5)
     assert controller_lost(running) is None

@@ -16,7 +16,8 @@ from app.access.roles import Identity
 from app.settings import load_settings
 from app.station import Station
 from app.ui import start_ui
-from app.ui._server import _Commands, _Session, operator_id
+from app.ui._commands import _Commands, operator_id
+from app.ui._server import _Session
 
 
 def _free_port() -> int:
@@ -172,14 +173,14 @@ def test_the_holders_page_is_probed_and_its_silence_stops_the_arm(ui, commands, 
     _wait(lambda: controller.state.mode == "teleop", "teleop mode")
     # At rest the connected page is not probed: nothing moves until it commands.
     time.sleep(0.8)
-    assert ui._probed is None and controller.operator == operator_id(90)
+    assert ui.watch.probed is None and controller.operator == operator_id(90)
     # A long move of the mast (10 deg/s): while the arm moves, the page is probed.
     mast_deg = float(np.degrees(controller.state.joint_targets[0]))
     goal_deg = mast_deg + 60.0 if mast_deg < 100.0 else mast_deg - 60.0
     assert commands.set_joint_target(90, 0, goal_deg) is None  # a 60-degree move: held
     assert ui._pending is not None and controller.state.at_rest
     assert commands.go(90) is None
-    _wait(lambda: ui._probed == operator_id(90), "the probe of the holder's page")
+    _wait(lambda: ui.watch.probed == operator_id(90), "the probe of the holder's page")
     time.sleep(1.5)  # the page's answers keep control
     assert controller.operator == operator_id(90)
     assert controller.state.mode == "teleop" and not controller.state.at_rest
@@ -190,7 +191,7 @@ def test_the_holders_page_is_probed_and_its_silence_stops_the_arm(ui, commands, 
     assert any(f"{operator_id(90)} silent" in reason for reason in state.stop_reasons)
     # The silence is the page's own: what the station ran late meanwhile is not counted.
     assert any("not counted" in reason for reason in state.stop_reasons)
-    _wait(lambda: ui._probed is None, "the probe's end")
+    _wait(lambda: ui.watch.probed is None, "the probe's end")
 
 
 def test_a_target_outside_the_workspace_snaps_to_the_nearest_reachable_point(ui, commands, connect):
@@ -394,21 +395,8 @@ def test_a_near_drag_follows_live_and_joint_slips_wait_for_go(ui, commands, conn
     commands.release_control(22)
 
 
-def test_step_points_move_along_each_axis() -> None:
-    from app.ui._server import step_point
-
-    base = np.array([20.0, 0.0, 10.0])
-    np.testing.assert_allclose(step_point(base, "z", 0.5), [20.0, 0.0, 10.5])
-    np.testing.assert_allclose(step_point(base, "radial", -1.0), [19.0, 0.0, 10.0])
-    arc = step_point(base, "around the mast", 1.0)
-    assert np.hypot(arc[0], arc[1]) == pytest.approx(20.0)
-    assert np.arctan2(arc[1], arc[0]) == pytest.approx(1.0 / 20.0)
-    with pytest.raises(ValueError, match="not x, y, z"):
-        step_point(base, "w", 1.0)
-
-
 def test_an_engineer_edits_the_world_from_the_ui_and_the_scene_redraws(ui, commands, connect):
-    from app.ui._server import _WorldCommands
+    from app.ui._commands import _WorldCommands
     from emma.arm.tank import Box
 
     world = _WorldCommands(ui)
@@ -446,7 +434,7 @@ def test_an_engineer_edits_the_world_from_the_ui_and_the_scene_redraws(ui, comma
 
 
 def test_a_sweep_runs_from_the_ui_and_pauses_and_stops(ui, commands, connect):
-    from app.ui._server import _WorldCommands
+    from app.ui._commands import _WorldCommands
 
     world = _WorldCommands(ui)
     controller = ui._controller
@@ -491,7 +479,7 @@ def test_the_station_running_late_is_not_blamed_on_the_page(ui, commands, connec
     mast_deg = float(np.degrees(controller.state.joint_targets[0]))
     goal_deg = mast_deg + 60.0 if mast_deg < 100.0 else mast_deg - 60.0
     assert commands.set_joint_target(91, 0, goal_deg) is None and commands.go(91) is None
-    _wait(lambda: ui._probed == operator_id(91), "the probe of the holder's page")
+    _wait(lambda: ui.watch.probed == operator_id(91), "the probe of the holder's page")
     timeout_s = ui._station.settings.operator_timeout_s
     late_before = ui.lag.late_s
     loop.call_soon_threadsafe(time.sleep, 1.5 * timeout_s)  # the station stuck, not the page

@@ -25,7 +25,7 @@ def _load(path: Path) -> yourdfpy.URDF:
 
 @pytest.fixture(scope="module")
 def robot(tmp_path_factory: pytest.TempPathFactory) -> yourdfpy.URDF:
-    return _load(write_urdf(MODEL, tmp_path_factory.mktemp("urdf") / "emma.arm.urdf"))
+    return _load(write_urdf(MODEL, tmp_path_factory.mktemp("urdf") / "emma.urdf"))
 
 
 def _frames(robot: yourdfpy.URDF, q11: np.ndarray, names: tuple[str, ...]) -> np.ndarray:
@@ -162,10 +162,10 @@ def test_urdf_unknown_units_raise_configuration_error() -> None:
 
 def test_write_urdf_refuses_a_missing_folder_and_a_folder_path(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError, match="does not exist"):
-        write_urdf(MODEL, tmp_path / "missing" / "emma.arm.urdf")
+        write_urdf(MODEL, tmp_path / "missing" / "emma.urdf")
     with pytest.raises(IsADirectoryError, match="is a folder"):
         write_urdf(MODEL, tmp_path)
     (tmp_path / "plain").write_text("")
     with pytest.raises(NotADirectoryError, match="not a folder"):
-        write_urdf(MODEL, tmp_path / "plain" / "emma.arm.urdf")
+        write_urdf(MODEL, tmp_path / "plain" / "emma.urdf")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["plain"]  # no temporary files left

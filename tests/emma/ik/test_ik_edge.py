@@ -145,13 +145,17 @@ def test_the_edge_layer_gives_the_unreached_nodes_legal_configurations() -> None
 
 
 @pytest.mark.skipif(not core_kernels.AVAILABLE, reason="numba is off")
-def test_building_the_edge_layer_compiles_the_continuation_once() -> None:
+def test_building_the_edge_layer_compiles_the_continuation_once(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
     # Another signature would compile in the controller process when a world edit builds
     # an IK there, holding the GIL while the tick waits (see test_limiter_signature.py).
-    from emma.ik.table_ik import _ik_kernels
+    from emma.ik import _ik_kernels
 
     # The default table's layer holds joints within bounds for some nodes (a second call
-    # of the kernel); another seam bound makes it a layer of its own, not the cached one.
+    # of the kernel); another seam bound makes it a layer of its own, not the cached one,
+    # and an empty cache folder makes this process build it (not read an earlier run's).
+    monkeypatch.setenv("EMMA_CACHE_DIR", str(tmp_path))
     TableIK(MODEL, default_ik().table, seam_deg=29.5)
     assert len(_ik_kernels.extend_kernel.signatures) == 1
 

@@ -1,0 +1,39 @@
+"""The whole suite runs on every core (at most 4): pytest-xdist, `-n auto --maxprocesses 4
+--dist loadfile` (set in pyproject.toml), one test file to a worker, so that a file's
+shared station, browser or trained table starts once.
+
+The longest files start first: the worker that drew an 80-second world station last
+would otherwise run on alone at the end while the others idle. `pytest -n 0` runs the
+tests in one process, as before (a single file or test, for example).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+LONGEST_FIRST = (
+    "tests/browser/test_ui_browser.py",
+    "tests/browser/test_world_browser.py",
+    "tests/app/test_world_load.py",
+    "tests/emma/training/test_tiles.py",
+    "tests/app/api/test_api_world_edit.py",
+    "tests/app/ui/test_ui_server.py",
+    "tests/app/test_station.py",
+    "tests/app/api/test_api_world.py",
+    "tests/bench/test_bench_abuse.py",
+    "tests/bench/test_bench_world.py",
+    "tests/app/control/test_controller_process.py",
+    "tests/app/api/test_api_control.py",
+    "tests/bench/test_bench_stop.py",
+    "tests/app/test_serve.py",
+)
+"""Test files by their time here (measured with `--durations=0`), the longest first."""
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    rank = {path: k for k, path in enumerate(LONGEST_FIRST)}
+
+    def order(item: pytest.Item) -> int:
+        return rank.get(item.path.relative_to(config.rootpath).as_posix(), len(rank))
+
+    items.sort(key=order)  # stable: the other files keep their order, and so do the tests
