@@ -13,45 +13,27 @@ import numpy as np
 from emma.arm import _kernels
 from emma.arm.clearance import tank_clearances
 from emma.arm.kinematics import wrap_angle
-from emma.arm.model import Model
 from emma.arm.spec import N_POSITIONING
 from emma.ik import _ik_kernels
-from emma.ik._ik_kernels import (
-    R_OK,
-    R_OUT,
-    STATUS_EXTRAPOLATED,
-    STATUS_OUTSIDE,
-)
+from emma.ik._ik_kernels import R_OK, R_OUT, STATUS_EXTRAPOLATED, STATUS_OUTSIDE
 from emma.ik.answers import _FIRST_JOINT, _LEGAL_REASON, _NO_MAST, _NO_OFFSET, EDGE_LAYERS, _Raw
-from emma.ik.cells import _Cells, _one_side, expand_q10
+from emma.ik.cells import _one_side, expand_q10
 from emma.ik.nearest import _kernel_input, _nearest_in_grid
-from emma.tables.table import Table
+from emma.ik.region import Region
 
 
-class Beyond:
+class Beyond(Region):
     """Answers beyond the table's reached cells (a part of `TableIK`): the edge layer of
     configurations for the unreached nodes round the reached ones, and the continuation
     that carries a legal answer out to a target or to the nearest point a legal arm reaches."""
 
-    # What TableIK gives this part (set in its __init__, and its own methods).
-    _model: Model
-    _table: Table
-    _plane: bool
-    _seam_deg: float
-    _kernels: bool
+    # What TableIK gives this part, beyond what it gives `Region` (set in its __init__).
     _extrapolate: bool
     _contents: bool
-    _hull_cells: _Cells
     _refine_args: tuple[Any, ...]
     _edge_refine_args: tuple[Any, ...]
     _slide_refine_args: tuple[tuple[Any, ...], ...]
     _check_args: tuple[Any, ...]
-
-    def _coords(self, p: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
-
-    def _world(self, p: np.ndarray, coords: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
 
     def _run(
         self, p: np.ndarray, mast: np.ndarray, offset: np.ndarray, refine: bool

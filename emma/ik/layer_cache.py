@@ -29,6 +29,8 @@ def edge_cache_dir() -> Path:
 _LAYER_CODE = (
     "ik/table_ik.py",
     "ik/beyond.py",
+    "ik/region.py",
+    "ik/numpy_path.py",
     "ik/answers.py",
     "ik/cells.py",
     "ik/_numpy.py",

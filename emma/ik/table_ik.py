@@ -86,30 +86,8 @@ from emma.arm.model import Model
 from emma.arm.spec import N_JOINTS, N_LINKS, N_POINTS, N_POSITIONING
 from emma.errors import ConfigurationError, EmmaError, ModelMismatchError, ShapeError
 from emma.ik import _ik_kernels
-from emma.ik._ik_kernels import (
-    CHECK_OK,
-    CHUNK,
-    CONVERGED_FT,
-    R_ILLEGAL,
-    R_OK,
-    R_OUT,
-    R_PARTIAL,
-    R_REFINE_ILLEGAL,
-    R_SEAM,
-    R_TOLERANCE,
-    STATUS_EXTRAPOLATED,
-    STATUS_OUTSIDE,
-    STATUS_PARTIAL,
-    STATUS_SEAM,
-)
-from emma.ik._numpy import (
-    _INDEPENDENT_OF_JOINT,
-    _beyond_numpy,
-    _check_numpy,
-    _interpolate_numpy,
-    _refine_numpy,
-    _turned,
-)
+from emma.ik._ik_kernels import CHUNK, R_ILLEGAL, R_OK, R_OUT, STATUS_EXTRAPOLATED, STATUS_OUTSIDE
+from emma.ik._numpy import _INDEPENDENT_OF_JOINT, _turned
 from emma.ik.answers import (
     _NO_MAST,
     _NO_OFFSET,
@@ -132,7 +110,8 @@ from emma.ik.answers import (
 from emma.ik.beyond import Beyond
 from emma.ik.cells import _build_cells, _cell_args, expand_q10
 from emma.ik.layer_cache import _cached_layer, _keep_layer, _table_digest
-from emma.ik.nearest import _kernel_input, _nearest_in_grid
+from emma.ik.nearest import _kernel_input
+from emma.ik.numpy_path import NumpyPath
 from emma.tables.table import Table
 from emma.training.es import CLEARANCE_MARGIN_FT
 from emma.training.reachability import nearest_legal
@@ -241,7 +220,7 @@ def _shared_ik(key: str) -> TableIK:
     return ik
 
 
-class TableIK(Beyond):
+class TableIK(Beyond, NumpyPath):
     """IK from a trained table for one model (immutable once built).
 
     tolerance_ft: TCP error allowed for `ok` (default: the table's tolerance, else 1 inch).
@@ -436,100 +415,6 @@ class TableIK(Beyond):
         """True when the numba kernels run."""
         return self._kernels
 
-    @property
-    def ndim(self) -> int:
-        """Number of grid coordinates: 2 (plane: r, z) or 3 (volume: x, y, z)."""
-        return int(self._cells.axes.shape[0])
-
-    # ---------------------------------------------------------------- the reached region
-
-    def grid_coordinates(self, points: np.ndarray) -> np.ndarray:
-        """World points `(..., 3)` -> the table's grid coordinates `(..., ndim)` (ft)."""
-        p = as_points(points)
-        if self._plane:
-            return np.stack([np.hypot(p[..., 0], p[..., 1]), p[..., 2]], axis=-1)
-        return p.copy()
-
-    def contains_grid(self, coords: np.ndarray) -> np.ndarray:
-        """Per grid coordinate `(..., ndim)` (ft): inside the reached cells, the hull of
-        their reached corners (bool `(...)`)."""
-        coords = as_array(coords, (self.ndim,), "coords")
-        flat = _kernel_input(coords.reshape(-1, self.ndim))
-        status = self._interpolate(flat, hull=True)[1]
-        return (status != STATUS_OUTSIDE).reshape(coords.shape[:-1])
-
-    def contains(self, points: np.ndarray) -> np.ndarray:
-        """Per world point `(..., 3)`: inside the reached cells (bool `(...)`)."""
-        return self.contains_grid(self.grid_coordinates(points))
-
-    def cell_index(self, coords: np.ndarray) -> np.ndarray:
-        """Flat index `(...)` of the cell holding each grid coordinate `(..., ndim)` (ft);
-        points beyond the grid get the nearest cell."""
-        coords = as_array(coords, (self.ndim,), "coords")
-        cells = self._cells
-        index = np.zeros(coords.shape[:-1], dtype=np.int64)
-        for a in range(self.ndim):
-            length = int(cells.axis_len[a])
-            axis = cells.axes[a, :length]
-            c = np.clip(np.searchsorted(axis, coords[..., a], side="right") - 1, 0, length - 2)
-            index += c * cells.strides[a, 0]
-        return index
-
-    def cell_spread(self, coords: np.ndarray) -> np.ndarray:
-        """Per grid coordinate `(..., ndim)`: the largest range of one joint (rad) over the
-        reached corners of its cell (the mast left out for a plane table). A large spread
-        marks a seam of the table, where neighbours take different arm shapes and their
-        interpolation is far from any target."""
-        return np.asarray(self._cells.spread[self.cell_index(coords)])
-
-    @property
-    def cell_spreads(self) -> np.ndarray:
-        """`cell_spread` of every cell `(cells,)` (rad), by flat cell index, read-only."""
-        return self._cells.spread
-
-    @property
-    def seam_deg(self) -> float:
-        """Corners further apart than this in one joint lie on different branches (deg)."""
-        return self._seam_deg
-
-    @property
-    def seam_cells(self) -> np.ndarray:
-        """Per cell `(cells,)` by flat cell index: a seam cell (its corners lie on more than
-        one branch: `cell_spread` beyond `seam_deg`), read-only."""
-        return self._cells.seam
-
-    @property
-    def edge_layer(self) -> np.ndarray:
-        """Per node `shape`: filled by the edge layer (unreached, given a legal
-        configuration near it; see the module docstring), read-only."""
-        return self._layer.reshape(self._table.grid.shape)
-
-    @property
-    def edge_cells(self) -> np.ndarray:
-        """Per cell `(cells,)` by flat cell index: a corner of the cell is the edge layer's
-        (its interpolation uses it; a plane table's mast turns off the azimuth there)."""
-        return self._cells.pattern != self._cells.reached_pattern
-
-    def in_seam_cell(self, coords: np.ndarray) -> np.ndarray:
-        """Per grid coordinate `(..., ndim)` (ft): its cell is a seam cell (bool `(...)`)."""
-        return np.asarray(self._cells.seam[self.cell_index(coords)])
-
-    def nearest_grid(self, coords: np.ndarray) -> np.ndarray:
-        """Nearest grid coordinates `(..., ndim)` of the reached cells (the point itself when
-        inside; `solve` names the nearest point a legal configuration reaches)."""
-        coords = as_array(coords, (self.ndim,), "coords")
-        flat = _kernel_input(coords.reshape(-1, self.ndim))
-        out = flat.copy()
-        outside = self._interpolate(flat, hull=True)[1] == STATUS_OUTSIDE
-        if outside.any():
-            out[outside] = _nearest_in_grid(self._hull_cells, flat[outside])
-        return out.reshape(coords.shape)
-
-    def nearest(self, points: np.ndarray) -> np.ndarray:
-        """Nearest reachable world point `(..., 3)` to each point (itself when inside)."""
-        p = as_points(points)
-        return self._world(p, self.nearest_grid(self.grid_coordinates(p)))
-
     def nearest_answered(self, target_ft: np.ndarray, nearest_ft: np.ndarray) -> np.ndarray:
         """For one unreachable target `(3,)` ft, the nearest point `(3,)` that a legal arm
         reaches and this IK answers, searched beyond the continuation's own nearest point
@@ -575,27 +460,6 @@ class TableIK(Beyond):
         q = expand_q10(q10)
         q[status == STATUS_OUTSIDE] = np.nan
         return q.reshape(*p.shape[:-1], N_JOINTS)
-
-    def _world(self, p: np.ndarray, coords: np.ndarray) -> np.ndarray:
-        """Grid coordinates back to world points, keeping the azimuth of `p` (plane)."""
-        if not self._plane:
-            return coords.copy()
-        phi = np.arctan2(p[..., 1], p[..., 0])
-        r = coords[..., 0]
-        return np.stack([r * np.cos(phi), r * np.sin(phi), coords[..., 1]], axis=-1)
-
-    def _interpolate(self, coords: np.ndarray, hull: bool = False) -> tuple[np.ndarray, np.ndarray]:
-        """Raw q10 `(N, 10)` and status `(N,)` for grid coordinates `(N, ndim)`, in the
-        cells with the edge layer (hull: of the reached corners only)."""
-        cells, args = (
-            (self._hull_cells, self._hull_cell_args) if hull else (self._cells, self._cell_args)
-        )
-        if not self._kernels:
-            return _interpolate_numpy(cells, coords, not self._plane)[:2]
-        q10 = np.empty((len(coords), N_POSITIONING))
-        status = np.empty(len(coords), dtype=np.int8)
-        _ik_kernels.interpolate_kernel(coords, args, not self._plane, q10, status)
-        return q10, status
 
     # ---------------------------------------------------------------- solving
 
@@ -701,12 +565,6 @@ class TableIK(Beyond):
             hull_distance_ft=hull_distance,
         )
 
-    def _coords(self, p: np.ndarray) -> np.ndarray:
-        """Grid coordinates `(N, ndim)` of a flat batch of world points `(N, 3)`."""
-        if self._plane:
-            return np.stack([np.hypot(p[:, 0], p[:, 1]), p[:, 2]], axis=-1)
-        return np.ascontiguousarray(p)
-
     def _run(
         self, p: np.ndarray, mast: np.ndarray, offset: np.ndarray, refine: bool
     ) -> tuple[_Raw, int]:
@@ -761,110 +619,6 @@ class TableIK(Beyond):
         clearance = tank_clearances(model, model.chain_points(out.q[check]), cap_ft=legal + 0.5)
         bad = check[clearance < legal]
         out.reason[bad] = R_ILLEGAL
-
-    def _place_numpy(
-        self, raw10: np.ndarray, p: np.ndarray, mast: np.ndarray, offset: np.ndarray
-    ) -> np.ndarray:
-        """Numpy version of `_ik_kernels._place` over a batch."""
-        if self._plane:
-            raw10[:, 0] = _turned(raw10[:, 0], mast if len(mast) else np.arctan2(p[:, 1], p[:, 0]))
-        return raw10 + offset if len(offset) else raw10
-
-    def _answer_numpy(
-        self,
-        p: np.ndarray,
-        raw10: np.ndarray,
-        inside: np.ndarray,
-        refine: bool,
-        layer_share: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Numpy version of `_ik_kernels._answer` over a batch: q10, tcp, code, error
-        (layer_share: the edge layer's share of each interpolation, `_interpolate_numpy`)."""
-        q10 = raw10
-        share = layer_share if self._plane else None
-        if refine:
-            q10 = np.zeros_like(raw10)
-            q10[inside] = _refine_numpy(
-                self._model,
-                p[inside],
-                raw10[inside],
-                self._refine_args,
-                layer_share=None if share is None else share[inside],
-            )
-        tcp, code = _check_numpy(self._model, expand_q10(q10))
-        error = np.linalg.norm(tcp - p, axis=-1)
-        extra, retry_ft = self._refine_args[9:11]
-        retry = np.flatnonzero(inside & (error > retry_ft) & bool(refine and extra))
-        if len(retry):
-            q10[retry] = _refine_numpy(
-                self._model,
-                p[retry],
-                raw10[retry],
-                self._refine_args,
-                q_start=q10[retry],
-                iterations=extra,
-                stop_ft=CONVERGED_FT,
-                layer_share=None if share is None else share[retry],
-            )
-            tcp[retry], code[retry] = _check_numpy(self._model, expand_q10(q10[retry]))
-            error[retry] = np.linalg.norm(tcp[retry] - p[retry], axis=-1)
-        return q10, tcp, code, error
-
-    def _run_numpy(self, p: np.ndarray, mast: np.ndarray, offset: np.ndarray, refine: bool) -> _Raw:
-        """Numpy version of `_ik_kernels.solve_kernel`."""
-        coords = self._coords(p)
-        raw10, status, used, share = _interpolate_numpy(self._cells, coords, not self._plane)
-        raw10 = self._place_numpy(raw10, p, mast, offset)
-        inside = status != STATUS_OUTSIDE
-        raw10[~inside] = 0.0
-        q10, tcp, code, error = self._answer_numpy(p, raw10, inside, refine, share)
-        retry_ft = self._refine_args[10]
-        pending = refine & (status == STATUS_SEAM) & ~((code == CHECK_OK) & (error <= retry_ft))
-        tried = used
-        while pending.any():
-            # See solve_kernel: the next branch of a seam cell where one gave no answer.
-            index = np.flatnonzero(pending)
-            alt10, _, alt_used, alt_share = _interpolate_numpy(
-                self._cells, coords[index], not self._plane, tried[index]
-            )
-            left = alt_used != 0
-            index, alt10, alt_used = index[left], alt10[left], alt_used[left]
-            alt_share = alt_share[left]
-            tried[index] |= alt_used
-            alt10 = self._place_numpy(
-                alt10,
-                p[index],
-                mast[index] if len(mast) else mast,
-                offset[index] if len(offset) else offset,
-            )
-            alt = self._answer_numpy(
-                p[index], alt10, np.ones(len(index), dtype=bool), refine, alt_share
-            )
-            good = (alt[2] == CHECK_OK) & (alt[3] <= retry_ft)
-            taken = index[good]
-            raw10[taken] = alt10[good]
-            for whole, part in zip((q10, tcp, code, error), alt, strict=True):
-                whole[taken] = part[good]
-            pending[:] = False
-            pending[index[~good]] = True
-        q = expand_q10(q10)
-        raw_q = expand_q10(raw10)
-        raw_code = np.zeros_like(code)
-        illegal = code != CHECK_OK
-        if refine and illegal.any():
-            raw_code[illegal] = _check_numpy(self._model, raw_q[illegal])[1]
-        reason = np.full(len(p), R_OK, dtype=np.int8)
-        reason[error > self._tolerance_ft] = R_TOLERANCE
-        reason[(error > self._tolerance_ft) & (status == STATUS_PARTIAL)] = R_PARTIAL
-        reason[(error > self._tolerance_ft) & (status == STATUS_SEAM)] = R_SEAM
-        reason[illegal] = np.where(
-            refine & (raw_code[illegal] == CHECK_OK), R_REFINE_ILLEGAL, R_ILLEGAL
-        )
-        reason[~inside] = R_OUT
-        tcp[~inside] = 0.0
-        error[~inside] = np.inf
-        status[inside & _beyond_numpy(self._cells, coords)] = STATUS_EXTRAPOLATED
-        return _Raw(q, raw_q, tcp, error, status, reason)
 
 
 __all__ = [  # the answers' reasons and defaults live in emma.ik.answers

@@ -132,6 +132,16 @@ def emma_sources() -> dict[str, str]:
     return out
 
 
+def test_the_tests_import_the_packages_not_their_test_folders() -> None:
+    # tests/emma and tests/app are folders without __init__.py: were tests/ on the import
+    # path (a conftest.py there puts it), `import emma` would find that folder instead.
+    import app
+    import emma
+
+    assert emma.__file__ is not None and Path(emma.__file__).parent == EMMA
+    assert app.__file__ is not None and Path(app.__file__).parent == EMMA.parent / "app"
+
+
 def test_emma_keeps_its_layers_and_has_no_circle() -> None:
     sources = emma_sources()
     assert "emma.arm.kinematics" in sources and "emma.control.controller" in sources

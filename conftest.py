@@ -1,10 +1,12 @@
-"""The whole suite runs on every core (at most 4): pytest-xdist, `-n auto --maxprocesses 4
---dist loadfile` (set in pyproject.toml), one test file to a worker, so that a file's
-shared station, browser or trained table starts once.
+"""The suite's order, at the repository's root (in tests/, it would put tests/ on the
+import path, whose folders `emma` and `app` would then shadow the packages).
 
-The longest files start first: the worker that drew an 80-second world station last
-would otherwise run on alone at the end while the others idle. `pytest -n 0` runs the
-tests in one process, as before (a single file or test, for example).
+The whole suite runs on every core (at most 4): pytest-xdist, `-n auto --maxprocesses 4
+--dist loadfile` (set in pyproject.toml), one test file to a worker, so that a file's
+shared station, browser or trained table starts once. The longest files start first: the
+worker that drew an 80-second world station last would otherwise run on alone at the end
+while the others idle. `pytest -n 0` runs the tests in one process, as before (a single
+file or test, for example).
 """
 
 from __future__ import annotations
