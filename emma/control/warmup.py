@@ -182,8 +182,16 @@ def _drive(controller: object, ik: TableIK | None) -> None:
 
 def _query(ik: TableIK, *, large_batches: bool) -> None:
     """The IK queries of the API and the UI: one point and a batch, refined and raw."""
-    centre = np.array([(axis[0] + axis[-1]) / 2.0 for axis in ik.table.grid.axes])
-    inside = np.array([centre[0], 0.0, centre[1]]) if ik.is_plane else centre
+    # A reached node near the grid's middle: answered by the cells (the grid's centre
+    # itself may lie where the table does not reach, or in an object: then every point
+    # of the threaded batch would run the continuation, a minute for a world's 3-D table).
+    nodes = ik.table.grid.nodes.reshape(-1, 3)
+    reached = np.flatnonzero(ik.table.reached.reshape(-1))
+    middle = nodes.mean(axis=0)
+    if reached.size:
+        inside = nodes[reached[np.argmin(np.linalg.norm(nodes[reached] - middle, axis=1))]]
+    else:
+        inside = middle
     outside = inside + 200.0
     sizes = (1, 7) + ((4 * 4096 + 1,) if large_batches else ())
     for n in sizes:
