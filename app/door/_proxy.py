@@ -281,7 +281,7 @@ class Downstream(asyncio.Protocol):
         assert request is not None
         request.complete = True
         self.parsing = None
-        if request is self.requests[0]:
+        if self.requests and request is self.requests[0]:
             self._disarm()
         if request.local == "state" and request.refusal is None:
             self.door.state(self, request)
@@ -346,9 +346,12 @@ class Downstream(asyncio.Protocol):
         self._next()
 
     def response_done(self, close: bool) -> None:
-        """The web tier finished answering the active request."""
+        """The web tier finished answering the active request. An answer that came before
+        the request's whole body (a 405 or a 401 needs none of it) ends the connection: the
+        rest of the body would otherwise reach the web tier as the next request's bytes."""
         request = self.requests.popleft() if self.requests else None
-        if close or (request is not None and not request.keep_alive):
+        early = request is not None and not request.complete
+        if close or early or (request is not None and not request.keep_alive):
             self.close()
             return
         self._next()

@@ -5,6 +5,7 @@ oversized and malformed clients are cut off there, before the web tier sees them
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import http.client
 import json
 import os
@@ -237,6 +238,28 @@ def test_a_slow_head_is_cut_off(serve: Serve) -> None:
     started = time.monotonic()
     answer = _read_all(connection)
     assert answer.startswith(b"HTTP/1.1 408") and time.monotonic() - started < 5.0
+
+
+def test_an_answer_before_the_body_ends_the_connection_cleanly(serve: Serve) -> None:
+    """The web tier may answer before a request's body has come (405: DELETE on a PUT
+    route): the client gets that answer, whole and alone, and the connection ends, so
+    that the rest of the body never reaches the web tier as another request."""
+    token = serve.http.headers["Authorization"].encode()
+    connection = _raw(serve)
+    body = b'{"mode": "teleop"}'
+    connection.sendall(
+        b"DELETE /api/v1/mode HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: "
+        + token
+        + b"\r\nContent-Type: application/json\r\nContent-Length: %d\r\n\r\n" % len(body)
+    )
+    connection.settimeout(10)
+    first = connection.recv(65536)  # the answer, before any of the body was sent
+    assert first.startswith(b"HTTP/1.1 405"), first
+    with contextlib.suppress(OSError):  # the door may have closed already
+        connection.sendall(body)
+    rest = _read_all(connection)
+    assert b"HTTP/1.1" not in rest, rest  # no second answer (a 400 for the body, before)
+    assert serve.http.get("/api/v1/state").status_code == 200  # the door serves on
 
 
 def test_a_slow_body_is_cut_off(serve: Serve) -> None:
