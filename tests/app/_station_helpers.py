@@ -145,6 +145,11 @@ def start_serve(
         except httpx.HTTPError:
             return False
 
-    serve.wait(ready, "emma serve ready (kernels compile on a first start)", timeout_s=300.0)
-    serve.http.headers["Authorization"] = f"Bearer {serve.token('tests-admin', 'admin')}"
+    try:
+        serve.wait(ready, "emma serve ready (kernels compile on a first start)", timeout_s=300.0)
+        serve.http.headers["Authorization"] = f"Bearer {serve.token('tests-admin', 'admin')}"
+    except BaseException:  # a station that never came up must not outlive the test run
+        process.kill()
+        process.wait(30)
+        raise
     return serve

@@ -141,7 +141,12 @@ def serve(*options: str, operator_timeout_s: float = 5.0) -> Iterator[StationSer
     if login_url is None:
         process.terminate()
         pytest.fail(f"emma serve did not come up: {log_path.read_text()[-2000:]}")
-    server = StationServer(process, api, login_url, data, log_path)
+    try:
+        server = StationServer(process, api, login_url, data, log_path)
+    except BaseException:  # a station the tests cannot use must not outlive the run
+        process.kill()
+        process.wait(30)
+        raise
     try:
         yield server
     finally:

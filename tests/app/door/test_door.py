@@ -255,9 +255,10 @@ def test_an_answer_before_the_body_ends_the_connection_cleanly(serve: Serve) -> 
     connection.settimeout(10)
     first = connection.recv(65536)  # the answer, before any of the body was sent
     assert first.startswith(b"HTTP/1.1 405"), first
-    with contextlib.suppress(OSError):  # the door may have closed already
+    rest = b""
+    with contextlib.suppress(OSError):  # the door may have closed already (a reset, then)
         connection.sendall(body)
-    rest = _read_all(connection)
+        rest = _read_all(connection)
     assert b"HTTP/1.1" not in rest, rest  # no second answer (a 400 for the body, before)
     assert serve.http.get("/api/v1/state").status_code == 200  # the door serves on
 
