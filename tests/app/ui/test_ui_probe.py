@@ -110,7 +110,8 @@ def test_a_frozen_page_brings_a_controlled_stop():
         time.sleep(1.5)  # the answers keep control
         assert controller.operator == "browser-1"
         page.alive.clear()  # the tab freezes
-        _wait(lambda: controller.operator is None, 30.0, "the watchdog")
+        # The published state (the tick that released control publishes it at its end).
+        _wait(lambda: controller.state.operator is None, 30.0, "the watchdog")
         state = controller.state
     finally:
         probe.stop()
