@@ -234,14 +234,19 @@ def _move(serve: Serve, robotic: bool | str, sign: float) -> None:
                 # to the sweep's own start, then again.
                 print(f"bench/stop.py: sweep refused ({started.json()['detail']}); retrying",
                       file=sys.stderr)  # fmt: skip
-                home = {"x_ft": 25.0, "y_ft": 0.0, "z_ft": 14.0}
-                http.put("/api/v1/target", json=home, timeout=120.0).raise_for_status()
-                _until(serve, lambda s: s["at_rest"] and s["path_length_ft"] is None, 120.0)
+                _home(serve)
                 started = http.post("/api/v1/tasks/sweep/start", json=SWEEP, timeout=120.0)
             started.raise_for_status()
         else:
             far = {"x_ft": 30.0 if sign > 0 else 24.0, "y_ft": 0.0, "z_ft": 10.0}
-            http.put("/api/v1/target", json=far, timeout=120.0).raise_for_status()
+            moved = http.put("/api/v1/target", json=far, timeout=120.0)
+            if moved.status_code == 422:
+                # Stopped where no path round the contents leads there: home, then again.
+                print(f"bench/stop.py: target refused ({moved.json()['detail']}); retrying",
+                      file=sys.stderr)  # fmt: skip
+                _home(serve)
+                moved = http.put("/api/v1/target", json=far, timeout=120.0)
+            moved.raise_for_status()
         _until(serve, lambda s: not s["at_rest"], 10.0)
         return
     if robotic:
@@ -252,6 +257,13 @@ def _move(serve: Serve, robotic: bool | str, sign: float) -> None:
     http.put("/api/v1/mode", json={"mode": "teleop"}).raise_for_status()
     response = http.put("/api/v1/joints", json={"angles_deg": {"mast_roll": 90.0 * sign}})
     response.raise_for_status()
+
+
+def _home(serve: Serve) -> None:
+    """The TCP to the sweep's own start, clear of the contents, and at rest there."""
+    home = {"x_ft": 25.0, "y_ft": 0.0, "z_ft": 14.0}
+    serve.http.put("/api/v1/target", json=home, timeout=120.0).raise_for_status()
+    _until(serve, lambda s: s["at_rest"] and s["path_length_ft"] is None, 120.0)
 
 
 def stops(serve: Serve, count: int, *, robotic: bool | str, seed: int) -> dict[str, Any]:
