@@ -8,7 +8,17 @@ import sys
 from collections.abc import Sequence
 
 # Each module defines `register(subparsers)`, which adds its parser and sets `handler`.
-COMMANDS = ("serve", "estop", "users", "audit", "train", "plot", "export_urdf", "bench")
+COMMANDS = (
+    "serve",
+    "drive_sim",
+    "estop",
+    "users",
+    "audit",
+    "train",
+    "plot",
+    "export_urdf",
+    "bench",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -12,10 +12,13 @@ from __future__ import annotations
 import ipaddress
 import os
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+if TYPE_CHECKING:
+    from app.drive.config import DriveConfig
 
 # The committed tables live next to the packages, so a fresh clone finds them from any folder.
 COMMITTED_TABLES_DIR = Path(__file__).resolve().parent.parent / "tables"
@@ -198,6 +201,38 @@ class Settings(BaseSettings):
             "503 (an e-stop never is)."
         ),
     )
+    drive: str = Field(
+        default="sim",
+        min_length=1,
+        max_length=300,
+        description="The arm's drives: 'sim' (simulated, in the controller process) or the "
+        "drive controller's OPC UA address, opc.tcp://HOST:PORT.",
+    )
+    drive_cert: Path | None = Field(
+        default=None, description="The station's OPC UA certificate for the drive link."
+    )
+    drive_key: Path | None = Field(
+        default=None, description="The station's private key for the drive link (PEM)."
+    )
+    drive_server_cert: Path | None = Field(
+        default=None, description="The drive controller's certificate, trusted by file."
+    )
+    drive_credentials: Path | None = Field(
+        default=None,
+        description="A file with the drive link's user name (first line) and password "
+        "(second line).",
+    )
+    drive_user: str | None = Field(
+        default=None, max_length=200, description="The drive link's user name."
+    )
+    drive_password: SecretStr | None = Field(
+        default=None, description="The drive link's password (EMMA_DRIVE_PASSWORD only)."
+    )
+    drive_insecure: bool = Field(
+        default=False,
+        description="Allow an unencrypted, anonymous link to a drive controller that is not "
+        "on this machine (not for a real arm).",
+    )
     accept_audit_damage: bool = Field(
         default=False,
         description=(
@@ -226,6 +261,7 @@ class Settings(BaseSettings):
         for path in (self.tls_cert, self.tls_key):
             if path is not None and not path.is_file():
                 raise ValueError(f"TLS file {path} does not exist")
+        self.drive_config  # noqa: B018  (checked now: a clear error before anything starts)
         if not is_loopback(self.host) and not self.tls and not self.insecure_http:
             raise ValueError(
                 f"host {self.host!r} is not a loopback address: serving it needs TLS "
@@ -233,6 +269,23 @@ class Settings(BaseSettings):
                 "bind 127.0.0.1"
             )
         return self
+
+    @property
+    def drive_config(self) -> DriveConfig:
+        """The drives, checked (`ValueError` with what is wrong)."""
+        from app.drive.config import drive_config
+
+        password = None if self.drive_password is None else self.drive_password.get_secret_value()
+        return drive_config(
+            self.drive,
+            certificate=self.drive_cert,
+            private_key=self.drive_key,
+            server_certificate=self.drive_server_cert,
+            credentials=self.drive_credentials,
+            user=self.drive_user,
+            password=password,
+            insecure=self.drive_insecure,
+        )
 
     @property
     def tls(self) -> bool:

@@ -184,6 +184,7 @@ class Station:
                 rate_hz=settings.rate_hz,
                 plan_delay_s=settings.plan_delay_s,
                 command_timeout_s=settings.command_timeout_s,
+                drive=settings.drive_config,
             )
         self.worlds.keep(self.world)
         self.jobs = JobRunner(settings, model=self.model, tables=self.tables)

@@ -63,6 +63,11 @@ class ModeError(EmmaError):
     outside teleop or a mode change while the e-stop is latched (the API answers 409)."""
 
 
+class DriveLinkError(ModeError):
+    """Motion refused because the link to the drives is lost, or was lost and not yet reset
+    (the API answers 503 with the reason)."""
+
+
 class StalePlanError(ModeError):
     """A robotic target whose plan was overtaken while it was computed (an e-stop, a stop, a
     mode change or a newer target came in): the plan is dropped and nothing moves for it."""

@@ -25,7 +25,13 @@ from emma.control.controller import (
     ModeError,
     OutOfWorkspaceError,
 )
-from emma.errors import CancelledError, EmmaError, ModelMismatchError, TableError
+from emma.errors import (
+    CancelledError,
+    DriveLinkError,
+    EmmaError,
+    ModelMismatchError,
+    TableError,
+)
 
 PROBLEM_MEDIA_TYPE = "application/problem+json"
 TYPE_PREFIX = "urn:emma:problem:"
@@ -103,6 +109,7 @@ def _station_error(request: Request, error: Exception) -> ProblemResponse:
 _EMMA_PROBLEMS: tuple[tuple[type[EmmaError], int, str, str], ...] = (
     (ControlHeldError, 409, "operator-holds-control", "A browser operator holds control"),
     (CancelledCommandError, 503, "command-cancelled", "Command cancelled: nothing moved"),
+    (DriveLinkError, 503, "drive-link-lost", "The link to the drives is lost"),
     (ModeError, 409, "mode-conflict", "Not allowed in the present mode or stop"),
     (OutOfWorkspaceError, 422, "out-of-workspace", "Target out of the workspace"),
     (ModelMismatchError, 422, "table-model-mismatch", "Table trained for another model"),

@@ -78,6 +78,29 @@ def register(subparsers: Any) -> None:
         help="start although the audit trail is not as the station left it (what was found "
         "is recorded); without it such a station refuses to start",
     )
+    drive = parser.add_argument_group("the drives")
+    drive.add_argument(
+        "--drive",
+        help="'sim' (the default: simulated drives in the controller process) or the drive "
+        "controller's OPC UA address, opc.tcp://HOST:PORT (EMMA_DRIVE)",
+    )
+    drive.add_argument("--drive-cert", type=Path, help="the station's certificate for the link")
+    drive.add_argument("--drive-key", type=Path, help="the station's private key (PEM)")
+    drive.add_argument(
+        "--drive-server-cert", type=Path, help="the drive controller's certificate (trusted)"
+    )
+    drive.add_argument(
+        "--drive-credentials",
+        type=Path,
+        help="file: the link's user name on line 1, its password on line 2 (or "
+        "EMMA_DRIVE_USER and EMMA_DRIVE_PASSWORD)",
+    )
+    drive.add_argument(
+        "--drive-insecure",
+        action="store_true",
+        default=None,
+        help="allow an unencrypted link to a drive controller on another machine",
+    )
     parser.add_argument("--log-level", default="info", help="uvicorn log level (default info)")
     parser.set_defaults(handler=run)
 
@@ -158,6 +181,12 @@ def run(args: argparse.Namespace) -> int:
             insecure_http=args.insecure_http,
             allowed_hosts=args.allowed_hosts,
             accept_audit_damage=args.accept_audit_damage,
+            drive=args.drive,
+            drive_cert=args.drive_cert,
+            drive_key=args.drive_key,
+            drive_server_cert=args.drive_server_cert,
+            drive_credentials=args.drive_credentials,
+            drive_insecure=args.drive_insecure,
         )
     except ValidationError as error:
         _say(f"refusing to start: {_settings_problem(error)}")

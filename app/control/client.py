@@ -52,6 +52,7 @@ from app.control.messages import (
     estop_address,
 )
 from app.control.port import ControllerHealth, ControllerStatus
+from app.drive.config import DriveConfig
 from app.errors import ControllerUnavailableError
 from emma.control.controller import ControllerSettings, ControllerState, TickTiming
 from emma.control.mailbox import Mailbox
@@ -131,6 +132,7 @@ class ProcessController:
     data: the station's data folder (names the e-stop socket). settings, rate_hz: the
     loop's. plan_delay_s: an artificial planning delay (tests and benchmarks only).
     command_timeout_s: how long a command's answer is waited for before it is cancelled.
+    drive: the drives the controller process commands (default: simulated, in it).
     """
 
     def __init__(
@@ -143,8 +145,10 @@ class ProcessController:
         rate_hz: float = 50.0,
         plan_delay_s: float = 0.0,
         command_timeout_s: float = CALL_TIMEOUT_S,
+        drive: DriveConfig | None = None,
     ) -> None:
         self.model = model
+        self._drive = drive if drive is not None else DriveConfig()
         self._command_timeout_s = float(command_timeout_s)
         self._settings = settings if settings is not None else ControllerSettings()
         self._rate_hz = float(rate_hz)
@@ -472,6 +476,7 @@ class ProcessController:
             initial_q=None if initial_q is None else tuple(float(v) for v in initial_q),
             estop_reason=estop_reason,
             plan_delay_s=self._plan_delay_s,
+            drive=self._drive,
         )
 
     def _spawn(self, config: ControllerConfig) -> None:

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from app.drive.config import DriveConfig
 from emma.arm.model import Model
 from emma.control.controller import ControllerSettings
 
@@ -68,7 +69,8 @@ class ControllerConfig:
     again by the controller; None: no table fits the world, robotic targets are refused
     saying `why_no_table`). rate_hz, settings: the loop's. initial_q: (20,) rad where
     the arm is (None: home). estop_reason: start latched (a restart after a loss).
-    estop_address: the e-stop socket's name. plan_delay_s: an artificial delay of every
+    estop_address: the e-stop socket's name. drive: the drives (`app.drive.config`).
+    plan_delay_s: an artificial delay of every
     plan (tests and benchmarks only: shows that a slow plan holds up nothing).
     """
 
@@ -81,6 +83,7 @@ class ControllerConfig:
     estop_reason: str | None = None
     plan_delay_s: float = 0.0
     why_no_table: str | None = None
+    drive: DriveConfig = field(default_factory=DriveConfig)
 
 
 @dataclass(frozen=True)

@@ -56,8 +56,13 @@ from app.control.messages import (
     Timing,
 )
 from app.control.planner import PlannerConfig, ProcessPlanning
+from app.drive.config import open_drive
 
 log = logging.getLogger("emma.control.controller-process")
+
+DRIVE_CONNECT_S = 5.0
+"""How long a new controller process waits for the drive controller's first feedback (it
+starts from the measured angles); without it, it starts with the link lost, latched."""
 
 SWITCH_INTERVAL_S = 0.0001
 """The interpreter's thread switch interval here: each time the tick wants the GIL back
@@ -163,6 +168,14 @@ class _Host:
             warm = warm_up(model, ik)
         planner.join()
         initial_q = None if config.initial_q is None else np.asarray(config.initial_q, dtype=float)
+        drive = open_drive(config.drive)
+        if drive is not None:
+            # A real arm is where its encoders say: the controller starts from there.
+            first = drive.wait_connected(DRIVE_CONNECT_S)
+            if first is not None:
+                initial_q = np.asarray(first.q, dtype=float)
+            else:
+                log.error("no feedback from %s yet: %s", config.drive.url, drive.link())
         self.controller = Controller(
             model,
             ik,
@@ -172,6 +185,7 @@ class _Host:
             initial_q=initial_q,
             estop_reason=config.estop_reason,
             planning=self._planning,
+            drive=drive,
         )
         if ik is None:
             self.controller.set_ik(None, why_none=config.why_no_table)
@@ -203,6 +217,7 @@ class _Host:
         self._send(Ready(os.getpid(), self._warm_up_s, self._ready_specializations, priority))
         self.controller.run(self._halt, before_tick=self._inputs, after_tick=self._outputs)
         self._planning.close()
+        self.controller.close()
         state = self.controller.state
         why = "shutdown" if self._shutdown_id is not None else "the station is gone"
         rest = "at rest" if state.at_rest else "NOT at rest"

@@ -14,7 +14,7 @@ Start reading at the `controller` docstring, then `tick.Ticking.step` (one tick)
 
 from emma.control.clock import FakeClock, RealClock
 from emma.control.controller import Controller, ControllerSettings, ControllerState
-from emma.control.plant import Plant, SimulatedPlant
+from emma.drive.plant import Plant, SimulatedPlant
 
 __all__ = [
     "Controller",

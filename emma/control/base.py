@@ -15,13 +15,22 @@ import numpy as np
 
 from emma.arm.clearance import pair_clearances, tank_clearances
 from emma.arm.model import Model
-from emma.arm.spec import INDEPENDENT_JOINT_NAMES, INDEPENDENT_OF_JOINT, N_INDEPENDENT, N_JOINTS
+from emma.arm.spec import (
+    INDEPENDENT_JOINT_NAMES,
+    INDEPENDENT_OF_JOINT,
+    JOINT_NAMES,
+    N_INDEPENDENT,
+    N_JOINTS,
+)
 from emma.control.clock import Clock, RealClock
 from emma.control.health import TickHealth
 from emma.control.mailbox import Mailbox
-from emma.control.plant import Plant, SimulatedPlant
 from emma.control.stops import Stops
 from emma.control.watchdogs import Watchdogs
+from emma.drive.link import Drive, Feedback, describe_fault
+from emma.drive.plant import Plant, SimulatedPlant
+from emma.drive.sim import SimDrive
+from emma.drive.watch import DriveWatch, WatchSettings
 from emma.errors import (
     CommandError,
     ConfigurationError,
@@ -38,7 +47,14 @@ from emma.motion.planning import LocalPlanning, Planning, TaskState, TaskStatus
 if TYPE_CHECKING:
     from emma.ik.table_ik import TableIK
 
-from emma.control.state import ControllerSettings, ControllerState, Mode, _read_only, home_q
+from emma.control.state import (
+    ControllerSettings,
+    ControllerState,
+    DriveReport,
+    Mode,
+    _read_only,
+    home_q,
+)
 
 # ---------------------------------------------------------------------- the controller
 
@@ -56,6 +72,7 @@ class ControllerBase:
         clock: Clock | None = None,
         rate_hz: float = 50.0,
         plant: Plant | None = None,
+        drive: Drive | None = None,
         settings: ControllerSettings | None = None,
         initial_q: np.ndarray | None = None,
         estop_reason: str | None = None,
@@ -75,10 +92,24 @@ class ControllerBase:
         q0 = home_q(model) if initial_q is None else np.asarray(initial_q, dtype=float)
         q11 = self._reduce(q0)
         q11 = np.clip(q11, model.independent_lower, model.independent_upper)
-        self._plant: Plant = (
-            plant if plant is not None else SimulatedPlant(q0, lag_s=self.settings.plant_lag_s)
+        if drive is not None and plant is not None:
+            raise ConfigurationError("give a drive or a plant (a simulated drive), not both")
+        if drive is None:
+            drive = SimDrive(
+                plant if plant is not None else SimulatedPlant(q0, lag_s=self.settings.plant_lag_s)
+            )
+        self._drive: Drive = drive
+        self._drive.reset(self._expand(q11))
+        self._drive_watch = DriveWatch(
+            model,
+            WatchSettings(
+                feedback_timeout_s=self.settings.feedback_timeout_s,
+                following_error_rad=self.settings.following_error_rad,
+            ),
         )
-        self._plant.reset(self._expand(q11))
+        self._seq = 0
+        self._feedback: Feedback | None = None
+        self._link_lost: str | None = None  # why the drive link is down, while it is
 
         self._lock = threading.RLock()
         self._q11 = q11
@@ -298,4 +329,26 @@ class ControllerBase:
             missed_ticks=self._health.missed_ticks,
             worst_tick_s=self._health.worst_tick_s,
             worst_period_s=self._health.worst_period_s,
+            drive=self._drive_report(),
+        )
+
+    def _drive_report(self) -> DriveReport | None:
+        feedback = self._feedback
+        if feedback is None:
+            return None
+        faults = tuple(
+            (JOINT_NAMES[j], describe_fault(int(feedback.fault[j])))
+            for j in np.flatnonzero(feedback.fault)
+        )
+        return DriveReport(
+            kind=self._drive.kind,
+            link=self._drive.link() or self._link_lost,
+            round_trip_s=feedback.round_trip_s,
+            enabled=feedback.enabled,
+            brakes=feedback.brakes,
+            counter=feedback.counter,
+            clock_s=feedback.clock_s,
+            faults=faults,
+            stopped_why=feedback.stopped_why,
+            following_error_rad=_read_only(self._drive_watch.following_error),
         )

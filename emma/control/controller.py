@@ -65,6 +65,7 @@ from emma.errors import (
     CommandError,
     ConfigurationError,
     ControlHeldError,
+    DriveLinkError,
     ModeError,
     OutOfWorkspaceError,
     StalePlanError,
@@ -128,6 +129,11 @@ class Controller(Robotic, Ticking):
         for mailbox in list(self._mailboxes):
             mailbox.close()
         self._mailboxes.clear()
+
+    def close(self) -> None:
+        """Stop the loop thread and let go of the drives' link."""
+        self.stop()
+        self._drive.close()
 
     @property
     def running(self) -> bool:
@@ -356,7 +362,14 @@ class Controller(Robotic, Ticking):
                     "the arm is still stopping (the state says at_rest: false); reset once "
                     "it is at rest"
                 )
-            if self._stops.fault is not None:
+            if self._link_lost is not None:
+                raise DriveLinkError(
+                    f"reset is refused: {self._link_lost}; reset once the link is back"
+                )
+            held = self._feedback is not None and not self._feedback.enabled
+            if self._stops.fault is not None or held:
+                # The drives stopped by themselves (or faulted): start again from where
+                # they are, so that enabling them moves nothing.
                 self._q11 = np.clip(
                     self._reduce(self._q_measured), self._limiter.lower, self._limiter.upper
                 )

@@ -40,6 +40,9 @@ class ControllerSettings:
     jog_timeout_s: a jog stream older than this is stale: decelerate and hold.
     operator_timeout_s: the controlling browser silent this long: controlled stop.
     following_error_rad: commanded minus measured beyond this on any joint: fault.
+    feedback_timeout_s: no fresh feedback from the drives for this long: the drive link
+      is lost (a fault: the arm stops, motion is refused until the link is back and a
+      reset is made).
     plant_lag_s: time constant of the default simulated plant.
     link_timeout_s: with a value, `link_heartbeat` must come at least this often while the
       arm may move, or it makes a controlled stop (None: no link is watched).
@@ -52,6 +55,7 @@ class ControllerSettings:
     jog_timeout_s: float = 0.25
     operator_timeout_s: float = 1.0
     following_error_rad: float = math.radians(5.0)
+    feedback_timeout_s: float = 0.1
     plant_lag_s: float = 0.05
     link_timeout_s: float | None = None
     late_tick_s: float = 0.030
@@ -64,6 +68,7 @@ class ControllerSettings:
             self.jog_timeout_s,
             self.operator_timeout_s,
             self.following_error_rad,
+            self.feedback_timeout_s,
             self.late_tick_s,
             *(() if self.link_timeout_s is None else (self.link_timeout_s,)),
         )
@@ -72,6 +77,31 @@ class ControllerSettings:
                 "controller speeds, time-outs, tick thresholds and following error must be "
                 "finite and > 0"
             )
+
+
+@dataclass(frozen=True, eq=False)
+class DriveReport:
+    """What the drives said on a tick (`ControllerState.drive`).
+
+    kind: "sim" or "opcua". link: None while the link is up, else why it is down.
+    round_trip_s: the last setpoint-to-feedback round trip (None on "sim" or before one).
+    enabled, brakes: the drives follow their setpoints; a brake is engaged.
+    counter, clock_s: the drive controller's heartbeat counter and clock.
+    faults: (joint, what) for each drive whose fault word is set.
+    stopped_why: why the drive controller stopped the arm by itself, or "".
+    following_error_rad: (20,) measured minus commanded (the setpoint acknowledged).
+    """
+
+    kind: str
+    link: str | None
+    round_trip_s: float | None
+    enabled: bool
+    brakes: bool
+    counter: int
+    clock_s: float
+    faults: tuple[tuple[str, str], ...]
+    stopped_why: str
+    following_error_rad: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,6 +129,7 @@ class ControllerState:
     worst_tick_s, worst_period_s: since start, the longest tick computing time and period.
     task: the task in robotic mode (a sweep), running or the last one, or None.
     planning: what is being planned now (a target, a sweep), or None.
+    drive: what the drives said (`DriveReport`), or None before their first feedback.
     """
 
     tick: int
@@ -139,6 +170,7 @@ class ControllerState:
     planning: str | None = None
     """A robotic target or task being planned now (its words), or None: the arm is about
     to move, so it is not at rest."""
+    drive: DriveReport | None = None
 
     def __setstate__(self, values: dict[str, object]) -> None:
         # Unpickled arrays come back writable: a state stays read-only across processes.

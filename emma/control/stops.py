@@ -12,7 +12,8 @@ from __future__ import annotations
 
 from collections import deque
 
-from emma.errors import ModeError
+from emma.drive.watch import LINK_LOST
+from emma.errors import DriveLinkError, ModeError
 
 
 class Stops:
@@ -59,6 +60,11 @@ class Stops:
     def require_unlatched(self, action: str) -> None:
         """Raise `ModeError` if an e-stop (latched or asked for) or a fault holds the arm."""
         estopped = self.estop is not None or self.pending
+        if self.fault is not None and self.fault.startswith(LINK_LOST) and not estopped:
+            raise DriveLinkError(
+                f"{action} is refused: {self.fault}; once the link is back, reset (the "
+                "panel's Reset stop, or POST /api/v1/reset)"
+            )
         if estopped or self.fault is not None:
             why = "the e-stop is latched" if estopped else f"fault: {self.fault}"
             raise ModeError(

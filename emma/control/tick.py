@@ -2,20 +2,15 @@
 
 from __future__ import annotations
 
-import math
 import time
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from emma.arm.spec import JOINT_NAMES, N_INDEPENDENT
-from emma.motion.limiter import slew_velocity
-
-if TYPE_CHECKING:
-    pass
-
+from emma.arm.spec import N_INDEPENDENT
 from emma.control.base import ControllerBase
 from emma.control.state import ControllerState
+from emma.drive.link import Setpoint
+from emma.motion.limiter import slew_velocity
 
 
 class Ticking(ControllerBase):
@@ -59,26 +54,12 @@ class Ticking(ControllerBase):
                     )
                     self._end_task(f"given up: {self._rejected}")
                     self._follower = None  # robotic mode holds: set another target
-            q_commanded = self._expand(self._q11)
-            previous = self._q_measured
-            self._q_measured = np.asarray(self._plant.update(q_commanded, self.dt), dtype=float)
-            dq_measured = (self._q_measured - previous) / self.dt
-            self._dq_measured = dq_measured
-            error = np.abs(q_commanded - self._q_measured)
-            worst = int(np.argmax(error))
-            if error[worst] > self.settings.following_error_rad and self._stops.fault is None:
-                self._stops.latch_fault(
-                    f"following error: {JOINT_NAMES[worst]} is "
-                    f"{math.degrees(error[worst]):.2f} deg from its command (limit "
-                    f"{math.degrees(self.settings.following_error_rad):.2f} deg)"
-                )
-                if self._mode != "stopped":
-                    self._enter_mode("stopped")
+            error = self._exchange(now)
             state = self._build_state(
                 now,
                 (*notes, *limited.limits),
-                dq_measured,
-                float(error[worst]),
+                self._dq_measured,
+                error,
                 started=started,
                 period=period,
             )
@@ -87,6 +68,47 @@ class Ticking(ControllerBase):
             for mailbox in self._mailboxes:
                 mailbox.put(state)
         return state
+
+    def _exchange(self, now: float) -> float:
+        """This tick's setpoint to the drives and their feedback, watched; returns the
+        largest following error (rad)."""
+        q_commanded = self._expand(self._q11)
+        self._seq = (self._seq + 1) % 2**32
+        stops = self._stops
+        setpoint = Setpoint(
+            seq=self._seq,
+            q=q_commanded,
+            dq=self._expand(self._dq11),
+            enable=stops.fault is None and stops.estop is None,
+            estop=stops.estop is not None,
+        )
+        self._drive_watch.sent(self._seq, q_commanded, now)
+        feedback = self._drive.exchange(setpoint, self.dt)
+        problem = self._drive_watch.check(feedback, self._drive.link(), now)
+        if feedback is not None:
+            self._feedback = feedback
+            self._q_measured = np.asarray(feedback.q, dtype=float)
+            self._dq_measured = np.asarray(feedback.dq, dtype=float)
+        if problem is not None and problem.kind == "link":
+            self._link_lost = problem.text
+        elif self._link_lost is not None and feedback is not None:
+            self._resynchronise()
+        if problem is not None and stops.fault is None:
+            stops.latch_fault(problem.text)
+            if self._mode != "stopped":
+                self._enter_mode("stopped")
+        return float(np.max(np.abs(self._drive_watch.following_error)))
+
+    def _resynchronise(self) -> None:
+        """The link is back: the commanded angles start again from the measured ones, at
+        rest, and the fault stays latched until a reset (never a jump to the old command)."""
+        self._link_lost = None
+        limiter = self._limiter
+        self._q11 = np.clip(self._reduce(self._q_measured), limiter.lower, limiter.upper)
+        self._dq11 = np.zeros_like(self._q11)
+        self._joint_targets = self._q11.copy()
+        self._margins = None
+        self._drive_watch.resynchronised(self._last_tick_time)
 
     def _watch_links(self, now: float) -> None:
         """The operator's and the station's watchdogs: a controlled stop when silent."""

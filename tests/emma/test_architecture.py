@@ -22,6 +22,7 @@ EMMA = Path(__file__).resolve().parents[2] / "emma"
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("errors",),
     ("arm", "validate"),  # validate's finiteness check is a compiled loop of arm._kernels
+    ("drive",),
     ("tables",),
     ("world",),
     ("training",),

@@ -17,7 +17,7 @@ from emma.control.controller import (
     ControllerState,
     ModeError,
 )
-from emma.control.plant import SimulatedPlant
+from emma.drive.plant import SimulatedPlant
 
 MODEL = default_model()
 V20 = np.asarray(MODEL.velocity_limits)

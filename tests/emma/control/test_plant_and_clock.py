@@ -9,7 +9,7 @@ import pytest
 
 from emma import ConfigurationError
 from emma.control.clock import FakeClock, RealClock
-from emma.control.plant import SimulatedPlant
+from emma.drive.plant import SimulatedPlant
 
 
 def test_plant_follows_a_step_as_a_first_order_lag() -> None:
