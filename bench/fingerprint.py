@@ -74,8 +74,9 @@ def digest(*arrays: Any) -> str:
 
 
 def state_digest(states: list[Any]) -> str:
-    """Every field of every state but the tick's measured computing time."""
-    skip = {"tick_duration_s", "worst_tick_s"}
+    """Every field of every state but the tick's measured computing time, and `drive` (what
+    the drives said: added by issue 28, so that a state before and after it compare)."""
+    skip = {"tick_duration_s", "worst_tick_s", "drive"}
     parts: list[Any] = []
     for state in states:
         for name in sorted(vars(state)):

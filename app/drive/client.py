@@ -200,6 +200,8 @@ class OpcUaDrive:
         sent = time.perf_counter()
         written = asyncio.ensure_future(client.write_values(write, values))
         answered = asyncio.ensure_future(client.read_values(read))
+        for request in (written, answered):
+            request.add_done_callback(_retrieved)
         await asyncio.wait((written, answered))
         for request in (written, answered):
             error = request.exception()
@@ -222,11 +224,17 @@ def _settle(
     task: asyncio.Task[None], in_flight: set[asyncio.Task[None]], failed: asyncio.Future[None]
 ) -> None:
     in_flight.discard(task)
-    if task.cancelled() or failed.done():
+    if task.cancelled():
         return
     error = task.exception()
-    if error is not None:
+    if error is not None and not failed.done():
         failed.set_exception(error)
+
+
+def _retrieved(future: asyncio.Future[Any]) -> None:
+    """A request's failure is the session's (said once, by it), not an asyncio warning."""
+    if not future.cancelled():
+        future.exception()
 
 
 def _feedback(values: list[Any], round_trip: float | None) -> Feedback:

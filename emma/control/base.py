@@ -110,6 +110,7 @@ class ControllerBase:
         self._seq = 0
         self._feedback: Feedback | None = None
         self._link_lost: str | None = None  # why the drive link is down, while it is
+        self._drive_acked = False  # the drives acknowledged a setpoint of this link
 
         self._lock = threading.RLock()
         self._q11 = q11

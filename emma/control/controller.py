@@ -355,16 +355,16 @@ class Controller(Robotic, Ticking):
         the commanded angles are re-seeded at the measured ones."""
         with self._lock:
             self._require_control(client_id)
+            if self._link_lost is not None:
+                raise DriveLinkError(
+                    f"reset is refused: {self._link_lost}; reset once the link is back"
+                )
             if self._stops.pending:
                 raise ModeError("an e-stop is being latched; reset once the arm is at rest")
             if not at_rest(self._dq11, self._dq_measured):
                 raise ModeError(
                     "the arm is still stopping (the state says at_rest: false); reset once "
                     "it is at rest"
-                )
-            if self._link_lost is not None:
-                raise DriveLinkError(
-                    f"reset is refused: {self._link_lost}; reset once the link is back"
                 )
             held = self._feedback is not None and not self._feedback.enabled
             if self._stops.fault is not None or held:
@@ -376,6 +376,7 @@ class Controller(Robotic, Ticking):
                 self._margins = None
             self._epoch += 1
             self._stops.clear()
+            self._drive_watch.rearm()
             self._joint_targets = self._q11.copy()
             self._target_ft = None
             self._follower = None

@@ -79,17 +79,25 @@ class Ticking(ControllerBase):
             seq=self._seq,
             q=q_commanded,
             dq=self._expand(self._dq11),
-            enable=stops.fault is None and stops.estop is None,
+            # Enabled once the drive controller has acknowledged one of this link's
+            # setpoints (so that enabling is always a rising edge it sees), and while
+            # nothing is latched.
+            enable=self._drive_acked and stops.fault is None and stops.estop is None,
             estop=stops.estop is not None,
         )
-        self._drive_watch.sent(self._seq, q_commanded, now)
+        self._drive_watch.sent(self._seq, q_commanded, now, enable=setpoint.enable)
         feedback = self._drive.exchange(setpoint, self.dt)
         problem = self._drive_watch.check(feedback, self._drive.link(), now)
         if feedback is not None:
             self._feedback = feedback
             self._q_measured = np.asarray(feedback.q, dtype=float)
             self._dq_measured = np.asarray(feedback.dq, dtype=float)
-        if problem is not None and problem.kind == "link":
+        link_ok = problem is None or problem.kind != "link"
+        self._drive_acked = (
+            link_ok and feedback is not None and self._drive_watch.acknowledged(feedback)
+        )
+        if not link_ok:
+            assert problem is not None
             self._link_lost = problem.text
         elif self._link_lost is not None and feedback is not None:
             self._resynchronise()
@@ -108,7 +116,6 @@ class Ticking(ControllerBase):
         self._dq11 = np.zeros_like(self._q11)
         self._joint_targets = self._q11.copy()
         self._margins = None
-        self._drive_watch.resynchronised(self._last_tick_time)
 
     def _watch_links(self, now: float) -> None:
         """The operator's and the station's watchdogs: a controlled stop when silent."""

@@ -77,31 +77,47 @@ class DriveWatch:
         self._fresh_at: float | None = None
         self._gaps: int | None = None
         self._echo: int | None = None
+        self._lost = False  # the link was lost: the next fresh report starts the counts
+        self._report: Feedback | None = None
+        self._rearmed: int | None = None
+        self._rearm_pending = False
         self.following_error = np.zeros(len(JOINT_NAMES))
         """The last following error per joint (rad), measured minus commanded."""
 
-    def sent(self, seq: int, q: np.ndarray, now: float) -> None:
+    def sent(self, seq: int, q: np.ndarray, now: float, *, enable: bool = True) -> None:
         """A setpoint went out (kept for the following error of its acknowledgement)."""
         self._sent[seq] = q
+        if enable and self._rearm_pending:
+            self._rearm_pending = False
+            self._rearmed = seq
         self._last_sent = seq
         while len(self._sent) > 64:
             self._sent.popitem(last=False)
         if self._fresh_at is None:
             self._fresh_at = now  # the first feedback is awaited from the first setpoint
 
-    def resynchronised(self, now: float) -> None:
-        """Start again from a fresh report (after a reconnection): the counter, the clock
-        and the sequence as they come."""
-        self._counter = self._gaps = self._echo = None
-        self._fresh_at = now
+    def acknowledged(self, feedback: Feedback) -> bool:
+        """The feedback acknowledges a setpoint that this station sent."""
+        return feedback.seq_echo in self._sent
 
     def check(self, feedback: Feedback | None, link: str | None, now: float) -> DriveProblem | None:
         """The first problem of this tick's feedback, or None."""
         if link is not None:
+            self._lost = True
             return DriveProblem("link", f"{LINK_LOST}: {link}")
-        if feedback is not None and feedback.counter != self._counter:
+        fresh = feedback is not None and (
+            feedback.counter != self._counter
+            # After a loss, a new report is fresh even if a restarted counter met the old.
+            or (self._lost and feedback is not self._report)
+        )
+        self._report = feedback
+        if fresh:
+            assert feedback is not None
             self._counter = feedback.counter
             self._fresh_at = now
+            if self._lost:  # back after a loss: the sequence and gaps count from here
+                self._lost = False
+                self._gaps = self._echo = None
         stale = None if self._fresh_at is None else now - self._fresh_at
         timeout = self.settings.feedback_timeout_s
         if stale is not None and stale > timeout + 1e-9:
@@ -117,14 +133,38 @@ class DriveWatch:
             )
         if feedback is None:
             return None
-        return self._sequence(feedback) or self._drives(feedback) or self._angles(feedback)
+        problem = self._sequence(feedback)
+        if problem is not None or not self._after_rearm(feedback):
+            return problem
+        return self._drives(feedback) or self._angles(feedback)
+
+    def rearm(self) -> None:
+        """After a reset: the drives' faults count again from the report that acknowledges
+        the first setpoint sent enabled after it (the reports before show the drives as
+        they were before the reset)."""
+        self._rearm_pending = True
+        self._rearmed = None
+
+    def _after_rearm(self, feedback: Feedback) -> bool:
+        if self._rearm_pending:
+            return False
+        if self._rearmed is None:
+            return True
+        if seq_diff(self._rearmed, feedback.seq_echo) < 2**31:
+            self._rearmed = None
+            return True
+        return False
 
     def _sequence(self, feedback: Feedback) -> DriveProblem | None:
         echo, gaps = feedback.seq_echo, feedback.gaps
         previous_echo, previous_gaps = self._echo, self._gaps
         self._echo, self._gaps = echo, gaps
         if previous_echo is None:
-            return None  # the first report of a link: the counts start from it
+            # The counts start from the first report that acknowledges one of ours (before
+            # it, the drive controller may still echo another station's last setpoint).
+            if echo not in self._sent:
+                self._echo = None
+            return None
         if echo != previous_echo and echo not in self._sent:
             return DriveProblem(
                 "drive",

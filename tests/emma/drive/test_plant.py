@@ -1,4 +1,4 @@
-"""The simulated plant (first-order lag, stall) and the clocks."""
+"""The simulated plant (first-order lag, stall) and the `sim` drive over it."""
 
 from __future__ import annotations
 
@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from emma import ConfigurationError
-from emma.control.clock import FakeClock, RealClock
+from emma.drive.link import Setpoint
 from emma.drive.plant import SimulatedPlant
+from emma.drive.sim import SimDrive
 
 
 def test_plant_follows_a_step_as_a_first_order_lag() -> None:
@@ -39,20 +40,14 @@ def test_plant_rejects_a_negative_lag() -> None:
         SimulatedPlant(np.zeros(20), lag_s=-1.0)
 
 
-def test_fake_clock_moves_only_when_told() -> None:
-    clock = FakeClock(10.0)
-    assert clock.now() == 10.0
-    assert clock.advance(0.5) == 10.5
-    clock.sleep_until(12.0)
-    assert clock.now() == 12.0
-    clock.sleep_until(11.0)  # in the past: returns at once
-    assert clock.now() == 12.0
-    with pytest.raises(ConfigurationError):
-        clock.advance(-1.0)
-
-
-def test_real_clock_is_monotonic_and_sleeps_until_a_moment() -> None:
-    clock = RealClock()
-    start = clock.now()
-    clock.sleep_until(start + 0.01)
-    assert clock.now() >= start + 0.01
+def test_the_sim_drive_acknowledges_each_setpoint_at_once_as_the_plant_moved() -> None:
+    plant = SimulatedPlant(np.zeros(20), lag_s=0.05)
+    drive = SimDrive(plant)
+    drive.reset(np.zeros(20))
+    command = np.full(20, 0.1)
+    fb = drive.exchange(Setpoint(7, command, np.zeros(20), True, False), 0.02)
+    alpha = -math.expm1(-0.02 / 0.05)
+    np.testing.assert_allclose(fb.q, alpha * command)
+    np.testing.assert_allclose(fb.dq, alpha * command / 0.02)
+    assert fb.seq_echo == 7 and fb.counter == 1 and fb.enabled and drive.link() is None
+    assert drive.exchange(Setpoint(8, command, np.zeros(20), True, False), 0.02).counter == 2
