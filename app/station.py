@@ -46,6 +46,7 @@ from app.access.web import Gate
 from app.control.port import ControllerHealth, ControllerPort
 from app.data_folder import move_aside, secure_data_folder
 from app.errors import (
+    ControllerUnavailableError,
     DamagedStoreError,
     NotStoppedError,
     OperatorHoldsControlError,
@@ -300,10 +301,21 @@ class Station:
             )
         if self.jobs.store.problem is not None:
             found.append(self.jobs.store.problem)
+        state = self.latest_state()
+        drive = None if state is None else state.drive
+        if drive is not None and drive.link is not None:
+            found.append(f"DRIVE LINK LOST: {drive.link}: motion is refused")
         door = self.door
         if door is not None and not door.alive:
             found.append("the door process (the station's port) is down: it is restarting")
         return found
+
+    def latest_state(self) -> ControllerState | None:
+        """The controller's latest state, or None before its first."""
+        try:
+            return self.controller.state
+        except ControllerUnavailableError:
+            return None
 
     def controller_health(self) -> ControllerHealth:
         """The controller's status, process, restarts and last loss."""

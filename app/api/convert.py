@@ -15,6 +15,7 @@ import orjson
 
 from app.api.schemas.responses import (
     ClearanceOut,
+    DriveOut,
     JobLinks,
     JointMotionOut,
     JointOut,
@@ -156,6 +157,7 @@ def state_body(state: ControllerState, *, active_table: str) -> StateOut:
         time_s=state.time_s,
         mode=state.mode,
         angles_deg=np.degrees(state.q_measured).tolist(),
+        measured_deg=np.degrees(state.q_measured).tolist(),
         commanded_deg=np.degrees(state.q_commanded).tolist(),
         velocities_deg_s=np.degrees(state.dq_commanded).tolist(),
         measured_velocities_deg_s=np.degrees(state.dq_measured).tolist(),
@@ -190,6 +192,37 @@ def state_body(state: ControllerState, *, active_table: str) -> StateOut:
         missed_ticks=state.missed_ticks,
         worst_tick_ms=state.worst_tick_s * 1e3,
         worst_period_ms=state.worst_period_s * 1e3,
+        drive=drive_out(state),
+    )
+
+
+def drive_out(state: ControllerState) -> DriveOut | None:
+    """`DriveOut` of a state's drive report (None before the drives' first report)."""
+    drive = state.drive
+    if drive is None:
+        return None
+    if drive.link is not None:
+        status = "link lost"
+    elif drive.faults:
+        status = "faulted"
+    elif drive.stopped_why:
+        status = "stopped by the drives"
+    elif not drive.enabled:
+        status = "disabled"
+    else:
+        status = "ok"
+    return DriveOut(
+        kind="opcua" if drive.kind == "opcua" else "sim",
+        status=status,  # type: ignore[arg-type]
+        link="up" if drive.link is None else f"lost: {drive.link}",
+        round_trip_ms=None if drive.round_trip_s is None else drive.round_trip_s * 1e3,
+        enabled=drive.enabled,
+        brakes=drive.brakes,
+        counter=drive.counter,
+        clock_s=drive.clock_s,
+        faults=dict(drive.faults),
+        stopped_why=drive.stopped_why or None,
+        following_error_deg=np.degrees(drive.following_error_rad).tolist(),
     )
 
 

@@ -56,6 +56,12 @@ def register(subparsers: Any) -> None:
         "station in DIR (kept if there), and serve encrypted with them",
     )
     parser.add_argument(
+        "--trust",
+        type=Path,
+        help="the client certificate (or a folder of them) allowed to connect; with "
+        "--generate-cert, the station's generated one",
+    )
+    parser.add_argument(
         "--users",
         type=Path,
         help="file of 'name:password' lines: only these users may connect (needs --cert)",
@@ -98,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
         if args.generate_cert is not None:
             made = make_certificates(args.generate_cert, host=args.host)
             args.cert, args.key = made.server_certificate, made.server_key
+            args.trust = args.trust or made.client_certificate
             _say(
                 f"certificates in {args.generate_cert}: the station's --drive-cert "
                 f"{made.client_certificate} --drive-key {made.client_key} "
@@ -112,7 +119,10 @@ def run(args: argparse.Namespace) -> int:
                 if not path.is_file():
                     _say(f"{what}: no such file {str(path)!r}")
                     return 2
-            security = ServerSecurity(args.cert, args.key, users)
+            if args.trust is not None and not args.trust.exists():
+                _say(f"--trust: no such file or folder {str(args.trust)!r}")
+                return 2
+            security = ServerSecurity(args.cert, args.key, users, args.trust)
         elif users is not None:
             _say("--users needs --cert and --key: a password is never sent unencrypted")
             return 2

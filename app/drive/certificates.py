@@ -79,3 +79,24 @@ def make_certificates(folder: Path, *, host: str = "127.0.0.1", days: int = 365)
         os.chmod(key, 0o600)
         cert.write_bytes(certificate.public_bytes(Encoding.DER))
     return out
+
+
+def application_uri(certificate: Path) -> str | None:
+    """The OPC UA application URI in a certificate's subjectAltName (PEM or DER), or None."""
+    from cryptography import x509
+
+    data = Path(certificate).read_bytes()
+    try:
+        cert = (
+            x509.load_pem_x509_certificate(data)
+            if data.startswith(b"-----BEGIN")
+            else x509.load_der_x509_certificate(data)
+        )
+    except ValueError as error:
+        raise CertificateError(f"{certificate} is not a certificate: {error}") from None
+    try:
+        names = cert.extensions.get_extension_for_class(x509.SubjectAlternativeName).value
+    except x509.ExtensionNotFound:
+        return None
+    uris = names.get_values_for_type(x509.UniformResourceIdentifier)
+    return uris[0] if uris else None

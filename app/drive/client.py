@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from asyncua import Client, ua
 
+from app.drive.certificates import application_uri
 from app.drive.config import DriveAddressError, DriveConfig
 from app.drive.nodes import FEEDBACK, NAMESPACE, SETPOINTS
 from emma.drive.link import Feedback, Setpoint
@@ -129,6 +130,9 @@ class OpcUaDrive:
         client.session_timeout = 10_000
         s = self._config
         if s.certificate is not None:
+            uri = application_uri(s.certificate)
+            if uri is not None:  # the URI the drive controller checks against the certificate
+                client.application_uri = uri
             await client.set_security(
                 _basic256sha256(),
                 str(s.certificate),

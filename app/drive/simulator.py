@@ -65,12 +65,14 @@ _ZERO: dict[str, Any] = {"Double": 0.0, "UInt32": 0, "UInt16": 0, "Boolean": Fal
 
 @dataclass(frozen=True)
 class ServerSecurity:
-    """The simulator's own certificate and key (PEM or DER), the client certificates it
-    trusts (None: any), and its users (name -> password; None: anonymous allowed)."""
+    """The simulator's own certificate and key (PEM or DER), its users (name -> password;
+    None: anonymous allowed), and the client certificates it trusts (a file or a folder of
+    them; None: any certificate that the encryption works with)."""
 
     certificate: Path
     private_key: Path
     users: dict[str, str] | None = None
+    trust: Path | None = None
 
 
 class DriveSimulator:
@@ -142,6 +144,8 @@ class DriveSimulator:
             server.set_security_policy([ua.SecurityPolicyType.Basic256Sha256_SignAndEncrypt])
             await server.load_certificate(str(self._security.certificate))
             await server.load_private_key(str(self._security.private_key))
+            if self._security.trust is not None:
+                server.set_certificate_validator(await _validator(self._security.trust))
         else:
             server.set_security_policy([ua.SecurityPolicyType.NoSecurity])
         self._idx = await server.register_namespace(NAMESPACE)
@@ -411,6 +415,29 @@ class _Users:
         if expected is None or not hmac.compare_digest(expected.encode(), password.encode()):
             return None
         return User(role=UserRole.User, name=username)
+
+
+async def _validator(trust: Path) -> Any:
+    """Only client certificates found in `trust` (a certificate or a folder of them)."""
+    from asyncua.crypto.truststore import TrustStore
+    from asyncua.crypto.validator import CertificateValidator, CertificateValidatorOptions
+
+    if trust.is_file():  # asyncua's store reads folders: a folder of this one certificate
+        import shutil
+        import tempfile
+
+        folder = Path(tempfile.mkdtemp(prefix="emma-drive-trust-"))
+        shutil.copy(trust, folder / trust.name)
+        trust = folder
+    store = TrustStore([trust], [])
+    try:
+        await store.load()
+    except ValueError as error:
+        raise ValueError(f"--trust {trust}: no certificate there ({error})") from None
+    options = (
+        CertificateValidatorOptions.TRUSTED_VALIDATION | CertificateValidatorOptions.PEER_CLIENT
+    )
+    return CertificateValidator(options, store)
 
 
 def _node_id(identifier: str | int, namespace: int = 0) -> ua.NodeId:

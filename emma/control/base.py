@@ -30,7 +30,7 @@ from emma.control.watchdogs import Watchdogs
 from emma.drive.link import Drive, Feedback, describe_fault
 from emma.drive.plant import Plant, SimulatedPlant
 from emma.drive.sim import SimDrive
-from emma.drive.watch import DriveWatch, WatchSettings
+from emma.drive.watch import LINK_LOST, DriveWatch, WatchSettings
 from emma.errors import (
     CommandError,
     ConfigurationError,
@@ -343,7 +343,10 @@ class ControllerBase:
         )
         return DriveReport(
             kind=self._drive.kind,
-            link=self._drive.link() or self._link_lost,
+            link=self._drive.link()
+            or (
+                None if self._link_lost is None else self._link_lost.removeprefix(f"{LINK_LOST}: ")
+            ),
             round_trip_s=feedback.round_trip_s,
             enabled=feedback.enabled,
             brakes=feedback.brakes,

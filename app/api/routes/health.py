@@ -6,7 +6,7 @@ import dataclasses
 
 from fastapi import APIRouter
 
-from app.api.convert import station_version
+from app.api.convert import drive_out, station_version
 from app.api.deps import StationDep
 from app.api.schemas.responses import ControllerHealthOut, HealthOut
 
@@ -26,4 +26,6 @@ def health(station: StationDep) -> HealthOut:
         active_table=station.active_table.name,
         jobs_running=station.jobs.running_count,
         ui_url=station.ui_url,
+        drive=station.settings.drive_config.describe(),
+        drive_state=drive_out(state) if (state := station.latest_state()) else None,
     )

@@ -43,6 +43,10 @@ class HealthOut(Response):
     active_table: str
     jobs_running: int
     ui_url: str | None = Field(description="The viser 3-D UI, when it runs.")
+    drive: str = Field(description="Which drives the station commands, in words.")
+    drive_state: DriveOut | None = Field(
+        default=None, description="What the drives said on the last tick."
+    )
 
 
 class JointOut(Response):
@@ -102,11 +106,42 @@ class TaskOut(Response):
     note: str | None = Field(description="Why it ended.")
 
 
+class DriveOut(Response):
+    kind: Literal["sim", "opcua"] = Field(
+        description="sim: the simulated drives in the controller process; opcua: the drive "
+        "controller over OPC UA."
+    )
+    status: Literal["ok", "link lost", "faulted", "stopped by the drives", "disabled"] = Field(
+        description="ok: enabled and following; link lost; faulted (a drive's fault word); "
+        "stopped by the drives (their own watchdog); disabled (the station holds them off, "
+        "after a stop, until a reset)."
+    )
+    link: str = Field(description="'up', or 'lost: <why>'.")
+    round_trip_ms: float | None = Field(
+        description="The last setpoint-to-feedback round trip (null on sim)."
+    )
+    enabled: bool
+    brakes: bool = Field(description="A holding brake is engaged.")
+    counter: int = Field(description="The drive controller's heartbeat counter.")
+    clock_s: float = Field(description="The drive controller's own clock.")
+    faults: dict[str, str] = Field(description="Each faulted drive's joint and its fault.")
+    stopped_why: str | None = Field(
+        description="Why the drive controller stopped the arm by itself, or null."
+    )
+    following_error_deg: list[float] = Field(
+        description="The 20 joints' measured minus commanded angles (the setpoint that the "
+        "feedback acknowledges)."
+    )
+
+
 class StateOut(Response):
     tick: int
     time_s: float = Field(description="Controller clock (s).")
     mode: Literal["robotic", "teleop", "stopped"]
     angles_deg: list[float] = Field(description="The 20 measured angles (deg).")
+    measured_deg: list[float] = Field(
+        description="The 20 measured angles (deg), as the drives report them (= angles_deg)."
+    )
     commanded_deg: list[float] = Field(description="The 20 commanded angles (deg).")
     velocities_deg_s: list[float] = Field(description="The 20 commanded velocities.")
     measured_velocities_deg_s: list[float] = Field(description="The 20 measured velocities.")
@@ -146,6 +181,9 @@ class StateOut(Response):
     worst_period_ms: float = Field(description="Longest time between two ticks since start.")
     task: TaskOut | None = Field(
         default=None, description="The task in robotic mode (a sweep), running or the last."
+    )
+    drive: DriveOut | None = Field(
+        default=None, description="What the drives said on this tick (null before their first)."
     )
 
 

@@ -11,8 +11,6 @@ from pathlib import Path
 
 import pytest
 
-from app.drive.faults import read
-
 REPO = Path(__file__).resolve().parents[3]
 
 
@@ -39,6 +37,7 @@ class DriveSim:
     def start(self) -> DriveSim:
         command = [sys.executable, "-m", "app.cli", "drive-sim", "--port", str(self.port),
                    "--state", str(self.state_file), *self.extra]  # fmt: skip
+        self.log.write_text("")
         self.process = subprocess.Popen(
             command, cwd=REPO, stdout=subprocess.DEVNULL, stderr=self.log.open("a"), text=True
         )
@@ -46,11 +45,9 @@ class DriveSim:
         while time.monotonic() < deadline:
             if self.process.poll() is not None:
                 pytest.fail(f"emma drive-sim exited: {self.log.read_text()[-2000:]}")
-            try:
-                read(self.url, "EmmaArm.Feedback.Counter", timeout_s=1.0)
+            if f"serving the drive controller at {self.url}" in self.log.read_text():
                 return self
-            except Exception:
-                time.sleep(0.2)
+            time.sleep(0.1)
         self.stop()
         pytest.fail(f"emma drive-sim did not come up: {self.log.read_text()[-2000:]}")
 
