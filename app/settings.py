@@ -228,6 +228,14 @@ class Settings(BaseSettings):
     drive_password: SecretStr | None = Field(
         default=None, description="The drive link's password (EMMA_DRIVE_PASSWORD only)."
     )
+    drive_feedback_timeout_ms: float = Field(
+        default=35.0,
+        ge=10.0,
+        le=1000.0,
+        description="No fresh feedback from the drives for this long: the drive link is lost "
+        "(the arm stops, motion is refused until the link is back and a reset). The default "
+        "stops within 3 ticks of a stall on a local link; a slow network needs more.",
+    )
     drive_insecure: bool = Field(
         default=False,
         description="Allow an unencrypted, anonymous link to a drive controller that is not "

@@ -162,6 +162,7 @@ class Station:
             operator_timeout_s=OPERATOR_BACKSTOP * settings.operator_timeout_s,
             link_timeout_s=None if clock is not None else settings.link_timeout_s,
             late_tick_s=settings.late_tick_ms / 1000.0,
+            feedback_timeout_s=settings.drive_feedback_timeout_ms / 1000.0,
         )
         self.controller: ControllerPort
         if clock is not None:

@@ -55,7 +55,7 @@ class ControllerSettings:
     jog_timeout_s: float = 0.25
     operator_timeout_s: float = 1.0
     following_error_rad: float = math.radians(5.0)
-    feedback_timeout_s: float = 0.1
+    feedback_timeout_s: float = 0.035
     plant_lag_s: float = 0.05
     link_timeout_s: float | None = None
     late_tick_s: float = 0.030

@@ -53,7 +53,7 @@ class WatchSettings:
         measured further apart than this: fault.
     """
 
-    feedback_timeout_s: float = 0.1
+    feedback_timeout_s: float = 0.035
     following_error_rad: float = math.radians(5.0)
     limit_tolerance_rad: float = math.radians(0.5)
     coupling_tolerance_rad: float = math.radians(1.0)

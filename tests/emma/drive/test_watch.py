@@ -58,16 +58,16 @@ def test_a_link_that_says_it_is_down_is_a_lost_link() -> None:
 def test_a_counter_that_stays_put_past_the_timeout_is_a_lost_link() -> None:
     watch = watch_after()
     same = report(counter=1, echo=1)
-    assert watch.check(same, None, 0.1) is None  # exactly the timeout: still fresh
-    problem = watch.check(same, None, 0.121)
+    assert watch.check(same, None, 0.035) is None  # exactly the timeout: still fresh
+    problem = watch.check(same, None, 0.061)
     assert problem is not None and problem.kind == "link"
-    assert "counter stayed at 1 for 121 ms (the limit is 100 ms)" in problem.text
+    assert "counter stayed at 1 for 61 ms (the limit is 35 ms)" in problem.text
 
 
 def test_no_feedback_at_all_after_the_first_setpoint_is_a_lost_link() -> None:
     watch = DriveWatch(MODEL, WatchSettings())
     watch.sent(1, Q, 0.0)
-    assert watch.check(None, None, 0.05) is None
+    assert watch.check(None, None, 0.03) is None
     problem = watch.check(None, None, 0.2)
     assert problem is not None and "no feedback from the drive controller" in problem.text
 
