@@ -27,16 +27,48 @@ if TYPE_CHECKING:
 @dataclass(frozen=True)
 class _SceneInputs:
     q_rad: np.ndarray
+    q_commanded_ghost: np.ndarray | None
     tcp_ft: np.ndarray
     target_ft: np.ndarray | None
     path_ft: np.ndarray | None
     status: Any
 
 
+COMMANDED_GHOST_RAD = math.radians(1.0)
+"""The commanded arm is drawn (a ghost) when a measured joint is further from it than this."""
+
+
+def drive_words(state: ControllerState) -> str | None:
+    """The drives in the panel's words: the link, its round trip, faults; None on the
+    simulated drives while all is well."""
+    drive = state.drive
+    if drive is None:
+        return None
+    if drive.link is not None:
+        return f"**DRIVE LINK LOST**: {drive.link}"
+    kind = "OPC UA" if drive.kind == "opcua" else "simulated"
+    parts = [f"{kind}, link up"]
+    if drive.round_trip_s is not None:
+        parts.append(f"round trip {drive.round_trip_s * 1e3:.1f} ms")
+    if not drive.enabled:
+        parts.append("disabled (brakes on)" if drive.brakes else "disabled")
+    words = ", ".join(parts)
+    if drive.faults:
+        words += "; faults: " + "; ".join(f"{joint}: {what}" for joint, what in drive.faults)
+    if drive.stopped_why:
+        words += f"; stopped by the drives: {drive.stopped_why}"
+    if drive.kind == "sim" and drive.enabled and not drive.faults:
+        return None
+    return words
+
+
 def _scene_inputs(state: ControllerState) -> _SceneInputs:
     view = view_from_state(state, holder=None, table_name="")
+    commanded = np.asarray(state.q_commanded, dtype=float)
+    apart = float(np.max(np.abs(commanded - view.q_rad)))
     return _SceneInputs(
         q_rad=view.q_rad,
+        q_commanded_ghost=commanded if apart > COMMANDED_GHOST_RAD else None,
         tcp_ft=view.tcp_ft,
         target_ft=view.target_ft,
         path_ft=path_points(state),
@@ -109,6 +141,7 @@ def view_from_state(
         resync_sliders=resync_sliders,
         tank_clearance_ft=float(state.tank_clearance_ft),
         edge_note=edge_note,
+        drive=drive_words(state),
     )
 
 

@@ -27,6 +27,8 @@ GHOST: Rgb = (0, 215, 255)
 """The arm at the target: a vivid cyan, apart from every stage colour and the tank."""
 GHOST_SNAPPED: Rgb = (255, 120, 200)
 GHOST_PREVIEW: Rgb = (255, 150, 0)
+COMMANDED: Rgb = (150, 150, 255)
+"""The commanded arm, drawn when the drives' measured angles are away from it."""
 """The arm at a previewed target or joint move that waits for Go: orange."""
 PATH: Rgb = (235, 0, 170)
 """The planned path: magenta, a hue no stage, node, gizmo axis or tank part uses."""

@@ -587,4 +587,6 @@ def _readout_markdown(view: StationView) -> str:
         rows.append(f"Reach: {view.edge_note}")
     if view.fault:
         rows.append(f"Fault: {view.fault}")
+    if view.drive:
+        rows.append(f"Drives: {view.drive}")
     return "  \n".join(rows)

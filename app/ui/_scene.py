@@ -30,6 +30,7 @@ PATH_PX = 9.0
 
 ARM_ROOT = "/arm"
 GHOST_ROOT = "/ghost"
+COMMANDED_ROOT = "/commanded"
 TCP_NAME = "/tcp"
 PATH_NAME = "/path"
 NODES_ROOT = "/table"
@@ -169,6 +170,10 @@ class StationScene:
         self.arm = ArmView(scene, model, root=ARM_ROOT)
         self.ghost = ArmView(scene, model, root=GHOST_ROOT, opacity=0.55, color=_palette.GHOST)
         self.ghost.visible = False
+        self.commanded = ArmView(
+            scene, model, root=COMMANDED_ROOT, opacity=0.35, color=_palette.COMMANDED
+        )
+        self.commanded.visible = False
         self._ghost_snapped = False
         self._ghost_look = "target"
         self.tcp = scene.add_frame(TCP_NAME, axes_length=1.5, axes_radius=0.06, origin_radius=0.12)
@@ -252,6 +257,14 @@ class StationScene:
             self.arm.set_color(color[status])
             return True
         return moved
+
+    def set_commanded(self, q: np.ndarray | None) -> None:
+        """Show the commanded arm at `q` (20,) rad beside the measured one, or hide it."""
+        if q is None:
+            self.commanded.visible = False
+            return
+        self.commanded.set_pose(q)
+        self.commanded.visible = True
 
     def set_ghost(
         self, q: np.ndarray | None, *, snapped: bool = False, preview: bool = False

@@ -516,6 +516,7 @@ class StationUi:
             path = view.path_ft
         with self.server.atomic():
             sent = self.scene.set_arm(view.q_rad, status)
+            self.scene.set_commanded(view.q_commanded_ghost)
             self.scene.set_ghost(ghost_q, snapped=snapped, preview=pending is not None)
             self.scene.set_path(path)
             self._move_gizmos(

@@ -80,6 +80,8 @@ class StationView:
     edge_note: str | None = None
     """The target lies beyond the table's reached cells, where the IK extrapolates: how
     far, in words; None inside them or with no target."""
+    drive: str | None = None
+    """The drives in words (link, round trip, faults), or None on sim while all is well."""
 
     @property
     def arm_status(self) -> Literal["ok", "limited", "stopped"]:
