@@ -24,6 +24,7 @@ Goals (issue 28), on loopback: tick period p99 <= 22 ms and none missed; round t
 <= 5 ms; e-stop to the drives p99 <= 30 ms; stall to stop <= 3 ticks.
 
     python bench/drive.py [--stops 20] [--seconds 20] [--scenarios sim,opcua,latency,loss]
+                          [--neighbour] [--write]
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from _serve import REPO, Serve, free_port, spread
+from _serve import REPO, Neighbour, Serve, free_port, spread
 
 from app.drive.faults import call, read
 
@@ -284,6 +285,11 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--scenarios", default=",".join(SCENARIOS))
     parser.add_argument("--seed", type=int, default=28)
+    parser.add_argument(
+        "--neighbour",
+        action="store_true",
+        help="beside another program's CPU-bound process (the station shares its machine)",
+    )
     parser.add_argument("--write", action="store_true", help="write bench/results/drive.json")
     args = parser.parse_args()
     names = [n.strip() for n in args.scenarios.split(",") if n.strip()]
@@ -296,9 +302,11 @@ def main() -> None:
         "seconds": args.seconds,
         "scenarios": {},
     }
-    for name in names:
-        print(f"bench/drive.py: {name}…", file=sys.stderr, flush=True)
-        result["scenarios"][name] = run_scenario(name, args.stops, args.seconds, args.seed)
+    result["neighbour"] = args.neighbour
+    with Neighbour(1 if args.neighbour else 0):
+        for name in names:
+            print(f"bench/drive.py: {name}…", file=sys.stderr, flush=True)
+            result["scenarios"][name] = run_scenario(name, args.stops, args.seconds, args.seed)
     result["goals"] = _goals(result)
     text = json.dumps(result, indent=2)
     print(text)
