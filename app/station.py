@@ -91,6 +91,10 @@ TableListener = Callable[[ActiveTable], None]
 __all__ = ["ActiveTable", "PooledHasher", "Station", "StationStatus"]
 
 
+STATION_ACTOR = Identity(user=None, role=None, via="anonymous", client="controller")
+"""Who records what the controller did by itself (a latched fault): no user."""
+
+
 def freeze_heap() -> None:
     """Leave what exists now (modules, kernels, the app) out of every later garbage
     collection. A full collection of the web tier's heap takes about 80 ms, held under the
@@ -215,6 +219,7 @@ class Station:
         """Credentials to identities, login tickets, cookies, the Host and Origin rules."""
         self._started = False
         self._closed = False
+        self._last_fault: str | None = None
         self._web_ready = threading.Event()
         if clock is not None:
             self._web_ready.set()  # a stepped controller: the test compiles as it goes
@@ -242,11 +247,28 @@ class Station:
             # switch interval (5 ms by default): 0.5 ms keeps short requests short.
             sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL_S))
             self.controller.start()
+            self._faults_watch = self.controller.subscribe(self._record_fault)
             if self.pool is not None:
                 self.pool.start(eager=self.settings.eager_workers)
             self._started = True
         if not self._web_ready.is_set():
             threading.Thread(target=self._warm_up, name="emma-warm-up", daemon=True).start()
+
+    def _record_fault(self, state: ControllerState) -> None:
+        """A fault the controller latched (a drive's, the link's, a following error) is a
+        record of the audit trail, by the station, once."""
+        fault = state.fault
+        if fault != self._last_fault:
+            self._last_fault = fault
+            if fault is not None:
+                drive = state.drive
+                self.audit.record(
+                    "fault",
+                    STATION_ACTOR,
+                    "station",
+                    {"tick": state.tick, "drive": None if drive is None else drive.kind},
+                    reason=fault,
+                )
 
     def _warm_up(self) -> None:
         from emma.control.warmup import warm_up

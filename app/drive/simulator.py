@@ -280,8 +280,7 @@ class DriveSimulator:
             estop=bool(estop),
         )
         self.drives.apply(setpoint, self._clock())
-        self.setpoints_applied += 1
-        self._refresh()
+        self.setpoints_applied += 1  # the Read that follows refreshes the feedback block
 
     def _read_now(self, spec_id: str) -> Any:
         value = self._aspace.read_attribute_value(self._nodes[spec_id], ua.AttributeIds.Value)

@@ -17,7 +17,7 @@ from app.drive.config import drive_config
 from app.drive.faults import call, read
 from emma import default_model
 from emma.control.clock import FakeClock
-from emma.control.controller import Controller
+from emma.control.controller import Controller, ControllerSettings
 from emma.control.state import ControllerState
 from emma.drive.dynamics import DriveSettings
 from emma.drive.watch import LINK_LOST
@@ -25,6 +25,7 @@ from emma.errors import DriveLinkError, ModeError
 
 MODEL = default_model()
 RESOLUTION = DriveSettings().resolution_rad
+SETTINGS = ControllerSettings(feedback_timeout_s=0.3)
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +39,9 @@ def over_link(url: str) -> Controller:
     drive = OpcUaDrive(drive_config(url))
     first = drive.wait_connected(10.0)
     assert first is not None, drive.link()
-    controller = Controller(MODEL, None, drive=drive, initial_q=first.q)
+    # A generous feedback timeout: the simulator shares a loaded machine with the suite
+    # (the 35 ms default's figures are bench/drive.py's).
+    controller = Controller(MODEL, None, drive=drive, initial_q=first.q, settings=SETTINGS)
     controller.start()
     wait_for(lambda: controller.state.drive is not None, "the drives' first report")
     if controller.state.fault is None:

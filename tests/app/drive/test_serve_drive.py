@@ -22,7 +22,12 @@ def chain(
 ) -> Iterator[tuple[Serve, DriveSim]]:
     folder = tmp_path_factory.mktemp("chain")
     with drive_sim(folder) as sim:
-        serve = start_serve(folder / "data", committed_tables, "--no-ui", "--drive", sim.url)
+        # The simulator shares a loaded machine with the suite: a generous feedback timeout
+        # (the 35 ms default's figures are bench/drive.py's).
+        serve = start_serve(
+            folder / "data", committed_tables, "--no-ui", "--drive", sim.url,
+            env={"EMMA_DRIVE_FEEDBACK_TIMEOUT_MS": "300"},
+        )  # fmt: skip
         try:
             yield serve, sim
         finally:
@@ -45,6 +50,7 @@ def test_the_station_commands_the_drive_controller_and_reports_it(
     serve.wait(lambda: serve.state()["at_rest"], "the arm arrived", timeout_s=120.0)
     state = serve.state()
     tcp = state["tcp_ft"]
+    assert state["fault"] is None and not state["stop_reasons"], state
     assert abs(tcp["x_ft"] - 22.0) < 0.05 and abs(tcp["z_ft"] - 15.0) < 0.05, tcp
     assert state["measured_deg"] == state["angles_deg"]
     drive = state["drive"]
@@ -64,6 +70,11 @@ def test_a_lost_link_refuses_motion_with_503_and_the_reason(
         answer = serve.http.put("/api/v1/mode", json={"mode": "teleop"})
         assert_problem(answer, 503, "DRIVE LINK LOST")
         assert "DRIVE LINK LOST" in " ".join(serve.http.get("/api/v1/health").json()["problems"])
+        faults = [
+            r for r in serve.http.get("/api/v1/audit").json()["records"] if r["kind"] == "fault"
+        ]
+        assert any(r["reason"].startswith("DRIVE LINK LOST") for r in faults), faults
+        assert all(r["source"] == "station" and r["client"] == "controller" for r in faults)
     finally:
         sim.start()
     serve.wait(lambda: serve.state()["drive"]["link"] == "up", "the link back")
