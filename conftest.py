@@ -14,6 +14,7 @@ from __future__ import annotations
 import pytest
 
 LONGEST_FIRST = (
+    "tests/bench/test_bench_world.py",
     "tests/browser/test_ui_browser.py",
     "tests/browser/test_world_browser.py",
     "tests/app/test_world_load.py",
@@ -23,11 +24,14 @@ LONGEST_FIRST = (
     "tests/app/test_station.py",
     "tests/app/api/test_api_world.py",
     "tests/bench/test_bench_abuse.py",
-    "tests/bench/test_bench_world.py",
     "tests/app/control/test_controller_process.py",
     "tests/app/api/test_api_control.py",
     "tests/bench/test_bench_stop.py",
     "tests/app/test_serve.py",
+    "tests/bench/test_bench_drive.py",
+    "tests/app/drive/test_drive_security.py",
+    "tests/app/drive/test_serve_drive.py",
+    "tests/app/drive/test_drive_link.py",
 )
 """Test files by their time here (measured with `--durations=0`), the longest first."""
 
