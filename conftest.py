@@ -14,7 +14,6 @@ from __future__ import annotations
 import pytest
 
 LONGEST_FIRST = (
-    "tests/bench/test_bench_world.py",
     "tests/browser/test_ui_browser.py",
     "tests/browser/test_world_browser.py",
     "tests/app/test_world_load.py",
@@ -24,6 +23,7 @@ LONGEST_FIRST = (
     "tests/app/test_station.py",
     "tests/app/api/test_api_world.py",
     "tests/bench/test_bench_abuse.py",
+    "tests/bench/test_bench_world.py",
     "tests/app/control/test_controller_process.py",
     "tests/app/api/test_api_control.py",
     "tests/bench/test_bench_stop.py",

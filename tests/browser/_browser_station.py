@@ -157,7 +157,8 @@ def serve(*options: str, operator_timeout_s: float = 5.0) -> Iterator[StationSer
         except subprocess.TimeoutExpired:
             process.kill()
         log.close()
-        shutil.rmtree(data, ignore_errors=True)
+        if not os.environ.get("EMMA_KEEP_TEST_DATA"):
+            shutil.rmtree(data, ignore_errors=True)
 
 
 def launch(playwright: Any) -> tuple[Any, str]:
