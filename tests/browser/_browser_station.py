@@ -100,8 +100,11 @@ class StationServer:
 
 
 @contextmanager
-def serve(*options: str, operator_timeout_s: float = 5.0) -> Iterator[StationServer]:
-    """`emma serve` on a free port with `options` (a world, a table), until the block ends."""
+def serve(
+    *options: str, operator_timeout_s: float = 5.0, command_timeout_s: float | None = None
+) -> Iterator[StationServer]:
+    """`emma serve` on a free port with `options` (a world, a table), until the block ends;
+    `command_timeout_s`: the controller's command timeout (EMMA_COMMAND_TIMEOUT_S)."""
     if not CHROMIUM.exists():
         pytest.skip("Chromium is not installed (apt-get install chromium)")
     data = Path(tempfile.mkdtemp(prefix="emma-browser-"))
@@ -114,6 +117,11 @@ def serve(*options: str, operator_timeout_s: float = 5.0) -> Iterator[StationSer
         **os.environ,
         "EMMA_DATA": str(data),
         "EMMA_OPERATOR_TIMEOUT_S": f"{operator_timeout_s:g}",
+        **(
+            {}
+            if command_timeout_s is None
+            else {"EMMA_COMMAND_TIMEOUT_S": f"{command_timeout_s:g}"}
+        ),
     }
     log_path = data / "serve.log"
     log = log_path.open("w")

@@ -25,8 +25,13 @@ WORLD = REPO / "worlds" / "example-tank.toml"
 def world_server() -> Iterator[StationServer]:
     # The example world's scene (its waste mesh, 10 000 table nodes) stalls a page drawn by
     # software WebGL for several seconds at a time: a longer watchdog than the 5 s of the
-    # other browser tests (the watchdog itself is tested on a fake clock).
-    with serve("--world", str(WORLD), "--table", "example-tank", operator_timeout_s=10.0) as server:
+    # other browser tests (the watchdog itself is tested on a fake clock). A sweep planned
+    # beside the suite's other stations and Chromium, on a cold numba cache, has taken over
+    # the 10 s command timeout (the timeout's own behaviour: tests/app/control/test_timeouts.py).
+    with serve(
+        "--world", str(WORLD), "--table", "example-tank", operator_timeout_s=10.0,
+        command_timeout_s=60.0,
+    ) as server:  # fmt: skip
         yield server
 
 
@@ -64,7 +69,7 @@ def test_a_sweep_is_previewed_started_paused_and_stopped_from_the_panel(page, wo
     text = page.locator("p", has_text="lines,").first.inner_text()
     assert "min under the limits" in text and "coverage" in text and "straight down" in text
     page.wait_for_function(
-        "() => !!window.__viserMutable.nodeRefFromName['/edit/sweep']", timeout=20_000
+        "() => !!window.__viserMutable.nodeRefFromName['/edit/sweep']", timeout=60_000
     )
     _shot(page, "sweep-preview")
     button(page, "Start sweep").click()
