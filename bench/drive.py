@@ -32,6 +32,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import os
 import platform
 import random
 import subprocess
@@ -297,7 +298,7 @@ def main() -> None:
     if unknown:
         raise SystemExit(f"unknown scenarios {unknown}; there are {', '.join(SCENARIOS)}")
     result: dict[str, Any] = {
-        "machine": {"cpus": __import__("os").cpu_count(), "python": platform.python_version()},
+        "machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
         "stops": args.stops,
         "seconds": args.seconds,
         "scenarios": {},

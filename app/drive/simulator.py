@@ -255,9 +255,7 @@ class DriveSimulator:
         wait = self._stall_until - self._clock()
         if wait > 0:
             await asyncio.sleep(wait)
-        if event.getName() == CallbackType.PreRead.name or isinstance(
-            event.request_params, ua.ReadParameters
-        ):
+        if isinstance(event.request_params, ua.ReadParameters):
             self.drives.advance(self._clock())
             self._refresh()
 

@@ -11,7 +11,7 @@ process) and `opcua` (`app.drive.client.OpcUaDrive`, the drive controller over O
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -109,8 +109,6 @@ class Feedback:
     """Why the drive controller stopped the arm by itself ("" when it did not)."""
     round_trip_s: float | None = None
     """Setpoint to the feedback that acknowledges it (s), as the link measured it."""
-    extra: dict[str, object] = field(default_factory=dict)
-    """What else the drive controller says (its identity, its watchdog), for the state."""
 
 
 class Drive(Protocol):
