@@ -18,13 +18,15 @@ scenario:
   that latched it (the drives are in that tick);
 - stall_to_stop_ms and _ticks: the simulator's link stalled (its StallLink answered) ->
   the first state with DRIVE LINK LOST latched (its controller clock time);
-- said: every fault and stop reason the station showed while the arm moved.
+- said: every fault and stop reason the station showed while the arm moved;
+- moves_refused: a move the station refused because a fault latched meanwhile (waited out
+  and asked for again).
 
 Goals (issue 28), on loopback: tick period p99 <= 22 ms and none missed; round trip p99
 <= 5 ms; e-stop to the drives p99 <= 30 ms; stall to stop <= 3 ticks.
 
     python bench/drive.py [--stops 20] [--seconds 20] [--scenarios sim,opcua,latency,loss]
-                          [--neighbour] [--write]
+                          [--neighbour] [--feedback-timeout-ms MS] [--write]
 """
 
 from __future__ import annotations
@@ -169,12 +171,25 @@ def _ready_to_move(serve: Serve) -> None:
     raise SystemExit(f"the drives did not come back: {said} {serve.state()}")
 
 
-def _move(serve: Serve, sign: float) -> None:
-    serve.http.put("/api/v1/mode", json={"mode": "teleop"}).raise_for_status()
-    serve.http.put("/api/v1/joints", json={"angles_deg": {"mast_roll": 60.0 * sign}})
+def _move(serve: Serve, sign: float, refused: list[str]) -> None:
+    """Teleop toward mast roll 60 deg * sign; a refusal (a fault latched meanwhile: a link
+    lost on a loaded machine) is noted in `refused`, waited out, and asked for again."""
+    for _ in range(10):
+        mode = serve.http.put("/api/v1/mode", json={"mode": "teleop"})
+        if mode.status_code == 200:
+            angles = {"angles_deg": {"mast_roll": 60.0 * sign}}
+            joints = serve.http.put("/api/v1/joints", json=angles)
+            if joints.status_code == 200:
+                return
+            mode = joints
+        refused.append(f"{mode.status_code}: {mode.text[:200]}")
+        _ready_to_move(serve)
+    raise SystemExit(f"the station refused every move: {refused[-3:]}")
 
 
-def run_scenario(name: str, stops: int, seconds: float, seed: int) -> dict[str, Any]:
+def run_scenario(
+    name: str, stops: int, seconds: float, seed: int, feedback_timeout_ms: float | None = None
+) -> dict[str, Any]:
     spec = SCENARIOS[name]
     rng = random.Random(seed)
     sim = DriveSim() if spec["drive"] else None
@@ -185,8 +200,12 @@ def run_scenario(name: str, stops: int, seconds: float, seed: int) -> dict[str, 
         if "delay_s" in spec:
             proxy = DelayProxy(sim.port, spec["delay_s"], spec.get("loss", 0.0))
             url = f"opc.tcp://127.0.0.1:{proxy.port}"
-    serve = Serve(args=("--drive", url))
+    env = {}
+    if feedback_timeout_ms is not None:
+        env["EMMA_DRIVE_FEEDBACK_TIMEOUT_MS"] = f"{feedback_timeout_ms:g}"
+    serve = Serve(args=("--drive", url), env=env)
     said: set[str] = set()
+    refused: list[str] = []
     try:
         serve.wait_ready()
         serve.sign_in()
@@ -203,7 +222,7 @@ def run_scenario(name: str, stops: int, seconds: float, seed: int) -> dict[str, 
                 said.update([state["fault"] or "", *state["stop_reasons"]])
                 _ready_to_move(serve)
             if time.monotonic() - last_turn > 3.0:
-                _move(serve, sign)
+                _move(serve, sign, refused)
                 sign, last_turn = -sign, time.monotonic()
             drive = state["drive"]
             if drive and drive["round_trip_ms"] is not None:
@@ -216,7 +235,7 @@ def run_scenario(name: str, stops: int, seconds: float, seed: int) -> dict[str, 
         to_drives = []
         for i in range(stops):
             _ready_to_move(serve)
-            _move(serve, 1.0 if i % 2 == 0 else -1.0)
+            _move(serve, 1.0 if i % 2 == 0 else -1.0, refused)
             time.sleep(rng.uniform(0.3, 0.7))
             sent = time.monotonic()
             body = serve.http.post("/api/v1/estop").json()
@@ -236,7 +255,7 @@ def run_scenario(name: str, stops: int, seconds: float, seed: int) -> dict[str, 
         stall_ms = []
         for i in range(stops if sim is not None else 0):
             _ready_to_move(serve)
-            _move(serve, 1.0 if i % 2 == 0 else -1.0)
+            _move(serve, 1.0 if i % 2 == 0 else -1.0, refused)
             time.sleep(rng.uniform(0.3, 0.7))
             call(sim.url, "StallLink", 400)
             stalled = time.monotonic()
@@ -259,6 +278,7 @@ def run_scenario(name: str, stops: int, seconds: float, seed: int) -> dict[str, 
             "stall_to_stop_ms": spread(stall_ms) if stall_ms else None,
             "stall_to_stop_ticks": spread([ms / 20.0 for ms in stall_ms]) if stall_ms else None,
             "said": sorted(s for s in said if s),
+            "moves_refused": refused,
             "controller_losses": log.count("controller lost"),
         }
     finally:
@@ -291,6 +311,13 @@ def main() -> None:
         action="store_true",
         help="beside another program's CPU-bound process (the station shares its machine)",
     )
+    parser.add_argument(
+        "--feedback-timeout-ms",
+        type=float,
+        default=None,
+        help="the station's drive feedback timeout (default: the station's, 35 ms); the "
+        "suite's smoke run gives a loaded machine more",
+    )
     parser.add_argument("--write", action="store_true", help="write bench/results/drive.json")
     args = parser.parse_args()
     names = [n.strip() for n in args.scenarios.split(",") if n.strip()]
@@ -307,7 +334,9 @@ def main() -> None:
     with Neighbour(1 if args.neighbour else 0):
         for name in names:
             print(f"bench/drive.py: {name}…", file=sys.stderr, flush=True)
-            result["scenarios"][name] = run_scenario(name, args.stops, args.seconds, args.seed)
+            result["scenarios"][name] = run_scenario(
+                name, args.stops, args.seconds, args.seed, args.feedback_timeout_ms
+            )
     result["goals"] = _goals(result)
     text = json.dumps(result, indent=2)
     print(text)

@@ -11,11 +11,14 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def test_drive_benchmark_prints_the_tick_the_round_trip_the_estop_and_the_stall() -> None:
+    # The suite loads the machine: a generous feedback timeout (the bench's own figures use
+    # the station's 35 ms), so that the link is lost only where the bench stalls it.
     done = subprocess.run(
         [sys.executable, str(REPO / "bench" / "drive.py"), "--stops", "2", "--seconds", "2",
-         "--scenarios", "sim,opcua"],
-        capture_output=True, text=True, timeout=600, check=True, cwd=REPO,
+         "--scenarios", "sim,opcua", "--feedback-timeout-ms", "300"],
+        capture_output=True, text=True, timeout=600, cwd=REPO,
     )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
     result = json.loads(done.stdout)
     sim, opcua = result["scenarios"]["sim"], result["scenarios"]["opcua"]
     assert sim["round_trip_ms"] is None and sim["stall_to_stop_ms"] is None

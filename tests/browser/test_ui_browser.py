@@ -198,15 +198,20 @@ def test_dragging_the_gizmo_in_robotic_mode_moves_the_arm_to_the_target(pages, s
     click_group(page, "Camera", "Gripper close-up")
     page.wait_for_timeout(1500)
     drag_gizmo_axis(page, "/target", axis=2, gizmo_px=GIZMO_PX, drag_px=40.0, steps=2)
+    assert tcp0 is not None
+
+    def dragged(state: dict) -> bool:
+        # The drag's updates reach the station one by one (late on a loaded machine): the
+        # first may be a small step; the target ends well away from the TCP.
+        target = _point(state["target_ft"])
+        return target is not None and np.linalg.norm(target - tcp0) > 0.3
+
     try:
-        state = station_server.wait_state(
-            lambda s: s["target_ft"] is not None, timeout_s=20, what="the gizmo setting a target"
-        )
+        state = station_server.wait_state(dragged, timeout_s=20, what="the gizmo setting a target")
     finally:
         _shot(page, "robotic-drag")
     target = _point(state["target_ft"])
-    assert target is not None and tcp0 is not None
-    assert 0.3 < np.linalg.norm(target - tcp0) <= 3.0  # within the confirm distance
+    assert target is not None and np.linalg.norm(target - tcp0) <= 3.0  # the confirm distance
     moving = station_server.wait_state(
         lambda s: s["path_length_ft"] is not None, timeout_s=10, what="a path being planned"
     )
