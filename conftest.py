@@ -2,11 +2,14 @@
 import path, whose folders `emma` and `app` would then shadow the packages).
 
 The whole suite runs on every core (at most 4): pytest-xdist, `-n auto --maxprocesses 4
---dist loadfile` (set in pyproject.toml), one test file to a worker, so that a file's
-shared station, browser or trained table starts once. The longest files start first: the
-worker that drew an 80-second world station last would otherwise run on alone at the end
-while the others idle. `pytest -n 0` runs the tests in one process, as before (a single
-file or test, for example).
+--dist loadgroup` (set in pyproject.toml), one test file to a worker, so that a file's
+shared station, browser or trained table starts once. The files that load the machine on
+purpose or are judged by a page's liveness (a real Chromium drawing by software, a
+CPU-bound neighbour) make one group, run one after the other by one worker: two Chromiums
+beside each other on two cores starved a page for over 10 s (its operator lost, in CI).
+The longest start first: the worker that drew an 80-second world station last would
+otherwise run on alone at the end while the others idle. `pytest -n 0` runs the tests in
+one process, as before (a single file or test, for example).
 """
 
 from __future__ import annotations
@@ -36,10 +39,27 @@ LONGEST_FIRST = (
 """Test files by their time here (measured with `--durations=0`), the longest first."""
 
 
+ONE_AT_A_TIME = "one-at-a-time"
+"""The xdist group of the files that must not run beside each other."""
+
+
+def _one_at_a_time(path: str) -> bool:
+    return path.startswith("tests/browser/") or path == "tests/app/test_world_load.py"
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     rank = {path: k for k, path in enumerate(LONGEST_FIRST)}
 
+    def where(item: pytest.Item) -> str:
+        return item.path.relative_to(config.rootpath).as_posix()
+
     def order(item: pytest.Item) -> int:
-        return rank.get(item.path.relative_to(config.rootpath).as_posix(), len(rank))
+        path = where(item)
+        # The group's files one after the other, at the place of its first.
+        first = min(rank.get(p, len(rank)) for p in rank if _one_at_a_time(p))
+        return first if _one_at_a_time(path) else rank.get(path, len(rank))
 
     items.sort(key=order)  # stable: the other files keep their order, and so do the tests
+    for item in items:  # --dist loadgroup: a group to a worker (a file, or the group)
+        path = where(item)
+        item.add_marker(pytest.mark.xdist_group(ONE_AT_A_TIME if _one_at_a_time(path) else path))

@@ -52,6 +52,15 @@ def _has_node(page: Any, name: str) -> bool:
     return bool(page.evaluate("(n) => !!window.__viserMutable.nodeRefFromName[n]", name))
 
 
+def _hold_control(page: Any, server: StationServer) -> None:
+    """This page holds control (taken if it does not)."""
+    take = button(page, "Take control")
+    if take.is_visible():
+        take.click()
+    page.get_by_text("You hold control.").first.wait_for(timeout=30_000)
+    server.wait_state(lambda s: s["operator"] is not None, timeout_s=20, what="control")
+
+
 def _task(state: dict[str, Any]) -> str | None:
     return None if state["task"] is None else state["task"]["status"]
 
@@ -59,8 +68,7 @@ def _task(state: dict[str, Any]) -> str | None:
 def test_a_sweep_is_previewed_started_paused_and_stopped_from_the_panel(page, world_server):
     page.get_by_text("Workspace", exact=True).click()
     page.get_by_text("Show grid nodes", exact=True).click()  # lighter frames
-    button(page, "Take control").click()
-    world_server.wait_state(lambda s: s["operator"] is not None, timeout_s=20, what="control")
+    _hold_control(page, world_server)
     select(page, "Mode", "robotic")
     world_server.wait_state(lambda s: s["mode"] == "robotic", timeout_s=20, what="robotic")
     page.get_by_text("Sweep", exact=True).click()
@@ -87,10 +95,13 @@ def test_a_sweep_is_previewed_started_paused_and_stopped_from_the_panel(page, wo
     state = world_server.wait_state(
         lambda s: _task(s) == "ended" and s["at_rest"], timeout_s=60, what="the stop"
     )
-    assert state["task"]["note"] == "cancelled" and state["mode"] == "robotic"
+    assert state["task"]["note"] == "cancelled" and state["mode"] == "robotic", state[
+        "stop_reasons"
+    ]
 
 
 def test_an_engineer_moves_a_pipe_from_the_panel(page, world_server):
+    _hold_control(page, world_server)  # whatever the test before left
     select(page, "Mode", "stopped")
     world_server.wait_state(
         lambda s: s["mode"] == "stopped" and s["at_rest"], timeout_s=60, what="rest"
