@@ -26,7 +26,11 @@ peer in the same process, the empty tank:
   controller from home (stepped, simulated time): its duration, the commanded TCP's
   largest distance from the raster, the gripper's angle, the smallest clearance.
 
-    python bench/world.py [--repeats 5] [--skip-training]
+    python bench/world.py [--repeats 5] [--skip-training] [--quick]
+
+`--quick` (the suite's smoke run) plans each sweep at 2.5 ft only and runs a 4 x 4 ft
+corner of the patch: the same code, a fifth of the time; its figures are not the
+benchmark's.
 """
 
 from __future__ import annotations
@@ -197,7 +201,11 @@ WIDE_REGION = (16.0, 30.0, -8.0, 8.0)
 meet the waste, and the table leaves it out."""
 
 
-def sweep() -> dict[str, Any]:
+QUICK_RUN_REGION = (22.0, 26.0, -2.0, 2.0)
+"""`--quick`'s sweep run: a 4 x 4 ft corner of the patch."""
+
+
+def sweep(quick: bool = False) -> dict[str, Any]:
     """Sweeps over patches of the example world's waste with the committed table."""
     from emma.motion.sweep import plan_sweep
 
@@ -206,7 +214,7 @@ def sweep() -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name, region in (("patch", SWEEP_REGION), ("wide", WIDE_REGION)):
         out[name] = {"region_ft": list(region)}
-        for standoff in (2.5, 3.0, 4.0):
+        for standoff in (2.5,) if quick else (2.5, 3.0, 4.0):
             began = time.perf_counter()
             plan = plan_sweep(ik, region, spacing_ft=1.0, standoff_ft=standoff)
             seconds = time.perf_counter() - began
@@ -214,8 +222,9 @@ def sweep() -> dict[str, Any]:
                 **_plan_figures(model, plan),
                 "plan_s": round(seconds, 2),
             }
-    plan = plan_sweep(ik, SWEEP_REGION, spacing_ft=1.0, standoff_ft=2.5)
-    out["run_standoff_2.5_ft"] = _run_sweep(model, ik, plan)
+    region = QUICK_RUN_REGION if quick else SWEEP_REGION
+    plan = plan_sweep(ik, region, spacing_ft=1.0, standoff_ft=2.5)
+    out["run_standoff_2.5_ft"] = {"region_ft": list(region), **_run_sweep(model, ik, plan)}
     return out
 
 
@@ -326,10 +335,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--skip-training", action="store_true")
+    parser.add_argument(
+        "--quick", action="store_true", help="a smaller sweep section (the suite's smoke run)"
+    )
     args = parser.parse_args()
     result: dict[str, Any] = {
         "benchmark": "world",
-        "command": "python bench/world.py" + (" --skip-training" if args.skip_training else ""),
+        "command": "python bench/world.py"
+        + (" --skip-training" if args.skip_training else "")
+        + (" --quick" if args.quick else ""),
         "machine": {
             "python": platform.python_version(),
             "cpus": os.cpu_count(),
@@ -339,7 +353,7 @@ def main() -> None:
         "clearance": clearance_speed(args.repeats),
         "planning": planning(args.repeats),
         "ticks": ticks(args.repeats),
-        "sweep": sweep(),
+        "sweep": sweep(args.quick),
     }
     if not args.skip_training:
         result["training"] = training()

@@ -13,7 +13,7 @@ BENCH = Path(__file__).resolve().parents[2] / "bench" / "world.py"
 
 def test_world_benchmark_prints_clearance_planning_and_ticks() -> None:
     done = subprocess.run(
-        [sys.executable, str(BENCH), "--repeats", "1", "--skip-training"],
+        [sys.executable, str(BENCH), "--repeats", "1", "--skip-training", "--quick"],
         capture_output=True,
         text=True,
         timeout=600,
@@ -28,3 +28,6 @@ def test_world_benchmark_prints_clearance_planning_and_ticks() -> None:
     assert planning["tcp_to_contents_min_ft"] >= planning["tcp_margin_ft"]
     assert result["ticks"]["world"]["tick_ms_p99"]["median"] > 0
     assert "training" not in result
+    run = result["sweep"]["run_standoff_2.5_ft"]
+    assert run["status"] == "finished" and run["tank_clearance_min_ft"] > 0, run
+    assert result["sweep"]["patch"]["standoff_2.5_ft"]["coverage"] > 0.5
