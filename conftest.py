@@ -20,21 +20,30 @@ LONGEST_FIRST = (
     "tests/browser/test_ui_browser.py",
     "tests/browser/test_world_browser.py",
     "tests/app/test_world_load.py",
+    "tests/browser/test_load_browser.py",
+    "tests/browser/test_static_page.py",
+    "tests/browser/test_edge_browser.py",
     "tests/emma/training/test_tiles.py",
-    "tests/app/api/test_api_world_edit.py",
+    "tests/app/control/test_controller_process.py",
+    "tests/app/drive/test_drive_link.py",
+    "tests/app/drive/test_serve_drive.py",
     "tests/app/ui/test_ui_server.py",
+    "tests/bench/test_bench_drive.py",
+    "tests/app/control/test_timeouts.py",
+    "tests/app/access/test_gate_serve.py",
+    "tests/app/test_serve.py",
+    "tests/app/door/test_door.py",
+    "tests/bench/test_bench_world.py",
+    "tests/bench/test_bench_abuse.py",
     "tests/app/test_station.py",
     "tests/app/api/test_api_world.py",
-    "tests/bench/test_bench_abuse.py",
-    "tests/bench/test_bench_world.py",
-    "tests/app/control/test_controller_process.py",
-    "tests/app/api/test_api_control.py",
+    "tests/app/api/test_api_jobs.py",
+    "tests/app/access/test_rights.py",
+    "tests/app/api/test_api_ik.py",
+    "tests/app/api/test_api_access.py",
     "tests/bench/test_bench_stop.py",
-    "tests/app/test_serve.py",
-    "tests/bench/test_bench_drive.py",
+    "tests/app/api/test_hardening_items.py",
     "tests/app/drive/test_drive_security.py",
-    "tests/app/drive/test_serve_drive.py",
-    "tests/app/drive/test_drive_link.py",
 )
 """Test files by their time here (measured with `--durations=0`), the longest first."""
 
@@ -53,11 +62,8 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     def where(item: pytest.Item) -> str:
         return item.path.relative_to(config.rootpath).as_posix()
 
-    def order(item: pytest.Item) -> int:
-        path = where(item)
-        # The group's files one after the other, at the place of its first.
-        first = min(rank.get(p, len(rank)) for p in rank if _one_at_a_time(p))
-        return first if _one_at_a_time(path) else rank.get(path, len(rank))
+    def order(item: pytest.Item) -> int:  # a group is dealt out where its first test is
+        return rank.get(where(item), len(rank))
 
     items.sort(key=order)  # stable: the other files keep their order, and so do the tests
     for item in items:  # --dist loadgroup: a group to a worker (a file, or the group)
