@@ -7,14 +7,23 @@ shared station, browser or trained table starts once. The files that load the ma
 purpose or are judged by a page's liveness (a real Chromium drawing by software, a
 CPU-bound neighbour) make one group, run one after the other by one worker: two Chromiums
 beside each other on two cores starved a page for over 10 s (its operator lost, in CI).
-The longest start first: the worker that drew an 80-second world station last would
-otherwise run on alone at the end while the others idle. `pytest -n 0` runs the tests in
-one process, as before (a single file or test, for example).
+Before any worker starts, this process compiles numba's kernels and builds the committed
+tables' edge layers once, where a fresh clone has neither (`pytest_sessionstart`): left to
+the tests, each worker and each station compiled the same kernels side by side, and the
+fresh clone's suite took 738 s against 487 s warm. The longest start first: the worker
+that drew an 80-second world station last would otherwise run on alone at the end while
+the others idle. `pytest -n 0` runs the tests in one process, as before (a single file
+or test, for example).
 """
 
 from __future__ import annotations
 
+import time
+from pathlib import Path
+
 import pytest
+
+REPO = Path(__file__).resolve().parent
 
 LONGEST_FIRST = (
     "tests/browser/test_ui_browser.py",
@@ -69,3 +78,35 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     for item in items:  # --dist loadgroup: a group to a worker (a file, or the group)
         path = where(item)
         item.add_marker(pytest.mark.xdist_group(ONE_AT_A_TIME if _one_at_a_time(path) else path))
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """On a machine where this code's kernels were never compiled: compile them, and build
+    the committed tables' edge layers, once, before the workers start (they and every
+    station they start then load both from disk)."""
+    config = session.config
+    if hasattr(config, "workerinput") or config.option.collectonly:
+        return  # an xdist worker (the controller warmed up before starting it)
+    from emma.control.warmup import compiled_here
+
+    if compiled_here():
+        return
+    from emma import default_model
+    from emma.control.warmup import warm_up
+    from emma.ik.table_ik import TableIK
+    from emma.tables.table import load_table
+    from emma.world.file import load_world
+
+    began = time.monotonic()
+    model = default_model()
+    ik = TableIK(model, load_table(REPO / "tables" / "default.npz", model))
+    warm_up(model, ik)
+    warm_up(model, ik, large_batches=True)
+    world = load_world(REPO / "worlds" / "example-tank.toml").model()
+    TableIK(world, load_table(REPO / "tables" / "example-tank.npz", world))  # its edge layer
+    reporter = config.pluginmanager.get_plugin("terminalreporter")
+    if reporter is not None:
+        reporter.write_line(
+            f"compiled numba's kernels and built the tables' edge layers once: "
+            f"{time.monotonic() - began:.0f} s (this code's first run here)"
+        )

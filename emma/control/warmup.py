@@ -58,7 +58,10 @@ def _marker(large_batches: bool) -> Path:
     assert kernels, f"no kernel modules under {package}"
     for path in kernels:
         digest.update(path.relative_to(package).as_posix().encode() + path.read_bytes())
-    digest.update(f"{numba.__version__} {os.environ.get('NUMBA_CACHE_DIR', '')}".encode())
+    # numba's cache is NUMBA_CACHE_DIR, else the __pycache__ beside the kernels: two clones
+    # of the same code do not share it, so neither may they share the marker.
+    cache = os.environ.get("NUMBA_CACHE_DIR") or str(package)
+    digest.update(f"{numba.__version__} {cache}".encode())
     size = "large" if large_batches else "small"
     return edge_cache_dir() / f"warm-{digest.hexdigest()}-{size}.done"
 

@@ -4,15 +4,14 @@ refused before anything starts (exit code 2, saying what is wrong)."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 from _drive_sim import DriveSim, drive_sim
-from _station_helpers import REPO, Serve, assert_problem, start_serve
+from _station_helpers import Serve, assert_problem, start_serve
 
+from app.cli import main
 from app.drive.certificates import make_certificates
 
 
@@ -83,13 +82,11 @@ def test_a_lost_link_refuses_motion_with_503_and_the_reason(
     serve.wait(lambda: serve.state()["drive"]["status"] == "ok", "the drives enabled again")
 
 
-def serve_exit(tmp_path: Path, *drive: str) -> tuple[int, str]:
-    done = subprocess.run(
-        [sys.executable, "-m", "app.cli", "serve", "--no-ui", "--port", "0", "--data",
-         str(tmp_path / "data"), *drive],
-        cwd=REPO, capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
-    return done.returncode, done.stderr
+def serve_exit(tmp_path: Path, capsys: pytest.CaptureFixture[str], *drive: str) -> tuple[int, str]:
+    """`emma serve` with `drive` settings, in this process (they are refused before anything
+    starts; `python -m app.cli` exits with what `main` returns): the code and stderr."""
+    code = main(["serve", "--no-ui", "--port", "0", "--data", str(tmp_path / "data"), *drive])
+    return code, capsys.readouterr().err
 
 
 @pytest.mark.parametrize(
@@ -103,19 +100,21 @@ def serve_exit(tmp_path: Path, *drive: str) -> tuple[int, str]:
     ],
 )
 def test_bad_drive_settings_exit_2_saying_what_is_wrong(
-    tmp_path: Path, drive: tuple[str, ...], words: str
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], drive: tuple[str, ...], words: str
 ) -> None:
-    code, said = serve_exit(tmp_path, *drive)
+    code, said = serve_exit(tmp_path, capsys, *drive)
     assert code == 2, said
     assert words in said, said
 
 
-def test_a_certificate_that_is_not_one_exits_2(tmp_path: Path) -> None:
+def test_a_certificate_that_is_not_one_exits_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     made = make_certificates(tmp_path / "certs")
     garbage = tmp_path / "garbage.der"
     garbage.write_text("not a certificate")
     code, said = serve_exit(
-        tmp_path, "--drive", "opc.tcp://10.20.30.40:4840", "--drive-cert", str(garbage),
+        tmp_path, capsys, "--drive", "opc.tcp://10.20.30.40:4840", "--drive-cert", str(garbage),
         "--drive-key", str(made.client_key), "--drive-server-cert", str(made.server_certificate),
     )  # fmt: skip
     assert code == 2 and "is not a PEM or DER certificate or key" in said, said
