@@ -298,9 +298,10 @@ def test_estop_button_stops_the_arm_and_the_state_says_so(pages, station_server)
     state = station_server.wait_state(lambda s: s["at_rest"], timeout_s=30, what="rest")
     tcp = _point(state["tcp_ft"])
     assert tcp is not None
-    click_group(page, "Camera", "Gripper close-up")
-    page.wait_for_timeout(1500)
-    drag_gizmo_axis(page, "/target", axis=2, gizmo_px=GIZMO_PX, drag_px=40.0, steps=2)
+    # A 1-ft TCP step from the panel (a button, not a drag: the drag has its own test) keeps
+    # the arm moving for seconds, time for the click.
+    select(page, "TCP step", "1 ft")
+    click_group(page, "z step", "-")
     station_server.wait_state(
         lambda s: (
             s["target_ft"] is not None
