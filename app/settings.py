@@ -241,6 +241,30 @@ class Settings(BaseSettings):
         description="Allow an unencrypted, anonymous link to a drive controller that is not "
         "on this machine (not for a real arm).",
     )
+    recording: bool = Field(
+        default=True,
+        description="The flight recorder: every published controller state written to MCAP "
+        "files under <data>/recordings/ (off the tick, in a process of its own).",
+    )
+    recording_max_gb: float = Field(
+        default=10.0,
+        gt=0.0,
+        le=100_000.0,
+        description="The recordings' total size (GB); past it the oldest files are removed "
+        "(each said in the log).",
+    )
+    recording_file_mb: float = Field(
+        default=256.0,
+        ge=1.0,
+        le=100_000.0,
+        description="A recording file this large (MB) is closed and a new one started.",
+    )
+    recording_file_minutes: float = Field(
+        default=60.0,
+        gt=0.0,
+        le=10_080.0,
+        description="A recording file this old (minutes) is closed and a new one started.",
+    )
     accept_audit_damage: bool = Field(
         default=False,
         description=(
@@ -277,6 +301,11 @@ class Settings(BaseSettings):
                 "bind 127.0.0.1"
             )
         return self
+
+    @property
+    def recordings_dir(self) -> Path:
+        """Where the flight recorder writes (`<data>/recordings`)."""
+        return self.data / "recordings"
 
     @property
     def drive_config(self) -> DriveConfig:

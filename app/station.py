@@ -191,6 +191,7 @@ class Station:
                 plan_delay_s=settings.plan_delay_s,
                 command_timeout_s=settings.command_timeout_s,
                 drive=settings.drive_config,
+                record=settings.recording,
             )
         self.worlds.keep(self.world)
         self.jobs = JobRunner(settings, model=self.model, tables=self.tables)

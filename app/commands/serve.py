@@ -230,6 +230,7 @@ def run(args: argparse.Namespace) -> int:
         ws_message_bytes=WS_MESSAGE_BYTES,
     )
     door = DoorProcess(station, host=settings.host, port=settings.port, limits=limits)
+    recorder = None
     try:
         station.start()
         try:
@@ -238,6 +239,7 @@ def run(args: argparse.Namespace) -> int:
             _say(f"cannot start: the station's port {settings.port} on {settings.host}: {error}")
             return 2
         station.door = door
+        recorder = _start_recorder(station, settings)
         _say(_kernel_words())
         bring_up.start()
         config = uvicorn.Config(
@@ -269,6 +271,8 @@ def run(args: argparse.Namespace) -> int:
             bring_up.stop()
         finally:
             station.close()
+            if recorder is not None:
+                recorder.stop()  # after the controller: its last states are recorded
             door.stop()
             signal.signal(signal.SIGTERM, previous_sigterm)
         _say("stopped cleanly")
@@ -375,3 +379,25 @@ class _StationServer(uvicorn.Server):
 
 def _display_host(host: str) -> str:
     return "127.0.0.1" if host in ("0.0.0.0", "::", "") else host
+
+
+def _start_recorder(station: Station, settings: Any) -> Any:
+    """The flight recorder's process (`app.recorder`), if recording is on."""
+    ring = getattr(station.controller, "ring", None)
+    if not settings.recording or ring is None:
+        return None
+    from app.recorder.process import RecorderProcess
+
+    recorder = RecorderProcess(
+        ring,
+        settings.recordings_dir,
+        max_bytes=round(settings.recording_max_gb * 1e9),
+        file_bytes=round(settings.recording_file_mb * 1e6),
+        file_seconds=settings.recording_file_minutes * 60.0,
+    )
+    recorder.start()
+    _say(
+        f"recording every state to {settings.recordings_dir.resolve()} (at most "
+        f"{settings.recording_max_gb:g} GB, EMMA_RECORDING_MAX_GB)"
+    )
+    return recorder

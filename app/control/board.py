@@ -38,6 +38,13 @@ SLOT_BYTES = 256 * 1024
 20 kB; a long path preview more)."""
 
 
+RING_SLOTS = 512
+"""States the flight recorder's ring holds (`app.recorder`): 10 s at 50 Hz."""
+RING_SLOT_BYTES = 64 * 1024
+"""Room for one state in the ring (a state with a path preview too long for it goes in
+without the preview)."""
+
+
 class BoardFullError(ValueError):
     """A state larger than a slot."""
 
@@ -62,6 +69,11 @@ class StateBoard:
         memory = context.RawArray(ctypes.c_uint8, _HEADER_SIZE + slots * slot_bytes)
         _LAYOUT.pack_into(memory_view(memory), 16, slots, slot_bytes)
         return cls(memory)
+
+    @classmethod
+    def create_ring(cls) -> StateBoard:
+        """The ring the tick publishes every state into for the flight recorder."""
+        return cls.create(slots=RING_SLOTS, slot_bytes=RING_SLOT_BYTES)
 
     # ------------------------------------------------------------------ the writer
 
@@ -132,4 +144,4 @@ def memory_view(memory: Any) -> memoryview:
     return memoryview(memory).cast("B")
 
 
-__all__ = ["SLOT_BYTES", "BoardFullError", "StateBoard"]
+__all__ = ["RING_SLOTS", "RING_SLOT_BYTES", "SLOT_BYTES", "BoardFullError", "StateBoard"]

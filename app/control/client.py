@@ -146,6 +146,7 @@ class ProcessController:
         plan_delay_s: float = 0.0,
         command_timeout_s: float = CALL_TIMEOUT_S,
         drive: DriveConfig | None = None,
+        record: bool = False,
     ) -> None:
         self.model = model
         self._drive = drive if drive is not None else DriveConfig()
@@ -157,6 +158,7 @@ class ProcessController:
         self._address = estop_address(data)
         self._plan_delay_s = float(plan_delay_s)
         self._board = StateBoard.create()
+        self._ring = StateBoard.create_ring() if record else None
         self._estop_socket = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
         self._estop_socket.setblocking(False)
         self._ids = itertools.count(1)
@@ -221,6 +223,12 @@ class ProcessController:
     def board(self) -> StateBoard:
         """The shared memory where the controller publishes its state (the door reads it)."""
         return self._board
+
+    @property
+    def ring(self) -> StateBoard | None:
+        """The ring where the controller publishes every state for the flight recorder
+        (None: the station records nothing)."""
+        return self._ring
 
     @property
     def estop_address(self) -> bytes:
@@ -477,6 +485,7 @@ class ProcessController:
             estop_reason=estop_reason,
             plan_delay_s=self._plan_delay_s,
             drive=self._drive,
+            ring_memory=None if self._ring is None else self._ring.memory,
         )
 
     def _spawn(self, config: ControllerConfig) -> None:

@@ -70,8 +70,10 @@ class ControllerConfig:
     saying `why_no_table`). rate_hz, settings: the loop's. initial_q: (20,) rad where
     the arm is (None: home). estop_reason: start latched (a restart after a loss).
     estop_address: the e-stop socket's name. drive: the drives (`app.drive.config`).
-    plan_delay_s: an artificial delay of every
-    plan (tests and benchmarks only: shows that a slow plan holds up nothing).
+    ring_memory: the flight recorder's ring (`StateBoard.create_ring().memory`), where the
+    tick publishes every state too, or None (no recorder). plan_delay_s: an artificial
+    delay of every plan (tests and benchmarks only: shows that a slow plan holds up
+    nothing).
     """
 
     model: Model
@@ -84,6 +86,7 @@ class ControllerConfig:
     plan_delay_s: float = 0.0
     why_no_table: str | None = None
     drive: DriveConfig = field(default_factory=DriveConfig)
+    ring_memory: Any = None
 
 
 @dataclass(frozen=True)

@@ -141,6 +141,7 @@ class _Host:
         os.set_blocking(self._notify_fd, False)
         self._notify = notify  # kept open: its end of file tells the station we are gone
         self._board = board
+        self._ring = None if config.ring_memory is None else StateBoard(config.ring_memory)
         self._estop = estop_socket
         self._acks: deque[Any] = deque()
         self._halt = threading.Event()
@@ -276,13 +277,17 @@ class _Host:
             self._halt.set()
 
     def _publish(self, state: Any) -> None:
-        try:
-            self._board.publish(pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL))
-        except ValueError:
-            # A path too long for a slot: publish the state without its preview.
-            from dataclasses import replace
+        data = pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+        for board in (self._board, self._ring):
+            if board is None:
+                continue
+            try:
+                board.publish(data)
+            except ValueError:
+                # A path too long for a slot: publish the state without its preview.
+                from dataclasses import replace
 
-            self._board.publish(pickle.dumps(replace(state, path_ft=None)))
+                board.publish(pickle.dumps(replace(state, path_ft=None)))
         with contextlib.suppress(BlockingIOError, BrokenPipeError):
             os.write(self._notify_fd, b"\0")
 

@@ -1,12 +1,12 @@
 """The flight recorder: a process of its own that writes every published state to MCAP.
 
 The controller's tick publishes each state (pickled, as for the station's board) into a
-ring of `RING_SLOTS` slots in shared memory (`app.control.board.StateBoard`) and goes on:
-it never waits for the recorder, let alone a disk. The recorder process reads the ring in
-turn, state by state, and writes each one's messages (`app.recorder.channels`) to the
-recordings folder (`app.recorder.files`). Ten seconds of states fit the ring; a recorder
-that falls further behind (a disk that stalls that long) loses the oldest, and the
-recording says how many (a log message), never silently.
+ring of `app.control.board.RING_SLOTS` slots in shared memory (`StateBoard.create_ring`)
+and goes on: it never waits for the recorder, let alone a disk. The recorder process
+reads the ring in turn, state by state, and writes each one's messages
+(`app.recorder.channels`) to the recordings folder (`app.recorder.files`). Ten seconds
+of states fit the ring; a recorder that falls further behind (a disk that stalls that
+long) loses the oldest, and the recording says how many (a log message), never silently.
 
     recorder = RecorderProcess(ring, folder, settings); recorder.start() ... recorder.stop()
 
@@ -36,18 +36,11 @@ from emma.control.state import ControllerState
 
 log = logging.getLogger("emma.recorder")
 
-RING_SLOTS = 512
-"""States the ring holds: 10 s at 50 Hz."""
-RING_SLOT_BYTES = 64 * 1024
-"""Room for one state in the ring (a state with a path preview too long for it is recorded
-without the preview)."""
 POLL_S = 0.02
 """How often the recorder looks for new states (each look takes every one published)."""
 
 
-def create_ring() -> StateBoard:
-    """The ring the controller publishes into for the recorder (shared memory)."""
-    return StateBoard.create(slots=RING_SLOTS, slot_bytes=RING_SLOT_BYTES)
+create_ring = StateBoard.create_ring
 
 
 class Recorder:
@@ -197,4 +190,4 @@ class RecorderProcess:
         self._stop.close()
 
 
-__all__ = ["RING_SLOTS", "Recorder", "RecorderProcess", "create_ring", "run_recorder"]
+__all__ = ["Recorder", "RecorderProcess", "create_ring", "run_recorder"]

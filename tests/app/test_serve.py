@@ -77,6 +77,23 @@ def test_serve_drives_the_arm_and_stops_cleanly_on_sigint(
     record = store.get(job["id"])
     store.close()
     assert record is not None and record.status == "cancelled"
+    _the_flight_recorder_kept_every_state(tmp_path / "data" / "recordings", serve)
+
+
+def _the_flight_recorder_kept_every_state(folder: Path, serve: Serve) -> None:
+    """The recorder (always on) wrote every state the controller published, one after the
+    other, through the stop, and closed its file cleanly."""
+    from app.recorder.files import recordings
+    from app.recorder.read import about, states
+
+    assert "recording every state to" in serve.log.read_text()
+    (path,) = recordings(folder)
+    recorded = [state for _, state in states(path)]
+    ticks = [state.tick for state in recorded]
+    assert about(path).complete and len(ticks) > 100
+    assert ticks == list(range(ticks[0], ticks[-1] + 1)), "a published state is missing"
+    assert {"teleop", "robotic"} <= {state.mode for state in recorded}
+    assert recorded[-1].mode == "stopped" and recorded[-1].at_rest
 
 
 def test_a_killed_servers_running_job_is_interrupted_at_the_next_start(
