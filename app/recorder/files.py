@@ -4,8 +4,8 @@
 `mcap` library (chunked, zstd-compressed, indexed when closed cleanly). A new file starts
 when the current one reaches `file_bytes` or `file_seconds`; then, while the folder holds
 more than `max_bytes`, the oldest files go (never the current one), each said in the log.
-Each file is whole in itself: its channels, and what `on_new_file` writes first (the
-scene), so that Foxglove opens any one of them alone.
+Each file is whole in itself (its channels; `on_new_file` is told as each one starts), so
+that Foxglove opens any one of them alone.
 
 Each message is followed by a flush of the file's buffer (free unless the message closed a
 chunk: the writer emits nothing in between): a chunk, once full, is on disk (in the
@@ -59,7 +59,7 @@ class RecordingFiles:
 
     channels: what each file carries. max_bytes: the folder's cap; file_bytes and
     file_seconds: when a file is full. on_new_file(files): called as each file starts
-    (its first messages: the scene). chunk_bytes: MCAP's chunk size (what a crash loses at
+    (before its first message). chunk_bytes: MCAP's chunk size (what a crash loses at
     most). clock: seconds (for the age of a file; a test's fake).
     """
 
@@ -114,10 +114,6 @@ class RecordingFiles:
             sequence=self._sequence,
         )
         self._stream.flush()
-
-    def write_first(self, topic: str, log_time_ns: int, data: bytes) -> None:
-        """A message of the file's opening (from `on_new_file`): never starts a new file."""
-        self._add(topic, log_time_ns, data)
 
     def _full(self) -> bool:
         assert self._stream is not None

@@ -40,9 +40,6 @@ POLL_S = 0.02
 """How often the recorder looks for new states (each look takes every one published)."""
 
 
-create_ring = StateBoard.create_ring
-
-
 class Recorder:
     """Reads `ring` in turn and writes each state's messages to `files`.
 
@@ -95,7 +92,8 @@ class Recorder:
         self._previous = None
 
     def on_new_file(self, files: RecordingFiles) -> None:
-        """A new file starts whole: the state before it is told again as its first."""
+        """A new file starts whole: its log says again what holds (the e-stop, a fault,
+        the stop reasons) as of its first state, as if nothing came before."""
         self._previous = None
 
 
@@ -190,4 +188,4 @@ class RecorderProcess:
         self._stop.close()
 
 
-__all__ = ["Recorder", "RecorderProcess", "create_ring", "run_recorder"]
+__all__ = ["Recorder", "RecorderProcess", "run_recorder"]

@@ -18,7 +18,7 @@ from test_codec import assert_same
 from app.control.board import StateBoard
 from app.recorder.channels import CHANNELS, COMMANDED, LOG, MEASURED, STATE
 from app.recorder.files import RecordingFiles, recordings
-from app.recorder.process import Recorder, RecorderProcess, create_ring
+from app.recorder.process import Recorder, RecorderProcess
 from app.recorder.read import about, cut, messages, states
 from emma import default_model
 from emma.control.clock import FakeClock
@@ -62,7 +62,7 @@ def _files(folder: Path, **options: float) -> RecordingFiles:
 
 
 def test_a_recorded_session_reads_back_as_the_very_states_published(tmp_path: Path) -> None:
-    ring = create_ring()
+    ring = StateBoard.create_ring()
     files = _files(tmp_path)
     recorder = Recorder(ring, files, wall_offset_s=1.8e9)
     published = _session(ring, recorder)
@@ -79,7 +79,7 @@ def test_a_recorded_session_reads_back_as_the_very_states_published(tmp_path: Pa
 
 
 def test_the_joints_and_the_log_are_foxglove_messages_in_order(tmp_path: Path) -> None:
-    ring = create_ring()
+    ring = StateBoard.create_ring()
     files = _files(tmp_path)
     recorder = Recorder(ring, files, wall_offset_s=0.0)
     published = _session(ring)
@@ -114,7 +114,7 @@ def test_the_joints_and_the_log_are_foxglove_messages_in_order(tmp_path: Path) -
 
 
 def test_files_rotate_and_the_cap_removes_the_oldest_and_nothing_else(tmp_path: Path) -> None:
-    ring = create_ring()
+    ring = StateBoard.create_ring()
     (tmp_path / "notes.txt").write_text("an engineer's file")
     files = _files(tmp_path, max_bytes=60_000, file_bytes=20_000, file_seconds=3600.0)
     files.chunk_bytes = 4_000
@@ -141,7 +141,7 @@ def test_a_file_rotates_by_age_too(tmp_path: Path) -> None:
         tmp_path, CHANNELS, max_bytes=10**10, file_bytes=10**8, file_seconds=60.0,
         clock=lambda: now[0],
     )  # fmt: skip
-    ring = create_ring()
+    ring = StateBoard.create_ring()
     recorder = Recorder(ring, files, wall_offset_s=0.0)
     controller = Controller(MODEL, None, clock=FakeClock())
     _run(controller, ring, 3)
@@ -174,7 +174,7 @@ def fox_text(data: bytes) -> str:
 
 
 def test_a_killed_recorder_leaves_a_file_readable_to_its_last_chunk(tmp_path: Path) -> None:
-    ring = create_ring()
+    ring = StateBoard.create_ring()
     process = RecorderProcess(
         ring, tmp_path, max_bytes=10**10, file_bytes=10**9, file_seconds=3600.0,
         chunk_bytes=32_000,
@@ -203,7 +203,7 @@ def test_a_killed_recorder_leaves_a_file_readable_to_its_last_chunk(tmp_path: Pa
 
 
 def test_a_window_cut_holds_exactly_the_messages_inside_it(tmp_path: Path) -> None:
-    ring = create_ring()
+    ring = StateBoard.create_ring()
     files = _files(tmp_path / "recordings")
     recorder = Recorder(ring, files, wall_offset_s=1.8e9)
     _session(ring, recorder)
