@@ -35,6 +35,23 @@ def is_loopback(host: str) -> bool:
         return False
 
 
+class NotLoopbackError(ValueError):
+    """The live server was asked to bind an address that is not loopback."""
+
+
+def check_loopback(host: str) -> str:
+    """`host` if it is a loopback address (127.0.0.0/8, ::1, localhost); else
+    `NotLoopbackError` saying why and what to do instead."""
+    if not is_loopback(host):
+        raise NotLoopbackError(
+            f"the live Foxglove server binds loopback only (127.0.0.1, ::1 or localhost), "
+            f"not {host!r}: it is read-only and asks for no sign-in, so it must not be "
+            f"reachable from the network; watch from elsewhere through an SSH tunnel "
+            f"(ssh -L 8765:127.0.0.1:8765 <station>)"
+        )
+    return host
+
+
 class Settings(BaseSettings):
     """Settings of one station process (API, UI, job runner). Frozen once built."""
 
@@ -265,6 +282,12 @@ class Settings(BaseSettings):
         le=10_080.0,
         description="A recording file this old (minutes) is closed and a new one started.",
     )
+    foxglove: str | None = Field(
+        default=None,
+        description="Serve the recording's channels live to Foxglove (its WebSocket "
+        "protocol) on [HOST:]PORT, loopback only (read-only, no sign-in: reach it from "
+        "elsewhere through an SSH tunnel). `emma serve --foxglove` alone: 127.0.0.1:8765.",
+    )
     accept_audit_damage: bool = Field(
         default=False,
         description=(
@@ -294,6 +317,7 @@ class Settings(BaseSettings):
             if path is not None and not path.is_file():
                 raise ValueError(f"TLS file {path} does not exist")
         self.drive_config  # noqa: B018  (checked now: a clear error before anything starts)
+        self.foxglove_bind  # noqa: B018  (the same)
         if not is_loopback(self.host) and not self.tls and not self.insecure_http:
             raise ValueError(
                 f"host {self.host!r} is not a loopback address: serving it needs TLS "
@@ -301,6 +325,25 @@ class Settings(BaseSettings):
                 "bind 127.0.0.1"
             )
         return self
+
+    @property
+    def foxglove_bind(self) -> tuple[str, int] | None:
+        """The live Foxglove server's (host, port), or None; ValueError if `foxglove` is
+        not [HOST:]PORT on a loopback address."""
+        if self.foxglove is None:
+            return None
+        host, _, port_text = self.foxglove.rpartition(":")
+        host = host.strip("[]") or "127.0.0.1"
+        try:
+            port = int(port_text)
+        except ValueError:
+            port = -1
+        if not 0 <= port <= 65535:
+            raise ValueError(
+                f"--foxglove {self.foxglove!r}: give [HOST:]PORT, a port 0 to 65535 "
+                "(0: any free one), e.g. 8765 or 127.0.0.1:8765"
+            )
+        return check_loopback(host), port
 
     @property
     def recordings_dir(self) -> Path:

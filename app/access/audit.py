@@ -459,6 +459,44 @@ class AuditTrail:
         return verify_rows(rows, head)
 
 
+class AuditReader:
+    """The trail's records as they are stored, read only (the flight recorder's view of it:
+    it never writes, and in WAL mode it never holds the writer up)."""
+
+    def __init__(self, data: Path) -> None:
+        self.path = Path(data) / "station.sqlite3"
+        self._db: sqlite3.Connection | None = None
+
+    def after(self, seq: int, limit: int = BATCH) -> list[AuditRecord]:
+        """The records stored after sequence number `seq`, oldest first, `limit` at most;
+        none while there is no store yet."""
+        if self._db is None:
+            if not self.path.exists():
+                return []
+            self._db = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True)
+            self._db.execute("PRAGMA busy_timeout=1000")
+        rows = self._db.execute(
+            f"SELECT {', '.join(_FIELDS)}, prev, hash FROM audit WHERE seq > ? "
+            "ORDER BY seq LIMIT ?",
+            (int(seq), int(limit)),
+        ).fetchall()
+        return [_record(row) for row in rows]
+
+    def last_seq(self) -> int:
+        """The last record's sequence number (0: none yet)."""
+        if not self.path.exists():
+            return 0
+        self.after(0, 0)  # opens the store
+        assert self._db is not None
+        row = self._db.execute("SELECT MAX(seq) FROM audit").fetchone()
+        return int(row[0] or 0)
+
+    def close(self) -> None:
+        if self._db is not None:
+            self._db.close()
+            self._db = None
+
+
 def check_trail(data: Path) -> str | None:
     """What is wrong with the trail in `data` for a station to start on it, or None.
 

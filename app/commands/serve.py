@@ -101,6 +101,15 @@ def register(subparsers: Any) -> None:
         default=None,
         help="allow an unencrypted link to a drive controller on another machine",
     )
+    parser.add_argument(
+        "--foxglove",
+        nargs="?",
+        const="127.0.0.1:8765",
+        metavar="[HOST:]PORT",
+        help="serve the recording's channels live to Foxglove on a loopback port (default "
+        "127.0.0.1:8765; read-only, no sign-in: never a non-loopback address, tunnel "
+        "with SSH instead) (EMMA_FOXGLOVE)",
+    )
     parser.add_argument("--log-level", default="info", help="uvicorn log level (default info)")
     parser.set_defaults(handler=run)
 
@@ -187,6 +196,7 @@ def run(args: argparse.Namespace) -> int:
             drive_server_cert=args.drive_server_cert,
             drive_credentials=args.drive_credentials,
             drive_insecure=args.drive_insecure,
+            foxglove=args.foxglove,
         )
     except ValidationError as error:
         _say(f"refusing to start: {_settings_problem(error)}")
@@ -221,6 +231,7 @@ def run(args: argparse.Namespace) -> int:
     # uvicorn restores this handler after its own shutdown and re-raises the signal into it.
     previous_sigterm = signal.signal(signal.SIGTERM, _on_sigterm)
     from app.door import DoorError, DoorProcess, Limits
+    from app.recorder.process import RecorderStartError
 
     limits = Limits(
         head_timeout_s=settings.door_head_timeout_s,
@@ -239,7 +250,11 @@ def run(args: argparse.Namespace) -> int:
             _say(f"cannot start: the station's port {settings.port} on {settings.host}: {error}")
             return 2
         station.door = door
-        recorder = _start_recorder(station, settings)
+        try:
+            recorder = _start_recorder(station, settings)
+        except RecorderStartError as error:
+            _say(f"cannot start the flight recorder: {error}")
+            return 2
         _say(_kernel_words())
         bring_up.start()
         config = uvicorn.Config(
@@ -382,22 +397,37 @@ def _display_host(host: str) -> str:
 
 
 def _start_recorder(station: Station, settings: Any) -> Any:
-    """The flight recorder's process (`app.recorder`), if recording is on."""
+    """The flight recorder's process (`app.recorder`), if recording or the live Foxglove
+    server is on; `RecorderStartError` if it cannot start (the live server's port)."""
     ring = getattr(station.controller, "ring", None)
-    if not settings.recording or ring is None:
+    live = settings.foxglove_bind
+    if not (settings.recording or live) or ring is None:
         return None
-    from app.recorder.process import RecorderProcess
+    from app.recorder.process import RecorderConfig, RecorderProcess
 
     recorder = RecorderProcess(
-        ring,
-        settings.recordings_dir,
-        max_bytes=round(settings.recording_max_gb * 1e9),
-        file_bytes=round(settings.recording_file_mb * 1e6),
-        file_seconds=settings.recording_file_minutes * 60.0,
+        RecorderConfig(
+            ring.memory,
+            station.model,
+            settings.recordings_dir if settings.recording else None,
+            max_bytes=round(settings.recording_max_gb * 1e9),
+            file_bytes=round(settings.recording_file_mb * 1e6),
+            file_seconds=settings.recording_file_minutes * 60.0,
+            data=settings.data,
+            live=live,
+        )
     )
     recorder.start()
-    _say(
-        f"recording every state to {settings.recordings_dir.resolve()} (at most "
-        f"{settings.recording_max_gb:g} GB, EMMA_RECORDING_MAX_GB)"
-    )
+    recorder.world(station.worlds.keep(station.world))
+    station.subscribe_world(lambda change: recorder.world(station.worlds.keep(change.world)))
+    if settings.recording:
+        _say(
+            f"recording every state to {settings.recordings_dir.resolve()} (at most "
+            f"{settings.recording_max_gb:g} GB, EMMA_RECORDING_MAX_GB)"
+        )
+    if live is not None:
+        _say(
+            f"live for Foxglove (read-only) at ws://{_display_host(live[0])}:"
+            f"{recorder.live_port}: open it in Foxglove's 'Open connection'"
+        )
     return recorder

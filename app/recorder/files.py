@@ -58,9 +58,10 @@ class RecordingFiles:
     """The current recording file and its rotation (one writer: the recorder process).
 
     channels: what each file carries. max_bytes: the folder's cap; file_bytes and
-    file_seconds: when a file is full. on_new_file(files): called as each file starts
-    (before its first message). chunk_bytes: MCAP's chunk size (what a crash loses at
-    most). clock: seconds (for the age of a file; a test's fake).
+    file_seconds: when a file is full. on_new_file(files, log_time_ns): called as each file
+    starts, before its first message (logged at `log_time_ns`): what it writes comes first.
+    chunk_bytes: MCAP's chunk size (what a crash loses at most). clock: seconds (for the
+    age of a file; a test's fake).
     """
 
     def __init__(
@@ -72,7 +73,7 @@ class RecordingFiles:
         file_bytes: int,
         file_seconds: float,
         chunk_bytes: int = 1 << 20,
-        on_new_file: Callable[[RecordingFiles], None] | None = None,
+        on_new_file: Callable[[RecordingFiles, int], None] | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         if max_bytes <= 0 or file_bytes <= 0 or file_seconds <= 0:
@@ -100,7 +101,7 @@ class RecordingFiles:
         """One message on `topic` (one of the channels) at `log_time_ns` (ns since the
         Unix epoch)."""
         if self._writer is None or self._full():
-            self._rotate()
+            self._rotate(log_time_ns)
         self._add(topic, log_time_ns, data)
 
     def _add(self, topic: str, log_time_ns: int, data: bytes) -> None:
@@ -122,7 +123,7 @@ class RecordingFiles:
             or self._clock() - self._started >= self.file_seconds
         )
 
-    def _rotate(self) -> None:
+    def _rotate(self, log_time_ns: int) -> None:
         self.close()
         path = self.folder / file_name(datetime.now(UTC))
         while path.exists():  # two files started in the same millisecond
@@ -144,7 +145,7 @@ class RecordingFiles:
         self._started = self._clock()
         self._keep_under_cap()
         if self._on_new_file is not None:
-            self._on_new_file(self)
+            self._on_new_file(self, log_time_ns)
 
     def _keep_under_cap(self) -> None:
         files = [p for p in recordings(self.folder) if p != self.path]

@@ -14,7 +14,7 @@ import numpy as np
 import viser
 
 from app.access.roles import ANONYMOUS, Identity, allowed
-from app.ui._palette import UNREACHED, ramp_css
+from app.scene.palette import UNREACHED, ramp_css
 from app.ui._view import MODES, JobView, Mode, StationView, format_length, format_point
 from emma.arm.model import Model
 from emma.arm.spec import INDEPENDENT_JOINT_NAMES

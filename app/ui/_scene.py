@@ -15,7 +15,8 @@ import trimesh
 import viser
 import viser.transforms as vtf
 
-from app.ui import _meshes, _palette
+from app.scene import meshes as _meshes
+from app.scene import palette as _palette
 from emma.arm.model import Model
 from emma.arm.spec import LINK_NAMES
 from emma.arm.tank import TankConfig

@@ -21,8 +21,8 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 import viser
 
-from app.ui import _meshes
-from app.ui._palette import CONTENTS_PREVIEW, SWEEP_PREVIEW
+from app.scene import meshes as _meshes
+from app.scene.palette import CONTENTS_PREVIEW, SWEEP_PREVIEW
 from app.ui._panel import _assign
 from emma.arm.tank import Box, Cylinder, Obstacle
 

@@ -16,9 +16,19 @@ from foxglove import messages as fox
 from test_codec import assert_same
 
 from app.control.board import StateBoard
-from app.recorder.channels import CHANNELS, COMMANDED, LOG, MEASURED, STATE
+from app.recorder.channels import (
+    AUDIT,
+    CHANNELS,
+    COMMANDED,
+    LOG,
+    MEASURED,
+    SCENE,
+    STATE,
+    TF,
+    WORLD,
+)
 from app.recorder.files import RecordingFiles, recordings
-from app.recorder.process import Recorder, RecorderProcess
+from app.recorder.process import Recorder, RecorderConfig, RecorderProcess
 from app.recorder.read import about, cut, messages, states
 from emma import default_model
 from emma.control.clock import FakeClock
@@ -64,7 +74,7 @@ def _files(folder: Path, **options: float) -> RecordingFiles:
 def test_a_recorded_session_reads_back_as_the_very_states_published(tmp_path: Path) -> None:
     ring = StateBoard.create_ring()
     files = _files(tmp_path)
-    recorder = Recorder(ring, files, wall_offset_s=1.8e9)
+    recorder = Recorder(ring, MODEL, 1.8e9, files=files)
     published = _session(ring, recorder)
     recorder.poll()
     files.close()
@@ -81,7 +91,7 @@ def test_a_recorded_session_reads_back_as_the_very_states_published(tmp_path: Pa
 def test_the_joints_and_the_log_are_foxglove_messages_in_order(tmp_path: Path) -> None:
     ring = StateBoard.create_ring()
     files = _files(tmp_path)
-    recorder = Recorder(ring, files, wall_offset_s=0.0)
+    recorder = Recorder(ring, MODEL, 0.0, files=files)
     published = _session(ring)
     recorder.poll()
     files.close()
@@ -96,12 +106,18 @@ def test_the_joints_and_the_log_are_foxglove_messages_in_order(tmp_path: Path) -
     schemas = {
         read.channels[k].topic: read.schemas[c.schema_id].name for k, c in read.channels.items()
     }
+    # Foxglove's well-known schemas by the names foxglove-sdk gives them.
     assert schemas == {
         STATE: "emma.ControllerState",
-        MEASURED: "foxglove.JointStates",
-        COMMANDED: "foxglove.JointStates",
-        LOG: "foxglove.Log",
+        MEASURED: fox.JointStates.get_schema().name,
+        COMMANDED: fox.JointStates.get_schema().name,
+        LOG: fox.Log.get_schema().name,
+        TF: fox.FrameTransforms.get_schema().name,
+        SCENE: fox.SceneUpdate.get_schema().name,
+        WORLD: "emma.World",
+        AUDIT: "emma.AuditRecord",
     }
+    assert schemas[TF] == "foxglove.FrameTransforms" and schemas[SCENE] == "foxglove.SceneUpdate"
     assert topics.count(MEASURED) == topics.count(STATE) == len(published)
     texts = b"\n".join(logs)
     assert b"E-STOP latched" in texts and b"mode teleop" in texts
@@ -118,7 +134,7 @@ def test_files_rotate_and_the_cap_removes_the_oldest_and_nothing_else(tmp_path: 
     (tmp_path / "notes.txt").write_text("an engineer's file")
     files = _files(tmp_path, max_bytes=60_000, file_bytes=20_000, file_seconds=3600.0)
     files.chunk_bytes = 4_000
-    recorder = Recorder(ring, files, wall_offset_s=0.0)
+    recorder = Recorder(ring, MODEL, 0.0, files=files)
     controller = Controller(MODEL, None, clock=FakeClock())
     for _ in range(12):
         _run(controller, ring, 40)
@@ -142,7 +158,7 @@ def test_a_file_rotates_by_age_too(tmp_path: Path) -> None:
         clock=lambda: now[0],
     )  # fmt: skip
     ring = StateBoard.create_ring()
-    recorder = Recorder(ring, files, wall_offset_s=0.0)
+    recorder = Recorder(ring, MODEL, 0.0, files=files)
     controller = Controller(MODEL, None, clock=FakeClock())
     _run(controller, ring, 3)
     recorder.poll()
@@ -156,7 +172,7 @@ def test_a_file_rotates_by_age_too(tmp_path: Path) -> None:
 def test_a_recorder_that_falls_behind_the_ring_says_how_many_it_lost(tmp_path: Path) -> None:
     ring = StateBoard.create(slots=8, slot_bytes=64 * 1024)
     files = _files(tmp_path)
-    recorder = Recorder(ring, files, wall_offset_s=0.0)
+    recorder = Recorder(ring, MODEL, 0.0, files=files)
     controller = Controller(MODEL, None, clock=FakeClock())
     _run(controller, ring, 20)  # 20 published, 8 slots: the 13 oldest are gone
     recorder.poll()
@@ -176,8 +192,10 @@ def fox_text(data: bytes) -> str:
 def test_a_killed_recorder_leaves_a_file_readable_to_its_last_chunk(tmp_path: Path) -> None:
     ring = StateBoard.create_ring()
     process = RecorderProcess(
-        ring, tmp_path, max_bytes=10**10, file_bytes=10**9, file_seconds=3600.0,
-        chunk_bytes=32_000,
+        RecorderConfig(
+            ring.memory, MODEL, tmp_path, max_bytes=10**10, file_bytes=10**9,
+            file_seconds=3600.0, chunk_bytes=32_000,
+        )
     )  # fmt: skip
     process.start()
     controller = Controller(MODEL, None, clock=FakeClock())
@@ -205,7 +223,7 @@ def test_a_killed_recorder_leaves_a_file_readable_to_its_last_chunk(tmp_path: Pa
 def test_a_window_cut_holds_exactly_the_messages_inside_it(tmp_path: Path) -> None:
     ring = StateBoard.create_ring()
     files = _files(tmp_path / "recordings")
-    recorder = Recorder(ring, files, wall_offset_s=1.8e9)
+    recorder = Recorder(ring, MODEL, 1.8e9, files=files)
     _session(ring, recorder)
     recorder.poll()
     files.close()
@@ -218,9 +236,3 @@ def test_a_window_cut_holds_exactly_the_messages_inside_it(tmp_path: Path) -> No
     assert all(since <= at <= until for at, _ in states(tmp_path / "incident.mcap"))
     with pytest.raises(FileExistsError):
         cut([path], since, until, tmp_path / "incident.mcap")
-
-
-def test_the_log_text_is_a_foxglove_log(tmp_path: Path) -> None:
-    stamp = fox.Timestamp.from_epoch_secs(1.0)
-    data = fox.Log(timestamp=stamp, level=fox.LogLevel.Error, message="x", name="emma").encode()
-    assert b"x" in bytes(data)

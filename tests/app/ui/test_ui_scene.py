@@ -4,7 +4,7 @@ import trimesh
 import viser
 import viser.transforms as vtf
 
-from app.ui import _meshes
+from app.scene import meshes as _meshes
 from app.ui._scene import ARM_ROOT, StationScene, link_node_name
 from emma import LINK_NAMES, default_model
 

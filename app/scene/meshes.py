@@ -12,6 +12,7 @@ import math
 import numpy as np
 import trimesh
 
+from app.scene.palette import ramp_colors
 from emma.arm.spec import ArmConfig
 from emma.arm.tank import Box, Obstacle, TankConfig, WasteSurface
 
@@ -136,8 +137,6 @@ def object_mesh(obstacle: Obstacle) -> trimesh.Trimesh:
 
 def waste_mesh(waste: WasteSurface, tank: TankConfig) -> trimesh.Trimesh:
     """The waste surface inside the tank's wall, coloured by height (low blue, high red)."""
-    from app.ui._palette import ramp_colors
-
     ny, nx = waste.shape
     x0, y0 = waste.origin_ft
     xs = x0 + np.arange(nx) * waste.spacing_ft

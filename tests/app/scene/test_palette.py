@@ -1,6 +1,6 @@
 import numpy as np
 
-from app.ui import _palette
+from app.scene import palette as _palette
 from app.ui._scene import node_colors
 
 
