@@ -100,9 +100,14 @@ class RecordingFiles:
     def write(self, topic: str, log_time_ns: int, data: bytes) -> None:
         """One message on `topic` (one of the channels) at `log_time_ns` (ns since the
         Unix epoch)."""
-        if self._writer is None or self._full():
+        if self.starts_new:
             self._rotate(log_time_ns)
         self._add(topic, log_time_ns, data)
+
+    @property
+    def starts_new(self) -> bool:
+        """Whether the next message starts a new file (none open yet, or this one full)."""
+        return self._writer is None or self._full()
 
     def _add(self, topic: str, log_time_ns: int, data: bytes) -> None:
         assert self._writer is not None and self._stream is not None

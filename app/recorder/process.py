@@ -140,7 +140,9 @@ class Recorder:
         self.model = world.model(self.base)
         at = _now_ns()
         self._world = world_messages(self.model, world, at / 1e9)
-        self._write_world(self._outputs, at)
+        # A file about to start writes the world first anyway (`on_new_file`).
+        files = self.files
+        self._write_world([o for o in self._outputs if o is not files or not files.starts_new], at)
 
     def _write_world(self, outputs: list[Output], at: int) -> None:
         for output in outputs:
