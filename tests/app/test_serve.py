@@ -39,9 +39,11 @@ def serve_factory(tmp_path: Path, committed_tables: Path) -> Iterator[Callable[.
 def test_serve_drives_the_arm_and_stops_cleanly_on_sigint(
     serve_factory: Callable[..., Serve], tmp_path: Path
 ) -> None:
-    serve = serve_factory()
+    live_port = free_port()
+    serve = serve_factory("--foxglove", f"127.0.0.1:{live_port}")
     http = serve.http
     assert http.get("/api/v1/health").json()["ui_url"] == serve.api + "/"
+    _foxglove_sees_the_channels(live_port)
     assert http.get("/station").status_code == 200
 
     # Teleop: a joint target, followed until the measured angle arrives.
@@ -80,11 +82,31 @@ def test_serve_drives_the_arm_and_stops_cleanly_on_sigint(
     _the_flight_recorder_kept_every_state(tmp_path / "data" / "recordings", serve)
 
 
+def _foxglove_sees_the_channels(port: int) -> None:
+    """`--foxglove`: a client of Foxglove's protocol is told of every recorded channel."""
+    import json
+
+    from websockets.sync.client import connect
+
+    from app.recorder.channels import CHANNELS
+
+    topics: set[str] = set()
+    with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"]) as socket:  # type: ignore[list-item]
+        while topics != {c.topic for c in CHANNELS}:
+            message = json.loads(socket.recv(timeout=10))
+            if message.get("op") == "advertise":
+                topics |= {c["topic"] for c in message["channels"]}
+
+
 def _the_flight_recorder_kept_every_state(folder: Path, serve: Serve) -> None:
     """The recorder (always on) wrote every state the controller published, one after the
-    other, through the stop, and closed its file cleanly."""
+    other, through the stop, and closed its file cleanly; the world first, and the audit
+    trail's records of the commands (each linked to its request)."""
+    import json
+
+    from app.recorder.channels import AUDIT, WORLD
     from app.recorder.files import recordings
-    from app.recorder.read import about, states
+    from app.recorder.read import about, messages, states
 
     assert "recording every state to" in serve.log.read_text()
     (path,) = recordings(folder)
@@ -94,6 +116,12 @@ def _the_flight_recorder_kept_every_state(folder: Path, serve: Serve) -> None:
     assert ticks == list(range(ticks[0], ticks[-1] + 1)), "a published state is missing"
     assert {"teleop", "robotic"} <= {state.mode for state in recorded}
     assert recorded[-1].mode == "stopped" and recorded[-1].at_rest
+    topics = [topic for topic, _, _ in messages(path)]
+    assert topics[0] == WORLD
+    audit = [json.loads(data) for topic, _, data in messages(path) if topic == AUDIT]
+    kinds = [record["kind"] for record in audit]
+    assert {"mode", "joints", "target"} <= set(kinds), kinds
+    assert [r["seq"] for r in audit] == sorted(r["seq"] for r in audit)
 
 
 def test_a_killed_servers_running_job_is_interrupted_at_the_next_start(
@@ -120,6 +148,15 @@ def test_serve_refuses_an_exposed_bind_without_tls(
     monkeypatch.setenv("EMMA_TABLES_DIR", str(committed_tables))
     assert main(["serve", "--host", "0.0.0.0", "--no-ui"]) == 2
     assert "needs TLS" in capsys.readouterr().err
+
+
+def test_serve_refuses_a_live_foxglove_bind_off_loopback(
+    committed_tables: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setenv("EMMA_TABLES_DIR", str(committed_tables))
+    assert main(["serve", "--foxglove", "0.0.0.0:8765", "--no-ui"]) == 2
+    err = capsys.readouterr().err
+    assert "loopback only" in err and "SSH tunnel" in err
 
 
 def test_serve_refuses_an_unknown_table(
