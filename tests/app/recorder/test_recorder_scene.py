@@ -238,3 +238,21 @@ def test_the_live_server_serves_the_recordings_channels_to_a_foxglove_client() -
             assert "tank" in {e.id for e in scene.entities}
     finally:
         live.close()
+
+
+def test_the_docs_foxglove_layout_is_the_one_built_and_reads_only_recorded_channels() -> None:
+    from app.recorder.layout import layout_json
+
+    docs = Path(__file__).parents[3] / "docs" / "foxglove-layout.json"
+    assert docs.read_text() == layout_json(), "run: python -m app.recorder.layout > " + str(docs)
+    layout = json.loads(docs.read_text())
+    text = json.dumps(layout)
+    topics = {c.topic for c in CHANNELS}
+    import re
+
+    used = set(re.findall(r'"(/[a-z/_]+)', text)) | {
+        m.split(".")[0] for m in re.findall(r'"(/[a-z/_]+\.[^"]*)"', text)
+    }
+    assert used and used <= topics, used - topics
+    kinds = set(re.findall(r'"panelType": "(\w+)"', text))
+    assert {"ThreeDee", "Plot", "Log"} <= kinds
