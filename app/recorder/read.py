@@ -1,8 +1,9 @@
 """Reading recordings back: their messages and states, what each file holds, a window cut.
 
-A file closed cleanly has its summary; one whose recorder was killed ends inside a chunk
-or after one: `messages` reads every whole chunk (their CRCs checked) and stops there,
-saying so (`Messages.complete`).
+A file closed cleanly has its summary (times, counts, chunk indexes): `about` reads it
+there and `cut` reads only the chunks inside its window. A file whose recorder was killed
+ends inside a chunk or after one: `messages` reads every whole chunk (their CRCs checked)
+and stops there, saying so (`Messages.complete`); `about` and `cut` read it so too.
 
     for topic, log_time_ns, data in messages(path): ...
     for log_time_ns, state in states(path): ...      # the published ControllerStates
@@ -12,16 +13,19 @@ saying so (`Messages.complete`).
 
 from __future__ import annotations
 
+import heapq
 import struct
 from collections.abc import Iterable, Iterator
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
-from typing import NamedTuple
+from typing import BinaryIO, NamedTuple
 
 from mcap.exceptions import McapError
+from mcap.reader import SeekingReader, make_reader
 from mcap.records import Channel as ChannelRecord
 from mcap.records import Message, Schema
 from mcap.stream_reader import StreamReader
+from mcap.summary import Summary
 from mcap.writer import CompressionType, Writer
 
 from app.recorder.channels import STATE
@@ -29,8 +33,18 @@ from app.recorder.codec import state_from_json
 from app.recorder.files import LIBRARY, PROFILE
 from emma.control.state import ControllerState
 
+NAME_PATTERN = r"^emma-[0-9]{8}T[0-9]{6}\.[0-9]{3}Z\.mcap$"
+"""A recording's file name (`app.recorder.files.file_name`: its UTC start), whole."""
+
 _TRUNCATED = (McapError, struct.error, EOFError, ValueError)
 """What the reader raises where a killed recorder's file ends."""
+_MAGIC = b"\x89MCAP0\r\n"
+"""MCAP's magic bytes: a file's first and, once its writer finished it, its last."""
+_REORDER_NS = 30 * 10**9
+"""How far back in log time a file without a summary is put in order as it is read: its
+audit records trail its states by the recorder's look at the trail (a quarter second), a
+world or a lag by at most the ring's ten seconds."""
+_EPOCH = datetime(1970, 1, 1, tzinfo=UTC)
 
 
 class Messages:
@@ -44,13 +58,16 @@ class Messages:
         self.schemas: dict[int, Schema] = {}
 
     def __iter__(self) -> Iterator[tuple[str, int, bytes]]:
+        for channel, message in self._records():
+            yield channel.topic, message.log_time, message.data
+
+    def _records(self) -> Iterator[tuple[ChannelRecord, Message]]:
         with open(self.path, "rb") as stream:
             records = StreamReader(stream, validate_crcs=True).records
             try:
                 for record in records:
                     if isinstance(record, Message):
-                        channel = self.channels[record.channel_id]
-                        yield channel.topic, record.log_time, record.data
+                        yield self.channels[record.channel_id], record
                     elif isinstance(record, ChannelRecord):
                         self.channels[record.id] = record
                     elif isinstance(record, Schema):
@@ -73,7 +90,8 @@ def states(path: Path) -> Iterator[tuple[int, ControllerState]]:
 
 
 class FileSummary(NamedTuple):
-    """What one recording holds."""
+    """What one recording holds: its earliest and latest log times (None when it holds
+    no message), how many messages and states, whether it was closed cleanly."""
 
     name: str
     bytes: int
@@ -85,20 +103,47 @@ class FileSummary(NamedTuple):
 
 
 def about(path: Path) -> FileSummary:
-    """`path`'s first and last times, its message and state counts, whether it is whole."""
-    first = last = None
+    """`path`'s first and last times, its message and state counts, whether it is whole:
+    from its summary when it was closed cleanly, else by reading it through."""
+    with open(path, "rb") as stream:
+        indexed = _indexed(stream)
+        if indexed is not None:
+            return _from_summary(path, indexed[1], stream)
+    return _scanned(path)
+
+
+def _from_summary(path: Path, summary: Summary, stream: BinaryIO) -> FileSummary:
+    statistics = summary.statistics
+    assert statistics is not None  # `_indexed` returns only summaries with statistics
+    counts = statistics.channel_message_counts
+    state_count = sum(counts.get(k, 0) for k, c in summary.channels.items() if c.topic == STATE)
+    empty = statistics.message_count == 0
+    return FileSummary(
+        path.name,
+        _size(stream),
+        None if empty else datetime_of(statistics.message_start_time),
+        None if empty else datetime_of(statistics.message_end_time),
+        statistics.message_count,
+        state_count,
+        True,
+    )
+
+
+def _scanned(path: Path) -> FileSummary:
+    first: int | None = None
+    last: int | None = None
     count = state_count = 0
     read = messages(path)
     for topic, log_time, _ in read:
-        first = log_time if first is None else first
-        last = log_time
+        first = log_time if first is None else min(first, log_time)
+        last = log_time if last is None else max(last, log_time)
         count += 1
         state_count += topic == STATE
     return FileSummary(
         path.name,
         path.stat().st_size,
-        None if first is None else _when(first),
-        None if last is None else _when(last),
+        None if first is None else datetime_of(first),
+        None if last is None else datetime_of(last),
         count,
         state_count,
         read.complete,
@@ -106,39 +151,136 @@ def about(path: Path) -> FileSummary:
 
 
 def cut(paths: Iterable[Path], since_ns: int, until_ns: int, out: Path) -> int:
-    """Every message of `paths` logged in [since_ns, until_ns] into a new file `out` (its
-    channels and schemas as recorded); returns how many. `out` must not exist."""
+    """Every message of `paths` logged in [since_ns, until_ns] into a new file `out`, in
+    log-time order (its channels and schemas as recorded); returns how many. Only the
+    files whose times meet the window are read (of a cleanly closed file, only its chunks
+    that do). `out` must not exist."""
     written = 0
     with open(out, "xb") as stream:
         writer = Writer(stream, compression=CompressionType.ZSTD)
         writer.start(profile=PROFILE, library=LIBRARY)
         ids: dict[str, int] = {}
         schema_ids: dict[tuple[str, str, bytes], int] = {}
-        for path in paths:
-            read = messages(path)
-            for topic, log_time, data in read:
-                if not since_ns <= log_time <= until_ns:
-                    continue
-                if topic not in ids:
-                    channel = next(c for c in read.channels.values() if c.topic == topic)
-                    schema = read.schemas[channel.schema_id]
-                    key = (schema.name, schema.encoding, schema.data)
-                    if key not in schema_ids:
-                        schema_ids[key] = writer.register_schema(*key)
-                    ids[topic] = writer.register_channel(
-                        topic, channel.message_encoding, schema_ids[key]
-                    )
-                written += 1
-                writer.add_message(
-                    ids[topic], log_time=log_time, data=data, publish_time=log_time,
-                    sequence=written,
-                )  # fmt: skip
+        # Oldest first (by name: its start), so that messages of one time come in the
+        # order written, also where a file ends and the next begins.
+        windows = [_window(p, since_ns, until_ns) for p in sorted(paths, key=lambda p: p.name)]
+        for log_time, _, channel, schema, data in heapq.merge(*windows, key=_log_time):
+            if channel.topic not in ids:
+                key = (schema.name, schema.encoding, schema.data)
+                if key not in schema_ids:
+                    schema_ids[key] = writer.register_schema(*key)
+                ids[channel.topic] = writer.register_channel(
+                    channel.topic, channel.message_encoding, schema_ids[key]
+                )
+            written += 1
+            writer.add_message(
+                ids[channel.topic], log_time=log_time, data=data, publish_time=log_time,
+                sequence=written,
+            )  # fmt: skip
         writer.finish()
     return written
 
 
-def _when(log_time_ns: int) -> datetime:
-    return datetime.fromtimestamp(log_time_ns / 1e9, UTC)
+class _Timed(NamedTuple):
+    """A message of a window: its log time first, then the order read (the key of the
+    merge of several files)."""
+
+    log_time: int
+    order: int
+    channel: ChannelRecord
+    schema: Schema
+    data: bytes
 
 
-__all__ = ["FileSummary", "Messages", "about", "cut", "messages", "states"]
+def _log_time(timed: _Timed) -> int:
+    return timed.log_time
+
+
+def _window(path: Path, since_ns: int, until_ns: int) -> Iterator[_Timed]:
+    """`path`'s messages logged in [since_ns, until_ns], in log-time order."""
+    with open(path, "rb") as stream:
+        indexed = _indexed(stream)
+        if indexed is None:
+            yield from _in_order(_scanned_window(path, since_ns, until_ns), _REORDER_NS)
+            return
+        reader, summary = indexed
+        statistics = summary.statistics
+        assert statistics is not None
+        if (
+            statistics.message_count == 0
+            or statistics.message_end_time < since_ns
+            or statistics.message_start_time > until_ns
+        ):
+            return
+        found = reader.iter_messages(starting_at=since_ns, ending_at=until_ns)
+        for order, (schema, channel, message) in enumerate(found):
+            assert schema is not None  # every channel of a recording has its schema
+            yield _Timed(message.log_time, order, channel, schema, message.data)
+
+
+def _scanned_window(path: Path, since_ns: int, until_ns: int) -> Iterator[_Timed]:
+    read = messages(path)
+    for order, (channel, message) in enumerate(read._records()):
+        if since_ns <= message.log_time <= until_ns:
+            schema = read.schemas[channel.schema_id]
+            yield _Timed(message.log_time, order, channel, schema, message.data)
+
+
+def _in_order(found: Iterable[_Timed], horizon_ns: int) -> Iterator[_Timed]:
+    """`found` in log-time order, where no message comes more than `horizon_ns` after a
+    later one (one that does comes as soon as it is read: late, never lost)."""
+    waiting: list[_Timed] = []
+    for timed in found:
+        heapq.heappush(waiting, timed)
+        while waiting[0].log_time < timed.log_time - horizon_ns:
+            yield heapq.heappop(waiting)
+    while waiting:
+        yield heapq.heappop(waiting)
+
+
+def _indexed(stream: BinaryIO) -> tuple[SeekingReader, Summary] | None:
+    """A reader of the open file `stream` and its summary, or None when the file has no
+    summary with statistics (its recorder was killed, or it is being written)."""
+    size = _size(stream)
+    if size < 2 * len(_MAGIC):
+        return None
+    stream.seek(size - len(_MAGIC))
+    if stream.read(len(_MAGIC)) != _MAGIC:
+        return None
+    stream.seek(0)
+    try:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+    except _TRUNCATED:
+        return None
+    if summary is None or summary.statistics is None or not isinstance(reader, SeekingReader):
+        return None
+    return reader, summary
+
+
+def _size(stream: BinaryIO) -> int:
+    return stream.seek(0, 2)
+
+
+def datetime_of(log_time_ns: int) -> datetime:
+    """The UTC time of a log time (ns since the epoch), to the microsecond below."""
+    return _EPOCH + timedelta(microseconds=log_time_ns // 1000)
+
+
+def log_time_of(at: datetime) -> int:
+    """The log time (ns since the epoch) of `at`; a time without a zone is UTC."""
+    at = at if at.tzinfo is not None else at.replace(tzinfo=UTC)
+    return (at - _EPOCH) // timedelta(microseconds=1) * 1000
+
+
+__all__ = [
+    "NAME_PATTERN",
+    "FileSummary",
+    "Messages",
+    "about",
+    "cut",
+    "datetime_of",
+    "log_time_of",
+    "messages",
+    "states",
+]
