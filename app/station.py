@@ -69,6 +69,7 @@ from emma.motion.preview import PlanPreview
 
 if TYPE_CHECKING:
     from app.door import DoorProcess
+    from app.recorder.process import RecorderProcess
     from app.settings import Settings
     from emma.arm.model import Model
     from emma.arm.tank import Obstacle
@@ -231,6 +232,8 @@ class Station:
         self.ui_url: str | None = None
         """The 3-D UI's address, set by whoever starts the UI (`emma serve`)."""
         self.door: DoorProcess | None = None
+        self.recorder: RecorderProcess | None = None
+        """The flight recorder's process (`emma serve` starts it), or None."""
         """The process that owns the public port (`emma serve` sets it; None in tests that
         serve the app in this process)."""
         self.closing = threading.Event()
@@ -332,6 +335,9 @@ class Station:
         door = self.door
         if door is not None and not door.alive:
             found.append("the door process (the station's port) is down: it is restarting")
+        recorder = self.recorder
+        if recorder is not None and recorder.problem is not None:
+            found.append(f"{recorder.problem}: nothing is recorded until it runs again")
         return found
 
     def latest_state(self) -> ControllerState | None:

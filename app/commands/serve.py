@@ -418,6 +418,7 @@ def _start_recorder(station: Station, settings: Any) -> Any:
         )
     )
     recorder.start()
+    station.recorder = recorder
     recorder.world(station.worlds.keep(station.world))
     station.subscribe_world(lambda change: recorder.world(station.worlds.keep(change.world)))
     if settings.recording:

@@ -29,7 +29,7 @@ import pickle
 import signal
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime, timedelta
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -299,61 +299,110 @@ class RecorderStartError(RuntimeError):
 
 
 class RecorderProcess:
-    """The station's recorder process: started beside the controller, stopped after it."""
+    """The station's recorder process: started beside the controller, stopped after it,
+    and started again if it dies (the states in between are not recorded, and the log
+    says so)."""
 
     def __init__(self, config: RecorderConfig) -> None:
         self.config = config
-        context = multiprocessing.get_context("spawn")
-        self._pipe, child = context.Pipe(duplex=True)
-        self._child = child
-        self._process = context.Process(
-            target=run_recorder, args=(self.config, child), name="emma-recorder"
-        )
-        self._process.daemon = True
+        self._lock = threading.Lock()
         self._sending = threading.Lock()  # world edits come from any thread
+        self._stopping = threading.Event()
+        self._process: Any = None
+        self._pipe: Connection | None = None
+        self._world: str | None = None
+        self.restarts = 0
+        self.problem: str | None = None
+        """Why the recorder is not running (None while it runs)."""
         self.live_port: int | None = None
         """The live server's port once started (the one asked for, or the free one found)."""
 
     def start(self, timeout_s: float = START_TIMEOUT_S) -> None:
         """Start the process and wait until it says it runs; `RecorderStartError` if it
         cannot (the message says why)."""
-        self._process.start()
-        self._child.close()
+        with self._lock:
+            self._spawn(timeout_s)
+
+    def _spawn(self, timeout_s: float) -> None:
+        context = multiprocessing.get_context("spawn")
+        pipe, child = context.Pipe(duplex=True)
+        process = context.Process(
+            target=run_recorder, args=(self.config, child), name="emma-recorder"
+        )
+        process.daemon = True
+        process.start()
+        child.close()
         answer: Any = ("error", f"it did not start within {timeout_s:.0f} s")
         with contextlib.suppress(EOFError, OSError):
-            if self._pipe.poll(timeout_s):
-                answer = self._pipe.recv()
+            if pipe.poll(timeout_s):
+                answer = pipe.recv()
         if answer[0] != "ready":
-            self.stop(2.0)
+            process.kill()
+            process.join(2.0)
+            pipe.close()
             raise RecorderStartError(str(answer[1]))
+        self._process, self._pipe = process, pipe
         self.live_port = answer[1]
+        if self.config.live is not None and answer[1] is not None:
+            # Started again, it serves on the same port (the free one found the first time).
+            self.config = replace(self.config, live=(self.config.live[0], int(answer[1])))
+        self.problem = None
+        if self._world is not None:
+            self._send(("world", self._world))
+        threading.Thread(
+            target=self._watch, args=(process,), name="emma-recorder-watch", daemon=True
+        ).start()
+
+    def _watch(self, process: Any) -> None:
+        process.join()
+        if self._stopping.is_set():
+            return
+        self.problem = f"the flight recorder exited (code {process.exitcode})"
+        log.error("%s: starting it again (the states meanwhile are not recorded)", self.problem)
+        with self._lock:
+            if self._stopping.is_set():
+                return
+            self.restarts += 1
+            try:
+                self._spawn(START_TIMEOUT_S)
+            except RecorderStartError as error:
+                self.problem = f"the flight recorder could not start again: {error}"
+                log.error("%s", self.problem)
 
     def world(self, path: Path) -> None:
         """The station now runs the world of file `path` (self-contained)."""
-        self._send(("world", str(path)))
+        self._world = str(path)
+        self._send(("world", self._world))
 
     def _send(self, message: object) -> None:
-        with self._sending, contextlib.suppress(OSError, ValueError):  # closed: stopped
-            self._pipe.send(message)
+        pipe = self._pipe
+        if pipe is not None:
+            with self._sending, contextlib.suppress(OSError, ValueError):  # closed: stopped
+                pipe.send(message)
 
     @property
     def alive(self) -> bool:
-        return self._process.is_alive()
+        return self._process is not None and self._process.is_alive()
 
     @property
     def pid(self) -> int | None:
-        return self._process.pid
+        return None if self._process is None else self._process.pid
 
     def stop(self, timeout_s: float = 10.0) -> None:
         """Record what is left, close the file cleanly, end the process."""
+        self._stopping.set()
+        with self._lock:
+            process, pipe = self._process, self._pipe
+        if process is None or pipe is None:
+            return
         self._send("stop")
-        self._process.join(timeout_s)
-        if self._process.is_alive():
+        process.join(timeout_s)
+        if process.is_alive():
             log.warning("the recorder did not finish within %.0f s: killed", timeout_s)
             with contextlib.suppress(OSError):
-                self._process.kill()
-            self._process.join(2.0)
-        self._pipe.close()
+                process.kill()
+            process.join(2.0)
+        pipe.close()
 
 
 __all__ = [

@@ -9,6 +9,7 @@ import os
 import pickle
 import signal
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -236,3 +237,39 @@ def test_a_window_cut_holds_exactly_the_messages_inside_it(tmp_path: Path) -> No
     assert all(since <= at <= until for at, _ in states(tmp_path / "incident.mcap"))
     with pytest.raises(FileExistsError):
         cut([path], since, until, tmp_path / "incident.mcap")
+
+
+def test_a_recorder_that_dies_is_started_again_and_records_on(tmp_path: Path) -> None:
+    ring = StateBoard.create_ring()
+    process = RecorderProcess(
+        RecorderConfig(
+            ring.memory, MODEL, tmp_path, max_bytes=10**10, file_bytes=10**9,
+            file_seconds=3600.0, chunk_bytes=4_000,
+        )
+    )  # fmt: skip
+    process.start()
+    controller = Controller(MODEL, None, clock=FakeClock())
+    try:
+        _run(controller, ring, 50)
+        _wait(lambda: bool(recordings(tmp_path)), "the first file")
+        first_pid = process.pid
+        assert first_pid is not None
+        os.kill(first_pid, signal.SIGKILL)
+        _wait(lambda: process.restarts == 1 and process.alive, "the recorder started again")
+        assert process.pid != first_pid and process.problem is None
+        _run(controller, ring, 50)
+        _wait(lambda: len(recordings(tmp_path)) == 2, "a second file")
+    finally:
+        process.stop(timeout_s=10.0)
+    first, second = recordings(tmp_path)
+    assert not about(first).complete and about(second).complete
+    after = [s.tick for _, s in states(second)]
+    assert after == list(range(after[0], 101)) and after[0] > 50  # on from where it came back
+
+
+def _wait(predicate: Callable[[], bool], what: str, timeout_s: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            pytest.fail(f"waited {timeout_s:g} s for {what}")
+        time.sleep(0.02)
