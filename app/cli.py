@@ -14,6 +14,7 @@ COMMANDS = (
     "estop",
     "users",
     "audit",
+    "recordings",
     "train",
     "plot",
     "export_urdf",

@@ -351,6 +351,11 @@ class Settings(BaseSettings):
         return self.data / "recordings"
 
     @property
+    def recording_max_bytes(self) -> int:
+        """The recordings' cap in bytes (`recording_max_gb`)."""
+        return round(self.recording_max_gb * 1e9)
+
+    @property
     def drive_config(self) -> DriveConfig:
         """The drives, checked (`ValueError` with what is wrong)."""
         from app.drive.config import drive_config

@@ -8,6 +8,7 @@ and stops there, saying so (`Messages.complete`); `about` and `cut` read it so t
     for topic, log_time_ns, data in messages(path): ...
     for log_time_ns, state in states(path): ...      # the published ControllerStates
     about(path)                                       # FileSummary: times, counts, size
+    summaries(folder)                                 # about() of each, oldest first
     cut([paths], since_ns, until_ns, out)             # a window into a new file
 """
 
@@ -30,7 +31,7 @@ from mcap.writer import CompressionType, Writer
 
 from app.recorder.channels import STATE
 from app.recorder.codec import state_from_json
-from app.recorder.files import LIBRARY, PROFILE
+from app.recorder.files import LIBRARY, PROFILE, recordings
 from emma.control.state import ControllerState
 
 NAME_PATTERN = r"^emma-[0-9]{8}T[0-9]{6}\.[0-9]{3}Z\.mcap$"
@@ -110,6 +111,18 @@ def about(path: Path) -> FileSummary:
         if indexed is not None:
             return _from_summary(path, indexed[1], stream)
     return _scanned(path)
+
+
+def summaries(folder: Path) -> list[FileSummary]:
+    """What each recording of `folder` holds, oldest first (none when there is no such
+    folder; a file removed meanwhile to keep the folder under its cap is left out)."""
+    found = []
+    for path in recordings(folder):
+        try:
+            found.append(about(path))
+        except FileNotFoundError:
+            continue
+    return found
 
 
 def _from_summary(path: Path, summary: Summary, stream: BinaryIO) -> FileSummary:
@@ -283,4 +296,5 @@ __all__ = [
     "log_time_of",
     "messages",
     "states",
+    "summaries",
 ]

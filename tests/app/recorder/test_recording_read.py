@@ -46,11 +46,12 @@ def _scan(path: Path) -> FileSummary:
     )
 
 
-def _recorded(folder: Path, **options: float) -> list[Path]:
-    """A teleop session and an e-stop, recorded into `folder` (closed cleanly)."""
+def _recorded(folder: Path, wall_offset_s: float = 1.8e9, **options: float) -> list[Path]:
+    """A teleop session and an e-stop, recorded into `folder` (closed cleanly), its states'
+    log times `wall_offset_s` after the epoch."""
     ring = StateBoard.create_ring()
     files = _files(folder, **options)
-    recorder = Recorder(ring, MODEL, 1.8e9, files=files)
+    recorder = Recorder(ring, MODEL, wall_offset_s, files=files)
     _session(ring, recorder)
     recorder.poll()
     files.close()
