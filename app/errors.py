@@ -268,6 +268,22 @@ class SignInThrottledError(StationError):
         """To be recorded now, with this many earlier refusals not recorded (else None)."""
 
 
+class InvalidRecordingNameError(StationError, ValueError):
+    """A recording's name that is not a recording's file name (a path, anything else)."""
+
+    status = 422
+    slug = "invalid-recording-name"
+    title = "Invalid recording name"
+
+
+class UnknownRecordingError(StationError, LookupError):
+    """No recording of that name in the recordings folder (never one, or removed)."""
+
+    status = 404
+    slug = "unknown-recording"
+    title = "Unknown recording"
+
+
 class DiskFullError(StationError):
     """The station's disk (its data folder) is full: what needed it was not done."""
 

@@ -5,8 +5,9 @@ the API alike.
 
 A viewer watches and may press E-STOP; an operator also takes control, commands motion and
 resets a stop; an engineer also manages tables, training jobs and the world model and
-reads the audit trail; an admin also manages users. The e-stop is open to anyone who can
-reach the station, signed in or not: a stop is never refused for a missing credential.
+reads the audit trail and the flight recordings; an admin also manages users. The e-stop
+is open to anyone who can reach the station, signed in or not: a stop is never refused
+for a missing credential.
 
     identity = Identity("ana", "operator", via="session", client="browser-3")
     require(identity, "motion")        # AccessDeniedError / SignInRequiredError, or None
@@ -32,6 +33,7 @@ Action = Literal[
     "training",
     "world",
     "audit",
+    "recordings",
     "users",
 ]
 
@@ -45,6 +47,7 @@ POLICY: dict[Action, Role | None] = {
     "training": "engineer",  # start and cancel training jobs
     "world": "engineer",
     "audit": "engineer",
+    "recordings": "engineer",  # the flight recorder's files
     "users": "admin",
 }
 """The least role of each action (None: anyone, even without a sign-in)."""
@@ -59,6 +62,7 @@ ACTION_WORDS: dict[Action, str] = {
     "training": "training jobs",
     "world": "changing the world model",
     "audit": "reading the audit trail",
+    "recordings": "reading the flight recordings",
     "users": "managing users",
 }
 

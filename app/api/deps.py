@@ -4,6 +4,7 @@ parsing off the event loop, path objects."""
 from __future__ import annotations
 
 import re
+from pathlib import Path as FilePath
 from typing import Annotated, Any, TypeVar
 
 from fastapi import Depends, Path, Request
@@ -12,8 +13,9 @@ from pydantic import BaseModel, ValidationError
 
 from app.access.roles import Action, Identity, require
 from app.access.web import identity_of
-from app.errors import InvalidObjectNameError
+from app.errors import InvalidObjectNameError, InvalidRecordingNameError, UnknownRecordingError
 from app.jobs import JobRecord
+from app.recorder.files import NAME_PATTERN as RECORDING_NAME_PATTERN
 from app.station import Station
 from app.tables import TABLE_NAME_PATTERN, check_table_name
 from emma.world.file import NAME_PATTERN
@@ -122,3 +124,34 @@ def get_job(
 
 
 JobDep = Annotated[JobRecord, Depends(get_job)]
+
+
+def get_recording(
+    station: StationDep,
+    name: Annotated[
+        str,
+        Path(
+            description="A recording's file name: emma-YYYYMMDDTHHMMSS.mmmZ.mcap (its UTC "
+            "start), as the list names it.",
+            json_schema_extra={"pattern": RECORDING_NAME_PATTERN},
+        ),
+    ],
+) -> FilePath:
+    """The recording of the `{name}` path parameter: 422 unless `name` is a recording's
+    file name (so never a path outside the folder), 404 when the folder has no such file."""
+    if not re.fullmatch(RECORDING_NAME_PATTERN, name):
+        raise InvalidRecordingNameError(
+            f"{name[:80]!r} is not a recording's name: a recording is named "
+            f"emma-YYYYMMDDTHHMMSS.mmmZ.mcap (its UTC start; the pattern "
+            f"{RECORDING_NAME_PATTERN}), as GET /api/v1/recordings lists it"
+        )
+    path = station.settings.recordings_dir / name
+    if not path.is_file():
+        raise UnknownRecordingError(
+            f"no recording {name} in the recordings folder (never made, or removed to keep "
+            "the folder under its cap): GET /api/v1/recordings lists those there are"
+        )
+    return path
+
+
+RecordingDep = Annotated[FilePath, Depends(get_recording)]

@@ -28,7 +28,17 @@ from app.api.convert import API_PREFIX, station_version
 from app.api.feed import StateFeed
 from app.api.openapi import complete_openapi
 from app.api.problems import install_problem_handlers
-from app.api.routes import access, control, health, ik, jobs, robot, tables, world
+from app.api.routes import (
+    access,
+    control,
+    health,
+    ik,
+    jobs,
+    recordings,
+    robot,
+    tables,
+    world,
+)
 from app.station import Station
 
 STATIC_DIR = Path(__file__).resolve().parent.parent.parent / "static"
@@ -65,7 +75,7 @@ def create_app(station: Station, *, ui: bool = True) -> FastAPI:
     app.state.feed = feed
     install_problem_handlers(app)
     api = APIRouter(prefix=API_PREFIX)
-    for module in (health, access, robot, world, control, ik, tables, jobs):
+    for module in (health, access, robot, world, control, ik, tables, jobs, recordings):
         api.include_router(module.router)
     app.include_router(api)
     app.include_router(session.router)

@@ -19,7 +19,13 @@ from app.api.problems import PROBLEM_MEDIA_TYPE, Problem
 
 OPEN = {("get", "/api/v1/health"), ("post", "/api/v1/estop"), ("get", "/api/v1/me")}
 """Operations that need no credential."""
-WITHOUT_CONTROLLER = {("get", "/api/v1/health"), ("get", "/api/v1/me"), ("get", "/api/v1/audit")}
+WITHOUT_CONTROLLER = {
+    ("get", "/api/v1/health"),
+    ("get", "/api/v1/me"),
+    ("get", "/api/v1/audit"),
+    ("get", "/api/v1/recordings"),
+    ("get", "/api/v1/recordings/{name}"),
+}
 LINKS: dict[tuple[str, str, str], dict[str, tuple[str, str, str]]] = {
     ("post", "/api/v1/training-jobs", "202"): {
         "job": ("get", "/api/v1/training-jobs/{job_id}", "$response.body#/id"),
@@ -34,6 +40,9 @@ LINKS: dict[tuple[str, str, str], dict[str, tuple[str, str, str]]] = {
     },
     ("get", "/api/v1/controller/table", "200"): {
         "table": ("get", "/api/v1/tables/{name}", "$response.body#/name"),
+    },
+    ("get", "/api/v1/recordings", "200"): {
+        "recording": ("get", "/api/v1/recordings/{name}", "$response.body#/files/0/name"),
     },
 }
 """OpenAPI links: (method, path, status) -> name -> (the operation it leads to, the value of

@@ -31,6 +31,8 @@ SUFFIX = ".mcap"
 PROFILE = ""
 """MCAP's profile field: none of the well-known ones (ros1, ros2) fits."""
 LIBRARY = "emma-station"
+NAME_PATTERN = r"^emma-[0-9]{8}T[0-9]{6}\.[0-9]{3}Z\.mcap$"
+"""A recording's file name (`file_name`: its UTC start), whole: nothing else is one."""
 
 
 class Channel(NamedTuple):
@@ -194,4 +196,4 @@ def _size(path: Path) -> int:
         return 0
 
 
-__all__ = ["Channel", "RecordingFiles", "file_name", "recordings"]
+__all__ = ["NAME_PATTERN", "Channel", "RecordingFiles", "file_name", "recordings"]

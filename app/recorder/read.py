@@ -15,6 +15,7 @@ and stops there, saying so (`Messages.complete`); `about` and `cut` read it so t
 from __future__ import annotations
 
 import heapq
+import re
 import struct
 from collections.abc import Iterable, Iterator
 from datetime import UTC, datetime, timedelta
@@ -31,11 +32,8 @@ from mcap.writer import CompressionType, Writer
 
 from app.recorder.channels import STATE
 from app.recorder.codec import state_from_json
-from app.recorder.files import LIBRARY, PROFILE, recordings
+from app.recorder.files import LIBRARY, NAME_PATTERN, PROFILE, recordings
 from emma.control.state import ControllerState
-
-NAME_PATTERN = r"^emma-[0-9]{8}T[0-9]{6}\.[0-9]{3}Z\.mcap$"
-"""A recording's file name (`app.recorder.files.file_name`: its UTC start), whole."""
 
 _TRUNCATED = (McapError, struct.error, EOFError, ValueError)
 """What the reader raises where a killed recorder's file ends."""
@@ -115,9 +113,12 @@ def about(path: Path) -> FileSummary:
 
 def summaries(folder: Path) -> list[FileSummary]:
     """What each recording of `folder` holds, oldest first (none when there is no such
-    folder; a file removed meanwhile to keep the folder under its cap is left out)."""
+    folder; a file removed meanwhile to keep the folder under its cap is left out, and so
+    is one not named as the recorder names its files)."""
     found = []
     for path in recordings(folder):
+        if not re.fullmatch(NAME_PATTERN, path.name):
+            continue  # not the recorder's (a copy, a cut named like one)
         try:
             found.append(about(path))
         except FileNotFoundError:
@@ -287,7 +288,6 @@ def log_time_of(at: datetime) -> int:
 
 
 __all__ = [
-    "NAME_PATTERN",
     "FileSummary",
     "Messages",
     "about",

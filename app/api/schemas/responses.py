@@ -311,6 +311,29 @@ class AuditListOut(Response):
     records: list[AuditRecordOut]
 
 
+class RecordingOut(Response):
+    name: str = Field(description="The file's name: emma-<its UTC start>.mcap.")
+    bytes: int
+    start: datetime | None = Field(description="Its first message's time; null if none.")
+    end: datetime | None = Field(description="Its last message's time; null if none.")
+    messages: int
+    states: int = Field(description="The controller states it holds (50 a second).")
+    complete: bool = Field(
+        description="Closed cleanly (its summary and indexes written). False: the file "
+        "being written, or one whose recorder was killed (it reads to its last chunk)."
+    )
+    url: str = Field(description="Where to download it.")
+
+
+class RecordingListOut(Response):
+    files: list[RecordingOut] = Field(description="Oldest first.")
+    total_bytes: int = Field(description="The recordings' size together.")
+    cap_bytes: int = Field(
+        description="The recordings' cap (EMMA_RECORDING_MAX_GB): past it the oldest files "
+        "are removed."
+    )
+
+
 class JointMotionOut(Response):
     name: str
     start_deg: float

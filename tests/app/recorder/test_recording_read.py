@@ -15,10 +15,9 @@ from test_recorder import MODEL, _files, _run, _session
 from app.control.board import StateBoard
 from app.recorder import read
 from app.recorder.channels import CHANNELS, LOG, STATE
-from app.recorder.files import RecordingFiles, file_name, recordings
+from app.recorder.files import NAME_PATTERN, RecordingFiles, file_name, recordings
 from app.recorder.process import Recorder
 from app.recorder.read import (
-    NAME_PATTERN,
     FileSummary,
     about,
     cut,
