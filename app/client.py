@@ -9,6 +9,8 @@
                 break
         job = station.start_training("coarse", spacing_ft=3)
         job = station.wait_for_job(job.id)                 # follows its events to the end
+        newest = station.recordings().files[-1]            # the flight recorder's files
+        station.download_recording(newest.name, "incident.mcap")
 
 Every route has a method; answers are the API's own response models
 (`app.api.schemas.responses`: `StateOut`, `TrainingJobOut`...; frozen pydantic models in
@@ -22,8 +24,10 @@ answer (RFC 9457) raises `StationProblemError` with its status, type, title and 
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
 from types import TracebackType
 from typing import Any, TypeVar
+from urllib.parse import quote
 
 import httpx
 from pydantic import BaseModel
@@ -38,6 +42,7 @@ from app.api.schemas.responses import (
     IKOut,
     MeOut,
     PlanOut,
+    RecordingListOut,
     RobotOut,
     StateOut,
     SweepOut,
@@ -334,6 +339,31 @@ class StationClient:
             limit=limit,
         )
         return list(found.records)
+
+    # ------------------------------------------------------------------ recordings
+
+    def recordings(self) -> RecordingListOut:
+        """The flight recordings, oldest first, with the folder's total and cap (engineer)."""
+        return self._as(RecordingListOut, "GET", "/recordings")
+
+    def download_recording(self, name: str, out_path: str | Path) -> Path:
+        """Recording `name` (as `recordings()` names it) streamed into the new file
+        `out_path` (FileExistsError if it exists: never overwritten); its path. The file
+        being written comes as far as it was written; a download cut off leaves no file."""
+        out = Path(out_path)
+        with self.http.stream("GET", f"{API}/recordings/{quote(name, safe='')}") as response:
+            if response.status_code != 200:
+                response.read()
+                _answer(response)
+            with open(out, "xb") as file:
+                try:
+                    for chunk in response.iter_bytes():
+                        file.write(chunk)
+                except BaseException:
+                    file.close()
+                    out.unlink()
+                    raise
+        return out
 
 
 def _sweep_body(

@@ -187,3 +187,34 @@ def test_the_client_drives_the_station_and_raises_its_problems(serve: Serve) -> 
     with StationClient(serve.api) as nobody, pytest.raises(StationProblemError) as anonymous:
         nobody.state()
     assert anonymous.value.status == 401 and anonymous.value.slug == "sign-in-required"
+
+
+def test_the_client_lists_and_downloads_the_recording_being_written(
+    serve: Serve, tmp_path: Path
+) -> None:
+    from app.client import StationClient, StationProblemError
+    from app.recorder.read import about
+
+    token = serve.token("client-recordings", "engineer")
+    with StationClient(serve.api, token=token) as station:
+        # The recorder's first chunk (1 MB of messages) is on disk after a few seconds.
+        serve.wait(lambda: station.recordings().files[-1].states > 0, "a recorded chunk", 60.0)
+        listing = station.recordings()
+        newest = listing.files[-1]
+        assert not newest.complete and listing.total_bytes >= newest.bytes > 0
+        assert listing.cap_bytes == 10 * 10**9
+        out = station.download_recording(newest.name, tmp_path / newest.name)
+        data = out.read_bytes()
+        written = (serve.data / "recordings" / newest.name).read_bytes()
+        assert newest.bytes <= len(data) <= len(written) and written[: len(data)] == data
+        assert about(out).states >= newest.states
+        with pytest.raises(FileExistsError):
+            station.download_recording(newest.name, out)
+        with pytest.raises(StationProblemError) as outside:
+            station.download_recording("../station.sqlite3", tmp_path / "store")
+        assert outside.value.status == 422 and outside.value.slug == "invalid-recording-name"
+        assert not (tmp_path / "store").exists()
+    with StationClient(serve.api, token=serve.token("client-viewer", "viewer")) as viewer:
+        with pytest.raises(StationProblemError) as refused:
+            viewer.recordings()
+        assert refused.value.status == 403
