@@ -11,6 +11,7 @@ users, a CPU-bound neighbour, load generators in processes of their own, and spr
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import os
 import shutil
@@ -222,6 +223,28 @@ class Loads:
         for name, counter in self.counters:
             rates[name] = rates.get(name, 0.0) + counter.value / seconds
         return {name: round(rate, 2) for name, rate in rates.items()}
+
+
+def bearer(token: str) -> dict[str, str]:
+    return {"Authorization": f"Bearer {token}"}
+
+
+def replan(url: str, token: str, stop: Any, counter: Any) -> None:
+    """A new robotic target every 20 ms: a small circle round a point the arm reaches."""
+    with httpx.Client(base_url=url, timeout=60.0, headers=bearer(token)) as http:
+        centre = np.array([25.0, 0.0, 15.0])
+        t0 = time.monotonic()
+        next_at = t0
+        while not stop.is_set():
+            t = time.monotonic() - t0
+            target = centre + 1.5 * np.array([math.cos(0.5 * t), math.sin(0.5 * t), 0.0])
+            x, y, z = (float(v) for v in target)
+            response = http.put("/api/v1/target", json={"x_ft": x, "y_ft": y, "z_ft": z})
+            if response.status_code == 200:
+                with counter.get_lock():
+                    counter.value += 1
+            next_at += 0.02
+            time.sleep(max(0.0, next_at - time.monotonic()))
 
 
 def count(counter: Any, n: int = 1) -> None:

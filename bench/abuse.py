@@ -49,7 +49,7 @@ from typing import Any
 
 import httpx
 import numpy as np
-from _serve import REPO, Loads, Neighbour, Serve, count, spread
+from _serve import REPO, Loads, Neighbour, Serve, bearer, count, spread
 
 SCENARIOS = (
     "idle",
@@ -138,7 +138,7 @@ def ui_sockets(url: str, cookies: list[str], stop: Any, counter: Any) -> None:
 
 
 def plots(url: str, token: str, stop: Any, counter: Any) -> None:
-    with httpx.Client(base_url=url, timeout=300.0, headers=_auth(token)) as http:
+    with httpx.Client(base_url=url, timeout=300.0, headers=bearer(token)) as http:
         names = [t["name"] for t in http.get("/api/v1/tables").json()]
         i = 0
         while not stop.is_set():
@@ -153,7 +153,7 @@ def ik_flood(url: str, token: str, stop: Any, counter: Any) -> None:
     points = np.stack([r * np.cos(phi), r * np.sin(phi), rng.uniform(1.0, 29.0, 10_000)], -1)
     body = json.dumps({"points_ft": points.round(3).tolist()}).encode()
     headers = {"content-type": "application/json"}
-    with httpx.Client(base_url=url, timeout=300.0, headers=_auth(token)) as http:
+    with httpx.Client(base_url=url, timeout=300.0, headers=bearer(token)) as http:
         while not stop.is_set():
             try:
                 http.post("/api/v1/ik", content=body, headers=headers)
@@ -240,10 +240,6 @@ def big_frame(url: str, cookie: str, stop: Any, counter: Any) -> None:
             await asyncio.sleep(0.2)
 
     asyncio.run(run())
-
-
-def _auth(token: str) -> dict[str, str]:
-    return {"Authorization": f"Bearer {token}"}
 
 
 def loads_of(name: str, serve: Serve, token: str) -> list[tuple[str, Any, tuple[Any, ...]]]:
@@ -338,7 +334,7 @@ class Watcher:
         while not self._stop.is_set():
             try:
                 with (
-                    httpx.Client(base_url=url, timeout=30.0, headers=_auth(token)) as http,
+                    httpx.Client(base_url=url, timeout=30.0, headers=bearer(token)) as http,
                     http.stream("GET", "/api/v1/state/stream", params={"rate_hz": 50}) as events,
                 ):
                     for line in events.iter_lines():

@@ -55,7 +55,7 @@ from typing import Any
 
 import httpx
 import numpy as np
-from _serve import REPO, Neighbour, spread
+from _serve import REPO, Neighbour, bearer, replan, spread
 from _serve import Loads as _Loads
 from _serve import Serve as _Serve
 
@@ -101,17 +101,13 @@ class Serve(_Serve):
 # ---------------------------------------------------------------------- load generators
 
 
-def _auth(token: str) -> dict[str, str]:
-    return {"Authorization": f"Bearer {token}"}
-
-
 def _ik_flood(url: str, token: str, stop: Any, counter: Any) -> None:
     rng = np.random.default_rng(os.getpid())
     r, phi = rng.uniform(15.0, 36.0, 10_000), rng.uniform(-math.pi, math.pi, 10_000)
     points = np.stack([r * np.cos(phi), r * np.sin(phi), rng.uniform(1.0, 29.0, 10_000)], -1)
     body = json.dumps({"points_ft": points.round(3).tolist()}).encode()
     headers = {"content-type": "application/json"}
-    with httpx.Client(base_url=url, timeout=60.0, headers=_auth(token)) as http:
+    with httpx.Client(base_url=url, timeout=60.0, headers=bearer(token)) as http:
         while not stop.is_set():
             http.post("/api/v1/ik", content=body, headers=headers)
             with counter.get_lock():
@@ -128,34 +124,16 @@ def _pollers(url: str, token: str, stop: Any, counter: Any, clients: int = 50) -
     async def run() -> None:
         limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
         async with httpx.AsyncClient(
-            base_url=url, timeout=60.0, limits=limits, headers=_auth(token)
+            base_url=url, timeout=60.0, limits=limits, headers=bearer(token)
         ) as http:
             await asyncio.gather(*(poll(http) for _ in range(clients)))
 
     asyncio.run(run())
 
 
-def _replan(url: str, token: str, stop: Any, counter: Any) -> None:
-    """A new robotic target every 20 ms: a small circle round a point the arm reaches."""
-    with httpx.Client(base_url=url, timeout=60.0, headers=_auth(token)) as http:
-        centre = np.array([25.0, 0.0, 15.0])
-        t0 = time.monotonic()
-        next_at = t0
-        while not stop.is_set():
-            t = time.monotonic() - t0
-            target = centre + 1.5 * np.array([math.cos(0.5 * t), math.sin(0.5 * t), 0.0])
-            x, y, z = (float(v) for v in target)
-            response = http.put("/api/v1/target", json={"x_ft": x, "y_ft": y, "z_ft": z})
-            if response.status_code == 200:
-                with counter.get_lock():
-                    counter.value += 1
-            next_at += 0.02
-            time.sleep(max(0.0, next_at - time.monotonic()))
-
-
 def _training(url: str, token: str, stop: Any, counter: Any) -> None:
     """Keep one training job of the default grid running."""
-    with httpx.Client(base_url=url, timeout=60.0, headers=_auth(token)) as http:
+    with httpx.Client(base_url=url, timeout=60.0, headers=bearer(token)) as http:
         job: dict[str, Any] | None = None
         while not stop.is_set():
             if job is None or http.get(job["links"]["self"]).json()["status"] not in (
@@ -174,7 +152,7 @@ def _training(url: str, token: str, stop: Any, counter: Any) -> None:
 def _world_plans(url: str, token: str, stop: Any, counter: Any) -> None:
     """Previews across the example world's contents, back to back (the issue's /plan that
     held the web tier long enough to silence its heartbeat)."""
-    with httpx.Client(base_url=url, timeout=120.0, headers=_auth(token)) as http:
+    with httpx.Client(base_url=url, timeout=120.0, headers=bearer(token)) as http:
         while not stop.is_set():
             http.post("/api/v1/plan", json={"x_ft": -13.0, "y_ft": 0.0, "z_ft": 10.0})
             with counter.get_lock():
@@ -189,12 +167,12 @@ LOADS: dict[str, list[tuple[str, Callable[..., None]]]] = {
     "ik_flood": [("ik_flood", _ik_flood)] * 4,
     "state_pollers": [("state_pollers", _pollers)],
     "training_job": [("training_job", _training)],
-    "replan": [("replan", _replan)],
+    "replan": [("replan", replan)],
     "all": [
         *[("ik_flood", _ik_flood)] * 4,
         ("state_pollers", _pollers),
         ("training_job", _training),
-        ("replan", _replan),
+        ("replan", replan),
     ],
 }
 
