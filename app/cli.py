@@ -15,6 +15,7 @@ COMMANDS = (
     "users",
     "audit",
     "recordings",
+    "replay",
     "train",
     "plot",
     "export_urdf",
