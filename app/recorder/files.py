@@ -62,8 +62,10 @@ class RecordingFiles:
     channels: what each file carries. max_bytes: the folder's cap; file_bytes and
     file_seconds: when a file is full. on_new_file(files, log_time_ns): called as each file
     starts, before its first message (logged at `log_time_ns`): what it writes comes first.
-    chunk_bytes: MCAP's chunk size (what a crash loses at most). clock: seconds (for the
-    age of a file; a test's fake).
+    chunk_bytes: MCAP's chunk size (what a crash loses at most). boundary: a full file
+    gives way to a new one only before a message on this topic (the first of each state's
+    messages: no state is split between two files); None: before any message. clock:
+    seconds (for the age of a file; a test's fake).
     """
 
     def __init__(
@@ -76,6 +78,7 @@ class RecordingFiles:
         file_seconds: float,
         chunk_bytes: int = 1 << 20,
         on_new_file: Callable[[RecordingFiles, int], None] | None = None,
+        boundary: str | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         if max_bytes <= 0 or file_bytes <= 0 or file_seconds <= 0:
@@ -87,6 +90,7 @@ class RecordingFiles:
         self.file_seconds = float(file_seconds)
         self.chunk_bytes = int(chunk_bytes)
         self._on_new_file = on_new_file
+        self.boundary = boundary
         self._clock = clock
         self._stream: BinaryIO | None = None
         self._writer: Writer | None = None
@@ -102,14 +106,15 @@ class RecordingFiles:
     def write(self, topic: str, log_time_ns: int, data: bytes) -> None:
         """One message on `topic` (one of the channels) at `log_time_ns` (ns since the
         Unix epoch)."""
-        if self.starts_new:
+        if self._writer is None or (self.boundary in (None, topic) and self._full()):
             self._rotate(log_time_ns)
         self._add(topic, log_time_ns, data)
 
     @property
-    def starts_new(self) -> bool:
-        """Whether the next message starts a new file (none open yet, or this one full)."""
-        return self._writer is None or self._full()
+    def is_open(self) -> bool:
+        """Whether a file is open (a message now goes into it, unless it is full and the
+        message is on the boundary topic)."""
+        return self._writer is not None
 
     def _add(self, topic: str, log_time_ns: int, data: bytes) -> None:
         assert self._writer is not None and self._stream is not None

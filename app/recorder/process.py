@@ -29,8 +29,9 @@ import pickle
 import signal
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
-from datetime import UTC, datetime, timedelta
+from datetime import datetime
 from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any, Protocol
@@ -43,6 +44,7 @@ from app.recorder.channels import (
     AUDIT,
     CHANNELS,
     LOG,
+    STATE,
     audit_message,
     events,
     log_message,
@@ -50,6 +52,7 @@ from app.recorder.channels import (
     world_messages,
 )
 from app.recorder.files import RecordingFiles
+from app.recorder.read import log_time_of
 from emma.arm.model import Model
 from emma.control.state import ControllerState
 from emma.world.file import World, load_world
@@ -140,9 +143,9 @@ class Recorder:
         self.model = world.model(self.base)
         at = _now_ns()
         self._world = world_messages(self.model, world, at / 1e9)
-        # A file about to start writes the world first anyway (`on_new_file`).
+        # A file yet to start writes the world first anyway (`on_new_file`).
         files = self.files
-        self._write_world([o for o in self._outputs if o is not files or not files.starts_new], at)
+        self._write_world([o for o in self._outputs if o is not files or files.is_open], at)
 
     def _write_world(self, outputs: list[Output], at: int) -> None:
         for output in outputs:
@@ -178,11 +181,48 @@ class Recorder:
             files.write(LOG, at, log_message(at / 1e9, level, text))
 
 
+def open_recorder(
+    ring: StateBoard,
+    model: Model,
+    wall_offset_s: float,
+    folder: Path | None,
+    *,
+    max_bytes: int,
+    file_bytes: int,
+    file_seconds: float,
+    chunk_bytes: int = 1 << 20,
+    clock: Callable[[], float] = time.monotonic,
+    live: Any = None,
+    audit: AuditReader | None = None,
+) -> Recorder:
+    """A recorder as the recorder process runs it: writing the files of `folder` (None:
+    none), each opening with the world and what holds, rotating only between states."""
+    recorder: Recorder | None = None
+
+    def on_new_file(files: RecordingFiles, at: int) -> None:
+        if recorder is not None:
+            recorder.on_new_file(files, at)
+
+    files = None
+    if folder is not None:
+        files = RecordingFiles(
+            folder,
+            CHANNELS,
+            max_bytes=max_bytes,
+            file_bytes=file_bytes,
+            file_seconds=file_seconds,
+            chunk_bytes=chunk_bytes,
+            on_new_file=on_new_file,
+            boundary=STATE,
+            clock=clock,
+        )
+    recorder = Recorder(ring, model, wall_offset_s, files=files, live=live, audit=audit)
+    return recorder
+
+
 def audit_time_ns(record: AuditRecord) -> int:
     """When `record` was stored, in ns since the epoch (its log time in a recording)."""
-    at = datetime.fromisoformat(record.at)
-    at = at if at.tzinfo is not None else at.replace(tzinfo=UTC)
-    return (at - datetime(1970, 1, 1, tzinfo=UTC)) // timedelta(microseconds=1) * 1000
+    return log_time_of(datetime.fromisoformat(record.at))
 
 
 def _now_ns() -> int:
@@ -221,40 +261,34 @@ def run_recorder(config: RecorderConfig, pipe: Connection) -> None:
     logging.basicConfig(level=logging.INFO, format="emma recorder: %(message)s")
     ring = StateBoard(config.ring_memory)
     recorder: Recorder | None = None
-    files = live = audit = None
+    live = audit = None
     try:
         if config.live is not None:
             from app.recorder.live import LiveServer
 
             live = LiveServer(CHANNELS, *config.live)
-        if config.folder is not None:
-            files = RecordingFiles(
-                config.folder,
-                CHANNELS,
-                max_bytes=config.max_bytes,
-                file_bytes=config.file_bytes,
-                file_seconds=config.file_seconds,
-                chunk_bytes=config.chunk_bytes,
-                on_new_file=lambda f, at: recorder.on_new_file(f, at) if recorder else None,
-            )
         audit = AuditReader(config.data) if config.data is not None else None
-        recorder = Recorder(
+        recorder = open_recorder(
             ring,
             config.model,
-            wall_offset_s=time.time() - time.monotonic(),
-            files=files,
+            time.time() - time.monotonic(),
+            config.folder,
+            max_bytes=config.max_bytes,
+            file_bytes=config.file_bytes,
+            file_seconds=config.file_seconds,
+            chunk_bytes=config.chunk_bytes,
             live=live,
             audit=audit,
         )
     except Exception as error:
         pipe.send(("error", str(error) or type(error).__name__))
-        _close(files, live, audit)
+        _close(live, audit)
         return
     pipe.send(("ready", None if live is None else live.port))
     try:
         _loop(recorder, pipe, terminated)
     finally:
-        _close(files, live, audit)
+        _close(recorder.files, live, audit)
 
 
 def _loop(recorder: Recorder, pipe: Connection, terminated: list[int]) -> None:
@@ -411,5 +445,6 @@ __all__ = [
     "RecorderProcess",
     "RecorderStartError",
     "audit_time_ns",
+    "open_recorder",
     "run_recorder",
 ]

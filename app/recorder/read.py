@@ -17,6 +17,7 @@ from __future__ import annotations
 import heapq
 import re
 import struct
+from collections import Counter
 from collections.abc import Iterable, Iterator
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
@@ -25,12 +26,12 @@ from typing import BinaryIO, NamedTuple
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader, make_reader
 from mcap.records import Channel as ChannelRecord
-from mcap.records import Message, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Chunk, Message, MessageIndex, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.summary import Summary
 from mcap.writer import CompressionType, Writer
 
-from app.recorder.channels import STATE
+from app.recorder.channels import SCENE, STATE, WORLD
 from app.recorder.codec import state_from_json
 from app.recorder.files import LIBRARY, NAME_PATTERN, PROFILE, recordings
 from emma.control.state import ControllerState
@@ -44,6 +45,8 @@ _REORDER_NS = 30 * 10**9
 audit records trail its states by the recorder's look at the trail (a quarter second), a
 world or a lag by at most the ring's ten seconds."""
 _EPOCH = datetime(1970, 1, 1, tzinfo=UTC)
+CONTEXT = (WORLD, SCENE)
+"""What a cut carries from before its window: what the tank holds, to draw it."""
 
 
 class Messages:
@@ -144,31 +147,69 @@ def _from_summary(path: Path, summary: Summary, stream: BinaryIO) -> FileSummary
 
 
 def _scanned(path: Path) -> FileSummary:
-    first: int | None = None
-    last: int | None = None
-    count = state_count = 0
-    read = messages(path)
-    for topic, log_time, _ in read:
-        first = log_time if first is None else min(first, log_time)
-        last = log_time if last is None else max(last, log_time)
-        count += 1
-        state_count += topic == STATE
+    """What a file without a summary holds, read chunk by chunk: each chunk's times from
+    its header and its counts from the message indexes after it, without decompressing
+    it (only the first, which names the channels, and a last one that has no index yet:
+    the recorder was killed between the two)."""
+    times: list[int] = []
+    counts: Counter[int] = Counter()
+    topics: dict[int, str] = {}
+    complete = False
+    pending: Chunk | None = None  # a chunk read whose messages are not counted yet
+    counted = False  # the last chunk counted by decompressing it: its indexes add nothing
+    with open(path, "rb") as stream:
+        try:
+            for record in StreamReader(stream, emit_chunks=True, validate_crcs=True).records:
+                if isinstance(record, Chunk):
+                    if pending is not None:  # it had no index after it
+                        _count_inside(pending, counts, topics, times)
+                    pending, counted = record, not topics
+                    if counted:  # the first chunk: the channels are registered there
+                        _count_inside(record, counts, topics, times)
+                        pending = None
+                    elif record.uncompressed_size:
+                        times += [record.message_start_time, record.message_end_time]
+                elif isinstance(record, MessageIndex):
+                    if not counted:
+                        counts[record.channel_id] += len(record.records)
+                    pending = None
+                elif isinstance(record, ChannelRecord):
+                    topics[record.id] = record.topic
+            complete = True
+        except _TRUNCATED:
+            complete = False
+    if pending is not None:
+        _count_inside(pending, counts, topics, times)
     return FileSummary(
         path.name,
         path.stat().st_size,
-        None if first is None else datetime_of(first),
-        None if last is None else datetime_of(last),
-        count,
-        state_count,
-        read.complete,
+        datetime_of(min(times)) if times else None,
+        datetime_of(max(times)) if times else None,
+        sum(counts.values()),
+        sum(n for k, n in counts.items() if topics.get(k) == STATE),
+        complete,
     )
+
+
+def _count_inside(
+    chunk: Chunk, counts: Counter[int], topics: dict[int, str], times: list[int]
+) -> None:
+    """Count a chunk's messages by decompressing it (its channels learnt too)."""
+    for record in breakup_chunk(chunk, validate_crc=True):
+        if isinstance(record, Message):
+            counts[record.channel_id] += 1
+            times.append(record.log_time)
+        elif isinstance(record, ChannelRecord):
+            topics[record.id] = record.topic
 
 
 def cut(paths: Iterable[Path], since_ns: int, until_ns: int, out: Path) -> int:
     """Every message of `paths` logged in [since_ns, until_ns] into a new file `out`, in
-    log-time order (its channels and schemas as recorded); returns how many. Only the
-    files whose times meet the window are read (of a cleanly closed file, only its chunks
-    that do). `out` must not exist."""
+    log-time order (its channels and schemas as recorded); returns how many. The world
+    and the scene in force at `since_ns` (the last of each logged before it) come first,
+    logged at `since_ns`, so that the cut opens with the tank drawn as each recording
+    does. Only the files whose times meet the window are read (of a cleanly closed file,
+    only its chunks that do). `out` must not exist."""
     written = 0
     with open(out, "xb") as stream:
         writer = Writer(stream, compression=CompressionType.ZSTD)
@@ -177,8 +218,10 @@ def cut(paths: Iterable[Path], since_ns: int, until_ns: int, out: Path) -> int:
         schema_ids: dict[tuple[str, str, bytes], int] = {}
         # Oldest first (by name: its start), so that messages of one time come in the
         # order written, also where a file ends and the next begins.
-        windows = [_window(p, since_ns, until_ns) for p in sorted(paths, key=lambda p: p.name)]
-        for log_time, _, channel, schema, data in heapq.merge(*windows, key=_log_time):
+        ordered = sorted(paths, key=lambda p: p.name)
+        windows = [_window(p, since_ns, until_ns) for p in ordered]
+        context = _context(ordered, since_ns)
+        for log_time, _, channel, schema, data in heapq.merge(context, *windows, key=_log_time):
             if channel.topic not in ids:
                 key = (schema.name, schema.encoding, schema.data)
                 if key not in schema_ids:
@@ -229,6 +272,62 @@ def _window(path: Path, since_ns: int, until_ns: int) -> Iterator[_Timed]:
         found = reader.iter_messages(starting_at=since_ns, ending_at=until_ns)
         for order, (schema, channel, message) in enumerate(found):
             assert schema is not None  # every channel of a recording has its schema
+            yield _Timed(message.log_time, order, channel, schema, message.data)
+
+
+def _context(paths: list[Path], since_ns: int) -> list[_Timed]:
+    """The last world and scene messages logged before `since_ns` in `paths` (oldest
+    first), as if logged at `since_ns`. Newest file first: each file opens with both, so
+    the file that holds `since_ns` has them, and no older one is read."""
+    last: dict[str, _Timed] = {}
+    for path in reversed([p for p in paths if _started(p) <= since_ns]):
+        for timed in _before(path, since_ns, CONTEXT):
+            if timed.log_time >= last.get(timed.channel.topic, timed).log_time:
+                last[timed.channel.topic] = timed
+        if len(last) == len(CONTEXT):
+            break
+    return [
+        last[topic]._replace(log_time=since_ns, order=k - len(CONTEXT))
+        for k, topic in enumerate(CONTEXT)
+        if topic in last
+    ]
+
+
+def _started(path: Path) -> int:
+    """When recording `path` was started (its name says), ns since the epoch; 0 for a
+    file not named as the recorder names them."""
+    try:
+        at = datetime.strptime(path.name, "emma-%Y%m%dT%H%M%S.%fZ.mcap")
+    except ValueError:
+        return 0
+    return log_time_of(at)
+
+
+def _before(path: Path, before_ns: int, topics: tuple[str, ...]) -> Iterator[_Timed]:
+    """`path`'s messages on `topics` logged before `before_ns` (through the index of a
+    cleanly closed file: only the chunks that hold them are read)."""
+    with open(path, "rb") as stream:
+        indexed = _indexed(stream)
+        if indexed is None:
+            read = messages(path)
+            for order, (channel, message) in enumerate(read._records()):
+                if channel.topic in topics and message.log_time < before_ns:
+                    kind = read.schemas[channel.schema_id]
+                    yield _Timed(message.log_time, order, channel, kind, message.data)
+            return
+        reader, summary = indexed
+        statistics = summary.statistics
+        assert statistics is not None
+        held = [
+            c.topic
+            for k, c in summary.channels.items()
+            if c.topic in topics and statistics.channel_message_counts.get(k, 0)
+        ]
+        if not held or statistics.message_start_time >= before_ns:
+            return
+        found = reader.iter_messages(topics=held, end_time=before_ns)
+        for order, (schema, channel, message) in enumerate(found):
+            assert schema is not None
             yield _Timed(message.log_time, order, channel, schema, message.data)
 
 

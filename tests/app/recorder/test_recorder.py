@@ -69,7 +69,7 @@ def _session(ring: StateBoard, recorder: Recorder | None = None) -> list[Control
 
 def _files(folder: Path, **options: float) -> RecordingFiles:
     settings = {"max_bytes": 1e10, "file_bytes": 1e8, "file_seconds": 3600.0, **options}
-    return RecordingFiles(folder, CHANNELS, **settings)  # type: ignore[arg-type]
+    return RecordingFiles(folder, CHANNELS, boundary=STATE, **settings)  # type: ignore[arg-type]
 
 
 def test_a_recorded_session_reads_back_as_the_very_states_published(tmp_path: Path) -> None:

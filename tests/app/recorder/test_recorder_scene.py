@@ -22,7 +22,7 @@ from app.access.roles import local_admin
 from app.control.board import StateBoard
 from app.recorder.channels import AUDIT, CHANNELS, LOG, SCENE, STATE, TF, WORLD
 from app.recorder.files import RecordingFiles, recordings
-from app.recorder.process import Recorder, audit_time_ns
+from app.recorder.process import Recorder, audit_time_ns, open_recorder
 from app.recorder.read import messages
 from app.recorder.scene import METRES_PER_FOOT, frame_transforms, scene_update
 from app.settings import NotLoopbackError, Settings, check_loopback
@@ -98,12 +98,12 @@ def test_every_file_opens_with_the_world_and_what_holds_then(tmp_path: Path) -> 
     world = load_world(EXAMPLE)
     ring, controller = _ring_and_controller()
     now = [0.0]
-    files = RecordingFiles(
-        tmp_path, CHANNELS, max_bytes=10**10, file_bytes=10**9, file_seconds=60.0,
+    recorder = open_recorder(
+        ring, MODEL, 1.8e9, tmp_path, max_bytes=10**10, file_bytes=10**9, file_seconds=60.0,
         clock=lambda: now[0],
     )  # fmt: skip
-    recorder = Recorder(ring, MODEL, 1.8e9, files=files)
-    files._on_new_file = recorder.on_new_file
+    files = recorder.files
+    assert files is not None
     recorder.set_world(world)
     _publish(ring, controller, 3)
     recorder.poll()
@@ -256,3 +256,46 @@ def test_the_docs_foxglove_layout_is_the_one_built_and_reads_only_recorded_chann
     assert used and used <= topics, used - topics
     kinds = set(re.findall(r'"panelType": "(\w+)"', text))
     assert {"ThreeDee", "Plot", "Log"} <= kinds
+
+
+def test_no_state_is_split_between_two_files(tmp_path: Path) -> None:
+    ring, controller = _ring_and_controller()
+    recorder = open_recorder(
+        ring, MODEL, 1.8e9, tmp_path, max_bytes=10**10, file_bytes=9_000, file_seconds=60.0,
+        chunk_bytes=2_000,
+    )  # fmt: skip
+    for _ in range(40):
+        _publish(ring, controller, 1)
+        recorder.poll()
+    assert recorder.files is not None
+    recorder.files.close()
+    kept = recordings(tmp_path)
+    assert len(kept) >= 3
+    for path in kept:
+        topics = [t for t, _, _ in messages(path) if t not in (WORLD, SCENE, LOG)]
+        assert topics[0] == STATE and topics.count(STATE) == topics.count(TF)
+        assert len(topics) == 4 * topics.count(STATE)  # state, two joint states, frames
+
+
+def test_a_cut_opens_with_the_world_and_scene_in_force_at_its_start(tmp_path: Path) -> None:
+    from app.recorder.read import cut
+
+    world = load_world(EXAMPLE)
+    ring, controller = _ring_and_controller()
+    recorder = open_recorder(
+        ring, MODEL, 1.8e9, tmp_path / "rec", max_bytes=10**10, file_bytes=10**9,
+        file_seconds=60.0,
+    )  # fmt: skip
+    recorder.set_world(world)
+    _publish(ring, controller, 100)
+    recorder.poll()
+    assert recorder.files is not None
+    recorder.files.close()
+    (path,) = recordings(tmp_path / "rec")
+    times = [at for t, at, _ in messages(path) if t == STATE]
+    since, until = times[50], times[60]
+    assert cut([path], since, until, tmp_path / "cut.mcap") == 11 * 4 + 2
+    got = list(messages(tmp_path / "cut.mcap"))
+    assert [t for t, _, _ in got[:2]] == [WORLD, SCENE] and {at for _, at, _ in got[:2]} == {since}
+    assert json.loads(got[0][2])["hash"] == world.hash
+    assert all(since <= at <= until for _, at, _ in got)
