@@ -97,10 +97,10 @@ class TimelinePanel:
             self.views = gui.add_button_group(CAMERA_LABEL, VIEWS)
         with gui.add_folder("State", order=2):
             self.readout = gui.add_markdown("")
-        with gui.add_folder("Joints (deg)", order=3, expand_by_default=False):
-            self.joints = gui.add_markdown("")
-        with gui.add_folder("Audit trail", order=4):
+        with gui.add_folder("Audit trail", order=3):
             self.audit = gui.add_markdown("")
+        with gui.add_folder("Joints (deg)", order=4, expand_by_default=False):
+            self.joints = gui.add_markdown("")
 
         self.time.on_update(_by_a_person(lambda value, _: timeline.seek_s(float(value))))
         self.play.on_click(_by_a_person(lambda value, _: timeline.play()))
