@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import os
-from typing import Any
+from collections.abc import Iterator
+from typing import BinaryIO
 
 from fastapi import APIRouter
-from fastapi.responses import FileResponse
-from starlette.types import Receive, Scope, Send
+from fastapi.responses import StreamingResponse
 
 from app.api.convert import API_PREFIX
 from app.api.deps import RecordingDep, StationDep, allow
@@ -45,7 +45,7 @@ def list_recordings(station: StationDep) -> RecordingListOut:
 @router.get(
     "/recordings/{name:path}",
     summary="Download a recording (MCAP; engineer)",
-    response_class=FileResponse,
+    response_class=StreamingResponse,
     responses={
         200: {
             "content": {MCAP_MEDIA_TYPE: {"schema": {"type": "string", "format": "binary"}}},
@@ -54,44 +54,29 @@ def list_recordings(station: StationDep) -> RecordingListOut:
         **problem_responses(404, 422),
     },
 )
-def download_recording(path: RecordingDep) -> FileResponse:
-    return FileAsOfNow(
-        path,
+def download_recording(path: RecordingDep) -> StreamingResponse:
+    # The recorder's current file grows while it is sent: the answer is the file as it
+    # was when the request came (its size then, and no more), from a handle opened now
+    # (a file removed meanwhile to keep under the cap is still sent whole).
+    stream = path.open("rb")
+    size = os.fstat(stream.fileno()).st_size
+    return StreamingResponse(
+        _chunks(stream, size),
         media_type=MCAP_MEDIA_TYPE,
-        filename=path.name,
-        stat_result=path.stat(),
-        headers={"Cache-Control": "no-cache"},
+        headers={
+            "Content-Length": str(size),
+            "Content-Disposition": f'attachment; filename="{path.name}"',
+            "Cache-Control": "no-cache",
+        },
     )
 
 
-class FileAsOfNow(FileResponse):
-    """A file streamed as it was when the request came: its size then, and no more.
-
-    The recorder's current file grows while it is sent; a plain `FileResponse` reads to
-    its end and so would send more than its `Content-Length`, which breaks the answer. A
-    range request is served from that size too. (The server's `pathsend`, which sends the
-    file whole, is not used.)
-    """
-
-    stat_result: os.stat_result
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        extensions = {
-            k: v for k, v in scope.get("extensions", {}).items() if k != "http.response.pathsend"
-        }
-        await super().__call__({**scope, "extensions": extensions}, receive, send)
-
-    async def _handle_simple(self, send: Send, send_header_only: bool, file: Any) -> None:
-        if send_header_only or file is None:
-            await super()._handle_simple(send, send_header_only, file)
-            return
-        await send({"type": "http.response.start", "status": self.status_code,
-                    "headers": self.raw_headers})  # fmt: skip
-        left = self.stat_result.st_size
-        while True:
-            chunk = await file.read(min(self.chunk_size, left))
-            left -= len(chunk)
-            more = bool(chunk) and left > 0
-            await send({"type": "http.response.body", "body": chunk, "more_body": more})
-            if not more:
+def _chunks(stream: BinaryIO, size: int, chunk_bytes: int = 1 << 20) -> Iterator[bytes]:
+    with stream:
+        left = size
+        while left > 0:
+            chunk = stream.read(min(chunk_bytes, left))
+            if not chunk:
                 return
+            left -= len(chunk)
+            yield chunk

@@ -13,7 +13,7 @@ import pytest
 from _station_helpers import assert_problem, signed_in_client
 from fastapi.testclient import TestClient
 
-from app.api.routes.recordings import FileAsOfNow
+from app.api.routes.recordings import download_recording
 from app.recorder.channels import CHANNELS, LOG
 from app.recorder.files import NAME_PATTERN, RecordingFiles, recordings
 from app.recorder.read import about
@@ -84,7 +84,7 @@ def test_an_engineer_downloads_a_recording_byte_for_byte(
 def test_the_file_being_written_is_sent_as_far_as_it_was_written(tmp_path: Path) -> None:
     path = tmp_path / "emma-20270115T080000.000Z.mcap"
     path.write_bytes(b"x" * 200_000)
-    response = FileAsOfNow(path, filename=path.name, stat_result=path.stat())
+    response = download_recording(path)
     with path.open("ab") as growing:
         growing.write(b"y" * 1000)  # the recorder writes on meanwhile
     sent: list[dict[str, Any]] = []
