@@ -10,6 +10,7 @@ pure functions of a recorded state (`state_markdown`, `joints_markdown`,
 from __future__ import annotations
 
 import html
+import math
 from collections.abc import Callable
 from datetime import UTC, datetime
 from typing import Any, Protocol
@@ -78,7 +79,7 @@ class TimelinePanel:
             self.time = gui.add_slider(
                 TIME_LABEL,
                 min=0.0,
-                max=max(round(recording.duration_s, 2), TIME_STEP_S),
+                max=max(math.ceil(recording.duration_s / TIME_STEP_S) * TIME_STEP_S, TIME_STEP_S),
                 step=TIME_STEP_S,
                 initial_value=0.0,
                 hint="Seconds from the recording's first state",
@@ -99,7 +100,7 @@ class TimelinePanel:
             self.readout = gui.add_markdown("")
         with gui.add_folder("Audit trail", order=3):
             self.audit = gui.add_markdown("")
-        with gui.add_folder("Joints (deg)", order=4, expand_by_default=False):
+        with gui.add_folder("Joints (deg)", order=4):
             self.joints = gui.add_markdown("")
 
         self.time.on_update(_by_a_person(lambda value, _: timeline.seek_s(float(value))))

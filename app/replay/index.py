@@ -217,6 +217,8 @@ def open_recording(path: Path) -> Recording:
     Raises `NotARecordingError` (missing, unreadable, not MCAP) or `NoStatesError`.
     """
     path = Path(path)
+    if path.is_dir():
+        raise NotARecordingError(f"{path}: a folder, not a recording (an .mcap file)")
     if not path.is_file():
         raise NotARecordingError(f"{path}: no such file")
     try:

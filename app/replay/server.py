@@ -96,6 +96,17 @@ class ReplayApp:
         if port != 0 and self.server.get_port() != port:  # viser took the next port
             self.server.stop()
             raise PortInUseError(port_in_use(port))
+        try:
+            self._build()
+        except BaseException:
+            self.server.stop()
+            raise
+        self._thread = threading.Thread(target=self._run, name="emma-replay", daemon=True)
+        if start:
+            self._thread.start()
+
+    def _build(self) -> None:
+        """The scene, the camera, the panel, and the first state drawn."""
         self.server.gui.configure_theme(
             show_share_button=False, control_width="medium", brand_color=(91, 42, 134)
         )
@@ -103,15 +114,12 @@ class ReplayApp:
         self._target = self.server.scene.add_icosphere(
             TARGET_NAME, radius=TARGET_RADIUS_FT, color=palette.GHOST, visible=False
         )
-        first = recording.state(0)
+        first = self.recording.state(0)
         overview = camera_pose("Overview", q=np.asarray(first.q_measured), model=self._model)
         self.server.initial_camera.position = tuple(overview.position)
         self.server.initial_camera.look_at = tuple(overview.look_at)
-        self.panel = TimelinePanel(self.server.gui, recording, self)
-        self.show(recording.start_ns)
-        self._thread = threading.Thread(target=self._run, name="emma-replay", daemon=True)
-        if start:
-            self._thread.start()
+        self.panel = TimelinePanel(self.server.gui, self.recording, self)
+        self.show(self.recording.start_ns)
 
     @property
     def port(self) -> int:

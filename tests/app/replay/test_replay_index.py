@@ -119,7 +119,7 @@ def test_the_audit_records_with_their_times_and_those_around_a_time(
 
 def test_audit_around_keeps_a_third_of_its_places_for_what_comes_after(tmp_path: Path) -> None:
     path = tmp_path / "long.mcap"
-    write_long_recording(path, 10_000, every_event=500)
+    write_long_recording(path, 4_000, every_event=200)
     with open_recording(path) as recording:
         times = [a.time_ns for a in recording.audit]
         assert len(times) == 20
@@ -150,12 +150,12 @@ def test_a_long_recording_is_indexed_without_reading_its_chunks_and_seeks_to_any
     tmp_path: Path,
 ) -> None:
     path = tmp_path / "long.mcap"
-    times = write_long_recording(path, 20_000, chunk_bytes=32_000)
+    times = write_long_recording(path, 10_000, chunk_bytes=16_000)
     with open_recording(path) as recording:
         # Opening read the indexes and the chunks of the events (a stop and an audit
         # record every 1000 states), not the states' chunks.
         chunks = len(recording._file.chunk_indexes)
-        assert chunks > 500 and recording._file.chunks_read <= 40
+        assert chunks > 500 and recording._file.chunks_read <= 20
         assert recording.times_ns.tolist() == times
         rng = random.Random(3)
         for _ in range(200):
@@ -165,12 +165,12 @@ def test_a_long_recording_is_indexed_without_reading_its_chunks_and_seeks_to_any
             assert state.tick == k + 1 and state.time_s == k * 0.02
             assert state.q_measured[0] == np.sin(k / 500.0)
         assert len(recording._file._chunks) <= CHUNKS_KEPT
-        assert len([e for e in recording.events if e.kind == "stop"]) == 20
+        assert len([e for e in recording.events if e.kind == "stop"]) == 10
 
 
 def test_a_killed_recorders_file_opens_to_its_last_whole_chunk(tmp_path: Path) -> None:
     whole = tmp_path / "whole.mcap"
-    times = write_long_recording(whole, 6_000, chunk_bytes=32_000)
+    times = write_long_recording(whole, 3_000, chunk_bytes=16_000)
     killed = tmp_path / "killed.mcap"
     killed.write_bytes(whole.read_bytes()[: whole.stat().st_size * 2 // 3])  # mid-chunk
     readable = [at for at, _ in states(killed)]
@@ -190,6 +190,8 @@ def test_a_missing_file_a_file_that_is_not_mcap_and_one_without_states_are_refus
 ) -> None:
     with pytest.raises(NotARecordingError, match="no such file"):
         open_recording(tmp_path / "nowhere.mcap")
+    with pytest.raises(NotARecordingError, match="a folder, not a recording"):
+        open_recording(tmp_path)
     text = tmp_path / "notes.mcap"
     text.write_text("an engineer's notes, not a recording\n")
     with pytest.raises(NotARecordingError, match="not an MCAP recording"):
