@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"emma replay: --port {args.port}: a port is 0 to 65535", file=sys.stderr)
         return 2
     try:
-        recording = open_recording(args.file)
+        recording = open_recording(args.file, on_copy=_say_copying)
     except ReplayError as error:
         print(f"emma replay: {error}", file=sys.stderr)
         return 2
@@ -67,6 +67,15 @@ def run(args: argparse.Namespace) -> int:
         return 0
     finally:
         recording.close()
+
+
+def _say_copying(path: Path) -> None:
+    print(
+        f"emma replay: {path.name} has no index (its recorder was killed): reading its whole "
+        "chunks into an indexed copy first (some 20 s an hour of recording)",
+        file=sys.stderr,
+        flush=True,
+    )
 
 
 def _wait_for_a_stop() -> None:

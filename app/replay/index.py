@@ -26,7 +26,7 @@ import json
 import logging
 import shutil
 import tempfile
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import Literal, NamedTuple, get_args
@@ -211,10 +211,12 @@ class Recording:
         return self.worlds[max(k, 0)]
 
 
-def open_recording(path: Path) -> Recording:
+def open_recording(path: Path, *, on_copy: Callable[[Path], None] | None = None) -> Recording:
     """Index recording `path` for replay.
 
-    Raises `NotARecordingError` (missing, unreadable, not MCAP) or `NoStatesError`.
+    on_copy(path): called before a file without a summary is copied into an indexed one
+    (a one-hour file takes some 20 s), to say so. Raises `NotARecordingError` (missing,
+    unreadable, not MCAP) or `NoStatesError`.
     """
     path = Path(path)
     if path.is_dir():
@@ -224,6 +226,9 @@ def open_recording(path: Path) -> Recording:
     try:
         file = IndexedFile(path)
     except NoSummaryError:
+        _check_magic(path)
+        if on_copy is not None:
+            on_copy(path)
         return _open_cut_short(path)
     except UNREADABLE as error:
         raise NotARecordingError(f"{path}: not an MCAP recording ({_why(error)})") from None
@@ -232,7 +237,6 @@ def open_recording(path: Path) -> Recording:
 
 def _open_cut_short(path: Path) -> Recording:
     """A file without a summary: its whole chunks copied into an indexed file of its own."""
-    _check_magic(path)
     scratch = Path(tempfile.mkdtemp(prefix="emma-replay-"))
     copy = scratch / path.name
     try:

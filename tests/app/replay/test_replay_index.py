@@ -175,8 +175,9 @@ def test_a_killed_recorders_file_opens_to_its_last_whole_chunk(tmp_path: Path) -
     killed.write_bytes(whole.read_bytes()[: whole.stat().st_size * 2 // 3])  # mid-chunk
     readable = [at for at, _ in states(killed)]
     assert 0 < len(readable) < len(times)
-    with open_recording(killed) as recording:
-        assert not recording.complete
+    copied: list[Path] = []
+    with open_recording(killed, on_copy=copied.append) as recording:
+        assert not recording.complete and copied == [killed]
         assert recording.times_ns.tolist() == readable == times[: len(readable)]
         last = recording.state(len(recording) - 1)
         assert last.tick == len(readable)
