@@ -4,8 +4,9 @@ timeline.
 The scene is the live UI's (`app.ui._scene.StationScene`: the same arm, tank, contents and
 colours), posed from the recorded states; the panel is the timeline (`app.replay._panel`).
 One thread draws: the playback thread (`_run`) advances the playhead by speed x wall time
-once a frame and shows the state at that time, skipping the states in between to keep up;
-a seek, a step or a jump from the panel only moves the playhead and wakes it.
+and draws the state at that time, at most `MAX_FPS` times a second, skipping the states in
+between to keep up; a seek, a step or a jump from the panel moves the playhead and wakes
+it.
 
 Nothing here commands: the replay has no controller, no station and no command path to
 reach one (`tests/app/replay/test_replay_architecture.py` checks its imports), and its
@@ -89,6 +90,7 @@ class ReplayApp:
         self._world: RecordedWorld | None = recording.world_at(recording.start_ns)
         self._model = self._world.world.model(self._base) if self._world else self._base
         self._panel_at = 0.0
+        self._thread = threading.Thread(target=self._run, name="emma-replay", daemon=True)
 
         check_port(host, port)
         _viser_fixes.apply()
@@ -101,7 +103,6 @@ class ReplayApp:
         except BaseException:
             self.server.stop()
             raise
-        self._thread = threading.Thread(target=self._run, name="emma-replay", daemon=True)
         if start:
             self._thread.start()
 
