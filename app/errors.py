@@ -284,6 +284,24 @@ class UnknownRecordingError(StationError, LookupError):
     title = "Unknown recording"
 
 
+class TooManyReplaysError(StationError):
+    """A replay asked for while the station runs as many replays as it may at once."""
+
+    status = 503
+    slug = "too-many-replays"
+    title = "Too many replays"
+    headers: ClassVar[dict[str, str]] = {"Retry-After": "60"}
+
+
+class ReplayStartError(StationError):
+    """A replay whose process did not start (the file holds no state, it is not a
+    recording, the process ended or said nothing in time), or the station is stopping."""
+
+    status = 500
+    slug = "replay-failed"
+    title = "Replay failed"
+
+
 class DiskFullError(StationError):
     """The station's disk (its data folder) is full: what needed it was not done."""
 

@@ -59,6 +59,7 @@ from app.jobs import JobRunner
 from app.listeners import Listeners
 from app.pool import WorkerPool, station_lanes
 from app.pool import tasks as work
+from app.replays import ReplaySessions
 from app.tables import ActiveTable, TableRegistry
 from app.worlds import WorldArchive, WorldChange, table_world_hash
 from emma.arm.spec import INDEPENDENT_JOINT_NAMES
@@ -197,6 +198,8 @@ class Station:
         self.worlds.keep(self.world)
         self.jobs = JobRunner(settings, model=self.model, tables=self.tables)
         self.jobs.worlds = self.worlds
+        self.replays = ReplaySessions()
+        """The recordings' replays the UI serves (`/replay/<name>`), each its own process."""
         if workers is None:
             workers = clock is None
         self.pool: WorkerPool | None = (
@@ -358,7 +361,7 @@ class Station:
 
     def close(self, *, stop_timeout_s: float = 10.0) -> None:
         """Bring the arm to a stop, cancel every job (recorded as cancelled), end the
-        controller."""
+        controller and the replays' processes."""
         with self._lock:
             if self._closed:
                 return
@@ -377,6 +380,7 @@ class Station:
             if self._started:
                 self.controller.stop()
             self.jobs.close()
+            self.replays.close()
             if self.pool is not None:
                 self.pool.close()
             self.audit.close()
