@@ -59,7 +59,7 @@ def _plain(value: Any) -> Any:
     if isinstance(value, (float, np.floating)):
         number = float(value)
         return number if math.isfinite(number) else None
-    names = _field_names(type(value))
+    names = _field_names(value.__class__)
     if names is not None:
         return {name: _plain(getattr(value, name)) for name in names}
     return value
