@@ -6,7 +6,8 @@
 Lanes of the station (`station_lanes`):
 
     sign-in   argon2 hashing of a password (1 process, no numba)
-    plot      a table's picture (matplotlib, tens of seconds for a big table)
+    plot      a table's picture (matplotlib, tens of seconds for a big table); the
+              recordings' summaries (the UI's Recordings folder)
     ik        bulk `POST /ik` queries (the table's IK kept per worker)
     plan      previews (`/plan`, the UI's Go), sweep rasters, a world edit's table impact
 """

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
+    from app.recorder.read import FileSummary
     from emma.arm.model import Model
     from emma.ik.table_ik import TableIK
     from emma.motion.limiter import LimiterSettings
@@ -134,3 +135,14 @@ def sweep(
         spacing_ft=spacing_ft,
         standoff_ft=standoff_ft,
     )
+
+
+# ---------------------------------------------------------------------- recordings
+
+
+def recording_summaries(folder: Path) -> list[FileSummary]:
+    """What each recording of `folder` holds, oldest first (`app.recorder.read.summaries`:
+    a file without a summary, the one being written, is read through)."""
+    from app.recorder.read import summaries
+
+    return summaries(folder)

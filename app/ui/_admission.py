@@ -86,6 +86,11 @@ class Admission:
         websock._client_connect_cb.insert(0, check)
 
 
+RIGHTS_CLOSE_CODE = 4001
+"""The websocket close code of a browser whose rights changed (the page then reloads: to
+the login page, or the UI for its new role)."""
+
+
 def close_client(server: Any, client_id: int, code: int, reason: str) -> bool:
     """Close viser client `client_id`'s connection from any thread (the page is told
     `code` and `reason`); False when it is not connected."""

@@ -1,30 +1,50 @@
-"""The 3-D UI on the station's one port: the page at `/`, its websocket proxied to viser.
+"""The 3-D UI on the station's one port: the page at `/`, its websocket proxied to viser;
+and the replays of the flight recordings at `/replay/<name>`, each proxied to its own
+process (`app.replays`).
 
-    GET /      the viser client page, for a signed-in user (else a redirect to /login)
-    WS  /      the page's websocket: signed in, same origin (the middleware checked),
-               then a one-time ticket (`Admission`) and a connection to viser's loopback
-               port; messages are passed both ways unchanged
+    GET /               the viser client page, for a signed-in user (else a redirect to
+                        /login)
+    WS  /               the page's websocket: signed in, same origin (the middleware
+                        checked), then a one-time ticket (`Admission`) and a connection to
+                        viser's loopback port; messages are passed both ways unchanged
+    GET /replay/<name>  the same page, titled as a replay, once the replay of recording
+                        <name> runs (an engineer's: else a page that says why not)
+    WS  /replay/<name>  its websocket: the same checks, then a connection to that replay's
+                        loopback port, messages passed unchanged; closed within a second
+                        of its sender's right to read recordings going
 
 A browser without a session never reaches viser: its upgrade is refused (403) before any
 scene message. The UI is not up until the kernels are compiled: meanwhile `/` says so.
+A replay is a separate program with no command path (`app.replay`): its page commands
+nothing.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import hashlib
+import html
 import logging
+from collections.abc import Coroutine
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
+import anyio.to_thread
 import viser
 import websockets
 import websockets.asyncio.client
 from fastapi import APIRouter, Request, WebSocket
 from fastapi.responses import HTMLResponse, RedirectResponse, Response
 
+from app.access.roles import Identity, allowed, require
 from app.access.web import identity_of
-from app.ui._admission import TICKET_HEADER
+from app.api.deps import get_recording
+from app.errors import ReplayStartError, StationError, TooManyReplaysError
+from app.replays import Replay
+from app.ui._admission import RIGHTS_CLOSE_CODE, TICKET_HEADER
+from app.ui._recordings import REPLAY_PREFIX, replay_url
 
 log = logging.getLogger(__name__)
 
@@ -76,8 +96,103 @@ async def ui_socket(websocket: WebSocket) -> None:
     await _pump(websocket, upstream)
 
 
-async def _pump(browser: WebSocket, upstream: Any) -> None:
-    """Pass messages both ways until either side closes, then close the other."""
+RIGHTS_PERIOD_S = 1.0
+"""How often a replay's websocket checks its sender's sign-in again."""
+
+
+@router.get(REPLAY_PREFIX + "{name:path}")
+async def replay_page(request: Request, name: str) -> Response:
+    identity = identity_of(request)
+    if not identity.signed_in:
+        return RedirectResponse(f"/login?next={quote(replay_url(name), safe='')}", 303)
+    station = request.app.state.station
+    try:
+        path = _recording(station, identity, name)
+        await anyio.to_thread.run_sync(_open_replay, station, identity, path)
+    except StationError as error:
+        return _refusal_page(error)
+    return HTMLResponse(_replay_page(path.name), headers={"Cache-Control": "no-store"})
+
+
+@router.websocket(REPLAY_PREFIX + "{name:path}")
+async def replay_socket(websocket: WebSocket, name: str) -> None:
+    # The middleware refused a foreign Origin (and a cookie without one) already.
+    identity = identity_of(websocket)
+    station = websocket.app.state.station
+    try:
+        path = _recording(station, identity, name)
+        replay = await anyio.to_thread.run_sync(_open_replay, station, identity, path)
+    except StationError as error:
+        # Refused before the upgrade: the browser gets a 403 and no scene message.
+        busy = isinstance(error, TooManyReplaysError | ReplayStartError)
+        await websocket.close(code=1013 if busy else 1008, reason=str(error)[:120])
+        return
+    offered = websocket.scope.get("subprotocols") or []
+    protocol = next((p for p in offered if p.startswith("viser-v")), None)
+    try:
+        upstream = await websockets.asyncio.client.connect(
+            f"ws://127.0.0.1:{replay.port}",
+            subprotocols=[protocol] if protocol else None,
+            max_size=None,
+            compression=None,
+            open_timeout=10,
+        )
+    except (OSError, websockets.WebSocketException) as error:
+        log.warning("the replay of %s did not take a connection: %s", path.name, error)
+        await websocket.close(code=1011)
+        return
+    await websocket.accept(subprotocol=protocol)
+    with station.replays.using(replay):
+        await _pump(websocket, upstream, until=_rights_gone(station, identity))
+
+
+def _recording(station: Any, identity: Identity, name: str) -> Path:
+    """The recording `name` for `identity`: `SignInRequiredError` or `AccessDeniedError`
+    unless they may read recordings, then as the REST route finds it (422 for a name that
+    is not a recording's, 404 for one not in the folder)."""
+    require(identity, "recordings")
+    return get_recording(station, name)
+
+
+def _open_replay(station: Any, identity: Identity, path: Path) -> Replay:
+    """The replay of `path` for this browser session (or token), started if need be."""
+    return station.replays.open(_owner(identity), path, user=identity.user or "someone")
+
+
+def _owner(identity: Identity) -> str:
+    """Whose replay: the session's (or the token's) credential, hashed, else the user."""
+    proof = identity.credential or identity.user or ""
+    return f"{identity.via}:{hashlib.sha256(proof.encode()).hexdigest()[:16]}"
+
+
+async def _rights_gone(station: Any, identity: Identity) -> str:
+    """Return, saying why, once `identity` may read recordings no longer (or the station
+    stops)."""
+    while not station.closing.is_set():
+        await asyncio.sleep(RIGHTS_PERIOD_S)
+        identity, changed = station.gate.recheck(identity)
+        if changed is not None and not allowed(identity, "recordings"):
+            return changed
+    return "the station is stopping"
+
+
+def _refusal_page(error: StationError) -> HTMLResponse:
+    """A page that says why the replay does not open (the error's status and words)."""
+    title = html.escape(error.title)
+    return HTMLResponse(
+        f"<!doctype html><meta charset='utf-8'><title>{title} — EMMA station</title>"
+        f"<h1>{title}</h1><p>{html.escape(str(error).rstrip('.'))}.</p>"
+        "<p><a href='/'>Back to the station</a></p>",
+        status_code=error.status,
+        headers={**error.headers, "Cache-Control": "no-store"},
+    )
+
+
+async def _pump(
+    browser: WebSocket, upstream: Any, *, until: Coroutine[Any, Any, str] | None = None
+) -> None:
+    """Pass messages both ways until either side closes, then close the other; or until
+    `until` returns (why): both are closed then, the browser told why."""
 
     async def up() -> None:
         while True:
@@ -94,15 +209,23 @@ async def _pump(browser: WebSocket, upstream: Any) -> None:
             else:
                 await browser.send_text(data)
 
-    tasks = [asyncio.create_task(up()), asyncio.create_task(down())]
+    tasks: list[asyncio.Task[Any]] = [asyncio.create_task(up()), asyncio.create_task(down())]
+    if until is not None:
+        tasks.append(asyncio.create_task(until))
+    why: str | None = None
     try:
-        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+        done, _ = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+        if len(tasks) > 2 and tasks[2] in done:
+            why = tasks[2].result()
     finally:
         for task in tasks:
             task.cancel()
         await upstream.close()
         with contextlib.suppress(Exception):
-            await browser.close()
+            if why is None:
+                await browser.close()
+            else:
+                await browser.close(code=RIGHTS_CLOSE_CODE, reason=why[:120])
         for task in tasks:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await task
@@ -112,13 +235,19 @@ _PAGE: str | None = None
 
 SIGNED_OUT_WATCH = """<script>
 // EMMA station: a page whose sign-in has gone (signed out, expired, user removed) goes to
-// the login page as soon as its connection closes, instead of reconnecting for ever.
+// the login page as soon as its connection closes, instead of reconnecting for ever; a
+// replay's page whose user may no longer read recordings reloads (and says why not).
 (() => {
   const Native = window.WebSocket;
   const check = async () => {
     try {
       const me = await (await fetch("/api/v1/me", {credentials: "same-origin"})).json();
-      if (me.user === null) window.location.href = "/login?next=/";
+      const here = window.location.pathname;
+      if (me.user === null) {
+        window.location.href = "/login?next=" + encodeURIComponent(here);
+      } else if (here.startsWith("/replay/") && !me.allowed.includes("recordings")) {
+        window.location.reload();
+      }
     } catch (error) {}
   };
   class Watched extends Native {
@@ -140,3 +269,12 @@ def _page() -> str:
         at = page.find("<script")
         _PAGE = page[:at] + SIGNED_OUT_WATCH + page[at:] if at >= 0 else page
     return _PAGE
+
+
+VISER_TITLE = "<title>Viser</title>"
+
+
+def _replay_page(name: str) -> str:
+    """The page of recording `name`'s replay: the UI's, its title saying it is a replay."""
+    title = f"<title>REPLAY (not live): {html.escape(name)} — EMMA station</title>"
+    return _page().replace(VISER_TITLE, title, 1)

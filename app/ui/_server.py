@@ -27,7 +27,7 @@ import viser
 from app.access.roles import ANONYMOUS, Action, Identity, allowed
 from app.errors import ControlNotHeldError
 from app.ui import _view, _viser_fixes
-from app.ui._admission import Admission, close_client
+from app.ui._admission import RIGHTS_CLOSE_CODE, Admission, close_client
 from app.ui._camera import camera_pose, side_on_stale
 from app.ui._control import ControlRequests
 from app.ui._gripper import GripperFeed
@@ -35,6 +35,7 @@ from app.ui._lag import LagMeter
 from app.ui._liveness import PageWatch
 from app.ui._panel import OperatorPanel, audit_markdown
 from app.ui._pending import Pending, joint_pending, target_pending
+from app.ui._recordings import RecordingsPanel
 from app.ui._scene import StationScene
 from app.ui._view import StationView
 from app.ui._world import WorldPanel
@@ -67,9 +68,6 @@ LIMITED_HOLD_S = 0.5
 RIGHTS_PERIOD_S = 0.5
 """How often each browser's sign-in is checked again (a removed user, a lowered role, a
 signed-out or expired session): its tab is told and dropped within a second."""
-RIGHTS_CLOSE_CODE = 4001
-"""The websocket close code of a browser whose rights changed (the page then reloads: to
-the login page, or the UI for its new role)."""
 SNAP_TRIES = 3
 """A refused gizmo target is moved to the nearest reachable point the refusal names: tries
 at most (each refusal of that point names its own nearest)."""
@@ -88,6 +86,8 @@ class _Session:
     panel: OperatorPanel
     gizmo: viser.TransformControlsHandle
     world: WorldPanel | None = None
+    recordings: RecordingsPanel | None = None
+    """The Recordings folder: an engineer's or an admin's only."""
     identity: Identity = ANONYMOUS
     dragging: bool = False
     gizmo_live: bool | None = None
@@ -278,7 +278,19 @@ class StationUi:
             may_command=allowed(identity, "motion"),
             order=4.5,
         )
-        session = _Session(client=client, panel=panel, gizmo=gizmo, identity=identity, world=world)
+        recordings = (
+            RecordingsPanel(client, self._recordings, order=6.5)
+            if allowed(identity, "recordings")
+            else None
+        )
+        session = _Session(
+            client=client,
+            panel=panel,
+            gizmo=gizmo,
+            identity=identity,
+            world=world,
+            recordings=recordings,
+        )
         gizmo.on_update(lambda event: self._on_gizmo(session, event))
         # Drawn once before the UI thread knows the session (one thread per panel).
         self._refresh_panel(session, self._build_view(self._latest))
@@ -287,6 +299,16 @@ class StationUi:
         door = self._station.door
         if door is not None:  # its presses take the door's lane (`app.door._ui`)
             door.estop_button(panel.estop_uuid, present=True)
+        if recordings is not None:  # last: the panel is up meanwhile
+            recordings.refresh()
+
+    def _recordings(self) -> list[Any]:
+        """The recordings' summaries, oldest first, read in a worker process (a file
+        without a summary is read through: seconds for a big one)."""
+        from app.pool import tasks
+
+        station = self._station
+        return station.work("plot", tasks.recording_summaries, station.settings.recordings_dir)
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
         me = operator_id(client.client_id)

@@ -1,21 +1,25 @@
 """The station's 3-D UI driven in a real Chromium, against `emma serve` on free ports.
 
 The checks run in order on one server and one browser (software WebGL makes every step
-cost seconds): connect, controls, control, teleop, a watcher tab, robotic, e-stop, and the
-operator's tab closing. Screenshots go to tests/browser/screenshots/ (not tracked; the
-README shows a copy in static/screenshots/).
+cost seconds): connect, controls, control, teleop, a watcher tab, robotic, e-stop, the
+operator's tab closing, a viewer's page, and an engineer's replay of a recording opened
+from the Recordings folder in a new tab. Screenshots go to tests/browser/screenshots/ (not
+tracked; the README shows a copy in static/screenshots/).
 """
 
 from __future__ import annotations
 
 import math
+import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+from _browser_station import REPO
 from _viser_page import (
+    CONNECTED_JS,
     button,
     click_group,
     drag_gizmo_axis,
@@ -33,6 +37,9 @@ from _viser_page import (
 )
 
 from emma import INDEPENDENT_JOINT_NAMES, default_model
+
+sys.path.insert(0, str(REPO / "tests" / "app" / "replay"))
+from _recordings import record_session  # the replay tests' own recordings
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
@@ -393,15 +400,22 @@ def test_a_browser_without_a_session_sees_the_login_page_not_the_scene(
     page.close()
 
 
-def test_a_viewer_sees_the_scene_with_every_control_disabled(station_server, other_browser):
-    station_server.add_user("vic", "viewer", "viewer password 1")
-    page = other_browser.new_page()
-    page.goto(station_server.ui)
+def _sign_in(browser: Any, server: Any, user: str, role: str) -> None:
+    """Sign `browser` in with the login form as a new `user` of `role`."""
+    password = f"{role} password 1"
+    server.add_user(user, role, password)
+    page = browser.new_page()
+    page.goto(server.ui)
     page.wait_for_url("**/login?next=/", timeout=20_000)
-    page.fill('input[name="user"]', "vic")
-    page.fill('input[name="password"]', "viewer password 1")
+    page.fill('input[name="user"]', user)
+    page.fill('input[name="password"]', password)
     page.get_by_role("button", name="Sign in").click()
-    page.wait_for_url(station_server.ui, timeout=20_000)
+    page.wait_for_url(server.ui, timeout=20_000)
+    page.close()
+
+
+def test_a_viewer_sees_the_scene_with_every_control_disabled(station_server, other_browser):
+    _sign_in(other_browser, station_server, "vic", "viewer")
     viewer = open_station(other_browser, station_server.ui)
     viewer.get_by_text("Signed in as vic (viewer)").wait_for(timeout=20_000)
     assert (
@@ -410,6 +424,32 @@ def test_a_viewer_sees_the_scene_with_every_control_disabled(station_server, oth
     )
     assert not button(viewer, "E-STOP").is_disabled()
     assert all(info["disabled"] for info in sliders(viewer).values())
+    assert viewer.get_by_text("Recordings", exact=True).count() == 0  # an engineer's folder
     _shot(viewer, "viewer")
     viewer.close()
+
+
+def test_an_engineer_opens_a_recordings_replay_in_a_new_tab(
+    station_server, other_browser, tmp_path
+):
+    # A short recorded session (80 states) among the station's own recordings.
+    session = record_session(tmp_path)
+    copy = station_server.data / "recordings" / session.path.name
+    copy.write_bytes(session.path.read_bytes())
+    _sign_in(other_browser, station_server, "erin", "engineer")
+    page = open_station(other_browser, station_server.ui)
+    page.get_by_text("Recordings", exact=True).click()
+    row = page.locator(f'[data-emma-recording="{copy.name}"]')
+    row.wait_for(timeout=30_000)
+    assert " s · " in row.inner_text() and "kB" in row.inner_text()  # its length, its size
+    with other_browser.expect_page() as opened:
+        row.get_by_role("link", name="Replay").click()
+    replay = opened.value
+    replay.wait_for_function(CONNECTED_JS, timeout=60_000)
+    replay.get_by_text("REPLAY — not live").wait_for(timeout=60_000)
+    replay.get_by_text("Tick 1 (state 1 of 80)").wait_for(timeout=30_000)
+    # On the station's one port (viser's client adds its websocket's address to the URL).
+    assert replay.url.split("?")[0] == f"{station_server.ui}replay/{copy.name}"
+    assert replay.title().startswith("REPLAY (not live)")
+    replay.close()
     page.close()
