@@ -1,5 +1,6 @@
 """A recording's replay behind the station's one port (`/replay/<name>`): an engineer's
-page titled as a replay and its websocket passed to the replay's own process; a viewer or
+page titled as a replay and its websocket passed to the replay's own process (and closed
+once its sender's role no longer allows recordings); a viewer or
 an operator refused, a browser without a session sent to sign in, a name that is not a
 recording's or one not in the folder refused before any process starts, a foreign Origin
 refused on the websocket, and the fifth replay at once refused with a page that says so."""
@@ -18,6 +19,7 @@ from starlette.websockets import WebSocketDisconnect
 
 from app.api.main import create_app
 from app.station import Station
+from app.ui._admission import RIGHTS_CLOSE_CODE
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "replay"))
 from _recordings import record_session  # the replay tests' own recordings
@@ -62,6 +64,15 @@ def test_an_engineer_opens_the_replay_page_and_its_websocket_reaches_the_replay(
         assert socket.receive_bytes()  # viser's frames (compressed msgpack), unchanged
         assert replay.sockets == 1
     assert replay.sockets == 0
+    # A role lowered meanwhile: the page's websocket is closed within a second or so.
+    with engineer.websocket_connect(f"/replay/{recorded}", subprotocols=[PROTOCOL]) as socket:
+        socket.receive_bytes()
+        station.access.set_role("engineer-1", "operator")
+        with pytest.raises(WebSocketDisconnect) as dropped:
+            while True:
+                socket.receive_bytes()
+        assert dropped.value.code == RIGHTS_CLOSE_CODE
+        assert "role changed from engineer to operator" in dropped.value.reason
     station.close()
     assert not replay.running and station.replays.running() == []
 
