@@ -12,7 +12,9 @@ Each replay runs in a process of its own, `python -m app.cli replay FILE --port 
 127.0.0.1`, never in the web tier's: reading a recording and drawing its scene is steady
 work, and the web tier's interpreter runs the heartbeat and the e-stop path. The replay is
 a separate program with no command path (`app.replay`): nothing a replay page does reaches
-the arm. At most `limit` run at once; one is stopped (SIGTERM, then SIGKILL) when no
+the arm. Its viser server lets in only the connections that carry the key it was given
+(`EMMA_REPLAY_KEY`; the gateway sends it), so a process that finds its port gets nothing.
+At most `limit` run at once; one is stopped (SIGTERM, then SIGKILL) when no
 websocket has used it for `idle_s`, when its process ends by itself it is forgotten, and
 all are stopped when the station stops.
 """
@@ -23,6 +25,7 @@ import contextlib
 import logging
 import os
 import re
+import secrets
 import subprocess
 import sys
 import threading
@@ -33,6 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from app.errors import ReplayStartError, TooManyReplaysError
+from app.ui._connections import REPLAY_KEY_ENV
 
 log = logging.getLogger("emma.replays")
 
@@ -75,6 +79,9 @@ class Replay:
     path: Path
     process: subprocess.Popen[str]
     last_used: float
+    key: str = field(default="", repr=False)
+    """What its viser server lets in (`app.ui._connections.REPLAY_KEY_HEADER`): only the
+    gateway, never another process that finds its port."""
     port: int | None = None
     """The loopback port of its viser server, once it said it."""
     sockets: int = 0
@@ -242,6 +249,7 @@ class ReplaySessions:
     # ------------------------------------------------------------------ processes
 
     def _spawn(self, owner: str, user: str, path: Path) -> Replay:
+        key = secrets.token_urlsafe(24)
         try:
             process = subprocess.Popen(
                 self._command(path.resolve()),
@@ -251,13 +259,13 @@ class ReplaySessions:
                 text=True,
                 encoding="utf-8",
                 errors="replace",
-                env={**os.environ, "PYTHONIOENCODING": "utf-8"},
+                env={**os.environ, "PYTHONIOENCODING": "utf-8", REPLAY_KEY_ENV: key},
             )
         except OSError as error:
             raise ReplayStartError(f"the replay of {path.name} did not start: {error}") from None
         with contextlib.suppress(OSError):  # below the web tier (it inherited its nice)
             os.setpriority(os.PRIO_PROCESS, process.pid, REPLAY_NICE)
-        replay = Replay(owner, user, path, process, last_used=self._clock())
+        replay = Replay(owner, user, path, process, last_used=self._clock(), key=key)
         threading.Thread(
             target=replay._read, name=f"emma-replay-{process.pid}", daemon=True
         ).start()

@@ -4,12 +4,14 @@ its own.
 emma replay FILE.mcap [--port 8081] [--host 127.0.0.1]
 
 Exit code 2 when the file is missing, not MCAP or holds no state, and when the port is
-taken; 0 after Ctrl-C or SIGTERM.
+taken; 0 after Ctrl-C or SIGTERM. Started by the station (`app.replays`), it is given a
+key in `EMMA_REPLAY_KEY`: it then lets in only the station's gateway.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import threading
@@ -40,6 +42,7 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from app.replay import ReplayApp, ReplayError, open_recording
+    from app.ui._connections import REPLAY_KEY_ENV
 
     if not 0 <= args.port <= 65535:
         print(f"emma replay: --port {args.port}: a port is 0 to 65535", file=sys.stderr)
@@ -51,7 +54,8 @@ def run(args: argparse.Namespace) -> int:
         return 2
     try:
         try:
-            app = ReplayApp(recording, host=args.host, port=args.port)
+            key = os.environ.pop(REPLAY_KEY_ENV, None) or None
+            app = ReplayApp(recording, host=args.host, port=args.port, key=key)
         except ReplayError as error:
             print(f"emma replay: {error}", file=sys.stderr)
             return 2

@@ -38,6 +38,7 @@ from app.scene import palette
 from app.ui import _viser_fixes
 from app.ui._adapters import _scene_inputs
 from app.ui._camera import camera_pose
+from app.ui._connections import guard_with_key
 from app.ui._scene import StationScene
 from emma.arm.model import Model, default_model
 from emma.control.state import ControllerState
@@ -61,6 +62,8 @@ class ReplayApp:
 
     base_model: the arm and the empty tank each recorded world fills (default: the
     SPEC's). start: start the playback thread (tests drive `show` themselves without it).
+    key: let in only the connections that carry it (`app.ui._connections`: the station's
+    gateway, which serves this replay on its own port and sign-in); None: any.
     """
 
     def __init__(
@@ -73,6 +76,7 @@ class ReplayApp:
         max_fps: float = MAX_FPS,
         panel_hz: float = PANEL_HZ,
         start: bool = True,
+        key: str | None = None,
     ) -> None:
         self.recording = recording
         self.playhead = Playhead(recording.start_ns, recording.end_ns)
@@ -95,6 +99,8 @@ class ReplayApp:
         check_port(host, port)
         _viser_fixes.apply()
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        if key is not None:  # before anything connects
+            guard_with_key(self.server, key)
         if port != 0 and self.server.get_port() != port:  # viser took the next port
             self.server.stop()
             raise PortInUseError(port_in_use(port))

@@ -7,10 +7,7 @@ the upstream connection to viser with it in the `X-Emma-Ticket` header. Before v
 sends a connection anything, `Admission` (installed as viser's first connection callback)
 reads that header: a known ticket admits the client with its identity; none, a spent or a
 stale one closes the connection there, before any scene message. So a process on this
-machine that finds viser's port directly still gets nothing.
-
-This reads two private parts of viser 1.x (`ViserServer._websock_server` and its
-`_live_connections`); `tests/app/ui/test_ui_admission.py` fails if they change.
+machine that finds viser's port directly still gets nothing (`app.ui._connections`).
 """
 
 from __future__ import annotations
@@ -22,6 +19,7 @@ from collections.abc import Callable
 from typing import Any
 
 from app.access.roles import Identity
+from app.ui._connections import guard
 
 TICKET_HEADER = "X-Emma-Ticket"
 TICKET_TTL_S = 10.0
@@ -66,24 +64,22 @@ class Admission:
 
     def install(self, server: Any, on_refused: Callable[[int], None] | None = None) -> None:
         """Check every connection of viser `server` before it is sent anything."""
-        websock = server._websock_server
 
-        async def check(connection: Any) -> None:
-            live = websock._live_connections.get(connection.client_id)
-            request = getattr(live, "request", None)
-            ticket = None if request is None else request.headers.get(TICKET_HEADER)
+        def admit(ticket: str | None, client_id: int) -> bool:
             identity = self._take(ticket)
             if identity is None:
-                if on_refused is not None:
-                    on_refused(connection.client_id)
-                if live is not None:
-                    await live.close(1008, "not signed in: open the station's own address")
-                return
+                return False
             with self._lock:
-                self._admitted[connection.client_id] = identity
+                self._admitted[client_id] = identity
+            return True
 
-        # First of viser's connection callbacks: they run, in order, before any message.
-        websock._client_connect_cb.insert(0, check)
+        guard(
+            server,
+            admit,
+            header=TICKET_HEADER,
+            refusal="not signed in: open the station's own address",
+            on_refused=on_refused,
+        )
 
 
 RIGHTS_CLOSE_CODE = 4001

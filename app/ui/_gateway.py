@@ -10,8 +10,8 @@ process (`app.replays`).
     GET /replay/<name>  the same page, titled as a replay, once the replay of recording
                         <name> runs (an engineer's: else a page that says why not)
     WS  /replay/<name>  its websocket: the same checks, then a connection to that replay's
-                        loopback port, messages passed unchanged; closed within a second
-                        of its sender's right to read recordings going
+                        loopback port with its key, messages passed unchanged; closed
+                        within a second of its sender's right to read recordings going
 
 A browser without a session never reaches viser: its upgrade is refused (403) before any
 scene message. The UI is not up until the kernels are compiled: meanwhile `/` says so.
@@ -44,6 +44,7 @@ from app.api.deps import get_recording
 from app.errors import ReplayStartError, StationError, TooManyReplaysError
 from app.replays import Replay
 from app.ui._admission import RIGHTS_CLOSE_CODE, TICKET_HEADER
+from app.ui._connections import REPLAY_KEY_HEADER
 from app.ui._recordings import REPLAY_PREFIX, replay_url
 
 log = logging.getLogger(__name__)
@@ -125,7 +126,7 @@ async def replay_socket(websocket: WebSocket, name: str) -> None:
     except StationError as error:
         # Refused before the upgrade: the browser gets a 403 and no scene message.
         busy = isinstance(error, TooManyReplaysError | ReplayStartError)
-        await websocket.close(code=1013 if busy else 1008, reason=str(error)[:120])
+        await websocket.close(code=1013 if busy else 1008, reason=_close_reason(str(error)))
         return
     offered = websocket.scope.get("subprotocols") or []
     protocol = next((p for p in offered if p.startswith("viser-v")), None)
@@ -133,6 +134,7 @@ async def replay_socket(websocket: WebSocket, name: str) -> None:
         upstream = await websockets.asyncio.client.connect(
             f"ws://127.0.0.1:{replay.port}",
             subprotocols=[protocol] if protocol else None,
+            additional_headers={REPLAY_KEY_HEADER: replay.key},
             max_size=None,
             compression=None,
             open_timeout=10,
@@ -174,6 +176,11 @@ async def _rights_gone(station: Any, identity: Identity) -> str:
         if changed is not None and not allowed(identity, "recordings"):
             return changed
     return "the station is stopping"
+
+
+def _close_reason(text: str) -> str:
+    """`text` cut to what a websocket's close frame carries (123 bytes of UTF-8)."""
+    return text.encode()[:120].decode(errors="ignore")
 
 
 def _refusal_page(error: StationError) -> HTMLResponse:
@@ -225,7 +232,7 @@ async def _pump(
             if why is None:
                 await browser.close()
             else:
-                await browser.close(code=RIGHTS_CLOSE_CODE, reason=why[:120])
+                await browser.close(code=RIGHTS_CLOSE_CODE, reason=_close_reason(why))
         for task in tasks:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await task

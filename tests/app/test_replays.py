@@ -1,7 +1,8 @@
 """The station's replay processes (`app.replays`): one per (owner, recording), reused,
 stopped once unused for a minute (on a fake clock), at most `limit` at once, a start that
 fails said in its own words, a replay deaf to SIGTERM killed, and every one stopped when
-the station closes; the real `emma replay` on a loopback port, below the web tier."""
+the station closes; the real `emma replay` on a loopback port, below the web tier,
+letting in only the connections that carry its key."""
 
 from __future__ import annotations
 
@@ -12,11 +13,15 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
+import viser
+import websockets.sync.client
+from websockets.exceptions import ConnectionClosed
 
 from app.errors import ReplayStartError, TooManyReplaysError
 from app.replays import IDLE_S, REPLAY_NICE, ReplaySessions
 from app.settings import Settings
 from app.station import Station
+from app.ui._connections import REPLAY_KEY_HEADER
 from emma.control.clock import FakeClock
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "replay"))
@@ -39,6 +44,16 @@ time.sleep(60)
 """
 """Stands for `emma replay`: says its port as it does, then waits (or fails, or ignores
 SIGTERM, or ends at once)."""
+
+
+def _first_message(port: int, headers: dict[str, str]) -> bytes | str:
+    with websockets.sync.client.connect(
+        f"ws://127.0.0.1:{port}",
+        subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
+        additional_headers=headers,
+        open_timeout=10,
+    ) as socket:
+        return socket.recv(timeout=10)
 
 
 def stand_in(how: str = "waits") -> Callable[[Path], list[str]]:
@@ -176,6 +191,12 @@ def test_emma_replay_serves_on_loopback_below_the_web_tier_until_the_station_clo
         assert b"<title>Viser</title>" in page  # the replay's own viser server
         assert os.getpriority(os.PRIO_PROCESS, replay.process.pid) >= REPLAY_NICE
         assert any(f"REPLAY (not live) of {path.name}" in line for line in replay.output)
+        # Only the gateway gets in (it sends the replay's key): not another local process.
+        assert _first_message(replay.port, {REPLAY_KEY_HEADER: replay.key})
+        for headers in ({}, {REPLAY_KEY_HEADER: "a guess"}):
+            with pytest.raises(ConnectionClosed) as refused:
+                _first_message(replay.port, headers)
+            assert refused.value.rcvd is not None and refused.value.rcvd.code == 1008
     finally:
         station.close()
     assert replay.process.returncode == 0  # it stopped on SIGTERM, cleanly
