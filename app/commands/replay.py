@@ -41,6 +41,7 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    parent = os.getppid()  # now: by the time it serves, a killed parent is long gone
     from app.replay import ReplayApp, ReplayError, open_recording
     from app.ui._connections import REPLAY_KEY_ENV
 
@@ -66,7 +67,9 @@ def run(args: argparse.Namespace) -> int:
             f"  http://{_url_host(args.host)}:{app.port}/   Ctrl-C to stop",
             flush=True,
         )
-        _wait_for_a_stop()
+        # Started by a station (it gave a key): it ends with the station, even one killed
+        # outright (then this process is handed to another parent).
+        _wait_for_a_stop(parent=parent if key is not None else None)
         app.stop()
         return 0
     finally:
@@ -82,13 +85,16 @@ def _say_copying(path: Path) -> None:
     )
 
 
-def _wait_for_a_stop() -> None:
-    """Wait for Ctrl-C or SIGTERM."""
+def _wait_for_a_stop(parent: int | None = None) -> None:
+    """Wait for Ctrl-C or SIGTERM, or for process `parent` to be this one's parent no
+    longer (it died)."""
     done = threading.Event()
     for number in (signal.SIGINT, signal.SIGTERM):
         signal.signal(number, lambda *_: done.set())
     while not done.wait(0.5):
-        pass
+        if parent is not None and os.getppid() != parent:
+            print("emma replay: the station that started it is gone: stopping", file=sys.stderr)
+            return
 
 
 def _url_host(host: str) -> str:

@@ -201,3 +201,42 @@ def test_emma_replay_serves_on_loopback_below_the_web_tier_until_the_station_clo
         station.close()
     assert replay.process.returncode == 0  # it stopped on SIGTERM, cleanly
     assert station.replays.running() == []
+
+
+ORPHAN = r"""
+import os, subprocess, sys
+env = {**os.environ, "EMMA_REPLAY_KEY": "k"}
+child = subprocess.Popen(
+    [sys.executable, "-m", "app.cli", "replay", sys.argv[1], "--port", "0"],
+    env=env, stdout=subprocess.PIPE, text=True,
+)
+for line in child.stdout:
+    if "Ctrl-C to stop" in line:
+        break
+print(child.pid, flush=True)
+os.kill(os.getpid(), 9)  # the station, killed outright
+"""
+"""Stands for a station killed outright: starts a keyed `emma replay`, says its pid, dies."""
+
+
+def test_a_replay_ends_when_the_station_that_started_it_is_killed(tmp_path: Path) -> None:
+    import subprocess
+    import time
+
+    session = record_session(tmp_path / "session")
+    parent = subprocess.run(
+        [sys.executable, "-c", ORPHAN, str(session.path)],
+        capture_output=True, text=True, timeout=120, cwd=Path(__file__).resolve().parents[2],
+    )  # fmt: skip
+    pid = int(parent.stdout.split()[-1])
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline:
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except (FileNotFoundError, ProcessLookupError):
+            return  # gone, and (reparented) reaped by its new parent
+        if state == "Z":
+            return  # exited; its new parent has not reaped it yet
+        time.sleep(0.1)
+    os.kill(pid, 9)
+    pytest.fail("the replay outlived the station that started it by 30 s")

@@ -27,13 +27,12 @@ def recording_url(name: str) -> str:
 
 @router.get("/recordings", summary="The flight recordings, oldest first (engineer)")
 def list_recordings(station: StationDep) -> RecordingListOut:
-    # Here, not at the top: reading recordings imports the recording's scene (its meshes).
-    from app.recorder.read import summaries
+    # In a worker (the plot lane), as the UI's folder does: summing up the file being
+    # written reads it through, which is no work for the web tier's threads.
+    from app.pool import tasks
 
-    files = [
-        RecordingOut(**f._asdict(), url=recording_url(f.name))
-        for f in summaries(station.settings.recordings_dir)
-    ]
+    found = station.work("plot", tasks.recording_summaries, station.settings.recordings_dir)
+    files = [RecordingOut(**f._asdict(), url=recording_url(f.name)) for f in found]
     return RecordingListOut(
         files=files,
         total_bytes=sum(f.bytes for f in files),
