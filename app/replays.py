@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from app.errors import ReplayStartError, TooManyReplaysError
-from app.ui._connections import REPLAY_KEY_ENV
+from app.ui._connections import REPLAY_KEY_ENV, REPLAY_PARENT_ENV
 
 log = logging.getLogger("emma.replays")
 
@@ -259,7 +259,12 @@ class ReplaySessions:
                 text=True,
                 encoding="utf-8",
                 errors="replace",
-                env={**os.environ, "PYTHONIOENCODING": "utf-8", REPLAY_KEY_ENV: key},
+                env={
+                    **os.environ,
+                    "PYTHONIOENCODING": "utf-8",
+                    REPLAY_KEY_ENV: key,
+                    REPLAY_PARENT_ENV: str(os.getpid()),
+                },
             )
         except OSError as error:
             raise ReplayStartError(f"the replay of {path.name} did not start: {error}") from None

@@ -41,9 +41,10 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    parent = os.getppid()  # now: by the time it serves, a killed parent is long gone
     from app.replay import ReplayApp, ReplayError, open_recording
-    from app.ui._connections import REPLAY_KEY_ENV
+    from app.ui._connections import REPLAY_KEY_ENV, REPLAY_PARENT_ENV
+
+    parent = _parent(os.environ.pop(REPLAY_PARENT_ENV, None))
 
     if not 0 <= args.port <= 65535:
         print(f"emma replay: --port {args.port}: a port is 0 to 65535", file=sys.stderr)
@@ -67,9 +68,9 @@ def run(args: argparse.Namespace) -> int:
             f"  http://{_url_host(args.host)}:{app.port}/   Ctrl-C to stop",
             flush=True,
         )
-        # Started by a station (it gave a key): it ends with the station, even one killed
-        # outright (then this process is handed to another parent).
-        _wait_for_a_stop(parent=parent if key is not None else None)
+        # Started by a station (it named itself): it ends with the station, even one
+        # killed outright (then this process is handed to another parent).
+        _wait_for_a_stop(parent=parent)
         app.stop()
         return 0
     finally:
@@ -83,6 +84,14 @@ def _say_copying(path: Path) -> None:
         file=sys.stderr,
         flush=True,
     )
+
+
+def _parent(text: str | None) -> int | None:
+    """The station's process id that started this replay (`EMMA_REPLAY_PARENT`), or None."""
+    try:
+        return int(text) if text else None
+    except ValueError:
+        return None
 
 
 def _wait_for_a_stop(parent: int | None = None) -> None:

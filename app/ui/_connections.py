@@ -19,6 +19,9 @@ from typing import Any
 REPLAY_KEY_ENV = "EMMA_REPLAY_KEY"
 """The environment variable that gives `emma replay` the key its gateway sends (the
 station's replays, `app.replays`); unset: the replay lets in any connection."""
+REPLAY_PARENT_ENV = "EMMA_REPLAY_PARENT"
+"""The station's process id, given to each replay it starts: the replay ends when that
+process is its parent no longer (the station is gone, even killed outright)."""
 REPLAY_KEY_HEADER = "X-Emma-Replay-Key"
 """The header of a replay's upstream connection that carries its key."""
 

@@ -205,7 +205,7 @@ def test_emma_replay_serves_on_loopback_below_the_web_tier_until_the_station_clo
 
 ORPHAN = r"""
 import os, subprocess, sys
-env = {**os.environ, "EMMA_REPLAY_KEY": "k"}
+env = {**os.environ, "EMMA_REPLAY_KEY": "k", "EMMA_REPLAY_PARENT": str(os.getpid())}
 child = subprocess.Popen(
     [sys.executable, "-m", "app.cli", "replay", sys.argv[1], "--port", "0"],
     env=env, stdout=subprocess.PIPE, text=True,
