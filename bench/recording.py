@@ -26,6 +26,7 @@ Goals (issue 29): tick p99 added <= 0.1 ms; a seek <= 200 ms.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import pickle
@@ -221,7 +222,8 @@ def hour(states: int, seeks: int, seed: int, play_s: float) -> dict[str, Any]:
     folder = Path(tempfile.mkdtemp(prefix="emma-bench-recording-"))
     try:
         path, written_s = write_hour(folder, states)
-        replay = measure_replay(path, seeks=seeks, seed=seed, play_s=play_s)
+        with contextlib.redirect_stdout(sys.stderr):  # viser's banner: stdout is the JSON
+            replay = measure_replay(path, seeks=seeks, seed=seed, play_s=play_s)
         cold_ms = _open_cold_ms(path)
         size = path.stat().st_size
         return {

@@ -169,7 +169,11 @@ class _Host:
             warm = warm_up(model, ik)
         planner.join()
         initial_q = None if config.initial_q is None else np.asarray(config.initial_q, dtype=float)
-        drive = open_drive(config.drive)
+        drive = open_drive(
+            config.drive,
+            rate_hz=config.rate_hz,
+            feedback_timeout_s=config.settings.feedback_timeout_s,
+        )
         if drive is not None:
             # A real arm is where its encoders say: the controller starts from there.
             first = drive.wait_connected(DRIVE_CONNECT_S)

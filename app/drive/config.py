@@ -11,6 +11,7 @@ line, the password on its second), never from the command line.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -156,10 +157,15 @@ def _read_credentials(path: Path) -> tuple[str, str]:
     return lines[0].strip(), lines[1]
 
 
-def open_drive(config: DriveConfig) -> OpcUaDrive | None:
-    """The controller's drive for `config` (None: the default simulated drive)."""
+def open_drive(
+    config: DriveConfig, *, rate_hz: float = 50.0, feedback_timeout_s: float = 0.035
+) -> OpcUaDrive | None:
+    """The controller's drive for `config` (None: the default simulated drive), at the
+    loop's `rate_hz`: as many setpoints may be unanswered at once as the feedback timeout
+    allows (at least 8), so that the feedback timeout alone says how late is too late."""
     if config.kind == "sim":
         return None
     from app.drive.client import OpcUaDrive
 
-    return OpcUaDrive(config)
+    in_flight = max(8, math.ceil(feedback_timeout_s * rate_hz) + 2)
+    return OpcUaDrive(config, max_in_flight=in_flight)

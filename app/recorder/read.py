@@ -325,7 +325,7 @@ def _before(path: Path, before_ns: int, topics: tuple[str, ...]) -> Iterator[_Ti
         ]
         if not held or statistics.message_start_time >= before_ns:
             return
-        found = reader.iter_messages(topics=held, end_time=before_ns)
+        found = reader.iter_messages(topics=held, ending_before=before_ns)
         for order, (schema, channel, message) in enumerate(found):
             assert schema is not None
             yield _Timed(message.log_time, order, channel, schema, message.data)

@@ -140,6 +140,14 @@ def test_a_killed_servers_running_job_is_interrupted_at_the_next_start(
         assert record.status == "interrupted"
         assert record.error and "server stopped" in record.error
         assert record.finished_at is not None
+    # The station killed outright leaves its recording readable (to its last chunk at
+    # worst: the recorder, its own process, finishes the file when the station is gone).
+    from app.recorder.files import recordings
+    from app.recorder.read import states
+
+    (path,) = recordings(serve.data / "recordings")
+    ticks = [state.tick for _, state in states(path)]
+    assert ticks and ticks == list(range(ticks[0], ticks[-1] + 1))
 
 
 def test_serve_refuses_an_exposed_bind_without_tls(
