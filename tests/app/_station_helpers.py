@@ -117,12 +117,15 @@ def start_serve(
     *extra: str,
     verify: Any = True,
     env: dict[str, str] | None = None,
+    record: bool = False,
 ) -> Serve:
     """`emma serve` on a free port with `data` and the committed `tables`, ready (HTTPS
     when `extra` gives a certificate: `verify` is then the client's SSL context); `env`:
-    more settings (EMMA_...)."""
+    more settings (EMMA_...). record: the flight recorder on (off unless a test reads what
+    it records: its process and its steady work are CPU the suite shares)."""
     port = free_port()
-    env = {**os.environ, "EMMA_TABLES_DIR": str(tables), **(env or {})}
+    recording = {"EMMA_RECORDING": "true" if record else "false"}
+    env = {**os.environ, "EMMA_TABLES_DIR": str(tables), **recording, **(env or {})}
     log = data / "serve.log"
     data.mkdir(parents=True, exist_ok=True)
     process = subprocess.Popen(

@@ -116,6 +116,7 @@ def serve(
     env = {
         **os.environ,
         "EMMA_DATA": str(data),
+        "EMMA_RECORDING": "false",  # the replay tests bring their own recordings
         "EMMA_OPERATOR_TIMEOUT_S": f"{operator_timeout_s:g}",
         **(
             {}

@@ -21,7 +21,8 @@ PROTOCOL = f"viser-v{viser.__version__}"
 
 @pytest.fixture(scope="module")
 def serve(tmp_path_factory: pytest.TempPathFactory, committed_tables: Path) -> Iterator[Serve]:
-    serve = start_serve(tmp_path_factory.mktemp("gate") / "data", committed_tables)
+    # Recording on: the client's test downloads the file the recorder is writing.
+    serve = start_serve(tmp_path_factory.mktemp("gate") / "data", committed_tables, record=True)
     yield serve
     serve.process.terminate()
     serve.process.wait(30)
