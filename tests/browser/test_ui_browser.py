@@ -204,7 +204,6 @@ def test_dragging_the_gizmo_in_robotic_mode_moves_the_arm_to_the_target(pages, s
     # drag is a short move, and it follows live. Close up, the gizmo is clear of the panel.
     click_group(page, "Camera", "Gripper close-up")
     page.wait_for_timeout(1500)
-    drag_gizmo_axis(page, "/target", axis=2, gizmo_px=GIZMO_PX, drag_px=40.0, steps=2)
     assert tcp0 is not None
 
     def dragged(state: dict) -> bool:
@@ -214,7 +213,19 @@ def test_dragging_the_gizmo_in_robotic_mode_moves_the_arm_to_the_target(pages, s
         return target is not None and np.linalg.norm(target - tcp0) > 0.3
 
     try:
-        state = station_server.wait_state(dragged, timeout_s=20, what="the gizmo setting a target")
+        # A drag that missed the gizmo (software WebGL still moving the camera on a loaded
+        # machine: the gizmo not yet where it is drawn) moves nothing: drag again, twice.
+        for attempt in range(3):
+            drag_gizmo_axis(page, "/target", axis=2, gizmo_px=GIZMO_PX, drag_px=40.0, steps=2)
+            last = attempt == 2
+            try:
+                state = station_server.wait_state(
+                    dragged, timeout_s=20 if last else 8, what="the gizmo setting a target"
+                )
+                break
+            except pytest.fail.Exception:
+                if last:
+                    raise
     finally:
         _shot(page, "robotic-drag")
     target = _point(state["target_ft"])
@@ -435,6 +446,7 @@ def test_an_engineer_opens_a_recordings_replay_in_a_new_tab(
     # A short recorded session (80 states) among the station's own recordings.
     session = record_session(tmp_path)
     copy = station_server.data / "recordings" / session.path.name
+    copy.parent.mkdir(exist_ok=True)  # the station's own recorder is off in these tests
     copy.write_bytes(session.path.read_bytes())
     _sign_in(other_browser, station_server, "erin", "engineer")
     page = open_station(other_browser, station_server.ui)
