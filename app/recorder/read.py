@@ -309,11 +309,8 @@ def _before(path: Path, before_ns: int, topics: tuple[str, ...]) -> Iterator[_Ti
     with open(path, "rb") as stream:
         indexed = _indexed(stream)
         if indexed is None:
-            read = messages(path)
-            for order, (channel, message) in enumerate(read._records()):
-                if channel.topic in topics and message.log_time < before_ns:
-                    kind = read.schemas[channel.schema_id]
-                    yield _Timed(message.log_time, order, channel, kind, message.data)
+            scanned = _scanned_window(path, 0, before_ns - 1)
+            yield from (timed for timed in scanned if timed.channel.topic in topics)
             return
         reader, summary = indexed
         statistics = summary.statistics

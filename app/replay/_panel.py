@@ -27,6 +27,7 @@ from app.replay.index import (
     audit_words,
 )
 from app.replay.playhead import SPEEDS
+from app.scene.palette import STATUS_LIMITED, STATUS_OK, STATUS_STOPPED
 from app.ui._adapters import drive_words
 from app.ui._camera import VIEWS
 from app.ui._view import format_length, format_point
@@ -214,17 +215,17 @@ def banner_html(recording: Recording) -> str:
 def status_html(state: ControllerState) -> str:
     """The arm as it was: E-STOP, FAULT, STOPPED or its mode, coloured as the live panel's."""
     if state.estopped:
-        color, text = "#c62828", "E-STOP LATCHED"
+        color, text = STATUS_STOPPED, "E-STOP LATCHED"
     elif state.fault:
-        color, text = "#c62828", f"FAULT: {state.fault}"
+        color, text = STATUS_STOPPED, f"FAULT: {state.fault}"
     elif state.stop_reasons:
-        color, text = "#c62828", "STOPPED: " + "; ".join(state.stop_reasons)
+        color, text = STATUS_STOPPED, "STOPPED: " + "; ".join(state.stop_reasons)
     elif state.mode == "stopped":
-        color, text = "#c62828", "STOPPED"
+        color, text = STATUS_STOPPED, "STOPPED"
     elif state.limits:
-        color, text = "#b26a00", f"{state.mode.upper()}, limited: " + "; ".join(state.limits)
+        color, text = STATUS_LIMITED, f"{state.mode.upper()}, limited: " + "; ".join(state.limits)
     else:
-        color, text = "#2e7d32", state.mode.upper()
+        color, text = STATUS_OK, state.mode.upper()
     return (
         f'<div style="background:{color};color:white;padding:6px 10px;border-radius:6px;'
         f'font-weight:600;font-size:14px" data-emma-status="{state.mode}">'

@@ -27,9 +27,9 @@ GHOST: Rgb = (0, 215, 255)
 """The arm at the target: a vivid cyan, apart from every stage colour and the tank."""
 GHOST_SNAPPED: Rgb = (255, 120, 200)
 GHOST_PREVIEW: Rgb = (255, 150, 0)
+"""The arm at a previewed target or joint move that waits for Go: orange."""
 COMMANDED: Rgb = (150, 150, 255)
 """The commanded arm, drawn when the drives' measured angles are away from it."""
-"""The arm at a previewed target or joint move that waits for Go: orange."""
 PATH: Rgb = (235, 0, 170)
 """The planned path: magenta, a hue no stage, node, gizmo axis or tank part uses."""
 UNREACHED: Rgb = (220, 30, 30)
@@ -38,12 +38,19 @@ TANK_FLOOR: Rgb = (120, 110, 95)
 DOME_OUTLINE: Rgb = (90, 100, 110)
 RISER: Rgb = (110, 115, 120)
 CONTENTS: Rgb = (140, 120, 100)
+"""Objects in the tank (pipes, circulators, trees): solid, a dull bronze."""
 CONTENTS_PREVIEW: Rgb = (230, 170, 60)
 """An object being edited, where Apply would put it (translucent)."""
 SWEEP_PREVIEW: Rgb = (255, 255, 255)
 """A planned sweep's raster: white, apart from the nodes' blue-to-yellow ramp, the path's
 magenta and the waste's browns."""
-"""Objects in the tank (pipes, circulators, trees): solid, a dull bronze."""
+
+STATUS_STOPPED = "#c62828"
+"""The panel's status banner (CSS) while the arm is stopped: e-stop, fault, a stop."""
+STATUS_LIMITED = "#b26a00"
+"""... while a limit binds."""
+STATUS_OK = "#2e7d32"
+"""... while the arm is free to move in its mode."""
 
 _LINK_STAGE: tuple[Rgb, ...] = (
     MAST,

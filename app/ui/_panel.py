@@ -14,7 +14,13 @@ import numpy as np
 import viser
 
 from app.access.roles import ANONYMOUS, Identity, allowed
-from app.scene.palette import UNREACHED, ramp_css
+from app.scene.palette import (
+    STATUS_LIMITED,
+    STATUS_OK,
+    STATUS_STOPPED,
+    UNREACHED,
+    ramp_css,
+)
 from app.ui._view import MODES, JobView, Mode, StationView, format_length, format_point
 from emma.arm.model import Model
 from emma.arm.spec import INDEPENDENT_JOINT_NAMES
@@ -553,19 +559,19 @@ def _reset_words(is_holder: bool, may_command: bool) -> str:
 def _status_html(view: StationView, *, is_holder: bool, may_command: bool = True) -> str:
     reset = _reset_words(is_holder, may_command)
     if view.controller_lost:
-        color, text = "#c62828", f"CONTROLLER LOST: {view.controller_lost}"
+        color, text = STATUS_STOPPED, f"CONTROLLER LOST: {view.controller_lost}"
     elif view.estopped:
-        color, text = "#c62828", f"E-STOP LATCHED: {reset}"
+        color, text = STATUS_STOPPED, f"E-STOP LATCHED: {reset}"
     elif view.fault:
-        color, text = "#c62828", f"FAULT: {view.fault}; once at rest, {reset}"
+        color, text = STATUS_STOPPED, f"FAULT: {view.fault}; once at rest, {reset}"
     elif view.stopped_by:
-        color, text = "#c62828", "STOPPED: " + "; ".join(view.stopped_by)
+        color, text = STATUS_STOPPED, "STOPPED: " + "; ".join(view.stopped_by)
     elif view.mode == "stopped":
-        color, text = "#c62828", "STOPPED: choose a mode to move the arm"
+        color, text = STATUS_STOPPED, "STOPPED: choose a mode to move the arm"
     elif view.limits:
-        color, text = "#b26a00", f"{view.mode.upper()}, limited: " + "; ".join(view.limits)
+        color, text = STATUS_LIMITED, f"{view.mode.upper()}, limited: " + "; ".join(view.limits)
     else:
-        color, text = "#2e7d32", view.mode.upper()
+        color, text = STATUS_OK, view.mode.upper()
     who = "you hold control" if is_holder else "watching"
     return (
         f'<div style="background:{color};color:white;padding:8px 10px;border-radius:6px;'
