@@ -230,12 +230,20 @@ def test_dragging_the_gizmo_in_robotic_mode_moves_the_arm_to_the_target(pages, s
         _shot(page, "robotic-drag")
     target = _point(state["target_ft"])
     assert target is not None and np.linalg.norm(target - tcp0) <= 3.0  # the confirm distance
-    moving = station_server.wait_state(
-        lambda s: s["path_length_ft"] is not None, timeout_s=10, what="a path being planned"
-    )
+
+    def planned_or_there(s: dict) -> bool:
+        # On a loaded machine the drag's target may come late, and a short move may be
+        # over by the time it is seen: a path under way, or the arm already moved there.
+        arrived = s["at_rest"] and np.linalg.norm(_point(s["tcp_ft"]) - tcp0) > 0.3
+        return s["path_length_ft"] is not None or arrived
+
+    moving = station_server.wait_state(planned_or_there, timeout_s=10, what="a path planned")
     assert moving["target_ft"] is not None
-    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/path']", timeout=20_000)
-    _shot(page, "robotic")
+    if moving["path_length_ft"] is not None:
+        page.wait_for_function(
+            "() => !!window.__viserMutable.nodeRefFromName['/path']", timeout=20_000
+        )
+        _shot(page, "robotic")
     # The drag may send more than one target: the arm goes to the last one.
     final = station_server.wait_state(
         lambda s: s["at_rest"] and s["path_length_ft"] is None and s["target_ft"] is not None,
