@@ -32,6 +32,7 @@ from emma.arm.tank import Box, Cylinder, WasteSurface
 from emma.control.clock import FakeClock
 from emma.control.controller import Controller
 from emma.errors import EmmaError
+from emma.ik._ik_kernels import CHUNK
 from emma.ik.layer_cache import edge_cache_dir
 from emma.world.file import World
 
@@ -199,7 +200,10 @@ def _query(ik: TableIK, *, large_batches: bool) -> None:
     sizes = (1, 7) + ((4 * 4096 + 1,) if large_batches else ())
     for n in sizes:
         points = np.repeat(inside[None], n, axis=0)
-        points[::2] = outside
+        # Outside points take the continuation, a few milliseconds each: every other one
+        # in the small batches, one per thread's chunk in the large one (the same types;
+        # half of 16 385 cost seconds of every start, in the web tier and each worker).
+        points[:: 2 if n < CHUNK else CHUNK] = outside
         for refine in (True, False):
             ik.solve(points, refine=refine)
         ik.interpolate(points)

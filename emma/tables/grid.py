@@ -78,11 +78,7 @@ class Grid:
             if axis.size > 1 and not (np.diff(axis) > 0).all():
                 raise ConfigurationError(f"grid axis {name} must be strictly increasing")
             axes.append(_readonly(axis))
-        shape = tuple(a.size for a in axes)
-        if math.prod(shape) > MAX_NODES:
-            raise ConfigurationError(
-                f"grid of shape {shape} has {math.prod(shape)} nodes; at most {MAX_NODES} allowed"
-            )
+        shape = _checked_shape(*axes)
         inside = np.array(self.inside, dtype=bool)
         if inside.shape != shape:
             raise ShapeError(f"grid inside mask must have shape {shape}; got {inside.shape}")
@@ -245,6 +241,17 @@ class Grid:
 # ------------------------------------------------------------------ factories
 
 
+def _checked_shape(*axes: np.ndarray) -> tuple[int, ...]:
+    """The shape of a grid over `axes`, refused above MAX_NODES nodes (before its arrays
+    are made: 1001 nodes a side would be a gigabyte of mask)."""
+    shape = tuple(a.size for a in axes)
+    if math.prod(shape) > MAX_NODES:
+        raise ConfigurationError(
+            f"grid of shape {shape} has {math.prod(shape)} nodes; at most {MAX_NODES} allowed"
+        )
+    return shape
+
+
 def _axis(range_ft: Sequence[float], spacing_ft: float, name: str) -> np.ndarray:
     """Nodes from range_ft[0] to range_ft[1] inclusive, `spacing_ft` apart (ft)."""
     if len(range_ft) != 2:
@@ -302,7 +309,7 @@ def plane_grid(
     """
     x = _axis(x_range_ft, spacing_ft, "x")
     z = _axis(z_range_ft, spacing_ft, "z")
-    grid = Grid("plane", (x, z), np.ones((x.size, z.size), dtype=bool), name)
+    grid = Grid("plane", (x, z), np.ones(_checked_shape(x, z), dtype=bool), name)
     if model is None:
         return grid
     return grid.with_inside(inside_tank(model, grid.nodes))
@@ -321,7 +328,7 @@ def volume_grid(
     x = _axis(x_range_ft, spacing_ft, "x")
     y = _axis(y_range_ft, spacing_ft, "y")
     z = _axis(z_range_ft, spacing_ft, "z")
-    grid = Grid("volume", (x, y, z), np.ones((x.size, y.size, z.size), dtype=bool), name)
+    grid = Grid("volume", (x, y, z), np.ones(_checked_shape(x, y, z), dtype=bool), name)
     if model is None:
         return grid
     return grid.with_inside(inside_tank(model, grid.nodes))

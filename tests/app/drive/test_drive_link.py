@@ -26,11 +26,14 @@ from emma.errors import DriveLinkError, ModeError
 MODEL = default_model()
 RESOLUTION = DriveSettings().resolution_rad
 SETTINGS = ControllerSettings(feedback_timeout_s=0.3)
+# The simulator's own watchdog as generous: at its 100 ms default, a loaded machine's late
+# setpoint stopped the arm before the fault a test injected (CI).
+WATCHDOG = ("--watchdog-ms", "300")
 
 
 @pytest.fixture(scope="module")
 def sim(tmp_path_factory: pytest.TempPathFactory) -> Iterator[DriveSim]:
-    with drive_sim(tmp_path_factory.mktemp("drive-sim")) as running:
+    with drive_sim(tmp_path_factory.mktemp("drive-sim"), *WATCHDOG) as running:
         yield running
 
 
@@ -179,7 +182,7 @@ def test_the_estop_with_the_link_stalled_latches_and_the_drives_stop_themselves(
 def test_a_killed_simulator_is_a_lost_link_and_its_return_resynchronises(
     tmp_path: Path,
 ) -> None:
-    with drive_sim(tmp_path) as own:
+    with drive_sim(tmp_path, *WATCHDOG) as own:
         arm = over_link(own.url)
         try:
             move_teleop(arm, 0, 15.0)
@@ -206,7 +209,7 @@ def test_a_killed_simulator_is_a_lost_link_and_its_return_resynchronises(
 def test_a_restarted_simulator_is_a_lost_link_and_comes_back_latched(
     tmp_path: Path,
 ) -> None:
-    with drive_sim(tmp_path) as own:
+    with drive_sim(tmp_path, *WATCHDOG) as own:
         arm = over_link(own.url)
         try:
             call(own.url, "Restart")
