@@ -281,8 +281,9 @@ class Downstream(asyncio.Protocol):
         assert request is not None
         request.complete = True
         self.parsing = None
-        if self.requests and request is self.requests[0]:
-            self._disarm()
+        # Whole: its body timer stops, even while an earlier answer is still going out (a
+        # pipelined request's timer ran on and cut its own slow answer with a 408).
+        self._disarm()
         if request.local == "state" and request.refusal is None:
             self.door.state(self, request)
 

@@ -333,6 +333,22 @@ def test_pipelined_requests_are_answered_in_order_the_stop_in_its_turn(serve: Se
     _reset(serve)
 
 
+def test_a_whole_pipelined_request_waits_for_its_answer_past_the_body_timeout(
+    serve: Serve,
+) -> None:
+    """The second request came whole while the first was being answered: its body timer
+    stops, and a web tier slower than the timeout (2 s here) answers both in order (the
+    timer ran on, and cut the second with a 408 ahead of the first's answer)."""
+    connection = _raw(serve)
+    head = b"GET /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+    with frozen(serve):
+        connection.sendall(head + b"\r\n" + head + b"Connection: close\r\n\r\n")
+        time.sleep(3.0)  # the web tier frozen past the door's 2-s body timeout
+    answer = _read_all(connection, 30.0)
+    parts = answer.split(b"HTTP/1.1 ")[1:]
+    assert [p[:3] for p in parts] == [b"200", b"200"], answer[:500]
+
+
 def test_a_host_that_is_not_one_and_two_hosts_are_refused_at_the_door(serve: Serve) -> None:
     for head in (
         b"GET /api/v1/health HTTP/1.1\r\nHost: localhost:8080@evil.example\r\n\r\n",
