@@ -118,14 +118,20 @@ def start_serve(
     verify: Any = True,
     env: dict[str, str] | None = None,
     record: bool = False,
+    eager: bool = False,
 ) -> Serve:
     """`emma serve` on a free port with `data` and the committed `tables`, ready (HTTPS
     when `extra` gives a certificate: `verify` is then the client's SSL context); `env`:
     more settings (EMMA_...). record: the flight recorder on (off unless a test reads what
-    it records: its process and its steady work are CPU the suite shares)."""
+    it records: its process and its steady work are CPU the suite shares). eager: the
+    heavy work's worker processes start with the station, as `emma serve`'s do (else each
+    lane on its first call: four processes and their warm-ups fewer at every start)."""
     port = free_port()
-    recording = {"EMMA_RECORDING": "true" if record else "false"}
-    env = {**os.environ, "EMMA_TABLES_DIR": str(tables), **recording, **(env or {})}
+    station_env = {
+        "EMMA_RECORDING": "true" if record else "false",
+        "EMMA_EAGER_WORKERS": "true" if eager else "false",
+    }
+    env = {**os.environ, "EMMA_TABLES_DIR": str(tables), **station_env, **(env or {})}
     log = data / "serve.log"
     data.mkdir(parents=True, exist_ok=True)
     process = subprocess.Popen(

@@ -24,7 +24,7 @@ def serve_factory(tmp_path: Path, committed_tables: Path) -> Iterator[Callable[.
     started: list[Serve] = []
 
     def factory(*extra: str) -> Serve:
-        serve = start_serve(tmp_path / "data", committed_tables, *extra, record=True)
+        serve = start_serve(tmp_path / "data", committed_tables, *extra, record=True, eager=True)
         started.append(serve)
         return serve
 

@@ -117,6 +117,7 @@ def serve(
         **os.environ,
         "EMMA_DATA": str(data),
         "EMMA_RECORDING": "false",  # the replay tests bring their own recordings
+        "EMMA_EAGER_WORKERS": "false",  # each lane's workers on its first call
         "EMMA_OPERATOR_TIMEOUT_S": f"{operator_timeout_s:g}",
         **(
             {}
