@@ -21,8 +21,8 @@ from emma.training.trainer import TrainerSettings, TrainingProgress, train
 
 MODEL = default_model()
 FAST = TrainerSettings(solve_passes=6, coevolution_passes=12, reachability_restarts=1)
-GRID = annulus_grid((15.0, 36.0), (1.0, 29.0), 4.0, model=MODEL)
-TILE_NODES = 150
+GRID = annulus_grid((15.0, 36.0), (1.0, 29.0), 5.0, model=MODEL)  # 804 nodes, 18 tiles
+TILE_NODES = 100
 
 
 def _same(a, b) -> None:
