@@ -81,12 +81,13 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 
 
 def pytest_sessionstart(session: pytest.Session) -> None:
-    """On a machine where this code's kernels were never compiled: compile them, and build
-    the committed tables' edge layers, once, before the workers start (they and every
-    station they start then load both from disk)."""
+    """Before the workers start: this code's bytecode written, and on a machine where its
+    kernels were never compiled, them compiled and the committed tables' edge layers built,
+    once (the workers and every station they start then load all three from disk)."""
     config = session.config
     if hasattr(config, "workerinput") or config.option.collectonly:
         return  # an xdist worker (the controller warmed up before starting it)
+    _write_bytecode()
     from emma.control.warmup import compiled_here
 
     if compiled_here():
@@ -110,3 +111,15 @@ def pytest_sessionstart(session: pytest.Session) -> None:
             f"compiled numba's kernels and built the tables' edge layers once: "
             f"{time.monotonic() - began:.0f} s (this code's first run here)"
         )
+
+
+def _write_bytecode() -> None:
+    """The project's modules compiled to `__pycache__`, whatever PYTHONDONTWRITEBYTECODE
+    says (set on these machines, and in many containers): without it, each of the suite's
+    hundreds of processes (stations, controllers, workers, simulators) compiled every module
+    from source as it imported it, ~0.5 s each; Python reads the files even where it may
+    not write them, and passes over one whose source changed since."""
+    import compileall
+
+    for folder in ("emma", "app", "bench", "tests"):
+        compileall.compile_dir(REPO / folder, quiet=1, workers=0)
