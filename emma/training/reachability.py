@@ -18,7 +18,6 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from emma.arm.clearance import is_legal
 from emma.arm.kinematics import tcp_and_jacobian, wrap_angle
@@ -115,6 +114,8 @@ def _solve(
     max_evaluations: int,
 ) -> tuple[np.ndarray, bool]:
     """Least squares from each start until one is accepted; the best q10 and success."""
+    from scipy.optimize import least_squares  # here: scipy.optimize costs every process 0.2 s
+
     best_q, best_cost = problem.q10(starts[0]), np.inf
     for start in starts:
         solution = least_squares(
@@ -328,6 +329,8 @@ def nearest_legal(
         model, targets, np.broadcast_to(middle, (m, N_POSITIONING)), free, rng
     )
     arm = model.arm
+    from scipy.optimize import least_squares
+
     aim = np.array([arm.tank_clearance_ft, arm.self_clearance_ft]) + SLACK_FT
     q_out = np.full((m, N_POSITIONING), np.nan)
     tcp_out = np.full((m, 3), np.nan)
