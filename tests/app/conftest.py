@@ -52,6 +52,9 @@ def make_settings(committed_tables: Path, tmp_path: Path) -> Callable[..., Setti
             "max_grid_nodes": 400,
             "cancel_grace_s": 5.0,
             "allowed_hosts": ("testserver",),  # TestClient's Host
+            # Each lane's workers on its first call (a started station's four processes
+            # and their warm-ups, where the test uses none of them).
+            "eager_workers": False,
         }
         options.update(overrides)
         return Settings(**options)

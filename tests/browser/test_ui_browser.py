@@ -233,9 +233,11 @@ def test_dragging_the_gizmo_in_robotic_mode_moves_the_arm_to_the_target(pages, s
 
     def planned_or_there(s: dict) -> bool:
         # On a loaded machine the drag's target may come late, and a short move may be
-        # over by the time it is seen: a path under way, or the arm already moved there.
-        arrived = s["at_rest"] and np.linalg.norm(_point(s["tcp_ft"]) - tcp0) > 0.3
-        return s["path_length_ft"] is not None or arrived
+        # over by the time it is seen: a path under way, or the arm already at the drag's
+        # last target (which a late update of the drag may have put back near the start).
+        there = s["target_ft"] is not None and s["at_rest"] and s["path_length_ft"] is None
+        there = there and np.linalg.norm(_point(s["tcp_ft"]) - _point(s["target_ft"])) < 0.05
+        return s["path_length_ft"] is not None or there
 
     moving = station_server.wait_state(planned_or_there, timeout_s=10, what="a path planned")
     assert moving["target_ft"] is not None

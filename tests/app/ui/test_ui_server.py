@@ -62,7 +62,9 @@ class _FakePage:
 def ui(tmp_path_factory):
     # The UI's threads run on the real clock: a 3-s operator watchdog (not 1 s) keeps a
     # thread starved on a loaded machine from looking like a frozen page.
-    settings = load_settings(data=tmp_path_factory.mktemp("ui"), ui=False, operator_timeout_s=3.0)
+    settings = load_settings(
+        data=tmp_path_factory.mktemp("ui"), ui=False, operator_timeout_s=3.0, eager_workers=False
+    )
     station = Station(settings)
     station.start()
     with contextlib.redirect_stdout(io.StringIO()):
