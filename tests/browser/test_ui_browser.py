@@ -379,7 +379,7 @@ def test_a_frozen_operator_page_stops_the_moving_arm(pages, station_server):
     )
     # The page's main thread hangs (a stuck script): its websocket stays open, but it no
     # longer answers the UI's probe, so the watchdog stops the arm (the server's operator
-    # timeout is 5 s here, see conftest.py).
+    # timeout is 8 s here, see _browser_station.py; the page hangs for 12).
     page.evaluate(
         "() => { setTimeout(() => { const t = Date.now(); "
         "while (Date.now() - t < 12000) {} }, 0); }"
