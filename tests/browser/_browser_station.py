@@ -101,7 +101,7 @@ class StationServer:
 
 @contextmanager
 def serve(
-    *options: str, operator_timeout_s: float = 8.0, command_timeout_s: float | None = None
+    *options: str, operator_timeout_s: float = 5.0, command_timeout_s: float | None = None
 ) -> Iterator[StationServer]:
     """`emma serve` on a free port with `options` (a world, a table), until the block ends;
     `command_timeout_s`: the controller's command timeout (EMMA_COMMAND_TIMEOUT_S)."""
@@ -111,10 +111,8 @@ def serve(
     port = _free_port()
     # Software WebGL stalls the page's main thread for over a second when the scene changes
     # (seen: 1.2 s as robotic mode starts), and the page's liveness probe then goes silent:
-    # the station's default 1 s would stop the arm mid-check, and 5 s lost a page its
-    # control beside the suite's first, heaviest files on a fresh clone (CI). The watchdog's
-    # own timing is tested with a fake clock (tests/emma/control/test_controller.py,
-    # tests/app/ui).
+    # the station's default 1 s would stop the arm mid-check. The watchdog's own timing is
+    # tested with a fake clock (tests/emma/control/test_controller.py, tests/app/ui).
     env = {
         **os.environ,
         "EMMA_DATA": str(data),

@@ -379,12 +379,10 @@ def test_a_frozen_operator_page_stops_the_moving_arm(pages, station_server):
     )
     # The page's main thread hangs (a stuck script): its websocket stays open, but it no
     # longer answers the UI's probe, so the watchdog stops the arm (the server's operator
-    # timeout is 8 s here, see _browser_station.py). The page hangs for 18 s: on a loaded
-    # machine the station excuses its own lateness from the page's silence (12 s were not
-    # enough beside a fresh clone's suite, CI).
+    # timeout is 5 s here, see conftest.py).
     page.evaluate(
         "() => { setTimeout(() => { const t = Date.now(); "
-        "while (Date.now() - t < 18000) {} }, 0); }"
+        "while (Date.now() - t < 12000) {} }, 0); }"
     )
     stopped = station_server.wait_state(
         lambda s: s["mode"] == "stopped", timeout_s=30, what="the stop of a frozen page"

@@ -24,7 +24,7 @@ WORLD = REPO / "worlds" / "example-tank.toml"
 @pytest.fixture(scope="module")
 def world_server() -> Iterator[StationServer]:
     # The example world's scene (its waste mesh, 10 000 table nodes) stalls a page drawn by
-    # software WebGL for several seconds at a time: a longer watchdog than the 8 s of the
+    # software WebGL for several seconds at a time: a longer watchdog than the 5 s of the
     # other browser tests (the watchdog itself is tested on a fake clock). A sweep planned
     # beside the suite's other stations and Chromium, on a cold numba cache, has taken over
     # the 10 s command timeout (the timeout's own behaviour: tests/app/control/test_timeouts.py).
