@@ -26,9 +26,12 @@ from emma.errors import DriveLinkError, ModeError
 MODEL = default_model()
 RESOLUTION = DriveSettings().resolution_rad
 SETTINGS = ControllerSettings(feedback_timeout_s=0.3)
-# The simulator's own watchdog as generous: at its 100 ms default, a loaded machine's late
-# setpoint stopped the arm before the fault a test injected (CI).
-WATCHDOG = ("--watchdog-ms", "300")
+# The simulator's own watchdog generous: the controller here ticks in the test's process,
+# at the normal priority, and on a loaded machine (CI) went 100 ms, then 300 ms, without a
+# setpoint, so the drives stopped the arm before the fault a test injected. The stalls
+# below outlast it (the watchdog itself: tests/emma/drive/test_dynamics.py).
+WATCHDOG_MS = 1000
+WATCHDOG = ("--watchdog-ms", str(WATCHDOG_MS))
 
 
 @pytest.fixture(scope="module")
@@ -146,7 +149,7 @@ def test_a_stalled_link_is_lost_within_the_timeout_and_the_drives_stop_by_themse
 ) -> None:
     move_teleop(arm, 1, 25.0)
     wait_for(lambda: not arm.state.at_rest, "the arm moving")
-    call(sim.url, "StallLink", 1500)
+    call(sim.url, "StallLink", WATCHDOG_MS + 1500)
     state = faulted_with(arm, LINK_LOST, "for")
     with pytest.raises(DriveLinkError, match=LINK_LOST):
         arm.set_mode("teleop")
@@ -168,7 +171,7 @@ def test_the_estop_with_the_link_stalled_latches_and_the_drives_stop_themselves(
 ) -> None:
     move_teleop(arm, 1, 25.0)
     wait_for(lambda: not arm.state.at_rest, "the arm moving")
-    call(sim.url, "StallLink", 1000)
+    call(sim.url, "StallLink", WATCHDOG_MS + 1000)
     arm.estop("operator pressed the e-stop")
     wait_for(lambda: arm.state.estopped, "the e-stop latched in the station")
     assert arm.state.mode == "stopped"
