@@ -37,8 +37,8 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 def command_of(argv: Sequence[str]) -> str | None:
     """The module of the sub-command `argv` starts with, or None (none, an option first, or
     a word that is not one: the whole parser then says what is allowed)."""
-    if not argv or argv[0].startswith("-"):
-        return None
+    if not argv or argv[0].startswith("-") or "_" in argv[0]:
+        return None  # (`drive_sim` is not a command's name: `drive-sim` is)
     name = argv[0].replace("-", "_")
     return name if name in COMMANDS else None
 

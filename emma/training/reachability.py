@@ -318,6 +318,8 @@ def nearest_legal(
     better). Deterministic for a seed; slow
     (tenths of a second a target): for tests and benchmarks, not for the IK.
     """
+    from scipy.optimize import least_squares
+
     rng = np.random.default_rng(seed)
     targets = np.asarray(targets, dtype=np.float64).reshape(-1, 3)
     m = len(targets)
@@ -329,8 +331,6 @@ def nearest_legal(
         model, targets, np.broadcast_to(middle, (m, N_POSITIONING)), free, rng
     )
     arm = model.arm
-    from scipy.optimize import least_squares
-
     aim = np.array([arm.tank_clearance_ft, arm.self_clearance_ft]) + SLACK_FT
     q_out = np.full((m, N_POSITIONING), np.nan)
     tcp_out = np.full((m, 3), np.nan)

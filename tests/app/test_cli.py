@@ -21,7 +21,7 @@ from app.cli import COMMANDS, build_parser, command_of
         (["--help"], None),
         ([], None),
         (["nonsense"], None),
-        (["drive_sim"], "drive_sim"),
+        (["drive_sim"], None),
     ],
 )
 def test_the_command_is_the_first_word(argv: list[str], module: str | None) -> None:
