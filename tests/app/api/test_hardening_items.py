@@ -93,7 +93,7 @@ def test_damaged_tables_are_listed_with_their_error_and_refused_with_words(
 def test_a_state_stream_opened_while_the_controller_starts_waits_for_its_state(
     make_settings: Callable[..., Settings],
 ) -> None:
-    station = Station(make_settings(eager_workers=False))
+    station = Station(make_settings())
     try:
         station.start()  # compiling: no state yet
         with (

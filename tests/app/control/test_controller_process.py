@@ -279,7 +279,7 @@ def test_the_web_tiers_state_and_stream_say_the_controller_is_lost(
 
     from app.station import Station
 
-    station = Station(make_settings(eager_workers=False))
+    station = Station(make_settings())
     try:
         station.start()
         assert station.wait_ready(300.0)
