@@ -43,6 +43,7 @@ from emma.errors import (
 from emma.motion.follower import PathFollower
 from emma.motion.limiter import Limiter
 from emma.motion.planning import LocalPlanning, Planning, TaskState, TaskStatus
+from emma.motion.servo import ServoJog
 
 if TYPE_CHECKING:
     from emma.ik.table_ik import TableIK
@@ -52,6 +53,7 @@ from emma.control.state import (
     ControllerState,
     DriveReport,
     Mode,
+    ServoState,
     _read_only,
     home_q,
 )
@@ -123,6 +125,9 @@ class ControllerBase:
         self._joint_targets = q11.copy()
         self._jog: np.ndarray | None = None
         self._jog_time = 0.0
+        self._servo: ServoJog | None = None  # robotic mode's servo jog, while one runs
+        self._servo_state: ServoState | None = None  # the running jog's state, or the last
+        self._jogs = 0
         self._target_ft: np.ndarray | None = None
         self._ik_error_ft: float | None = None
         self._follower: PathFollower | None = None
@@ -221,7 +226,9 @@ class ControllerBase:
 
     def _enter_mode(self, mode: Mode) -> None:
         why = self._stops.latched()
-        self._end_task("; ".join(["stopped", *why]) if mode == "stopped" else f"mode {mode!r}")
+        ended = "; ".join(["stopped", *why]) if mode == "stopped" else f"mode {mode!r}"
+        self._end_task(ended)
+        self._end_servo(ended)
         self._epoch += 1  # a plan in progress is stale now
         self._mode = mode
         self._stops.note = None
@@ -236,6 +243,34 @@ class ControllerBase:
         task = self._task
         if task is not None and task.active:
             self._task = replace(task, status="ended", note=note)
+
+    def _servo_report(self, now: float, ended: str | None = None) -> None:
+        """The running jog's state (`ServoState`) from its `ServoJog`; `ended` ends it."""
+        jog, last = self._servo, self._servo_state
+        if jog is None or last is None:
+            return
+        twist = jog.twist
+        self._servo_state = ServoState(
+            jog=last.jog,
+            frame="tank" if twist is None else twist.frame,
+            commanded_ft_s=_read_only(jog.wish_ft_s(now)),
+            velocity_ft_s=_read_only(jog.velocity_ft_s),
+            gripper_rad_s=jog.gripper_rate(now),
+            start_ft=last.start_ft,
+            tcp_ft=_read_only(jog.reference_ft),
+            travelled_ft=jog.travelled_ft,
+            messages=jog.messages,
+            held=jog.held,
+            ended=ended,
+            started_s=last.started_s,
+            ended_s=None if ended is None else now,
+        )
+
+    def _end_servo(self, why: str) -> None:
+        """The servo jog (if one runs) ends, saying why."""
+        if self._servo is not None:
+            self._servo_report(self._clock.now(), why)
+            self._servo = None
 
     def _update_task(self) -> None:
         """After a tick: the task's status and progress from its follower."""
@@ -331,6 +366,7 @@ class ControllerBase:
             worst_tick_s=self._health.worst_tick_s,
             worst_period_s=self._health.worst_period_s,
             drive=self._drive_report(),
+            servo=self._servo_state,
         )
 
     def _drive_report(self) -> DriveReport | None:

@@ -25,7 +25,8 @@ if TYPE_CHECKING:
     pass
 
 from emma.control.base import ControllerBase
-from emma.control.state import _point
+from emma.control.state import ServoState, _point, _read_only
+from emma.motion.servo import ServoJog, parse_twist
 
 
 class Robotic(ControllerBase):
@@ -101,15 +102,92 @@ class Robotic(ControllerBase):
                     f"{what} {_point(target)} dropped: a stop, a mode change or a newer "
                     "command came in while its path was planned; nothing moved for it"
                 )
-            self._end_task(
+            replaced = (
                 "replaced by a new target" if task is None else f"replaced by a new {task.kind}"
             )
+            self._end_task(replaced)
+            self._end_servo(replaced)
             self._epoch += 1
             self._follower = follower
             self._target_ft = target
             self._ik_error_ft = answer_error
             self._rejected = None
             self._task, self._task_cancel = task, False
+            return self._tick
+
+    # ------------------------------------------------------------------ servo jogging
+
+    def servo(
+        self,
+        linear_ft_s: object,
+        *,
+        frame: str = "tank",
+        gripper_rad_s: float = 0.0,
+        client_id: str | None = None,
+    ) -> int:
+        """Servo jog (robotic mode): push the TCP at `linear_ft_s` (3,) ft/s in `frame`
+        ("tank": x, y, z; "tool": the gripper's axes as the jog began; "cylindrical":
+        radial, around the mast, vertical) and open the jaws at `gripper_rad_s`.
+
+        The command holds for `servo_timeout_s` (0.2 s): refresh it to keep moving; let go
+        (zeros) or stop refreshing and the TCP decelerates to rest. Each tick the table IK
+        gives the joints (`emma.motion.servo.ServoJog`), under every limit; the TCP speed is
+        capped at the robotic TCP speed limit times the speed scale. A jog replaces a
+        robotic target or task. Bad values: `CommandError`, nothing moves.
+        """
+        try:
+            twist = parse_twist(linear_ft_s, frame, gripper_rad_s)
+        except CommandError as error:
+            raise self._reject(str(error)) from None
+        with self._lock:
+            self._require_control(client_id)
+            self._require_mode("robotic", "a servo jog")
+            if self._ik is None:
+                why = self._no_ik or "none is active"
+                raise self._reject(f"servo jogging needs an IK table; {why}", ModeError)
+            now = self._clock.now()
+            if self._servo is None:
+                if not (np.any(twist.linear_ft_s) or twist.gripper_rad_s):
+                    return self._tick  # letting go of a jog that has ended: nothing to do
+                settings = self.settings
+                try:
+                    jog = ServoJog(
+                        self._ik,
+                        self._limiter,
+                        self._q11,
+                        self._dq11,
+                        now,
+                        speed_ft_s=settings.tcp_speed_ft_s,
+                        acceleration_ft_s2=settings.servo_acceleration_ft_s2,
+                        timeout_s=settings.servo_timeout_s,
+                    )
+                except CommandError as error:
+                    raise self._reject(str(error)) from None
+                self._end_task("replaced by a servo jog")
+                self._epoch += 1  # a plan in progress is stale now
+                self._follower = None
+                self._target_ft = None
+                self._ik_error_ft = None
+                self._jogs += 1
+                self._servo = jog
+                start = _read_only(jog.reference_ft)
+                self._servo_state = ServoState(
+                    jog=self._jogs,
+                    frame=twist.frame,
+                    commanded_ft_s=start * 0.0,
+                    velocity_ft_s=_read_only(jog.velocity_ft_s),
+                    gripper_rad_s=0.0,
+                    start_ft=start,
+                    tcp_ft=start,
+                    travelled_ft=0.0,
+                    messages=0,
+                    held=None,
+                    ended=None,
+                    started_s=now,
+                    ended_s=None,
+                )
+            self._servo.command(twist, now)
+            self._rejected = None
             return self._tick
 
     # ------------------------------------------------------------------ tasks

@@ -38,6 +38,9 @@ class ControllerSettings:
     tcp_speed_ft_s: TCP speed limit in robotic mode (times the operator's speed scale).
     tcp_acceleration_ft_s2: how fast the TCP speeds up and slows down along a path.
     jog_timeout_s: a jog stream older than this is stale: decelerate and hold.
+    servo_timeout_s: a servo command (robotic mode's TCP jog) lapses this long after it
+      came unless it is refreshed: the dead-man; the jog decelerates to rest.
+    servo_acceleration_ft_s2: how fast a servo jog's TCP speeds up and slows down.
     operator_timeout_s: the controlling browser silent this long: controlled stop.
     following_error_rad: commanded minus measured beyond this on any joint: fault.
     feedback_timeout_s: no fresh feedback from the drives for this long: the drive link
@@ -53,6 +56,8 @@ class ControllerSettings:
     tcp_speed_ft_s: float = 0.75
     tcp_acceleration_ft_s2: float = 0.5
     jog_timeout_s: float = 0.25
+    servo_timeout_s: float = 0.2
+    servo_acceleration_ft_s2: float = 1.0
     operator_timeout_s: float = 1.0
     following_error_rad: float = math.radians(5.0)
     feedback_timeout_s: float = 0.035
@@ -66,6 +71,8 @@ class ControllerSettings:
             self.tcp_speed_ft_s,
             self.tcp_acceleration_ft_s2,
             self.jog_timeout_s,
+            self.servo_timeout_s,
+            self.servo_acceleration_ft_s2,
             self.operator_timeout_s,
             self.following_error_rad,
             self.feedback_timeout_s,
@@ -105,6 +112,44 @@ class DriveReport:
 
 
 @dataclass(frozen=True, eq=False)
+class ServoState:
+    """A servo jog of robotic mode (`ControllerState.servo`): the running one, or the last.
+
+    jog: its number since the controller started (1, 2, ...). frame: of its latest command.
+    commanded_ft_s: (3,) the operator's velocity in the tank frame (zero once let go or
+      lapsed); velocity_ft_s: (3,) the TCP velocity the jog gives now.
+    gripper_rad_s: the commanded opening rate of the jaws.
+    start_ft, tcp_ft: (3,) where the jog began and where its TCP is now (commanded).
+    travelled_ft: feet of TCP travel so far. messages: commands received.
+    held: what slows or stops it now (the edge of the workspace, the tank, a seam, a limit),
+      or None. ended: why it ended (None while it runs). started_s, ended_s: clock times.
+    """
+
+    jog: int
+    frame: str
+    commanded_ft_s: np.ndarray
+    velocity_ft_s: np.ndarray
+    gripper_rad_s: float
+    start_ft: np.ndarray
+    tcp_ft: np.ndarray
+    travelled_ft: float
+    messages: int
+    held: str | None
+    ended: str | None
+    started_s: float
+    ended_s: float | None
+
+    @property
+    def active(self) -> bool:
+        """The jog runs (moving, or held by a fresh command)."""
+        return self.ended is None
+
+    def __setstate__(self, values: dict[str, object]) -> None:
+        _read_only_values(values)
+        self.__dict__.update(values)
+
+
+@dataclass(frozen=True, eq=False)
 class ControllerState:
     """What the controller did on one tick. Arrays are read-only; angles in rad, ft, s.
 
@@ -130,6 +175,7 @@ class ControllerState:
     task: the task in robotic mode (a sweep), running or the last one, or None.
     planning: what is being planned now (a target, a sweep), or None.
     drive: what the drives said (`DriveReport`), or None before their first feedback.
+    servo: robotic mode's servo jog, running or the last one (`ServoState`), or None.
     """
 
     tick: int
@@ -171,12 +217,10 @@ class ControllerState:
     """A robotic target or task being planned now (its words), or None: the arm is about
     to move, so it is not at rest."""
     drive: DriveReport | None = None
+    servo: ServoState | None = None
 
     def __setstate__(self, values: dict[str, object]) -> None:
-        # Unpickled arrays come back writable: a state stays read-only across processes.
-        for value in values.values():
-            if isinstance(value, np.ndarray):
-                value.flags.writeable = False
+        _read_only_values(values)
         self.__dict__.update(values)
 
     @property
@@ -204,6 +248,13 @@ def home_q(model: Model) -> np.ndarray:
     """The home configuration `(20,)` rad (`HOME_Q11_DEG`), clamped into the model's limits."""
     q11 = np.clip(np.radians(HOME_Q11_DEG), model.independent_lower, model.independent_upper)
     return q11[list(INDEPENDENT_OF_JOINT)]
+
+
+def _read_only_values(values: dict[str, object]) -> None:
+    """Unpickled arrays come back writable: a state stays read-only across processes."""
+    for value in values.values():
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
 
 
 def _point(p: np.ndarray) -> str:

@@ -43,6 +43,8 @@ class Ticking(ControllerBase):
             if self._follower is not None:
                 self._follower.advance(limited.q11)
                 self._update_task()
+            if self._servo is not None:
+                self._servo_tick(now, limited.dq11)
             if self._follower is not None:
                 if self._follower.arrived and not self._dq11.any():
                     self._follower = None  # arrived: hold there, the target stays shown
@@ -68,6 +70,23 @@ class Ticking(ControllerBase):
             for mailbox in self._mailboxes:
                 mailbox.put(state)
         return state
+
+    def _servo_tick(self, now: float, dq11: np.ndarray) -> None:
+        """After the limiter: the jog's reference moves on; a jog let go (or lapsed) that
+        has come to rest ends."""
+        jog = self._servo
+        assert jog is not None
+        jog.advance(self._q11, dq11)
+        ended = None
+        if jog.at_rest(dq11) and not (jog.wish_ft_s(now).any() or jog.gripper_rate(now)):
+            if jog.let_go:
+                ended = "let go"
+            else:
+                timeout = self.settings.servo_timeout_s
+                ended = f"no command for {timeout:g} s: the dead-man let go"
+        self._servo_report(now, ended)
+        if ended is not None:
+            self._servo = None
 
     def _exchange(self, now: float) -> float:
         """This tick's setpoint to the drives and their feedback, watched; returns the
@@ -147,7 +166,9 @@ class Ticking(ControllerBase):
                 self.dt,
             )
             return v, ()
+        assert self._margins is not None
+        if self._servo is not None:
+            return self._servo.request(self._q11, self._dq11, self._speed_scale, self._margins, now)
         if self._follower is None:
             return zero, ()
-        assert self._margins is not None
         return self._follower.request(self._q11, self._dq11, self._speed_scale, self._margins)

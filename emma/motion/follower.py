@@ -59,7 +59,7 @@ _EXPAND = list(INDEPENDENT_OF_JOINT)
 
 
 @jit
-def _window_profile(
+def window_profile(
     s: np.ndarray,
     q: np.ndarray,
     v_max: np.ndarray,
@@ -286,7 +286,7 @@ class PathFollower:
         s = self._s[lo:]
         if len(s) < 3:
             return 0.0, 0.0, 0.0, np.zeros(N_POSITIONING)
-        x, tangent, curvature = _window_profile(
+        x, tangent, curvature = window_profile(
             s,
             self._q[lo:],
             self._v_max,
