@@ -23,6 +23,9 @@ answer (RFC 9457) raises `StationProblemError` with its status, type, title and 
 
 from __future__ import annotations
 
+import contextlib
+import math
+import threading
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
@@ -77,6 +80,59 @@ class StationProblemError(Exception):
     def slug(self) -> str:
         """The last part of `type`, e.g. "out-of-workspace"."""
         return self.type.rsplit(":", 1)[-1]
+
+
+class Jog:
+    """A servo command held by `StationClient.jog`: `set` changes it, `last` is the state
+    the latest command answered with, `error` the refusal that stopped the holding."""
+
+    def __init__(
+        self,
+        client: StationClient,
+        velocity_ft_s: Sequence[float],
+        frame: str,
+        gripper_deg_s: float,
+    ) -> None:
+        self._client = client
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self.velocity_ft_s = tuple(float(v) for v in velocity_ft_s)
+        self.frame = frame
+        self.gripper_deg_s = float(gripper_deg_s)
+        self.last: StateOut | None = None
+        self.error: StationProblemError | None = None
+
+    def set(
+        self,
+        velocity_ft_s: Sequence[float],
+        *,
+        frame: str | None = None,
+        gripper_deg_s: float | None = None,
+    ) -> None:
+        """Hold another command from now on (sent at once)."""
+        with self._lock:
+            self.velocity_ft_s = tuple(float(v) for v in velocity_ft_s)
+            self.frame = frame or self.frame
+            if gripper_deg_s is not None:
+                self.gripper_deg_s = float(gripper_deg_s)
+        self.send()
+
+    def send(self) -> None:
+        with self._lock:
+            velocity, frame, gripper = self.velocity_ft_s, self.frame, self.gripper_deg_s
+        try:
+            self.last = self._client.servo(velocity, frame=frame, gripper_deg_s=gripper)
+        except StationProblemError as error:
+            self.error = error
+            self._stop.set()
+            raise
+
+    def _hold(self, period_s: float) -> None:
+        while not self._stop.wait(period_s):
+            try:
+                self.send()
+            except StationProblemError:
+                return
 
 
 class StationClient:
@@ -179,6 +235,73 @@ class StationClient:
 
     def estop(self) -> StateOut:
         return self._as(StateOut, "POST", "/estop")
+
+    def servo(
+        self,
+        velocity_ft_s: Sequence[float],
+        *,
+        frame: str = "tank",
+        gripper_deg_s: float = 0.0,
+    ) -> StateOut:
+        """One servo command (robotic mode): the TCP's velocity for the next 0.2 s. To
+        hold it, send it again within that (or use `jog`); zeros let go."""
+        body = {
+            "velocity_ft_s": [float(v) for v in velocity_ft_s],
+            "frame": frame,
+            "gripper_deg_s": float(gripper_deg_s),
+        }
+        return self._as(StateOut, "POST", "/servo", body)
+
+    @contextlib.contextmanager
+    def jog(
+        self,
+        velocity_ft_s: Sequence[float],
+        *,
+        frame: str = "tank",
+        gripper_deg_s: float = 0.0,
+        period_s: float = 0.05,
+    ) -> Iterator[Jog]:
+        """Hold a servo command while the `with` block runs: it is sent every `period_s`
+        (well inside the station's 0.2-s dead-man) from a thread of its own, and let go
+        (zeros) when the block ends, also on an exception. A refused command stops the
+        holding and is raised when the block ends (`StationProblemError`).
+
+            with client.jog((0.0, 0.0, 0.25)) as jog:   # up at 0.25 ft/s
+                time.sleep(2.0)
+                jog.set((0.25, 0.0, 0.0))               # then along x
+                time.sleep(1.0)
+            print(jog.last.servo.travelled_ft)
+        """
+        if not (math.isfinite(period_s) and 0.0 < period_s <= 0.15):
+            raise ValueError(
+                f"period_s must be > 0 and <= 0.15 (the dead-man is 0.2 s); got {period_s}"
+            )
+        held = Jog(self, velocity_ft_s, frame, gripper_deg_s)
+        thread = threading.Thread(target=held._hold, args=(period_s,), name="emma-jog", daemon=True)
+        held.send()
+        thread.start()
+        try:
+            yield held
+        finally:
+            held._stop.set()
+            thread.join()
+            held.last = self.servo((0.0, 0.0, 0.0), frame=held.frame)
+        if held.error is not None:
+            raise held.error
+
+    def hold_twist(
+        self,
+        velocity_ft_s: Sequence[float],
+        seconds: float,
+        *,
+        frame: str = "tank",
+        gripper_deg_s: float = 0.0,
+    ) -> StateOut:
+        """Hold a servo command for `seconds`, then let go; the state after letting go."""
+        with self.jog(velocity_ft_s, frame=frame, gripper_deg_s=gripper_deg_s) as held:
+            held._stop.wait(seconds)
+        assert held.last is not None
+        return held.last
 
     def reset(self) -> StateOut:
         return self._as(StateOut, "POST", "/reset")

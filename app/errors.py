@@ -68,6 +68,14 @@ class NotStoppedError(StationError):
     title = "Arm not stopped"
 
 
+class ControlNeededError(StationError):
+    """A page's jog pad jogs while its page does not hold control."""
+
+    status = 409
+    slug = "control-needed"
+    title = "Take control first"
+
+
 class OperatorHoldsControlError(StationError):
     """A REST motion command while a browser operator holds control."""
 

@@ -20,6 +20,7 @@ active, when it may change, who may command motion).
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import gc
 import logging
 import math
@@ -56,6 +57,7 @@ from app.errors import (
     WorldEditRefusedError,
 )
 from app.jobs import JobRunner
+from app.jogs import JogLog
 from app.listeners import Listeners
 from app.pool import WorkerPool, station_lanes
 from app.pool import tasks as work
@@ -64,6 +66,7 @@ from app.tables import ActiveTable, TableRegistry
 from app.worlds import WorldArchive, WorldChange, table_world_hash
 from emma.arm.spec import INDEPENDENT_JOINT_NAMES
 from emma.control.controller import CommandError, ControllerSettings, ControllerState, ModeError
+from emma.control.state import ServoAnswer
 from emma.errors import EmmaError, JointLimitError
 from emma.ik.table_ik import TableIK
 from emma.motion.preview import PlanPreview
@@ -222,6 +225,9 @@ class Station:
             self.audit.acknowledge(found, local_admin())
         self.gate = Gate(settings, self.access)
         """Credentials to identities, login tickets, cookies, the Host and Origin rules."""
+        self.jogs = JogLog(self.audit)
+        """Servo jogs: who runs which, and each one's record in the audit trail."""
+        self._jogs_watch = self.controller.subscribe(self.jogs.saw)
         self._started = False
         self._closed = False
         self._last_fault: str | None = None
@@ -379,6 +385,7 @@ class Station:
         finally:
             if self._started:
                 self.controller.stop()
+            self._jogs_watch()
             self.jobs.close()
             self.replays.close()
             if self.pool is not None:
@@ -745,6 +752,72 @@ class Station:
             raise
         self.audit.record(kind, actor, source, outcome)
         return result
+
+    # ------------------------------------------------------------------ servo jogging
+
+    def servo(
+        self,
+        actor: Identity,
+        source: Source,
+        sender: str,
+        velocity_ft_s: Sequence[float],
+        *,
+        frame: str = "tank",
+        gripper_deg_s: float = 0.0,
+        client_id: str | None = None,
+        check: Callable[[], None] | None = None,
+    ) -> ServoAnswer:
+        """One servo command of a jog (the jog pad, the websocket, the HTTP form).
+
+        Every message is checked like a command (`command`): the sender's rights as they
+        stand now and the role policy (an operator), then control (`client_id`: the page
+        that holds it; REST: refused while a browser holds it); the trail gets one record
+        per jog (`app.jogs`), written ahead at its start. A refused message lets go of the
+        sender's jog at once (the arm decelerates; nothing waits for the dead-man).
+        sender: who streams (a websocket, a token, a page), so that its jog is its own.
+        check: the route's own rule (control), run once the rights are checked; what it
+        raises is refused and recorded like the controller's refusals.
+        """
+        velocity = [float(v) for v in velocity_ft_s]
+        params: dict[str, Any] = {
+            "frame": frame,
+            "velocity_ft_s": velocity,
+            "gripper_deg_s": float(gripper_deg_s),
+        }
+        actor, changed = self.gate.recheck(actor)
+        why = refusal(actor, "motion")
+        if why is not None:
+            why = why if changed is None else f"{why} ({changed})"
+            self.let_go(sender, client_id)
+            self.jogs.refused(sender, actor, source, params, why)
+            require(actor, "motion", why)
+        moving = any(velocity) or gripper_deg_s != 0.0
+        try:
+            if moving and check is not None:
+                check()
+            if moving and not self.jogs.running(sender):
+                self.jogs.start(sender, actor, source, params)
+            answer = self.controller.servo(
+                velocity,
+                frame=frame,
+                gripper_rad_s=math.radians(gripper_deg_s),
+                client_id=client_id,
+            )
+        except (EmmaError, StationError) as error:
+            self.let_go(sender, client_id)
+            self.jogs.refused(sender, actor, source, params, str(error) or type(error).__name__)
+            raise
+        if moving or answer.jog:
+            self.jogs.started(sender, answer.jog)
+        return answer
+
+    def let_go(self, sender: str, client_id: str | None = None) -> None:
+        """Let go of `sender`'s jog, if it runs (a stop: never refused, never recorded
+        apart from the jog's own record)."""
+        if not self.jogs.running(sender):
+            return
+        with contextlib.suppress(EmmaError, StationError):
+            self.controller.servo((0.0, 0.0, 0.0), client_id=client_id or self.controller.operator)
 
     # ------------------------------------------------------------------ commands (API units)
 

@@ -21,6 +21,7 @@ from app.api.schemas.responses import (
     JointOut,
     PlanOut,
     PointOut,
+    ServoOut,
     SpreadOut,
     StateOut,
     TableDetailOut,
@@ -193,6 +194,32 @@ def state_body(state: ControllerState, *, active_table: str) -> StateOut:
         worst_tick_ms=state.worst_tick_s * 1e3,
         worst_period_ms=state.worst_period_s * 1e3,
         drive=drive_out(state),
+        servo=servo_out(state),
+    )
+
+
+def servo_out(state: ControllerState) -> ServoOut | None:
+    """`ServoOut` of a state's servo jog (None before the first jog)."""
+    servo = state.servo
+    if servo is None:
+        return None
+    start, tcp = point_out(servo.start_ft), point_out(servo.tcp_ft)
+    assert start is not None and tcp is not None
+    return ServoOut(
+        jog=servo.jog,
+        frame=servo.frame,  # type: ignore[arg-type]
+        active=servo.active,
+        commanded_ft_s=[float(v) for v in servo.commanded_ft_s],
+        velocity_ft_s=[float(v) for v in servo.velocity_ft_s],
+        speed_ft_s=float(np.linalg.norm(servo.velocity_ft_s)),
+        gripper_deg_s=math.degrees(servo.gripper_rad_s),
+        start_ft=start,
+        tcp_ft=tcp,
+        travelled_ft=servo.travelled_ft,
+        messages=servo.messages,
+        held=servo.held,
+        ended=servo.ended,
+        duration_s=None if servo.ended_s is None else servo.ended_s - servo.started_s,
     )
 
 

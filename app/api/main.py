@@ -36,6 +36,7 @@ from app.api.routes import (
     jobs,
     recordings,
     robot,
+    servo,
     tables,
     world,
 )
@@ -75,7 +76,7 @@ def create_app(station: Station, *, ui: bool = True) -> FastAPI:
     app.state.feed = feed
     install_problem_handlers(app)
     api = APIRouter(prefix=API_PREFIX)
-    for module in (health, access, robot, world, control, ik, tables, jobs, recordings):
+    for module in (health, access, robot, world, control, servo, ik, tables, jobs, recordings):
         api.include_router(module.router)
     app.include_router(api)
     app.include_router(session.router)

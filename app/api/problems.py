@@ -118,15 +118,22 @@ _EMMA_PROBLEMS: tuple[tuple[type[EmmaError], int, str, str], ...] = (
 )
 
 
-def _emma_error(request: Request, error: Exception) -> ProblemResponse:
-    assert isinstance(error, EmmaError)
+def problem_of(error: Exception) -> tuple[int, str, str]:
+    """(status, slug, title) of a station's or the robot's error, as the API answers it
+    (a websocket sends the same in a message)."""
+    if isinstance(error, StationError):
+        return error.status, error.slug, error.title
     known = [entry for entry in _EMMA_PROBLEMS if isinstance(error, entry[0])]
     if known:
-        _, status, slug, title = known[0]
-    else:
-        status = 422
-        slug = _kebab(type(error).__name__.removesuffix("Error")) or "robot-error"
-        title = "Invalid robot input" if isinstance(error, ValueError) else "Refused by the robot"
+        return known[0][1:]
+    slug = _kebab(type(error).__name__.removesuffix("Error")) or "robot-error"
+    title = "Invalid robot input" if isinstance(error, ValueError) else "Refused by the robot"
+    return 422, slug, title
+
+
+def _emma_error(request: Request, error: Exception) -> ProblemResponse:
+    assert isinstance(error, EmmaError)
+    status, slug, title = problem_of(error)
     extensions: dict[str, Any] = {}
     if isinstance(error, OutOfWorkspaceError):
         # The nearest reachable point, so that a client can offer it.

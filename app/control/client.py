@@ -56,6 +56,7 @@ from app.drive.config import DriveConfig
 from app.errors import ControllerUnavailableError
 from emma.control.controller import ControllerSettings, ControllerState, TickTiming
 from emma.control.mailbox import Mailbox
+from emma.control.state import ServoAnswer
 
 if TYPE_CHECKING:
     from app.tables import ActiveTable
@@ -354,6 +355,23 @@ class ProcessController:
 
     def jog(self, dq11: object, *, client_id: str | None = None) -> int:
         return int(self._call("jog", _plain(dq11), client_id=client_id))
+
+    def servo(
+        self,
+        linear_ft_s: object,
+        *,
+        frame: str = "tank",
+        gripper_rad_s: float = 0.0,
+        client_id: str | None = None,
+    ) -> ServoAnswer:
+        answer = self._call(
+            "servo",
+            _plain(linear_ft_s),
+            frame=frame,
+            gripper_rad_s=gripper_rad_s,
+            client_id=client_id,
+        )
+        return ServoAnswer(*answer)
 
     def set_speed_scale(self, scale: float, *, client_id: str | None = None) -> int:
         return int(self._call("set_speed_scale", scale, client_id=client_id))

@@ -38,6 +38,7 @@ COMMANDS = frozenset(
         "set_target",
         "set_joint_targets",
         "jog",
+        "servo",
         "set_speed_scale",
         "reset",
         "start_sweep",

@@ -17,6 +17,7 @@ if TYPE_CHECKING:
     from app.tables import ActiveTable
     from emma.arm.model import Model
     from emma.control.controller import ControllerSettings, ControllerState, TickTiming
+    from emma.control.state import ServoAnswer
 
 ControllerStatus = Literal["not started", "starting", "running", "lost", "restarting", "stopped"]
 
@@ -93,6 +94,15 @@ class ControllerPort(Protocol):
     def set_joint_targets(self, q11: object, *, client_id: str | None = None) -> int: ...
 
     def jog(self, dq11: object, *, client_id: str | None = None) -> int: ...
+
+    def servo(
+        self,
+        linear_ft_s: object,
+        *,
+        frame: str = "tank",
+        gripper_rad_s: float = 0.0,
+        client_id: str | None = None,
+    ) -> ServoAnswer: ...
 
     def set_speed_scale(self, scale: float, *, client_id: str | None = None) -> int: ...
 

@@ -43,7 +43,7 @@ from app.access.web import identity_of
 from app.api.deps import get_recording
 from app.errors import ReplayStartError, StationError, TooManyReplaysError
 from app.replays import Replay
-from app.ui._admission import RIGHTS_CLOSE_CODE, TICKET_HEADER
+from app.ui._admission import PAGE_PARAMETER, PAGE_TOKEN, RIGHTS_CLOSE_CODE, TICKET_HEADER
 from app.ui._connections import REPLAY_KEY_HEADER
 from app.ui._recordings import REPLAY_PREFIX, replay_url
 
@@ -79,11 +79,14 @@ async def ui_socket(websocket: WebSocket) -> None:
         return
     offered = websocket.scope.get("subprotocols") or []
     protocol = next((p for p in offered if p.startswith("viser-v")), None)
+    page = websocket.query_params.get(PAGE_PARAMETER)
+    if page is not None and not PAGE_TOKEN.fullmatch(page):
+        page = None  # not a token the page made: the page simply has no jog pad channel
     try:
         upstream = await websockets.asyncio.client.connect(
             f"ws://127.0.0.1:{ui.port}",
             subprotocols=[protocol] if protocol else None,
-            additional_headers={TICKET_HEADER: ui.admission.issue(identity)},
+            additional_headers={TICKET_HEADER: ui.admission.issue(identity, page)},
             max_size=None,
             compression=None,
             open_timeout=10,
@@ -244,8 +247,13 @@ SIGNED_OUT_WATCH = """<script>
 // EMMA station: a page whose sign-in has gone (signed out, expired, user removed) goes to
 // the login page as soon as its connection closes, instead of reconnecting for ever; a
 // replay's page whose user may no longer read recordings reloads (and says why not).
+// The page also makes up a token of its own (EMMA_PAGE) and names it on viser's websocket,
+// so that its jog pad's websocket can say which page (and which holder of control) it is.
 (() => {
   const Native = window.WebSocket;
+  const bytes = new Uint8Array(16);
+  window.crypto.getRandomValues(bytes);
+  window.EMMA_PAGE = Array.from(bytes, (b) => b.toString(16).padStart(2, "0")).join("");
   const check = async () => {
     try {
       const me = await (await fetch("/api/v1/me", {credentials: "same-origin"})).json();
@@ -263,10 +271,29 @@ SIGNED_OUT_WATCH = """<script>
       this.addEventListener("close", check);
     }
   }
+  // viser's client opens its websocket in a worker, handed the address in a "set_server"
+  // message: the page's token goes along as a query parameter of it.
+  const post = Worker.prototype.postMessage;
+  Worker.prototype.postMessage = function (data, ...rest) {
+    if (data && data.type === "set_server" && typeof data.server === "string") {
+      try {
+        const u = new URL(data.server, window.location.href);
+        if (u.host === window.location.host && u.pathname === "/") {
+          u.searchParams.set("emma_page", window.EMMA_PAGE);
+          data = {...data, server: u.toString()};
+        }
+      } catch (error) {}
+    }
+    return post.call(this, data, ...rest);
+  };
   window.WebSocket = Watched;
 })();
 </script>"""
 """Runs before viser's own script (the page's first)."""
+
+JOG_PAD = '<script src="/static/jogpad.js" defer></script>'
+"""The jog pad (`static/jogpad.js`): servo jogging with the keyboard, a gamepad and
+on-screen buttons, over `/api/v1/servo?page=<EMMA_PAGE>`; only on the live page."""
 
 
 def _page() -> str:
@@ -274,7 +301,7 @@ def _page() -> str:
     if _PAGE is None:
         page = VISER_PAGE.read_text(encoding="utf-8")
         at = page.find("<script")
-        _PAGE = page[:at] + SIGNED_OUT_WATCH + page[at:] if at >= 0 else page
+        _PAGE = page[:at] + SIGNED_OUT_WATCH + JOG_PAD + page[at:] if at >= 0 else page
     return _PAGE
 
 

@@ -90,7 +90,8 @@ class PageWatch:
         """Whether the arm moves or may move without a new command (with a short hold
         after it comes to rest, so that probing does not flap)."""
         state = self._ui._latest
-        if not state.at_rest or state.path_ft is not None or state.jog is not None:
+        jogging = state.servo is not None and state.servo.active
+        if not state.at_rest or state.path_ft is not None or state.jog is not None or jogging:
             self._rest_since = None
             return True
         now = time.monotonic()

@@ -750,6 +750,13 @@ class StationUi:
     def _holder(self) -> str | None:
         return self._controller.operator
 
+    def page_operator(self, page: str, identity: Identity) -> str | None:
+        """The operator id (`operator_id`) of the page whose token is `page`, when that
+        page is connected and signed in as `identity`; else None (its jog pad's websocket
+        is refused)."""
+        client_id = self.admission.page_client(page, identity)
+        return None if client_id is None else operator_id(client_id)
+
     def _release(self, client_id: int) -> None:
         self._controller.release_operator(operator_id(client_id))
 

@@ -25,7 +25,7 @@ if TYPE_CHECKING:
     pass
 
 from emma.control.base import ControllerBase
-from emma.control.state import ServoState, _point, _read_only
+from emma.control.state import ServoAnswer, ServoState, _point, _read_only
 from emma.motion.servo import ServoJog, parse_twist
 
 
@@ -124,7 +124,7 @@ class Robotic(ControllerBase):
         frame: str = "tank",
         gripper_rad_s: float = 0.0,
         client_id: str | None = None,
-    ) -> int:
+    ) -> ServoAnswer:
         """Servo jog (robotic mode): push the TCP at `linear_ft_s` (3,) ft/s in `frame`
         ("tank": x, y, z; "tool": the gripper's axes as the jog began; "cylindrical":
         radial, around the mast, vertical) and open the jaws at `gripper_rad_s`.
@@ -133,7 +133,9 @@ class Robotic(ControllerBase):
         (zeros) or stop refreshing and the TCP decelerates to rest. Each tick the table IK
         gives the joints (`emma.motion.servo.ServoJog`), under every limit; the TCP speed is
         capped at the robotic TCP speed limit times the speed scale. A jog replaces a
-        robotic target or task. Bad values: `CommandError`, nothing moves.
+        robotic target or task. Bad values: `CommandError`, nothing moves. Returns the tick
+        after which it holds and the jog's number (`ServoState.jog`; 0: a let-go with no
+        jog running, which does nothing).
         """
         try:
             twist = parse_twist(linear_ft_s, frame, gripper_rad_s)
@@ -148,7 +150,7 @@ class Robotic(ControllerBase):
             now = self._clock.now()
             if self._servo is None:
                 if not (np.any(twist.linear_ft_s) or twist.gripper_rad_s):
-                    return self._tick  # letting go of a jog that has ended: nothing to do
+                    return ServoAnswer(self._tick, 0)  # letting go with no jog: nothing to do
                 settings = self.settings
                 try:
                     jog = ServoJog(
@@ -188,7 +190,7 @@ class Robotic(ControllerBase):
                 )
             self._servo.command(twist, now)
             self._rejected = None
-            return self._tick
+            return ServoAnswer(self._tick, self._jogs)
 
     # ------------------------------------------------------------------ tasks
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Literal, NamedTuple
 
 import numpy as np
 
@@ -109,6 +109,14 @@ class DriveReport:
     faults: tuple[tuple[str, str], ...]
     stopped_why: str
     following_error_rad: np.ndarray
+
+
+class ServoAnswer(NamedTuple):
+    """What `Controller.servo` answers: the tick after which the command holds, and the
+    number of the jog it belongs to."""
+
+    tick: int
+    jog: int
 
 
 @dataclass(frozen=True, eq=False)

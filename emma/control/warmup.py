@@ -34,6 +34,7 @@ from emma.control.controller import Controller
 from emma.errors import EmmaError
 from emma.ik._ik_kernels import CHUNK
 from emma.ik.layer_cache import edge_cache_dir
+from emma.motion.servo import FRAMES
 from emma.world.file import World
 
 if TYPE_CHECKING:
@@ -153,7 +154,8 @@ def sample_contents(model: Model) -> Model:
 
 
 def _drive(controller: object, ik: TableIK | None) -> None:
-    """Teleop slews and jogs, then robotic paths (a short one and a re-plan), e-stop."""
+    """Teleop slews and jogs, then robotic paths (a short one and a re-plan), servo jogs,
+    e-stop."""
     assert isinstance(controller, Controller)
     c = controller
     c.run_ticks(2)
@@ -179,6 +181,15 @@ def _drive(controller: object, ik: TableIK | None) -> None:
             # A table that cannot serve next to the home pose still gets its IK compiled.
             ik.solve(target[None])
         c.run_ticks(25)
+    for frame in FRAMES:  # servo jogs: the look-ahead, the fan, each frame's turn
+        try:
+            c.servo((0.3, 0.1, -0.2), frame=frame, gripper_rad_s=0.1)
+        except EmmaError:
+            break
+        c.run_ticks(5)
+    with contextlib.suppress(EmmaError):
+        c.servo((0.0, 0.0, 0.0))
+    c.run_ticks(5)
     c.set_speed_scale(0.5)
     c.estop("warm-up")
     c.run_ticks(100)

@@ -359,7 +359,9 @@ class ServoJog:
                 f"{_point(self.reference_ft)} the table answers {str(answer.reason[0])!r}: "
                 "move there with a robotic target or teleop first"
             )
-        offset = q11[:N_POSITIONING] - np.asarray(answer.q[0])[_POSITIONING]
+        # The IK adds the offset to its raw interpolation before refining: from the arm's
+        # own configuration, whose TCP is the target, the refinement moves nothing.
+        offset = q11[:N_POSITIONING] - np.asarray(answer.raw_q[0])[_POSITIONING]
         offset[0] = math.remainder(float(offset[0]), 2 * math.pi)
         self._offset = offset if bool(answer.ok[0]) else np.zeros(N_POSITIONING)
         self._blend_from = self.travelled_ft

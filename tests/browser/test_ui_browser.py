@@ -281,6 +281,65 @@ def test_a_far_drag_waits_for_go_and_cancel_leaves_the_arm_at_rest(pages, statio
     assert near(state) and float(np.linalg.norm(_point(state["tcp_ft"]) - tcp)) < 3.0
 
 
+def _jog_ended(after_jog: int) -> Any:
+    def ended(state: dict) -> bool:
+        servo = state["servo"]
+        return bool(servo and servo["jog"] > after_jog and servo["ended"] and state["at_rest"])
+
+    return ended
+
+
+def test_the_keyboard_jogs_the_gripper_while_a_key_is_held(pages, station_server):
+    page = pages["operator"]
+    start = station_server.wait_state(lambda s: s["at_rest"], timeout_s=30, what="rest")
+    jogs = start["servo"]["jog"] if start["servo"] else 0
+    page.locator("#emma-jog-keys").check()
+    try:
+        page.mouse.click(330, 60)  # into the 3-D view: the keys are the jog pad's now
+        page.keyboard.down("KeyR")  # up
+        page.wait_for_timeout(1500)
+        state = station_server.state()
+        assert state["servo"] is not None and state["servo"]["active"], "jogging while held"
+        # (A screenshot stalls the page: the dead-man may let go meanwhile, as it should.)
+        page.locator("#emma-jogpad").screenshot(path=str(SCREENSHOTS / "jog-pad.png"))
+        page.keyboard.up("KeyR")
+        state = station_server.wait_state(
+            lambda s: _jog_ended(jogs)(s) and s["servo"]["ended"] == "let go",
+            timeout_s=30,
+            what="the jog let go",
+        )
+        moved = _point(state["tcp_commanded_ft"]) - _point(start["tcp_commanded_ft"])
+        assert moved[2] > 0.1 and abs(moved[0]) < 0.01 and abs(moved[1]) < 0.01
+        _shot(page, "jog")
+    finally:
+        page.locator("#emma-jog-keys").uncheck()
+
+
+def test_a_gamepad_jogs_the_gripper_while_its_deadman_is_held(pages, station_server):
+    page = pages["operator"]
+    start = station_server.wait_state(lambda s: s["at_rest"], timeout_s=30, what="rest")
+    jogs = start["servo"]["jog"]
+    # A gamepad as the Gamepad API shows one: the left stick pushed forward (+x), the
+    # dead-man (LB, button 4) not yet held.
+    page.evaluate(
+        """() => {
+            const buttons = Array.from({length: 17}, () => ({pressed: false, value: 0}));
+            window.testPad = {id: "Test gamepad", connected: true, axes: [0, -1, 0, 0], buttons};
+            navigator.getGamepads = () => [window.testPad];
+        }"""
+    )
+    page.get_by_text("gamepad: Test gamepad").wait_for(timeout=10_000)
+    page.wait_for_timeout(1000)
+    assert station_server.state()["servo"]["jog"] == jogs, "no dead-man, no jog"
+    page.evaluate("() => { window.testPad.buttons[4] = {pressed: true, value: 1}; }")
+    page.wait_for_timeout(1500)
+    page.evaluate("() => { window.testPad.buttons[4] = {pressed: false, value: 0}; }")
+    state = station_server.wait_state(_jog_ended(jogs), timeout_s=30, what="the jog let go")
+    moved = _point(state["tcp_commanded_ft"]) - _point(start["tcp_commanded_ft"])
+    assert moved[0] > 0.1 and abs(moved[1]) < 0.01 and abs(moved[2]) < 0.01
+    page.evaluate("() => { navigator.getGamepads = () => []; }")
+
+
 def test_the_side_on_view_sees_the_arm_square_at_any_mast_angle(pages, station_server):
     page = pages["operator"]
     for view in ("Overview", "Top", "Gripper close-up", "Side-on"):

@@ -71,6 +71,28 @@ class TargetIn(PointIn):
     """A TCP target in the world frame (ft); the arm goes there in robotic mode."""
 
 
+ServoRate = Annotated[Number, Field(ge=-10.0, le=10.0)]
+"""A TCP rate (ft/s); the controller caps the speed at the TCP speed limit."""
+
+
+class ServoIn(Request):
+    """One servo command of a jog (robotic mode): the TCP's velocity, held for 0.2 s
+    (`servo_timeout_s`) unless sent again; zeros let go."""
+
+    velocity_ft_s: list[ServoRate] = Field(
+        min_length=3,
+        max_length=3,
+        description="The TCP's velocity in `frame` (ft/s): tank x, y, z; tool x, y, z (the "
+        "gripper's axes as the jog began, z along the gripper); cylindrical radial, around "
+        "the mast (ft/s along the circle), vertical. The speed is capped at the TCP speed "
+        "limit times the speed scale.",
+    )
+    frame: Literal["tank", "tool", "cylindrical"] = "tank"
+    gripper_deg_s: Annotated[Number, Field(ge=-60.0, le=60.0)] = Field(
+        default=0.0, description="Opening rate of the jaws (deg/s; negative closes)."
+    )
+
+
 def _joint_limits_schema(schema: dict[str, Any]) -> None:
     """Each joint's name and limits (deg, the default model's) in the schema."""
     model = default_model()

@@ -106,6 +106,28 @@ class TaskOut(Response):
     note: str | None = Field(description="Why it ended.")
 
 
+class ServoOut(Response):
+    jog: int = Field(description="The jog's number since the controller started.")
+    frame: Literal["tank", "tool", "cylindrical"]
+    active: bool = Field(description="The jog runs (moving, or held by a fresh command).")
+    commanded_ft_s: list[float] = Field(
+        description="The operator's velocity in the tank frame (zeros once let go)."
+    )
+    velocity_ft_s: list[float] = Field(description="The TCP velocity the jog gives now.")
+    speed_ft_s: float
+    gripper_deg_s: float
+    start_ft: PointOut
+    tcp_ft: PointOut = Field(description="Where the jog's TCP is now (commanded).")
+    travelled_ft: float
+    messages: int
+    held: str | None = Field(
+        description="What slows or stops it: the edge of the workspace, the tank, an "
+        "object, a seam, a joint limit; null while it moves freely."
+    )
+    ended: str | None = Field(description="Why it ended (null while it runs).")
+    duration_s: float | None = Field(description="How long it ran (once it has ended).")
+
+
 class DriveOut(Response):
     kind: Literal["sim", "opcua"] = Field(
         description="sim: the simulated drives in the controller process; opcua: the drive "
@@ -184,6 +206,9 @@ class StateOut(Response):
     )
     drive: DriveOut | None = Field(
         default=None, description="What the drives said on this tick (null before their first)."
+    )
+    servo: ServoOut | None = Field(
+        default=None, description="Robotic mode's servo jog, running or the last one."
     )
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import ssl
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -188,6 +189,33 @@ def test_the_client_drives_the_station_and_raises_its_problems(serve: Serve) -> 
     with StationClient(serve.api) as nobody, pytest.raises(StationProblemError) as anonymous:
         nobody.state()
     assert anonymous.value.status == 401 and anonymous.value.slug == "sign-in-required"
+
+
+def test_the_client_holds_a_jog_and_lets_go(serve: Serve) -> None:
+    from app.client import StationClient, StationProblemError
+
+    token = serve.token("client-jogger", "operator")
+    with StationClient(serve.api, token=token) as station:
+        station.reset() if station.state().estop else None
+        station.set_mode("robotic")
+        start = station.state().tcp_commanded_ft
+        assert start is not None
+        with station.jog((0.0, 0.0, 0.3)) as held:
+            time.sleep(1.0)
+            held.set((0.0, 0.0, 0.0))  # let go inside the block: the jog ends by itself
+        serve.wait(lambda: station.state().at_rest, "the arm at rest after the jog")
+        state = station.state()
+        assert state.servo is not None and state.servo.ended is not None
+        assert state.tcp_commanded_ft is not None
+        assert state.tcp_commanded_ft.z_ft > start.z_ft + 0.05
+        assert state.tcp_commanded_ft.x_ft == pytest.approx(start.x_ft, abs=0.01)
+        with pytest.raises(StationProblemError) as bad:
+            station.servo((0.0, 0.0, 0.3), frame="world")
+        assert bad.value.status == 422
+        station.set_mode("stopped")
+        with pytest.raises(StationProblemError) as mode, station.jog((0.1, 0.0, 0.0)):
+            pass
+        assert mode.value.status == 409 and "robotic" in mode.value.detail
 
 
 def test_the_client_lists_and_downloads_the_recording_being_written(

@@ -86,6 +86,13 @@ def test_the_first_commands_after_ready_compile_nothing(
     controller.pause_task()
     tick = controller.cancel_task()
     controller.wait_state(tick + 25, timeout_s=10.0)
+    # Servo jogs in each frame, let go: the look-ahead, the fan, the frames' turns.
+    for frame in ("tank", "cylindrical", "tool"):
+        answer = controller.servo([0.2, 0.1, -0.1], frame=frame, gripper_rad_s=0.05)
+        assert answer.jog >= 1
+        controller.wait_state(answer.tick + 10, timeout_s=10.0)
+    answer = controller.servo([0.0, 0.0, 0.0])
+    controller.wait_state(answer.tick + 25, timeout_s=10.0)
     controller.set_mode("teleop")
     tick = controller.jog({"mast_roll": 0.05})
     controller.wait_state(tick + 25, timeout_s=10.0)
