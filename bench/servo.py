@@ -7,8 +7,10 @@ Prints one JSON object (and writes it with --out). Two parts:
   table's workspace, in random directions of the three frames at the three speeds of the
   jog pad, each held for 3 s:
   - tracking: once up to speed, the commanded TCP's speed against the command (relative
-    error), its distance from the commanded line (inches per foot travelled), and the
-    measured TCP's (the drives' lag) distance from the line;
+    error); in the tank's and the tool's frame (a straight line) the commanded and the
+    measured TCP's (the drives' lag) greatest distance from the line, in inches per foot
+    travelled; in every frame the cross-track: each tick's step off the direction
+    commanded at that tick, summed (round the mast the commanded motion is a circle);
   - tick_ms: the tick's computing time while jogging (`tick_duration_s`, perf_counter),
     in open space and while the jog is held at an edge of what the arm can do, alone and
     beside a CPU-bound program of another program (the station shares its machine).
@@ -46,6 +48,7 @@ from _serve import REPO, Neighbour, Serve, bearer, spread
 
 from emma import Controller, ControllerSettings, TableIK, default_model
 from emma.control.clock import FakeClock
+from emma.control.warmup import warm_up
 from emma.tables.table import load_table
 
 SPEEDS = {"fine": 0.05, "normal": 0.25, "fast": 0.75}
@@ -60,16 +63,26 @@ def _line_error(points: np.ndarray, start: np.ndarray, direction: np.ndarray) ->
     return np.linalg.norm(offset - (offset @ d)[:, None] * d, axis=-1)
 
 
+def _cross_track(steps: np.ndarray, wish: np.ndarray) -> np.ndarray:
+    """Each tick's TCP step `(N, 3)` off the direction commanded at that tick `(N, 3)` (ft):
+    round the mast the commanded direction turns with the TCP, so this, summed over the
+    jog, is its departure from the commanded motion in every frame."""
+    d = wish / np.maximum(np.linalg.norm(wish, axis=-1, keepdims=True), 1e-12)
+    return np.linalg.norm(steps - np.sum(steps * d, axis=-1, keepdims=True) * d, axis=-1)
+
+
 def in_process(jogs: int, seed: int) -> dict[str, Any]:
     """Jogs on a fake clock: tracking, and the tick's cost in open space and at edges."""
     model = default_model()
     ik = TableIK(model, load_table(REPO / "tables" / "default.npz", model))
+    warm_up(model, ik)  # as every process of the station does before it says ready
     settings = ControllerSettings()
     rng = np.random.default_rng(seed)
     dt = 1.0 / 50.0
     speed_error: list[float] = []
     line_in_per_ft: list[float] = []
     measured_in_per_ft: list[float] = []
+    cross_in_per_ft: list[float] = []
     open_ms: list[float] = []
     edge_ms: list[float] = []
     held_jogs = 0
@@ -105,18 +118,24 @@ def in_process(jogs: int, seed: int) -> dict[str, Any]:
         measured = np.array([s.tcp_ft for s in states])
         steady = np.linalg.norm(np.diff(tcp[ramp:], axis=0), axis=-1) / dt
         speed_error.append(float(np.max(np.abs(steady / speed - 1.0))))
-        direction = np.asarray(states[-1].servo.commanded_ft_s)
-        travelled = float(np.linalg.norm(tcp[-1] - p0))
-        line_in_per_ft.append(float(_line_error(tcp, p0, direction).max() * 12 / travelled))
-        measured_in_per_ft.append(
-            float(_line_error(measured, p0, direction).max() * 12 / travelled)
-        )
+        travelled = float(np.linalg.norm(tcp[-1] - p0)) if frame != "cylindrical" else 0.0
+        wish = np.array([s.servo.commanded_ft_s for s in states])
+        steps = np.diff(np.vstack([p0, tcp]), axis=0)
+        along = np.linalg.norm(steps, axis=-1).sum()
+        cross_in_per_ft.append(float(_cross_track(steps, wish).sum() * 12 / along))
+        if frame != "cylindrical":  # a straight line: its distance from it
+            direction = wish[-1]
+            line_in_per_ft.append(float(_line_error(tcp, p0, direction).max() * 12 / travelled))
+            measured_in_per_ft.append(
+                float(_line_error(measured, p0, direction).max() * 12 / travelled)
+            )
     return {
         "jogs": jogs,
         "jogs_held_by_an_edge": held_jogs,
         "speed_relative_error": spread(speed_error, 9),
         "line_in_per_ft": spread(line_in_per_ft, 6),
         "measured_line_in_per_ft": spread(measured_in_per_ft, 6),
+        "cross_track_in_per_ft": spread(cross_in_per_ft, 6),
         "tick_ms_open": spread(open_ms),
         "tick_ms_at_edges": spread(edge_ms),
     }
@@ -246,7 +265,8 @@ def main() -> None:
         and serve["first_moving_tick_ticks"]["p99"] <= GOALS["first_moving_tick_p99_ticks"],
         "tick_p99_ms": alone["tick_ms_open"]["p99"] <= GOALS["tick_p99_ms"]
         and serve["controller_tick_ms"]["p99"] <= GOALS["tick_p99_ms"],
-        "line_in_per_ft": alone["line_in_per_ft"]["max"] <= GOALS["line_in_per_ft"],
+        "line_in_per_ft": alone["line_in_per_ft"]["max"] <= GOALS["line_in_per_ft"]
+        and alone["cross_track_in_per_ft"]["max"] <= GOALS["line_in_per_ft"],
     }
     result = {
         "machine": {"cpus": _cpus(), "python": platform.python_version()},

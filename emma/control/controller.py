@@ -164,6 +164,7 @@ class Controller(Robotic, Ticking):
                 state = self.step()
                 if after_tick is not None:
                     after_tick(state)
+                self.after_step()
                 failures = 0
             except Exception as error:  # the loop must keep holding the arm
                 failures += 1

@@ -71,6 +71,16 @@ class Ticking(ControllerBase):
                 mailbox.put(state)
         return state
 
+    def after_step(self) -> None:
+        """The slack after a tick (its state published): what the next tick will most
+        likely need is made ready (`ServoJog.prefetch`), so that its own time stays short.
+        Changes no motion: the next tick computes the same, only sooner."""
+        with self._lock:
+            jog = self._servo
+            if jog is not None and self._mode == "robotic" and self._margins is not None:
+                now = self._last_tick_time + self.dt
+                jog.prefetch(self._q11, self._dq11, self._speed_scale, self._margins, now)
+
     def _servo_tick(self, now: float, dq11: np.ndarray) -> None:
         """After the limiter: the jog's reference moves on; a jog let go (or lapsed) that
         has come to rest ends."""

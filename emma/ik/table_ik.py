@@ -480,10 +480,9 @@ class TableIK(Beyond, NumpyPath):
         Raises `ShapeError` or `NonFiniteError` for bad input; an unreachable target is a
         result (`ok` False, reason "out of workspace"), not an error.
         """
-        if mast is None and offset_q10 is None:
-            single = self._solve_single(points, refine)
-            if single is not None:
-                return single
+        single = self._solve_single(points, refine, mast, offset_q10)
+        if single is not None:
+            return single
         p = as_points(points)
         batch = p.shape[:-1]
         flat = _kernel_input(p.reshape(-1, 3))
@@ -515,8 +514,15 @@ class TableIK(Beyond, NumpyPath):
             hull_distance_ft=hull_distance.reshape(batch),
         )
 
-    def _solve_single(self, points: object, refine: bool) -> IKResult | None:
-        """The scalar fast path of `solve` (one float64 target; the numba kernels on).
+    def _solve_single(
+        self,
+        points: object,
+        refine: bool,
+        mast: np.ndarray | None = None,
+        offset_q10: np.ndarray | None = None,
+    ) -> IKResult | None:
+        """The scalar fast path of `solve` (one float64 target, with or without a mast
+        angle `()` and an offset `(10,)`, finite float64 arrays; the numba kernels on).
 
         Returns None when it does not apply; `solve` then takes the general path.
         """
@@ -529,6 +535,17 @@ class TableIK(Beyond, NumpyPath):
             and points.flags.writeable
         ):
             return None
+        mast_in, offset_in = _NO_MAST, _NO_OFFSET
+        if mast is not None:
+            if not _plain_float64(mast, ()) or not math.isfinite(float(mast)):
+                return None
+            mast_in = np.array([float(mast)])
+        if offset_q10 is not None:
+            if not _plain_float64(offset_q10, (N_POSITIONING,)):
+                return None
+            if not np.all(np.isfinite(offset_q10)):
+                return None
+            offset_in = np.array(offset_q10, dtype=np.float64).reshape(1, N_POSITIONING)
         x, y, z = points.tolist()
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
             as_points(points)  # raises NonFiniteError with the usual message
@@ -536,8 +553,8 @@ class TableIK(Beyond, NumpyPath):
         out = _Raw.allocate(1, refine)
         outside = _ik_kernels.solve_kernel(
             target,
-            _NO_MAST,
-            _NO_OFFSET,
+            mast_in,
+            offset_in,
             self._plane,
             bool(refine),
             self._tolerance_ft,
@@ -552,7 +569,7 @@ class TableIK(Beyond, NumpyPath):
         if out.status[0] == STATUS_EXTRAPOLATED:
             outside += self._settle_beyond(out, refine)
         if outside or out.status[0] == STATUS_EXTRAPOLATED:
-            nearest, hull_distance = self._answer_outside(target, out, _NO_MAST, _NO_OFFSET, refine)
+            nearest, hull_distance = self._answer_outside(target, out, mast_in, offset_in, refine)
             nearest, hull_distance = nearest.reshape(3), hull_distance.reshape(())
         return IKResult(
             q=out.q.reshape(N_JOINTS),
@@ -619,6 +636,11 @@ class TableIK(Beyond, NumpyPath):
         clearance = tank_clearances(model, model.chain_points(out.q[check]), cap_ft=legal + 0.5)
         bad = check[clearance < legal]
         out.reason[bad] = R_ILLEGAL
+
+
+def _plain_float64(array: object, shape: tuple[int, ...]) -> bool:
+    """A float64 numpy array of `shape` (what the fast path passes to its kernel as is)."""
+    return type(array) is np.ndarray and array.dtype == np.float64 and array.shape == shape
 
 
 __all__ = [  # the answers' reasons and defaults live in emma.ik.answers

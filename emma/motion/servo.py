@@ -29,6 +29,7 @@ the TCP still moves along the command.
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import TYPE_CHECKING, Literal, NamedTuple
 
@@ -46,12 +47,12 @@ from emma.arm.spec import (
     N_POSITIONING,
 )
 from emma.errors import CommandError
+from emma.ik.answers import IKResult
 from emma.motion.follower import _PROFILE_MARGIN, window_profile
 from emma.motion.limiter import CHECK_WORDS, Limiter, stopping_speed
 from emma.motion.paths import _blend
 
 if TYPE_CHECKING:
-    from emma.ik.answers import IKResult
     from emma.ik.table_ik import TableIK
 
 Frame = Literal["tank", "tool", "cylindrical"]
@@ -69,6 +70,8 @@ MARGIN_FT = 0.02
 """The jog stops this far short of the first point the table cannot serve (ft)."""
 _LOOK_SAMPLES = 48
 """Samples of the table IK per look-ahead at most (one batched query)."""
+_LOOK_CHUNK = 2
+"""Samples per IK query of the look-ahead (it stops at the first one not served)."""
 _SPACING_FT = 0.015
 """Spacing of the look-ahead's samples (ft): a tick's travel at the TCP speed limit."""
 _LOOK_EXTRA_FT = 0.25
@@ -129,6 +132,14 @@ def parse_twist(linear_ft_s: object, frame: object, gripper_rad_s: object) -> Tw
         raise CommandError("a servo command holds NaN or infinite values: rejected")
     v.flags.writeable = False
     return Twist(v, frame, rate)
+
+
+class _Planned(NamedTuple):
+    """A `request` made ahead (`ServoJog.prefetch`): its answer and the jog's state after
+    it (pending step, held, off_line, q_before)."""
+
+    answer: tuple[np.ndarray, tuple[str, ...]]
+    after: tuple[object, ...]
 
 
 class Look(NamedTuple):
@@ -202,6 +213,7 @@ class ServoJog:
         self._tool_rotation: np.ndarray | None = None
         self._look: Look | None = None
         self._pending: tuple[np.ndarray, np.ndarray] | None = None
+        self._planned: tuple[tuple[object, ...], _Planned] | None = None
         self._mast = 0.0
         self._offset = np.zeros(N_POSITIONING)
         self._blend_from = 0.0
@@ -265,18 +277,26 @@ class ServoJog:
         now: float,
     ) -> tuple[np.ndarray, tuple[str, ...]]:
         """The joint velocity (11,) rad/s for this tick, and notes on what shaped it."""
+        planned, self._planned = self._planned, None
+        if planned is not None and planned[0] == self._request_key(
+            q11, dq11, speed_scale, margins_now, now
+        ):
+            self._pending, self.held, self.off_line, self._q_before = planned[1].after
+            return planned[1].answer
+        return self._request(q11, dq11, speed_scale, margins_now, now)
+
+    def _request(
+        self,
+        q11: np.ndarray,
+        dq11: np.ndarray,
+        speed_scale: float,
+        margins_now: np.ndarray,
+        now: float,
+    ) -> tuple[np.ndarray, tuple[str, ...]]:
         limiter = self.limiter
         dt = limiter.dt
         self._q_before = np.asarray(q11, dtype=float).copy()
-        cap = self.speed_ft_s * speed_scale
-        wish = self.wish_ft_s(now)
-        speed = float(np.linalg.norm(wish))
-        if speed > cap:
-            wish = wish * (cap / speed)
-        step = self.acceleration_ft_s2 * dt
-        change = wish - self.velocity_ft_s
-        size = float(np.linalg.norm(change))
-        v_next = self.velocity_ft_s + (change if size <= step else change * (step / size))
+        v_next = self._next_velocity(now, speed_scale)
         speed = float(np.linalg.norm(v_next))
         held: str | None = None
         if speed > _REST_FT_S:
@@ -319,6 +339,66 @@ class ServoJog:
         brake[-1] = gripper if abs(gripper) > 0 else brake[-1]
         return brake, (f"jog braking off its line: {word}",)
 
+    def _next_velocity(self, now: float, speed_scale: float) -> np.ndarray:
+        """The reference's velocity (3,) ft/s for the tick at `now`: towards the command,
+        within the speed cap and the servo's acceleration."""
+        cap = self.speed_ft_s * speed_scale
+        wish = self.wish_ft_s(now)
+        speed = float(np.linalg.norm(wish))
+        if speed > cap:
+            wish = wish * (cap / speed)
+        step = self.acceleration_ft_s2 * self.limiter.dt
+        change = wish - self.velocity_ft_s
+        size = float(np.linalg.norm(change))
+        return self.velocity_ft_s + (change if size <= step else change * (step / size))
+
+    def prefetch(
+        self,
+        q11: np.ndarray,
+        dq11: np.ndarray,
+        speed_scale: float,
+        margins_now: np.ndarray,
+        now: float,
+    ) -> None:
+        """In the slack after a tick (its state published): the next tick's `request`,
+        made now from the very inputs it will have (the commanded state, the speed scale,
+        the margins, the command held), so that the tick finds it ready. `request` uses it
+        only when every input is bitwise the same (a new command, a stop, a reset or a
+        lapse of the dead-man make it compute afresh): the tick's answer is the same
+        either way, only sooner."""
+        key = self._request_key(q11, dq11, speed_scale, margins_now, now)
+        saved = (self._pending, self.held, self.off_line, self._q_before)
+        answer = self._request(q11, dq11, speed_scale, margins_now, now)
+        after = (self._pending, self.held, self.off_line, self._q_before)
+        self._pending, self.held, self.off_line, self._q_before = saved
+        self._planned = (key, _Planned(answer, after))
+
+    def _request_key(
+        self,
+        q11: np.ndarray,
+        dq11: np.ndarray,
+        speed_scale: float,
+        margins_now: np.ndarray,
+        now: float,
+    ) -> tuple[object, ...]:
+        """Everything `request` reads: its inputs and the jog's own state."""
+        return (
+            np.asarray(q11, dtype=float).tobytes(),
+            np.asarray(dq11, dtype=float).tobytes(),
+            float(speed_scale),
+            np.asarray(margins_now, dtype=float).tobytes(),
+            self.fresh(now),
+            None if self.twist is None else self.twist.linear_ft_s.tobytes(),
+            None if self.twist is None else (self.twist.frame, self.twist.gripper_rad_s),
+            None if self._tool_rotation is None else self._tool_rotation.tobytes(),
+            self.reference_ft.tobytes(),
+            self.velocity_ft_s.tobytes(),
+            self.travelled_ft,
+            self._offset.tobytes(),
+            self._blend_from,
+            self._mast,
+        )
+
     def advance(self, q11: np.ndarray, dq11: np.ndarray) -> None:
         """Commit the tick whose request the limiter has applied (`q11` the new commanded
         joints): the reference moves to its next point, or, where the limiter braked off the
@@ -328,7 +408,7 @@ class ServoJog:
         if pending is not None:
             point, V = pending
             expected = self._q_before + V * dt
-            if np.allclose(expected[:N_POSITIONING], q11[:N_POSITIONING], atol=1e-9, rtol=0):
+            if float(np.max(np.abs(expected[:N_POSITIONING] - q11[:N_POSITIONING]))) <= 1e-9:
                 self.travelled_ft += float(np.linalg.norm(point - self.reference_ft))
                 self.velocity_ft_s = (point - self.reference_ft) / dt
                 self.reference_ft = np.array(point, dtype=float)
@@ -384,6 +464,23 @@ class ServoJog:
         mast = None
         if self.ik.is_plane:
             mast = np.array([self._unwrap(p) for p in points])
+        if len(points) == 1:
+            # One target (most ticks' only query): the IK's scalar fast path.
+            one = self.ik.solve(
+                np.array(points[0], dtype=float),
+                mast=None if mast is None else np.array(mast[0]),
+                offset_q10=np.asarray(weight[0] * offset, dtype=float),
+            )
+            return IKResult(
+                q=one.q[None],
+                error_ft=one.error_ft[None],
+                nearest_ft=one.nearest_ft[None],
+                raw_q=one.raw_q[None],
+                refined=one.refined,
+                code=one.code[None],
+                status=one.status[None],
+                hull_distance_ft=one.hull_distance_ft[None],
+            )
         return self.ik.solve(points, mast=mast, offset_q10=weight[:, None] * offset[None, :])
 
     def _look_ahead(self, direction: np.ndarray, speed: float) -> Look:
@@ -402,18 +499,31 @@ class ServoJog:
         n = int(min(max(math.ceil(reach / _SPACING_FT), 4), _LOOK_SAMPLES))
         distances = reach * np.arange(1, n + 1) / n
         points = self.reference_ft + distances[:, None] * direction
-        answers = self._solve(points, self.travelled_ft + distances, self._offset)
-        q10 = np.vstack([self._q_before[None, :N_POSITIONING], self._q10(answers)])
-        jump = np.max(np.abs(np.diff(q10, axis=0))[:, 1:], axis=-1) > math.radians(JUMP_DEG)
-        bad = ~np.asarray(answers.ok) | jump
+        # Two samples a query, nearest first, up to the first not served: an answer beyond
+        # the workspace costs a nearest-point search (milliseconds), and one is enough.
+        bounds = [*range(0, n, _LOOK_CHUNK), n]
+        q10 = np.empty((n + 1, N_POSITIONING))
+        q10[0] = self._q_before[:N_POSITIONING]
+        q20: list[np.ndarray] = []
+        k, jumped, reason = n, False, ""
+        for lo, hi in itertools.pairwise(bounds):
+            answers = self._solve(points[lo:hi], self.travelled_ft + distances[lo:hi], self._offset)
+            q10[lo + 1 : hi + 1] = self._q10(answers)
+            q20.extend(np.asarray(answers.q))
+            turn = np.abs(q10[lo + 1 : hi + 1] - q10[lo:hi])[:, 1:]
+            jump = np.max(turn, axis=-1) > math.radians(JUMP_DEG)
+            bad = ~np.asarray(answers.ok) | jump
+            if bad.any():
+                first = int(np.argmax(bad))
+                k, jumped, reason = lo + first, bool(jump[first]), str(answers.reason[first])
+                break
         blocked_at = np.zeros(n + 1, dtype=bool)
         blocked: str | None = None
         clear = float(distances[-1])
-        if bad.any():
-            k = int(np.argmax(bad))
+        if k < n:
             blocked_at[k + 1 :] = True
             clear = float(distances[k - 1]) if k > 0 else 0.0
-            if jump[k]:
+            if jumped:
                 blocked = (
                     f"a seam of the table at {_point(points[k])}: the arm would switch shape "
                     "there, so the jog stops in front of it (go round it)"
@@ -421,10 +531,8 @@ class ServoJog:
             else:
                 # What holds the arm there: the last served sample's arm (the nearest to
                 # it), else the answer's own (its nearest reachable point's).
-                last = answers.q[k - 1] if k > 0 else self._q_reference()
-                blocked = self._why_not(
-                    points[k], np.asarray(last), np.asarray(answers.q[k]), str(answers.reason[k])
-                )
+                last = q20[k - 1] if k > 0 else self._q_reference()
+                blocked = self._why_not(points[k], np.asarray(last), q20[k], reason)
             q10[k + 1 :] = q10[k]  # no slope into what is not served: the edge stops it
         s_ft = np.concatenate([[0.0], distances])
         sdot2 = window_profile(

@@ -338,3 +338,36 @@ def test_a_start_off_the_tables_answer_is_blended_out_with_the_tcp_on_its_line(
     assert np.asarray(states[-1].q11_commanded)[:N_POSITIONING] == pytest.approx(
         np.asarray(own.q)[positioning], abs=1e-6
     )
+
+
+def test_the_slacks_prefetch_changes_nothing_but_when(ik: TableIK) -> None:
+    """The real loop computes the next tick's request in the slack after each tick
+    (`Controller.after_step`); the ticks must be bit for bit those computed in the tick."""
+    rng = np.random.default_rng(11)
+    commands = []
+    for _ in range(40):
+        velocity = rng.normal(size=3) * 0.3
+        frame = ("tank", "cylindrical", "tool")[int(rng.integers(3))]
+        commands += [(velocity, frame)] * int(rng.integers(1, 12))
+        if rng.random() < 0.3:
+            commands += [None] * int(rng.integers(1, 15))  # let go, or a lapse
+    runs = []
+    for prefetch in (False, True):
+        controller = at(ik, (24.0, 0.0, 12.0))
+        states = []
+        for command in commands:
+            if command is not None:
+                controller.servo(command[0], frame=command[1])
+            controller.clock.sleep_until(controller.state.time_s + DT)
+            states.append(controller.step())
+            if prefetch:
+                controller.after_step()
+        runs.append(states)
+    for plain, fetched in zip(*runs, strict=True):
+        assert np.array_equal(plain.q11_commanded, fetched.q11_commanded)
+        assert np.array_equal(plain.dq_commanded, fetched.dq_commanded)
+        assert plain.limits == fetched.limits
+        assert (plain.servo is None) == (fetched.servo is None)
+        if plain.servo is not None:
+            assert plain.servo.held == fetched.servo.held
+            assert plain.servo.ended == fetched.servo.ended
