@@ -134,12 +134,16 @@ def parse_twist(linear_ft_s: object, frame: object, gripper_rad_s: object) -> Tw
     return Twist(v, frame, rate)
 
 
+_After = tuple[tuple[np.ndarray, np.ndarray] | None, str | None, int, np.ndarray]
+"""The jog's state a `request` leaves: the pending step, held, off_line, q_before."""
+
+
 class _Planned(NamedTuple):
     """A `request` made ahead (`ServoJog.prefetch`): its answer and the jog's state after
     it (pending step, held, off_line, q_before)."""
 
     answer: tuple[np.ndarray, tuple[str, ...]]
-    after: tuple[object, ...]
+    after: _After
 
 
 class Look(NamedTuple):
@@ -367,9 +371,9 @@ class ServoJog:
         lapse of the dead-man make it compute afresh): the tick's answer is the same
         either way, only sooner."""
         key = self._request_key(q11, dq11, speed_scale, margins_now, now)
-        saved = (self._pending, self.held, self.off_line, self._q_before)
+        saved: _After = (self._pending, self.held, self.off_line, self._q_before)
         answer = self._request(q11, dq11, speed_scale, margins_now, now)
-        after = (self._pending, self.held, self.off_line, self._q_before)
+        after: _After = (self._pending, self.held, self.off_line, self._q_before)
         self._pending, self.held, self.off_line, self._q_before = saved
         self._planned = (key, _Planned(answer, after))
 
