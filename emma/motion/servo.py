@@ -47,6 +47,7 @@ from emma.arm.spec import (
     N_POSITIONING,
 )
 from emma.errors import CommandError
+from emma.ik._ik_kernels import STATUS_FULL, STATUS_PARTIAL, STATUS_SEAM
 from emma.ik.answers import IKResult
 from emma.motion.follower import _PROFILE_MARGIN, window_profile
 from emma.motion.limiter import CHECK_WORDS, Limiter, stopping_speed
@@ -71,7 +72,10 @@ MARGIN_FT = 0.02
 _LOOK_SAMPLES = 48
 """Samples of the table IK per look-ahead at most (one batched query)."""
 _LOOK_CHUNK = 2
-"""Samples per IK query of the look-ahead (it stops at the first one not served)."""
+"""Samples per IK query of the look-ahead beyond the reached cells (it stops at the first
+one not served)."""
+_IN_CELLS = np.array([STATUS_FULL, STATUS_PARTIAL, STATUS_SEAM])
+"""Where the raw interpolation lies inside the reached cells."""
 _SPACING_FT = 0.015
 """Spacing of the look-ahead's samples (ft): a tick's travel at the TCP speed limit."""
 _LOOK_EXTRA_FT = 0.25
@@ -460,7 +464,12 @@ class ServoJog:
         return np.asarray(answer.q[0])
 
     def _solve(
-        self, points: np.ndarray, travelled_ft: float | np.ndarray, offset: np.ndarray
+        self,
+        points: np.ndarray,
+        travelled_ft: float | np.ndarray,
+        offset: np.ndarray,
+        *,
+        refine: bool = True,
     ) -> IKResult:
         """The table IK at `points` (K, 3), the blend's weight after `travelled_ft`."""
         weight = _blend(np.asarray(travelled_ft, dtype=float) - self._blend_from, BLEND_FT)
@@ -472,6 +481,7 @@ class ServoJog:
             # One target (most ticks' only query): the IK's scalar fast path.
             one = self.ik.solve(
                 np.array(points[0], dtype=float),
+                refine,
                 mast=None if mast is None else np.array(mast[0]),
                 offset_q10=np.asarray(weight[0] * offset, dtype=float),
             )
@@ -485,7 +495,8 @@ class ServoJog:
                 status=one.status[None],
                 hull_distance_ft=one.hull_distance_ft[None],
             )
-        return self.ik.solve(points, mast=mast, offset_q10=weight[:, None] * offset[None, :])
+        offset_q10 = weight[:, None] * offset[None, :]
+        return self.ik.solve(points, refine, mast=mast, offset_q10=offset_q10)
 
     def _look_ahead(self, direction: np.ndarray, speed: float) -> Look:
         """What lies along `direction` from the reference: the table's answers sampled out
@@ -503,9 +514,20 @@ class ServoJog:
         n = int(min(max(math.ceil(reach / _SPACING_FT), 4), _LOOK_SAMPLES))
         distances = reach * np.arange(1, n + 1) / n
         points = self.reference_ft + distances[:, None] * direction
-        # Two samples a query, nearest first, up to the first not served: an answer beyond
-        # the workspace costs a nearest-point search (milliseconds), and one is enough.
-        bounds = [*range(0, n, _LOOK_CHUNK), n]
+        # The samples inside the reached cells in one query (the raw interpolation, cheap
+        # even outside, says which); beyond them two a query up to the first not served:
+        # an answer beyond the workspace costs a nearest-point search (milliseconds), and
+        # one is enough.
+        status = np.asarray(self._solve(points, self.travelled_ft + distances, self._offset,
+                                        refine=False).status)  # fmt: skip
+        cells = np.isin(status, _IN_CELLS)
+        inside = n if cells.all() else int(np.argmin(cells))
+        bounds = [
+            0,
+            *([inside] if 0 < inside < n else []),
+            *range(inside + _LOOK_CHUNK, n, _LOOK_CHUNK),
+            n,
+        ]
         q10 = np.empty((n + 1, N_POSITIONING))
         q10[0] = self._q_before[:N_POSITIONING]
         q20: list[np.ndarray] = []
