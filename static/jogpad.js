@@ -34,6 +34,7 @@
   let wasMoving = false;
   let socket = null;
   let lastReply = null;
+  let retryMs = 2000;
 
   const el = (tag, attrs = {}, text = "") => {
     const node = document.createElement(tag);
@@ -265,10 +266,19 @@
         status.textContent = servo.held ? `held: ${servo.held}` : "jogging";
       }
     });
+    let opened = false;
+    socket.addEventListener("open", () => {
+      opened = true;
+      retryMs = 2000;
+    });
     socket.addEventListener("close", (event) => {
       socket = null;
+      letGo();
       status.textContent = `not connected (${event.reason || "closed"}); trying again`;
-      window.setTimeout(connect, 2000);
+      // Refused before it opened (signed out, rights changed, the page not yet known to the
+      // station): try again, less and less often.
+      if (!opened) retryMs = Math.min(retryMs * 2, 30000);
+      window.setTimeout(connect, retryMs);
     });
   };
 
@@ -300,7 +310,15 @@
     if (wasMoving || held.size || padHeld) tick();
   }, SEND_MS);
 
-  const start = () => {
+  // Only for a user who may move the arm (an operator or higher): a viewer's page has no
+  // jog pad, as its other controls are disabled.
+  const start = async () => {
+    try {
+      const me = await (await fetch("/api/v1/me", { credentials: "same-origin" })).json();
+      if (!me.allowed || !me.allowed.includes("motion")) return;
+    } catch (error) {
+      return;
+    }
     document.body.append(box);
     connect();
     window.requestAnimationFrame(poll);

@@ -505,6 +505,7 @@ def test_a_viewer_sees_the_scene_with_every_control_disabled(station_server, oth
     assert not button(viewer, "E-STOP").is_disabled()
     assert all(info["disabled"] for info in sliders(viewer).values())
     assert viewer.get_by_text("Recordings", exact=True).count() == 0  # an engineer's folder
+    assert viewer.locator("#emma-jogpad").count() == 0  # an operator's
     _shot(viewer, "viewer")
     viewer.close()
 
