@@ -55,8 +55,17 @@ class ServoReply(Response):
     responses=problem_responses(401, 403, 409, 422, 503),
 )
 def post_servo(station: StationDep, actor: Actor, body: ServoIn) -> StateOut:
-    """Send it again within 0.2 s to keep moving (`StationClient.servo` does, for as long
-    as it is held); zeros let go. Refused while a browser operator holds control."""
+    """Send it again within 0.2 s to keep moving (`StationClient.jog` does, for as long
+    as it is held); zeros let go. Refused while a browser operator holds control.
+
+    The same commands stream over the websocket `WS /api/v1/servo`: one `ServoIn` as JSON
+    text per message at the input's rate, each answered with `{"jog", "tick", "servo"}`
+    (`servo` as in the state) or a problem `{"status", "type", "title", "detail"}`;
+    closing the socket lets go at once. It needs an operator and the station's own origin
+    (refused before the upgrade, close code 1008, otherwise); with `?page=<token>` it is
+    the UI page's jog pad and needs that page to hold control, without it a script's,
+    refused while a browser holds control. The gripper's pitch and roll are not servoed:
+    the table IK answers the TCP's position, the wrist's angles are part of its answer."""
     answer = station.servo(
         actor,
         "rest",
