@@ -300,14 +300,16 @@ def test_the_keyboard_jogs_the_gripper_while_a_key_is_held(pages, station_server
         page.wait_for_timeout(1500)
         state = station_server.state()
         assert state["servo"] is not None and state["servo"]["active"], "jogging while held"
-        # (A screenshot stalls the page: the dead-man may let go meanwhile, as it should.)
+        # A screenshot stalls the page (so can a loaded machine under software WebGL): the
+        # dead-man may let go meanwhile, as it should, and the held key start a new jog.
         page.locator("#emma-jogpad").screenshot(path=str(SCREENSHOTS / "jog-pad.png"))
         page.keyboard.up("KeyR")
         state = station_server.wait_state(
-            lambda s: _jog_ended(jogs)(s) and s["servo"]["ended"] == "let go",
+            lambda s: _jog_ended(jogs)(s) and not s["servo"]["active"],
             timeout_s=30,
             what="the jog let go",
         )
+        assert state["servo"]["ended"] == "let go" or "dead-man" in state["servo"]["ended"]
         moved = _point(state["tcp_commanded_ft"]) - _point(start["tcp_commanded_ft"])
         assert moved[2] > 0.1 and abs(moved[0]) < 0.01 and abs(moved[1]) < 0.01
         _shot(page, "jog")

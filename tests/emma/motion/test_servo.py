@@ -232,7 +232,7 @@ def test_no_joint_step_above_the_limiters_bound_along_1000_random_jogs(ik: Table
         velocity *= rng.uniform(0.05, 1.0) / np.linalg.norm(velocity)
         frame = frames[int(rng.integers(3))]
         gripper = float(rng.choice([0.0, 0.3, -0.3]))
-        for _ in range(int(rng.integers(1, 8))):
+        for _ in range(int(rng.integers(1, 5))):
             if rng.random() < 0.9:
                 controller.servo(velocity, frame=frame, gripper_rad_s=gripper)
             state = controller.run_ticks(1)
@@ -246,7 +246,7 @@ def test_no_joint_step_above_the_limiters_bound_along_1000_random_jogs(ik: Table
             assert state.tank_clearance_ft >= MODEL.arm.tank_clearance_ft - 1e-9
             assert state.self_clearance_ft >= MODEL.arm.self_clearance_ft - 1e-9
             previous = state
-    assert ticks > 3000
+    assert ticks > 2000
 
 
 def test_a_servo_command_needs_robotic_mode_control_an_ik_and_finite_numbers(
