@@ -56,26 +56,27 @@ def test_the_http_form_jogs_the_tcp_and_lapses(client: TestClient, station: Stat
     assert done.params["travelled_ft"] > 0.1 and "dead-man" in done.params["ended"]
 
 
-@pytest.mark.parametrize(
-    ("body", "words"),
-    [
-        ({"velocity_ft_s": [0.1, 0.2]}, ("velocity_ft_s",)),
-        ({"velocity_ft_s": [0.1, 0.2, "up"]}, ()),
-        ({"velocity_ft_s": [0.1, 0.2, 11.0]}, ("10",)),
-        ({"velocity_ft_s": [0.1, 0.0, 0.0], "frame": "world"}, ("frame",)),
-        ({"velocity_ft_s": [0.1, 0.0, 0.0], "pitch_deg_s": 3}, ()),
-        ({"velocity_ft_s": [0.1, 0.0, 0.0], "gripper_deg_s": 100}, ()),
-        ({}, ("velocity_ft_s",)),
-    ],
-)
+BAD_BODIES: list[tuple[Any, tuple[str, ...]]] = [
+    ({"velocity_ft_s": [0.1, 0.2]}, ("velocity_ft_s",)),
+    ({"velocity_ft_s": [0.1, 0.2, "up"]}, ()),
+    ({"velocity_ft_s": [0.1, 0.2, 11.0]}, ("10",)),
+    ({"velocity_ft_s": [0.1, 0.0, 0.0], "frame": "world"}, ("frame",)),
+    ({"velocity_ft_s": [0.1, 0.0, 0.0], "pitch_deg_s": 3}, ()),
+    ({"velocity_ft_s": [0.1, 0.0, 0.0], "gripper_deg_s": 100}, ()),
+    ({}, ("velocity_ft_s",)),
+]
+
+
 def test_bad_servo_commands_are_refused_and_move_nothing(
-    client: TestClient, station: Station, body: Any, words: tuple[str, ...]
+    client: TestClient, station: Station
 ) -> None:
     robotic(client, station)
     before = client.get("/api/v1/state").json()["commanded_deg"]
-    assert_problem(client.post("/api/v1/servo", json=body), 422, *words)
-    station.controller.run_ticks(20)
+    for body, words in BAD_BODIES:  # one station for all: each is refused before anything
+        assert_problem(client.post("/api/v1/servo", json=body), 422, *words)
+        station.controller.run_ticks(5)
     assert client.get("/api/v1/state").json()["commanded_deg"] == before
+    assert client.get("/api/v1/state").json()["servo"] is None
 
 
 def test_a_servo_command_needs_robotic_mode_an_operator_and_free_control(

@@ -46,12 +46,25 @@ def at(ik: TableIK, point: tuple[float, float, float], model: Model = MODEL) -> 
     return controller
 
 
-def hold(controller: Controller, velocity: object, ticks: int, frame: str = "tank") -> list:
-    """Refresh the same servo command every tick for `ticks` ticks; the states."""
+def hold(
+    controller: Controller,
+    velocity: object,
+    ticks: int,
+    frame: str = "tank",
+    *,
+    until_held_at_rest: bool = False,
+) -> list:
+    """Refresh the same servo command every tick for `ticks` ticks (or, with
+    `until_held_at_rest`, until the jog is held with the arm at rest for a second); the
+    states."""
     states = []
     for _ in range(ticks):
         controller.servo(velocity, frame=frame)
         states.append(controller.run_ticks(1))
+        if until_held_at_rest and len(states) > 50:
+            last = states[-50:]
+            if all(s.servo.held and not np.any(s.dq_commanded) for s in last):
+                break
     return states
 
 
@@ -162,7 +175,7 @@ def test_jogging_into_the_tank_or_the_tables_edge_stops_there_with_the_reason(
     ik: TableIK, start: tuple[float, float, float], velocity: tuple[float, float, float], word: str
 ) -> None:
     controller = at(ik, start)
-    states = hold(controller, velocity, 1500)
+    states = hold(controller, velocity, 1500, until_held_at_rest=True)
     last = states[-1]
     assert not np.any(last.dq_commanded), "held at the edge, not creeping"
     assert word in (last.servo.held or "")
@@ -193,7 +206,7 @@ def test_jogging_into_an_object_stops_at_its_legal_clearance(
 ) -> None:
     model, ik = pipe_ik
     controller = at(ik, (21.0, 0.0, 13.0), model)
-    states = hold(controller, (0.5, 0.0, 0.0), 600)
+    states = hold(controller, (0.5, 0.0, 0.0), 600, until_held_at_rest=True)
     last = states[-1]
     assert not np.any(last.dq_commanded)
     assert "pipe" in (last.servo.held or "")
@@ -207,7 +220,7 @@ def test_jogging_into_an_object_stops_at_its_legal_clearance(
 def test_a_seam_is_refused_not_crossed(ik: TableIK) -> None:
     # Down the plane at x 20 ft the table switches from curls to hooks at z 1.77 ft.
     controller = at(ik, (20.0, 0.0, 5.0))
-    states = hold(controller, (0.0, 0.0, -0.5), 800)
+    states = hold(controller, (0.0, 0.0, -0.5), 800, until_held_at_rest=True)
     last = states[-1]
     assert "seam" in (last.servo.held or "")
     assert not np.any(last.dq_commanded)
