@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import time
 
 import numpy as np
@@ -11,6 +12,8 @@ from emma.control.base import ControllerBase
 from emma.control.state import ControllerState
 from emma.drive.link import Setpoint
 from emma.motion.limiter import slew_velocity
+
+log = logging.getLogger(__name__)
 
 
 class Ticking(ControllerBase):
@@ -79,7 +82,11 @@ class Ticking(ControllerBase):
             jog = self._servo
             if jog is not None and self._mode == "robotic" and self._margins is not None:
                 now = self._last_tick_time + self.dt
-                jog.prefetch(self._q11, self._dq11, self._speed_scale, self._margins, now)
+                try:
+                    jog.prefetch(self._q11, self._dq11, self._speed_scale, self._margins, now)
+                except Exception:  # an optimisation: the tick computes it again itself
+                    log.exception("the servo's prefetch failed; the next tick computes afresh")
+                    jog.drop_plan()
 
     def _servo_tick(self, now: float, dq11: np.ndarray) -> None:
         """After the limiter: the jog's reference moves on; a jog let go (or lapsed) that

@@ -376,10 +376,17 @@ class ServoJog:
         either way, only sooner."""
         key = self._request_key(q11, dq11, speed_scale, margins_now, now)
         saved: _After = (self._pending, self.held, self.off_line, self._q_before)
-        answer = self._request(q11, dq11, speed_scale, margins_now, now)
-        after: _After = (self._pending, self.held, self.off_line, self._q_before)
-        self._pending, self.held, self.off_line, self._q_before = saved
+        self._planned = None
+        try:
+            answer = self._request(q11, dq11, speed_scale, margins_now, now)
+            after: _After = (self._pending, self.held, self.off_line, self._q_before)
+        finally:
+            self._pending, self.held, self.off_line, self._q_before = saved
         self._planned = (key, _Planned(answer, after))
+
+    def drop_plan(self) -> None:
+        """Forget a request made ahead (the next tick computes its own)."""
+        self._planned = None
 
     def _request_key(
         self,
