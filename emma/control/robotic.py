@@ -176,7 +176,7 @@ class Robotic(ControllerBase):
                 self._servo_state = ServoState(
                     jog=self._jogs,
                     frame=twist.frame,
-                    commanded_ft_s=start * 0.0,
+                    commanded_ft_s=_read_only(np.zeros(3)),
                     velocity_ft_s=_read_only(jog.velocity_ft_s),
                     gripper_rad_s=0.0,
                     start_ft=start,

@@ -138,13 +138,13 @@ def parse_twist(linear_ft_s: object, frame: object, gripper_rad_s: object) -> Tw
     return Twist(v, frame, rate)
 
 
-_After = tuple[tuple[np.ndarray, np.ndarray] | None, str | None, int, np.ndarray]
-"""The jog's state a `request` leaves: the pending step, held, off_line, q_before."""
+_After = tuple[tuple[np.ndarray, np.ndarray] | None, str | None, np.ndarray]
+"""The jog's state a `request` leaves: the pending step, held, q_before."""
 
 
 class _Planned(NamedTuple):
     """A `request` made ahead (`ServoJog.prefetch`): its answer and the jog's state after
-    it (pending step, held, off_line, q_before)."""
+    it (pending step, held, q_before)."""
 
     answer: tuple[np.ndarray, tuple[str, ...]]
     after: _After
@@ -210,14 +210,12 @@ class ServoJog:
         q20 = np.asarray(q11, dtype=float)[_EXPAND]
         tcp, jacobian = tcp_and_jacobian(ik.model.arm, q20)
         self.reference_ft = np.array(tcp, dtype=float)
-        self.start_ft = self.reference_ft.copy()
         self.velocity_ft_s = np.asarray(jacobian @ np.asarray(dq11)[:N_POSITIONING], dtype=float)
         self.travelled_ft = 0.0
         self.twist: Twist | None = None
         self.command_time = -math.inf
         self.messages = 0
         self.held: str | None = None
-        self.off_line = 0  # ticks on which the arm left the line (braked in joint space)
         self._tool_rotation: np.ndarray | None = None
         self._look: Look | None = None
         self._pending: tuple[np.ndarray, np.ndarray] | None = None
@@ -289,7 +287,7 @@ class ServoJog:
         if planned is not None and planned[0] == self._request_key(
             q11, dq11, speed_scale, margins_now, now
         ):
-            self._pending, self.held, self.off_line, self._q_before = planned[1].after
+            self._pending, self.held, self._q_before = planned[1].after
             return planned[1].answer
         return self._request(q11, dq11, speed_scale, margins_now, now)
 
@@ -342,7 +340,6 @@ class ServoJog:
         word = self._word(int(codes[0]), q11)
         self.held = held or word
         self._pending = None
-        self.off_line += 1
         brake = limiter.brake(dq11)
         brake[-1] = gripper if abs(gripper) > 0 else brake[-1]
         return brake, (f"jog braking off its line: {word}",)
@@ -375,13 +372,13 @@ class ServoJog:
         lapse of the dead-man make it compute afresh): the tick's answer is the same
         either way, only sooner."""
         key = self._request_key(q11, dq11, speed_scale, margins_now, now)
-        saved: _After = (self._pending, self.held, self.off_line, self._q_before)
+        saved: _After = (self._pending, self.held, self._q_before)
         self._planned = None
         try:
             answer = self._request(q11, dq11, speed_scale, margins_now, now)
-            after: _After = (self._pending, self.held, self.off_line, self._q_before)
+            after: _After = (self._pending, self.held, self._q_before)
         finally:
-            self._pending, self.held, self.off_line, self._q_before = saved
+            self._pending, self.held, self._q_before = saved
         self._planned = (key, _Planned(answer, after))
 
     def drop_plan(self) -> None:
