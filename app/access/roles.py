@@ -15,6 +15,7 @@ for a missing credential.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -90,6 +91,12 @@ class Identity:
     def describe(self) -> str:
         """For messages and stop reasons: "ana (operator)" or "someone not signed in"."""
         return f"{self.user} ({self.role})" if self.signed_in else "someone not signed in"
+
+    def key(self) -> str:
+        """Whose this is, for the station's own bookkeeping (a replay, a jog): how it proved
+        itself and its credential (the session's or the token's), hashed; else the user."""
+        proof = self.credential or self.user or ""
+        return f"{self.via}:{hashlib.sha256(proof.encode()).hexdigest()[:16]}"
 
 
 ANONYMOUS = Identity(None, None)

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import hashlib
 import html
 import logging
 from collections.abc import Coroutine
@@ -161,13 +160,7 @@ def _recording(station: Any, identity: Identity, name: str) -> Path:
 
 def _open_replay(station: Any, identity: Identity, path: Path) -> Replay:
     """The replay of `path` for this browser session (or token), started if need be."""
-    return station.replays.open(_owner(identity), path, user=identity.user or "someone")
-
-
-def _owner(identity: Identity) -> str:
-    """Whose replay: the session's (or the token's) credential, hashed, else the user."""
-    proof = identity.credential or identity.user or ""
-    return f"{identity.via}:{hashlib.sha256(proof.encode()).hexdigest()[:16]}"
+    return station.replays.open(identity.key(), path, user=identity.user or "someone")
 
 
 async def _rights_gone(station: Any, identity: Identity) -> str:

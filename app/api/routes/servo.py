@@ -17,7 +17,6 @@ jog); the audit trail gets one record per jog (`app.jogs`).
 
 from __future__ import annotations
 
-import hashlib
 import itertools
 import json
 from typing import Any
@@ -69,7 +68,7 @@ def post_servo(station: StationDep, actor: Actor, body: ServoIn) -> StateOut:
     answer = station.servo(
         actor,
         "rest",
-        f"rest:{_who(actor)}",
+        f"rest:{actor.key()}",
         body.velocity_ft_s,
         frame=body.frame,
         gripper_deg_s=body.gripper_deg_s,
@@ -94,7 +93,7 @@ async def servo_socket(websocket: WebSocket, page: str | None = None) -> None:
         await websocket.close(code=1008, reason=why.encode()[:120].decode(errors="ignore"))
         return
     await websocket.accept()
-    sender = f"page:{page}" if page is not None else f"ws:{next(_sockets)}:{_who(identity)}"
+    sender = f"page:{page}" if page is not None else f"ws:{next(_sockets)}:{identity.key()}"
     try:
         while True:
             message = await websocket.receive()
@@ -156,9 +155,3 @@ def _problem(status: int, slug: str, title: str, detail: str) -> str:
     return json.dumps(
         {"status": status, "type": TYPE_PREFIX + slug, "title": title, "detail": detail}
     )
-
-
-def _who(identity: Identity) -> str:
-    """The sender's credential, hashed (a token, a session), else the user."""
-    proof = identity.credential or identity.user or "anonymous"
-    return hashlib.sha256(proof.encode()).hexdigest()[:16]
